@@ -1,0 +1,86 @@
+//! Fixed-step integrators on manifolds: RK4 (Runge–Kutta–Munthe-Kaas) and semi-implicit Euler.
+//!
+//! Both take the vector field as a closure `f(t, x) -> ẋ` so they serve any [`crate::Plant`]
+//! (with actuation and environment held over the step, the zero-order hold of the harness).
+
+use crate::manifold::{Manifold, SecondOrderState, TangentVector};
+
+/// Which fixed-step scheme the harness uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntegratorKind {
+    /// Classical 4th-order Runge–Kutta, Munthe-Kaas form on the manifold (default).
+    #[default]
+    Rk4,
+    /// Semi-implicit (symplectic) Euler: velocities first, then positions with the new
+    /// velocities. First order; kept for comparison.
+    SemiImplicitEuler,
+}
+
+/// One RK4 step of `h` seconds from `(t, x)`.
+///
+/// Stages (Munthe-Kaas): `δ₁ = 0`, `k₁ = f(x)`; `δ₂ = h/2 k₁`, `k₂ = dexp⁻¹(δ₂, f(x ⊕ δ₂))`;
+/// `δ₃ = h/2 k₂`, `k₃ = …`; `δ₄ = h k₃`, `k₄ = …`; `x₁ = x ⊕ h/6 (k₁ + 2k₂ + 2k₃ + k₄)`.
+pub fn rk4_step<X, F>(t: f64, x: &X, h: f64, mut f: F) -> X
+where
+    X: Manifold,
+    F: FnMut(f64, &X) -> X::Tangent,
+{
+    let k1 = f(t, x);
+    let d2 = k1.scaled(0.5 * h);
+    let k2 = x.dexp_inv(&d2, &f(t + 0.5 * h, &x.retract(&d2)));
+    let d3 = k2.scaled(0.5 * h);
+    let k3 = x.dexp_inv(&d3, &f(t + 0.5 * h, &x.retract(&d3)));
+    let d4 = k3.scaled(h);
+    let k4 = x.dexp_inv(&d4, &f(t + h, &x.retract(&d4)));
+    let mut sum = k1;
+    sum.axpy(2.0, &k2);
+    sum.axpy(2.0, &k3);
+    sum.axpy(1.0, &k4);
+    x.retract(&sum.scaled(h / 6.0))
+}
+
+/// One semi-implicit Euler step: `x' = x ⊕ h·dyn(f(x))`, then `x₁ = x' ⊕ h·kin(f(x'))`.
+pub fn semi_implicit_euler_step<X, F>(t: f64, x: &X, h: f64, mut f: F) -> X
+where
+    X: SecondOrderState,
+    F: FnMut(f64, &X) -> X::Tangent,
+{
+    let k = f(t, x);
+    let x_half = x.retract(&X::dynamic_part(&k).scaled(h));
+    let k2 = f(t + h, &x_half);
+    x_half.retract(&X::kinematic_part(&k2).scaled(h))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn rk4_is_fourth_order_on_linear_ode() {
+        // ẋ = -x, x(0) = 1 → e^{-1} at t = 1. Halving h must cut the error ~16×.
+        let err = |n: usize| {
+            let h = 1.0 / n as f64;
+            let mut x = nalgebra::Vector1::new(1.0);
+            for i in 0..n {
+                x = rk4_step(i as f64 * h, &x, h, |_, x| -x);
+            }
+            (x[0] - (-1.0f64).exp()).abs()
+        };
+        let ratio = err(20) / err(40);
+        assert!((ratio - 16.0).abs() < 1.0, "ratio {ratio}");
+    }
+
+    #[test]
+    fn rk4_harmonic_oscillator_energy() {
+        // ẍ = -x over one period with h = 1e-3: energy error of RK4 is O(h⁴ T).
+        let mut x = Vector2::new(1.0, 0.0);
+        let h = 1e-3;
+        let n = (2.0 * std::f64::consts::PI / h) as usize;
+        for i in 0..n {
+            x = rk4_step(i as f64 * h, &x, h, |_, x| Vector2::new(x[1], -x[0]));
+        }
+        let e = 0.5 * (x[0] * x[0] + x[1] * x[1]);
+        assert!((e - 0.5).abs() < 1e-12, "energy {e}");
+    }
+}

@@ -1,0 +1,46 @@
+//! Sensor sample types shared by sensors, estimators and logs.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// One IMU sample in the body frame (FLU).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuSample {
+    /// Time the sample was taken (s).
+    pub t: f64,
+    /// Angular rate (rad/s).
+    pub gyro_b: Vector3<f64>,
+    /// Specific force (m/s²): `Rᵀ(a − g)`, `+g` upward at rest.
+    pub accel_b: Vector3<f64>,
+}
+
+/// One motion-capture pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MocapSample {
+    /// Time the pose was captured (s); with latency, earlier than the time it arrives.
+    pub t: f64,
+    /// Position (m), world frame.
+    pub p_w: Vector3<f64>,
+    /// Attitude, body to world.
+    pub q_wb: UnitQuaternion<f64>,
+}
+
+/// One GNSS (e.g. RTK) fix, already in the local ENU frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GnssSample {
+    /// Time of the fix (s).
+    pub t: f64,
+    /// Antenna position (m), world frame.
+    pub p_w: Vector3<f64>,
+    /// Velocity (m/s), world frame, when the receiver gives one.
+    pub v_w: Option<Vector3<f64>>,
+}
+
+/// A measurement an estimator corrects with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Measurement {
+    /// Motion-capture pose.
+    Mocap(MocapSample),
+    /// GNSS fix.
+    Gnss(GnssSample),
+}

@@ -1,0 +1,212 @@
+//! SO(3) helpers: hat/vee, exponential and logarithm maps, the right Jacobian and its inverse,
+//! and quaternion integration on the manifold.
+//!
+//! Conventions: a rotation vector `θ` (axis × angle, radians) maps to a rotation by
+//! `exp(θ^)`. Body angular velocity `w_b` drives `q̇_wb = ½ q_wb ⊗ [0, w_b]`, so over a step of
+//! constant `w_b` the exact update is `q ← q ⊗ exp(w_b h)` ([`integrate_body_rate`]).
+//! Formulas: Barfoot, *State Estimation for Robotics* (2017), §7.1; Solà, Deray & Atchuthan,
+//! *A micro Lie theory for state estimation in robotics* (2018), eqs. (143)–(146).
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Below this angle (rad) the closed forms switch to their Taylor series.
+const SMALL_ANGLE: f64 = 1e-5;
+
+/// The skew-symmetric matrix `v^` with `v^ u = v × u`.
+#[inline]
+pub fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The inverse of [`hat`]: the vector of the skew-symmetric part of `m`,
+/// `vee(m) = ½ [m32 − m23, m13 − m31, m21 − m12]`. Exact for skew-symmetric input.
+#[inline]
+pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        0.5 * (m[(2, 1)] - m[(1, 2)]),
+        0.5 * (m[(0, 2)] - m[(2, 0)]),
+        0.5 * (m[(1, 0)] - m[(0, 1)]),
+    )
+}
+
+/// Exponential map from a rotation vector to a unit quaternion.
+#[inline]
+pub fn exp(theta: &Vector3<f64>) -> UnitQuaternion<f64> {
+    // nalgebra's `from_scaled_axis` is exact and handles the zero vector.
+    UnitQuaternion::from_scaled_axis(*theta)
+}
+
+/// Logarithm map from a unit quaternion to the rotation vector of angle in `[0, π]`.
+#[inline]
+pub fn log(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+    // Pick the representative with w >= 0 so the angle is in [0, π].
+    let qq = if q.w < 0.0 {
+        UnitQuaternion::new_unchecked(-q.into_inner())
+    } else {
+        *q
+    };
+    let v = qq.imag();
+    let s = v.norm();
+    if s < SMALL_ANGLE {
+        // angle ≈ 2 s, θ ≈ 2 v (1 + s²/(6 w²)...)
+        return v * (2.0 / qq.w) * (1.0 - s * s / (3.0 * qq.w * qq.w));
+    }
+    let angle = 2.0 * s.atan2(qq.w);
+    v * (angle / s)
+}
+
+/// Exponential map to a rotation matrix (Rodrigues' formula).
+#[inline]
+pub fn exp_matrix(theta: &Vector3<f64>) -> Matrix3<f64> {
+    Rotation3::new(*theta).into_inner()
+}
+
+/// Right Jacobian of SO(3): `exp(θ + δ) ≈ exp(θ) exp(J_r(θ) δ)`.
+pub fn right_jacobian(theta: &Vector3<f64>) -> Matrix3<f64> {
+    let a = theta.norm();
+    let k = hat(theta);
+    if a < SMALL_ANGLE {
+        return Matrix3::identity() - 0.5 * k + (1.0 / 6.0) * k * k;
+    }
+    let a2 = a * a;
+    Matrix3::identity() - ((1.0 - a.cos()) / a2) * k + ((a - a.sin()) / (a2 * a)) * k * k
+}
+
+/// Inverse of the right Jacobian: if `q(t) = q0 ⊗ exp(θ(t))` moves with body rate `w`, then
+/// `θ̇ = J_r⁻¹(θ) w`. This is the `dexp⁻¹` map that makes Runge–Kutta–Munthe-Kaas integration
+/// on SO(3) keep its classical order.
+pub fn right_jacobian_inv(theta: &Vector3<f64>) -> Matrix3<f64> {
+    let a = theta.norm();
+    let k = hat(theta);
+    if a < SMALL_ANGLE {
+        return Matrix3::identity() + 0.5 * k + (1.0 / 12.0) * k * k;
+    }
+    let c = 1.0 / (a * a) - (1.0 + a.cos()) / (2.0 * a * a.sin());
+    Matrix3::identity() + 0.5 * k + c * k * k
+}
+
+/// Apply `J_r⁻¹(θ)` to `w` without forming the matrix (hot path of the integrator).
+#[inline]
+pub fn right_jacobian_inv_mul(theta: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
+    let a2 = theta.norm_squared();
+    let tw = theta.cross(w);
+    let ttw = theta.cross(&tw);
+    let c = if a2 < SMALL_ANGLE * SMALL_ANGLE {
+        1.0 / 12.0 + a2 / 720.0
+    } else {
+        let a = a2.sqrt();
+        1.0 / a2 - (1.0 + a.cos()) / (2.0 * a * a.sin())
+    };
+    w + 0.5 * tw + c * ttw
+}
+
+/// Integrate a constant body rate over `h` seconds: `q ⊗ exp(w_b h)`; see [`compose`].
+#[inline]
+pub fn integrate_body_rate(q_wb: &UnitQuaternion<f64>, w_b: &Vector3<f64>, h: f64) -> UnitQuaternion<f64> {
+    compose(q_wb, &(w_b * h))
+}
+
+/// `q ⊗ exp(θ)`: the attitude reached by the body-frame rotation vector `θ`.
+///
+/// The product of two unit quaternions is a unit quaternion; in floating point it drifts by
+/// ~1e-16 per product, which over 10⁶ steps would grow to ~1e-13. The result is divided by its
+/// norm to remove that round-off (a correction of order 1e-16 per step, not a fix of the
+/// integration scheme, which never leaves the group).
+#[inline]
+pub fn compose(q: &UnitQuaternion<f64>, theta: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize((q * exp(theta)).into_inner())
+}
+
+/// Geodesic angle (rad, in `[0, π]`) between two attitudes.
+#[inline]
+pub fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
+    log(&(a.inverse() * b)).norm()
+}
+
+/// Tilt angle (rad) of the body z axis from the world z axis.
+#[inline]
+pub fn tilt(q_wb: &UnitQuaternion<f64>) -> f64 {
+    let z = q_wb * Vector3::z();
+    z.z.clamp(-1.0, 1.0).acos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn samples() -> Vec<Vector3<f64>> {
+        vec![
+            Vector3::new(0.3, -0.2, 0.9),
+            Vector3::new(1e-7, 2e-7, -3e-8),
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(-2.0, 1.0, 0.5),
+            Vector3::new(0.0, 3.1, 0.0),
+        ]
+    }
+
+    #[test]
+    fn hat_vee_roundtrip_and_cross_product() {
+        let v = Vector3::new(1.0, -2.0, 3.0);
+        let u = Vector3::new(0.5, 0.25, -1.0);
+        assert_relative_eq!(vee(&hat(&v)), v);
+        assert_relative_eq!(hat(&v) * u, v.cross(&u));
+        assert_relative_eq!(hat(&v).transpose(), -hat(&v));
+    }
+
+    #[test]
+    fn exp_log_roundtrip() {
+        for th in samples() {
+            assert_relative_eq!(log(&exp(&th)), th, epsilon = 1e-12);
+            // exp agrees with Rodrigues' formula.
+            assert_relative_eq!(exp(&th).to_rotation_matrix().into_inner(), exp_matrix(&th), epsilon = 1e-12);
+        }
+        // log of q and -q are the same rotation vector.
+        let q = exp(&Vector3::new(0.4, 0.1, -0.3));
+        let mq = UnitQuaternion::new_unchecked(-q.into_inner());
+        assert_relative_eq!(log(&q), log(&mq), epsilon = 1e-14);
+    }
+
+    #[test]
+    fn exp_is_matrix_exponential_of_hat() {
+        // Compare with a truncated power series of the matrix exponential.
+        let th = Vector3::new(0.3, -0.5, 0.2);
+        let k = hat(&th);
+        let mut term = Matrix3::identity();
+        let mut sum = Matrix3::identity();
+        for n in 1..30 {
+            term = term * k / n as f64;
+            sum += term;
+        }
+        assert_relative_eq!(sum, exp_matrix(&th), epsilon = 1e-14);
+    }
+
+    #[test]
+    fn right_jacobian_first_order_property_and_inverse() {
+        for th in samples() {
+            let jr = right_jacobian(&th);
+            let jri = right_jacobian_inv(&th);
+            assert_relative_eq!(jr * jri, Matrix3::identity(), epsilon = 1e-9);
+            let w = Vector3::new(0.2, -0.7, 0.4);
+            assert_relative_eq!(right_jacobian_inv_mul(&th, &w), jri * w, epsilon = 1e-12);
+            // exp(θ + εδ) ≈ exp(θ) exp(ε J_r δ) to second order in ε.
+            let d = Vector3::new(0.1, 0.3, -0.2);
+            let eps = 1e-6;
+            let lhs = exp(&(th + d * eps));
+            let rhs = exp(&th) * exp(&(jr * d * eps));
+            assert!(angle_between(&lhs, &rhs) < 1e-11);
+        }
+    }
+
+    #[test]
+    fn body_rate_integration_stays_unit_and_composes() {
+        let mut q = UnitQuaternion::identity();
+        let w = Vector3::new(0.0, 0.0, 1.0);
+        for _ in 0..1000 {
+            q = integrate_body_rate(&q, &w, 1e-3);
+        }
+        assert_relative_eq!(q.norm(), 1.0, epsilon = 1e-14);
+        assert_relative_eq!(q.angle(), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(tilt(&q), 0.0, epsilon = 1e-12);
+    }
+}
