@@ -1,1 +1,30 @@
+//! # hitch-dynamics
+//!
+//! Plant models for hitch. Each implements [`hitch_core::Plant`], so every hitch controller can
+//! fly it. This release has the base every attached-vehicle plant contains:
+//!
+//! - [`multirotor`]: Newton–Euler rigid body with an N-rotor layout, per-rotor first-order motor
+//!   lag on rotor speed, rotor-speed saturation, linear + quadratic body drag relative to the
+//!   wind, and an external wrench input; parameter sets with their sources in [`params`].
+//!
+//! ```
+//! use hitch_core::{integrate::rk4_step, Actuation, Environment, Plant};
+//! use hitch_dynamics::{multirotor::Multirotor, params};
+//! use nalgebra::Vector3;
+//!
+//! let quad = Multirotor::new(params::generic_1kg()).unwrap();
+//! let mut x = quad.hover_state(Vector3::new(0.0, 0.0, 1.0));
+//! let u = Actuation::Rotors(quad.hover_thrusts());
+//! let env = Environment::default();
+//! for i in 0..1000 {
+//!     x = rk4_step(i as f64 * 1e-3, &x, 1e-3, |t, s| quad.derivative(t, s, &u, &env));
+//! }
+//! // Hover thrust holds the equilibrium.
+//! assert!((quad.vehicle(&x).p_w - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-9);
+//! ```
 
+pub mod multirotor;
+pub mod params;
+
+pub use multirotor::{Multirotor, MultirotorState};
+pub use params::MultirotorParams;

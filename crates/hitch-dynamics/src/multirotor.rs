@@ -1,0 +1,329 @@
+//! The multirotor plant: Newton–Euler rigid body, N rotors with first-order motor lag and
+//! saturation, body drag relative to the wind, external wrench.
+//!
+//! Equations (ENU world, FLU body, `R = R_wb`):
+//! ```text
+//! ṗ = v
+//! m v̇ = R (T e₃ + f_d) − m g e₃ + f_ext          T = Σ k_f ω_i²
+//! Ṙ = R ŵ                                        (integrated on SO(3))
+//! J ẇ = τ − w × J w + τ_ext                      τ = Σ (r_i × k_f ω_i² e₃ + σ_i k_m ω_i² e₃)
+//! ω̇_i = (ω_cmd,i − ω_i) / τ_m                     ω_cmd,i = √(f_cmd,i / k_f) clamped to [ω_min, ω_max]
+//! ```
+//! Rotor gyroscopic and inflow effects are not modelled. [`Actuation::ThrustTorque`] bypasses
+//! the rotors (ideal actuators: the wrench acts as commanded, rotor speeds are held).
+
+use crate::params::MultirotorParams;
+use hitch_core::manifold::{Manifold, SecondOrderState};
+use hitch_core::state::{dexp_inv_rigid_body, retract_rigid_body, rigid_body_is_finite};
+use hitch_core::{
+    Actuation, Environment, MAX_ROTORS, ParamError, Plant, RigidBodyState, RotorLayout, RotorThrusts,
+    ThrustTorqueCmd,
+};
+use nalgebra::{Matrix3, SVector, Vector3};
+
+/// Size of the multirotor tangent: 12 rigid-body components + one per rotor slot.
+pub const MULTIROTOR_TANGENT: usize = 12 + MAX_ROTORS;
+
+/// Tangent of [`MultirotorState`]: rigid-body tangent, then rotor-speed rates.
+pub type MultirotorTangent = SVector<f64, MULTIROTOR_TANGENT>;
+
+/// State of a multirotor: the rigid body and the rotor speeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MultirotorState {
+    /// Rigid-body state.
+    pub body: RigidBodyState,
+    /// Rotor speeds (rad/s); entries beyond the rotor count are zero.
+    pub rotor_speeds: [f64; MAX_ROTORS],
+}
+
+impl Manifold for MultirotorState {
+    type Tangent = MultirotorTangent;
+    #[inline]
+    fn retract(&self, d: &MultirotorTangent) -> Self {
+        let mut rotor_speeds = self.rotor_speeds;
+        for (i, w) in rotor_speeds.iter_mut().enumerate() {
+            *w += d[12 + i];
+        }
+        Self { body: retract_rigid_body(&self.body, d, 0), rotor_speeds }
+    }
+    #[inline]
+    fn dexp_inv(&self, delta: &MultirotorTangent, v: &MultirotorTangent) -> MultirotorTangent {
+        dexp_inv_rigid_body(delta, v, 0)
+    }
+    fn is_finite(&self) -> bool {
+        rigid_body_is_finite(&self.body) && self.rotor_speeds.iter().all(|w| w.is_finite())
+    }
+}
+
+impl SecondOrderState for MultirotorState {
+    fn kinematic_part(d: &MultirotorTangent) -> MultirotorTangent {
+        let mut k = MultirotorTangent::zeros();
+        k.fixed_rows_mut::<3>(0).copy_from(&d.fixed_rows::<3>(0));
+        k.fixed_rows_mut::<3>(6).copy_from(&d.fixed_rows::<3>(6));
+        k
+    }
+    fn dynamic_part(d: &MultirotorTangent) -> MultirotorTangent {
+        d - Self::kinematic_part(d)
+    }
+}
+
+/// A multirotor plant built from validated [`MultirotorParams`].
+#[derive(Debug, Clone)]
+pub struct Multirotor {
+    params: MultirotorParams,
+    layout: RotorLayout,
+    inertia_inv: Matrix3<f64>,
+}
+
+impl Multirotor {
+    /// Validate the parameters and build the plant.
+    pub fn new(params: MultirotorParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        let layout = params.layout()?;
+        let inertia_inv = params
+            .inertia
+            .try_inverse()
+            .ok_or_else(|| ParamError::new("inertia", "singular", "an invertible matrix"))?;
+        Ok(Self { params, layout, inertia_inv })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &MultirotorParams {
+        &self.params
+    }
+
+    /// The rotor layout (what an allocation layer needs).
+    pub fn layout(&self) -> &RotorLayout {
+        &self.layout
+    }
+
+    /// Per-rotor thrust that balances gravity with equal rotors (N).
+    pub fn hover_rotor_thrust(&self, gravity: f64) -> f64 {
+        self.params.mass * gravity / self.layout.len() as f64
+    }
+
+    /// Equal hover thrusts under standard gravity.
+    pub fn hover_thrusts(&self) -> RotorThrusts {
+        let mut f = RotorThrusts::zeros(self.layout.len());
+        f.as_mut_slice().fill(self.hover_rotor_thrust(hitch_core::GRAVITY));
+        f
+    }
+
+    /// At rest at `p_w`, level, rotors spinning at hover speed (standard gravity).
+    pub fn hover_state(&self, p_w: Vector3<f64>) -> MultirotorState {
+        self.state_with_rotors_at_hover(RigidBodyState::at_rest(p_w))
+    }
+
+    /// The given rigid-body state with the rotors spinning at hover speed.
+    pub fn state_with_rotors_at_hover(&self, body: RigidBodyState) -> MultirotorState {
+        let w = (self.hover_rotor_thrust(hitch_core::GRAVITY) / self.params.k_thrust).sqrt();
+        let mut rotor_speeds = [0.0; MAX_ROTORS];
+        rotor_speeds[..self.layout.len()].fill(w.clamp(self.params.rotor_speed_min, self.params.rotor_speed_max));
+        MultirotorState { body, rotor_speeds }
+    }
+
+    /// Rotor speed that a thrust command asks for, after saturation (rad/s).
+    #[inline]
+    fn commanded_speed(&self, f: f64) -> f64 {
+        let p = &self.params;
+        let w = if f > 0.0 { (f / p.k_thrust).sqrt() } else { 0.0 };
+        // NaN commands map to the minimum speed rather than poisoning the state.
+        if w.is_nan() { p.rotor_speed_min } else { w.clamp(p.rotor_speed_min, p.rotor_speed_max) }
+    }
+
+    /// Propulsive thrust and torque in the state `x` under actuation `u`.
+    #[inline]
+    pub fn propulsion(&self, x: &MultirotorState, u: &Actuation) -> ThrustTorqueCmd {
+        match u {
+            Actuation::ThrustTorque(c) => *c,
+            Actuation::Rotors(cmd) => {
+                let n = self.layout.len();
+                let mut f = [0.0; MAX_ROTORS];
+                if self.params.motor_tau > 0.0 {
+                    for i in 0..n {
+                        let w = x.rotor_speeds[i];
+                        f[i] = self.params.k_thrust * w * w;
+                    }
+                } else {
+                    for i in 0..n.min(cmd.len()) {
+                        let w = self.commanded_speed(cmd.as_slice()[i]);
+                        f[i] = self.params.k_thrust * w * w;
+                    }
+                }
+                self.layout.wrench(&f[..n])
+            }
+        }
+    }
+
+    /// Aerodynamic drag force in the body frame (N).
+    #[inline]
+    pub fn drag_b(&self, body: &RigidBodyState, wind_w: &Vector3<f64>) -> Vector3<f64> {
+        let v_r = body.q_wb.inverse_transform_vector(&(body.v_w - wind_w));
+        let p = &self.params;
+        -p.drag_linear.component_mul(&v_r) - p.drag_quadratic.component_mul(&v_r) * v_r.norm()
+    }
+
+    /// Non-gravitational force on the vehicle in the world frame (N).
+    #[inline]
+    fn contact_free_force_w(&self, x: &MultirotorState, prop: &ThrustTorqueCmd, env: &Environment) -> Vector3<f64> {
+        let f_b = Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(&x.body, &env.wind_w);
+        x.body.q_wb * f_b + env.ext.force
+    }
+}
+
+impl Plant for Multirotor {
+    type State = MultirotorState;
+
+    fn derivative(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> MultirotorTangent {
+        let p = &self.params;
+        let prop = self.propulsion(x, u);
+        let b = &x.body;
+        let f_w = self.contact_free_force_w(x, &prop, env);
+        let a_w = f_w / p.mass - Vector3::new(0.0, 0.0, env.gravity);
+        let tau = prop.torque_b + env.ext.torque;
+        let jw = p.inertia * b.w_b;
+        let dw = self.inertia_inv * (tau - b.w_b.cross(&jw));
+        let mut d = MultirotorTangent::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&b.v_w);
+        d.fixed_rows_mut::<3>(3).copy_from(&a_w);
+        d.fixed_rows_mut::<3>(6).copy_from(&b.w_b);
+        d.fixed_rows_mut::<3>(9).copy_from(&dw);
+        if let (Actuation::Rotors(cmd), true) = (u, p.motor_tau > 0.0) {
+            let n = self.layout.len().min(cmd.len());
+            let inv_tau = 1.0 / p.motor_tau;
+            for i in 0..n {
+                d[12 + i] = (self.commanded_speed(cmd.as_slice()[i]) - x.rotor_speeds[i]) * inv_tau;
+            }
+        }
+        d
+    }
+
+    fn vehicle(&self, x: &MultirotorState) -> RigidBodyState {
+        x.body
+    }
+
+    fn specific_force_b(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> Vector3<f64> {
+        let prop = self.propulsion(x, u);
+        x.body.q_wb.inverse_transform_vector(&self.contact_free_force_w(x, &prop, env)) / self.params.mass
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params;
+    use approx::assert_relative_eq;
+    use hitch_core::integrate::{rk4_step, semi_implicit_euler_step};
+    use hitch_core::{GRAVITY, Wrench};
+    use nalgebra::UnitQuaternion;
+
+    fn simulate(quad: &Multirotor, x0: MultirotorState, u: Actuation, env: Environment, h: f64, n: usize) -> MultirotorState {
+        let mut x = x0;
+        for i in 0..n {
+            x = rk4_step(i as f64 * h, &x, h, |t, s| quad.derivative(t, s, &u, &env));
+        }
+        x
+    }
+
+    #[test]
+    fn free_fall_matches_closed_form() {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let x0 = quad.hover_state(Vector3::new(1.0, 2.0, 100.0));
+        let u = Actuation::ThrustTorque(ThrustTorqueCmd::default());
+        let x = simulate(&quad, x0, u, Environment::default(), 1e-3, 3000);
+        let t: f64 = 3.0;
+        // The closed form holds without drag: switch it off for the comparison.
+        let mut p = params::generic_1kg();
+        p.drag_quadratic = Vector3::zeros();
+        let quad0 = Multirotor::new(p).unwrap();
+        let x_nodrag = simulate(&quad0, x0, u, Environment::default(), 1e-3, 3000);
+        assert_relative_eq!(x_nodrag.body.p_w.z, 100.0 - 0.5 * GRAVITY * t * t, epsilon = 1e-9);
+        assert_relative_eq!(x_nodrag.body.v_w.z, -GRAVITY * t, epsilon = 1e-9);
+        assert_relative_eq!(x_nodrag.body.p_w.x, 1.0, epsilon = 1e-12);
+        // With drag the fall is slower, and the accelerometer reads the drag only.
+        assert!(x.body.p_w.z > x_nodrag.body.p_w.z);
+        let sf = quad0.specific_force_b(0.0, &x_nodrag, &u, &Environment::default());
+        assert_relative_eq!(sf.norm(), 0.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn hover_thrust_holds_equilibrium_and_accelerometer_reads_g() {
+        let quad = Multirotor::new(params::crazyflie()).unwrap();
+        let x0 = quad.hover_state(Vector3::new(0.0, 0.0, 1.0));
+        let u = Actuation::Rotors(quad.hover_thrusts());
+        let x = simulate(&quad, x0, u, Environment::default(), 1e-3, 10_000);
+        assert!((x.body.p_w - x0.body.p_w).norm() < 1e-9, "drift {}", (x.body.p_w - x0.body.p_w).norm());
+        assert!(x.body.w_b.norm() < 1e-9);
+        let sf = quad.specific_force_b(0.0, &x, &u, &Environment::default());
+        assert_relative_eq!(sf, Vector3::new(0.0, 0.0, GRAVITY), epsilon = 1e-9);
+    }
+
+    /// Angular momentum in the world frame `L = R J w` and energy `½ wᵀ J w` of a torque-free
+    /// body are invariants. With RK4 (Munthe-Kaas) at h = 1 ms over 10 s, starting near the
+    /// unstable intermediate axis of an asymmetric body, both drift by less than 1e-10 relative;
+    /// semi-implicit Euler drifts by orders of magnitude more (the comparison is asserted).
+    #[test]
+    fn torque_free_body_conserves_momentum_and_energy() {
+        let mut p = params::generic_1kg();
+        p.inertia = Matrix3::from_diagonal(&Vector3::new(0.02, 0.03, 0.045));
+        p.drag_quadratic = Vector3::zeros();
+        let quad = Multirotor::new(p.clone()).unwrap();
+        let mut x0 = quad.hover_state(Vector3::zeros());
+        x0.body.w_b = Vector3::new(0.1, 3.0, 0.2);
+        x0.body.q_wb = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0);
+        let u = Actuation::ThrustTorque(ThrustTorqueCmd::default());
+        let env = Environment { gravity: 0.0, ..Environment::default() };
+        let l = |x: &MultirotorState| x.body.q_wb * (p.inertia * x.body.w_b);
+        let e = |x: &MultirotorState| 0.5 * x.body.w_b.dot(&(p.inertia * x.body.w_b));
+        let (l0, e0) = (l(&x0), e(&x0));
+        let x_rk = simulate(&quad, x0, u, env, 1e-3, 10_000);
+        let dl_rk = (l(&x_rk) - l0).norm() / l0.norm();
+        let de_rk = (e(&x_rk) - e0).abs() / e0;
+        println!("RK4 10 s @ 1 ms: momentum drift {dl_rk:.2e}, energy drift {de_rk:.2e}");
+        assert!(dl_rk < 1e-10, "RK4 momentum drift {dl_rk:e}");
+        assert!(de_rk < 1e-10, "RK4 energy drift {de_rk:e}");
+        let mut x = x0;
+        for i in 0..10_000 {
+            x = semi_implicit_euler_step(i as f64 * 1e-3, &x, 1e-3, |t, s| quad.derivative(t, s, &u, &env));
+        }
+        let dl_se = (l(&x) - l0).norm() / l0.norm();
+        println!("semi-implicit Euler 10 s @ 1 ms: momentum drift {dl_se:.2e}");
+        assert!(dl_se > 100.0 * dl_rk, "semi-implicit Euler {dl_se:e} vs RK4 {dl_rk:e}");
+    }
+
+    #[test]
+    fn motor_lag_is_first_order_and_saturates() {
+        let quad = Multirotor::new(params::crazyflie()).unwrap();
+        let p = quad.params().clone();
+        let mut x0 = quad.hover_state(Vector3::zeros());
+        x0.rotor_speeds = [0.0; MAX_ROTORS];
+        let w_cmd = 2000.0;
+        let mut cmd = RotorThrusts::zeros(4);
+        cmd.as_mut_slice().fill(p.k_thrust * w_cmd * w_cmd);
+        let env = Environment { gravity: 0.0, ..Environment::default() };
+        let n = (p.motor_tau / 1e-4).round() as usize;
+        let x = simulate(&quad, x0, Actuation::Rotors(cmd), env, 1e-4, n);
+        assert_relative_eq!(x.rotor_speeds[0], w_cmd * (1.0 - (-1.0f64).exp()), max_relative = 1e-6);
+        // Saturation: asking for 10× the max thrust gives ω_max.
+        cmd.as_mut_slice().fill(10.0 * p.max_rotor_thrust());
+        let x = simulate(&quad, x0, Actuation::Rotors(cmd), env, 1e-3, 2000);
+        assert_relative_eq!(x.rotor_speeds[2], p.rotor_speed_max, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn drag_and_external_wrench_act_as_modelled() {
+        // Hovering in a steady wind: the drag force is D |v_w| v_w along the wind.
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let x0 = quad.hover_state(Vector3::zeros());
+        let wind = Vector3::new(5.0, 0.0, 0.0);
+        let env = Environment { wind_w: wind, ..Environment::default() };
+        let u = Actuation::Rotors(quad.hover_thrusts());
+        let d = quad.derivative(0.0, &x0, &u, &env);
+        assert_relative_eq!(d[3], 0.0245 * 25.0 / 1.0, epsilon = 1e-12);
+        // A pure external force accelerates the centre of mass by F/m, a torque spins it up.
+        let env = Environment { ext: Wrench { force: Vector3::new(0.0, 2.0, 0.0), torque: Vector3::new(0.0, 0.0, 0.3) }, ..Environment::default() };
+        let d = quad.derivative(0.0, &x0, &u, &env);
+        assert_relative_eq!(d[4], 2.0, epsilon = 1e-12);
+        assert_relative_eq!(d[11], 0.3 / 0.03, epsilon = 1e-12);
+    }
+}
