@@ -1,1 +1,42 @@
+//! # hitch-control
+//!
+//! Control laws for hitch. Every controller implements [`hitch_core::Controller`] and knows the
+//! vehicle only through the state and command types of `hitch-core` (this crate never imports a
+//! plant), so it runs on any plant. The layers compose into stacks whose command levels are
+//! checked at compile time ([`stack`]):
+//!
+//! - [`geometric::Se3Controller`]: Lee, Leok & McClamroch (CDC 2010) on SE(3), flat reference →
+//!   thrust + torque, with flatness feedforward of body rate and angular acceleration;
+//! - [`layers`]: position PD → acceleration; acceleration inversion → attitude + thrust;
+//!   geometric attitude → body rates; body-rate → thrust + torque;
+//! - [`allocation::Allocator`]: thrust + torque → rotor thrusts with saturation that keeps
+//!   thrust priority.
+//!
+//! ```
+//! use hitch_control::prelude::*;
+//! use hitch_core::{Controller, FlatReference, RigidBodyState, RotorLayout};
+//! use nalgebra::Vector3;
+//!
+//! let model = VehicleModel::new(1.0, Vector3::new(0.025, 0.025, 0.03)).unwrap();
+//! let alloc = Allocator::new(RotorLayout::x_quad(0.2, 0.016).unwrap(), 0.0, 4.9).unwrap();
+//! let mut stack = Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc);
+//! let x = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
+//! let f = stack.update(0.0, &x, &(), &FlatReference::hover(x.p_w, 0.0));
+//! // On the reference at hover, each rotor carries a quarter of the weight.
+//! assert!(f.as_slice().iter().all(|fi| (fi - 9.80665 / 4.0).abs() < 1e-12));
+//! ```
 
+pub mod allocation;
+pub mod geometric;
+pub mod layers;
+pub mod model;
+pub mod stack;
+
+/// The controllers and the composition trait in one import.
+pub mod prelude {
+    pub use crate::allocation::Allocator;
+    pub use crate::geometric::{Se3Controller, Se3Gains};
+    pub use crate::layers::{AccelerationInversion, AttitudeController, PositionPd, RateController};
+    pub use crate::model::VehicleModel;
+    pub use crate::stack::{ControllerExt, Then};
+}

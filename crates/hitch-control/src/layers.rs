@@ -1,0 +1,157 @@
+//! The lowering layers, each a [`Controller`] of its own whose reference is the command of the
+//! level above: position PD → acceleration, acceleration inversion → attitude + thrust,
+//! geometric attitude control → body rates + thrust, body-rate control → thrust + torque.
+//! Rotor allocation is in [`crate::allocation`].
+
+use crate::geometric::Se3Controller;
+use crate::model::VehicleModel;
+use hitch_core::so3::log;
+use hitch_core::{
+    AccelerationCmd, AttitudeThrustCmd, Controller, FlatReference, RatesThrustCmd, RigidBodyState, ThrustTorqueCmd,
+};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+
+/// Position PD with acceleration feedforward: `a = a_d − k_p e_p − k_v e_v` (world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionPd {
+    /// Position gain per axis (1/s²).
+    pub kp: Vector3<f64>,
+    /// Velocity gain per axis (1/s).
+    pub kv: Vector3<f64>,
+}
+
+impl Controller for PositionPd {
+    type Reference = FlatReference;
+    type Aux = ();
+    type Output = AccelerationCmd;
+    fn update(&mut self, _t: f64, x: &RigidBodyState, _: &(), r: &FlatReference) -> AccelerationCmd {
+        let a_w = r.a - self.kp.component_mul(&(x.p_w - r.p)) - self.kv.component_mul(&(x.v_w - r.v));
+        AccelerationCmd { a_w, yaw: r.yaw, yaw_rate: r.yaw_rate }
+    }
+}
+
+/// Acceleration → attitude + thrust, by inverting `m a = R T e₃ − m g e₃` (Freyja §III-C, the
+/// inversion of its eq. (1), in ENU): `F = m (a + g e₃)`, `z_d = F/|F|`, heading from the yaw,
+/// thrust `F · R e₃` (the component the current attitude can produce).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccelerationInversion {
+    /// The controller's vehicle model (mass, gravity).
+    pub model: VehicleModel,
+    /// Largest tilt the inversion may command (rad); the horizontal part of `F` is scaled down
+    /// to respect it, vertical thrust keeps priority.
+    pub max_tilt: f64,
+}
+
+impl Controller for AccelerationInversion {
+    type Reference = AccelerationCmd;
+    type Aux = ();
+    type Output = AttitudeThrustCmd;
+    fn update(&mut self, _t: f64, x: &RigidBodyState, _: &(), r: &AccelerationCmd) -> AttitudeThrustCmd {
+        let m = &self.model;
+        let mut f = (r.a_w + Vector3::new(0.0, 0.0, m.gravity)) * m.mass;
+        f.z = f.z.max(1e-3 * m.mass * m.gravity);
+        let horiz = (f.x * f.x + f.y * f.y).sqrt();
+        let max_h = f.z * self.max_tilt.tan();
+        if horiz > max_h && horiz > 0.0 {
+            let s = max_h / horiz;
+            f.x *= s;
+            f.y *= s;
+        }
+        let rd = Se3Controller::desired_rotation(&f, r.yaw);
+        let q_wb = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
+        let thrust = f.dot(&(x.q_wb * Vector3::z())).max(0.0);
+        // Yaw-rate feedforward about the world vertical, expressed in the desired body frame.
+        let w_ff_b = q_wb.inverse_transform_vector(&Vector3::new(0.0, 0.0, r.yaw_rate));
+        AttitudeThrustCmd { q_wb, thrust, w_ff_b }
+    }
+}
+
+/// Geometric attitude control to body rates: `w_cmd = k ⊙ log(q⁻¹ q_d) + R_eᵀ w_ff`, with
+/// `R_e = R⁻¹ R_d`; thrust passes through. Exponentially stable on SO(3) away from the antipode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeController {
+    /// Attitude gain per body axis (1/s).
+    pub k: Vector3<f64>,
+    /// Body-rate limit per axis (rad/s).
+    pub max_rate: Vector3<f64>,
+}
+
+impl Controller for AttitudeController {
+    type Reference = AttitudeThrustCmd;
+    type Aux = ();
+    type Output = RatesThrustCmd;
+    fn update(&mut self, _t: f64, x: &RigidBodyState, _: &(), r: &AttitudeThrustCmd) -> RatesThrustCmd {
+        let q_e = x.q_wb.inverse() * r.q_wb;
+        let w = self.k.component_mul(&log(&q_e)) + q_e * r.w_ff_b;
+        let w_b = Vector3::from_fn(|i, _| w[i].clamp(-self.max_rate[i], self.max_rate[i]));
+        RatesThrustCmd { w_b, thrust: r.thrust }
+    }
+}
+
+/// Body-rate control to torque: `τ = J k ⊙ (w_cmd − w) + w × J w`; thrust passes through.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateController {
+    /// The controller's vehicle model (inertia).
+    pub model: VehicleModel,
+    /// Rate gain per body axis (1/s).
+    pub k: Vector3<f64>,
+}
+
+impl Controller for RateController {
+    type Reference = RatesThrustCmd;
+    type Aux = ();
+    type Output = ThrustTorqueCmd;
+    fn update(&mut self, _t: f64, x: &RigidBodyState, _: &(), r: &RatesThrustCmd) -> ThrustTorqueCmd {
+        let j = &self.model.inertia;
+        let torque_b = j * self.k.component_mul(&(r.w_b - x.w_b)) + x.w_b.cross(&(j * x.w_b));
+        ThrustTorqueCmd { thrust: r.thrust, torque_b }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn model() -> VehicleModel {
+        VehicleModel::new(1.2, Vector3::new(0.01, 0.01, 0.02)).unwrap()
+    }
+
+    #[test]
+    fn inversion_reproduces_the_commanded_acceleration() {
+        let mut inv = AccelerationInversion { model: model(), max_tilt: 1.0 };
+        let a = Vector3::new(1.0, -0.5, 0.3);
+        let cmd = AccelerationCmd { a_w: a, yaw: 0.4, yaw_rate: 0.0 };
+        // With the vehicle already at the commanded attitude, R T e₃ / m − g e₃ = a.
+        let first = inv.update(0.0, &RigidBodyState::default(), &(), &cmd);
+        let mut x = RigidBodyState::default();
+        x.q_wb = first.q_wb;
+        let out = inv.update(0.0, &x, &(), &cmd);
+        let acc = out.q_wb * Vector3::new(0.0, 0.0, out.thrust) / 1.2 - Vector3::new(0.0, 0.0, hitch_core::GRAVITY);
+        assert_relative_eq!(acc, a, epsilon = 1e-12);
+        // Heading: the body y axis is perpendicular to b1c = [cos ψ, sin ψ, 0] (Lee's construction).
+        let yb = x.q_wb * Vector3::y();
+        assert_relative_eq!(yb.dot(&Vector3::new(0.4f64.cos(), 0.4f64.sin(), 0.0)), 0.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn inversion_respects_max_tilt() {
+        let mut inv = AccelerationInversion { model: model(), max_tilt: 0.3 };
+        let cmd = AccelerationCmd { a_w: Vector3::new(50.0, 0.0, 0.0), yaw: 0.0, yaw_rate: 0.0 };
+        let out = inv.update(0.0, &RigidBodyState::default(), &(), &cmd);
+        assert_relative_eq!(hitch_core::so3::tilt(&out.q_wb), 0.3, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn attitude_and_rate_layers_drive_errors_to_zero_direction() {
+        let mut att = AttitudeController { k: Vector3::repeat(8.0), max_rate: Vector3::repeat(10.0) };
+        let q_d = UnitQuaternion::from_euler_angles(0.1, 0.0, 0.0);
+        let r = AttitudeThrustCmd { q_wb: q_d, thrust: 5.0, w_ff_b: Vector3::zeros() };
+        let out = att.update(0.0, &RigidBodyState::default(), &(), &r);
+        assert_relative_eq!(out.w_b, Vector3::new(0.8, 0.0, 0.0), epsilon = 1e-12);
+        assert_relative_eq!(out.thrust, 5.0);
+        let mut rate = RateController { model: model(), k: Vector3::repeat(20.0) };
+        let tt = rate.update(0.0, &RigidBodyState::default(), &(), &out);
+        assert_relative_eq!(tt.torque_b, Vector3::new(0.01 * 20.0 * 0.8, 0.0, 0.0), epsilon = 1e-12);
+    }
+}
