@@ -1,1 +1,22 @@
+//! # hitch-trajectory
+//!
+//! Reference trajectories for hitch. Every trajectory implements [`hitch_core::Trajectory`] with
+//! `Output = FlatReference`: position with analytic derivatives up to snap, yaw up to its second
+//! derivative, ready for flatness feedforward. This release has the analytic primitives
+//! ([`primitives`]): hover, smoothed step, circle with smooth ramp-in, figure-eight.
+//!
+//! ```
+//! use hitch_core::Trajectory;
+//! use hitch_trajectory::primitives::Circle;
+//! use nalgebra::Vector3;
+//!
+//! let c = Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 2.0, yaw: 0.0 };
+//! let r = c.eval(0.0);
+//! assert_eq!(r.v.norm(), 0.0); // ramps in from rest
+//! let r = c.eval(10.0);
+//! assert!((r.v.norm() - 1.5 * std::f64::consts::TAU / 6.0).abs() < 1e-12);
+//! ```
 
+pub mod primitives;
+
+pub use primitives::{Circle, FigureEight, Hover, SmoothStep};
