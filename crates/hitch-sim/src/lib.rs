@@ -1,1 +1,73 @@
+//! # hitch-sim
+//!
+//! The simulation harness of hitch. It composes a plant, a controller stack, a reference, the
+//! controller's feedback (truth or an estimator fed by sensors), an auxiliary sensor for
+//! plant-specific signals, and disturbances, and runs them at their own rates:
+//!
+//! - [`harness`]: the multi-rate fixed-step loop, divergence detection, interruption;
+//! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
+//!   capture (noise, latency), [`sensors::TruthSignal`] for any signal a plant provides;
+//! - [`feedback`]: truth or [`feedback::Estimated`];
+//! - [`disturbance`]: steady wind, Dryden gusts, external force profiles;
+//! - [`metrics`]: RMS / max / percentile position error, settling time, overshoot;
+//! - [`log`]: MCAP logs with Foxglove schemas;
+//! - [`scenario`]: TOML scenario files, validated on load, and the runner behind `hitch run`.
+//!
+//! ```
+//! use hitch_control::prelude::*;
+//! use hitch_dynamics::{Multirotor, params};
+//! use hitch_sim::harness::{Simulation, SimConfig};
+//! use hitch_trajectory::Hover;
+//! use nalgebra::Vector3;
+//!
+//! let quad = Multirotor::new(params::generic_1kg()).unwrap();
+//! let p = quad.params().clone();
+//! let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+//! let alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
+//! let stack = Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc);
+//! let target = Vector3::new(0.0, 0.0, 1.0);
+//! let x0 = quad.hover_state(Vector3::new(0.3, 0.0, 0.8));
+//! let mut sim = Simulation::builder(quad, stack, Hover { p: target, yaw: 0.0 })
+//!     .config(SimConfig { duration: 5.0, log_period: None, ..SimConfig::default() })
+//!     .build()
+//!     .unwrap();
+//! let out = sim.run(x0).unwrap();
+//! assert!(out.recorder.rms_after(4.0) < 1e-3); // settled on the target
+//! ```
 
+pub mod disturbance;
+pub mod feedback;
+pub mod harness;
+pub mod log;
+pub mod metrics;
+pub mod scenario;
+pub mod sensors;
+
+pub use harness::{RunResult, SimConfig, Simulation, Termination};
+
+/// Errors of the harness and the scenario loader.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A parameter outside its range.
+    #[error(transparent)]
+    Param(#[from] hitch_core::ParamError),
+    /// A period that is not a whole number of physics steps.
+    #[error("invalid `{field}` = {period} s: must be a positive whole multiple of the physics step dt = {dt} s")]
+    Rate {
+        /// Field name.
+        field: String,
+        /// The period (s).
+        period: f64,
+        /// The physics step (s).
+        dt: f64,
+    },
+    /// A scenario file that cannot be read or parsed.
+    #[error("{0}")]
+    Scenario(String),
+    /// A file-system error.
+    #[error("i/o: {0}")]
+    Io(String),
+    /// Writing the log failed.
+    #[error("log: {0}")]
+    Log(String),
+}

@@ -1,0 +1,157 @@
+//! Tracking metrics: RMS / max / percentile position error, settling time, overshoot.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Position-error samples of a run, recorded at the control rate.
+#[derive(Debug, Clone, Default)]
+pub struct TrackingRecorder {
+    t: Vec<f64>,
+    err: Vec<f64>,
+    speed: Vec<f64>,
+}
+
+impl TrackingRecorder {
+    /// Record one sample: time, true position, reference position, true velocity.
+    pub fn record(&mut self, t: f64, p: &Vector3<f64>, p_ref: &Vector3<f64>, v: &Vector3<f64>) {
+        self.t.push(t);
+        self.err.push((p - p_ref).norm());
+        self.speed.push(v.norm());
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// RMS of the error over samples with `t >= t_from` (m); NaN without samples.
+    pub fn rms_after(&self, t_from: f64) -> f64 {
+        let (mut s, mut n) = (0.0, 0usize);
+        for (t, e) in self.t.iter().zip(&self.err) {
+            if *t >= t_from - 1e-12 {
+                s += e * e;
+                n += 1;
+            }
+        }
+        if n == 0 { f64::NAN } else { (s / n as f64).sqrt() }
+    }
+
+    /// Largest error over samples with `t >= t_from` (m).
+    pub fn max_after(&self, t_from: f64) -> f64 {
+        self.t.iter().zip(&self.err).filter(|(t, _)| **t >= t_from - 1e-12).map(|(_, e)| *e).fold(f64::NAN, f64::max)
+    }
+
+    /// The `q`-th percentile (0–100, nearest rank) of the error (m).
+    pub fn percentile(&self, q: f64) -> f64 {
+        percentile(&self.err, q)
+    }
+
+    /// First time after which the error stays below `band` (s); `None` if it never settles.
+    pub fn settling_time(&self, band: f64) -> Option<f64> {
+        let last_out = self.err.iter().rposition(|e| *e > band);
+        match last_out {
+            None => self.t.first().copied(),
+            Some(i) if i + 1 < self.t.len() => Some(self.t[i + 1]),
+            Some(_) => None,
+        }
+    }
+
+    /// Largest speed (m/s).
+    pub fn max_speed(&self) -> f64 {
+        self.speed.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// The standard metric set every case reports: `rms_pos_err_m`, `rms_pos_err_after_2s_m`,
+    /// `max_pos_err_m`, `max_pos_err_after_2s_m`, `p95_pos_err_m`, `settling_time_5cm_s`
+    /// (NaN if it never settles), `max_speed_mps`.
+    pub fn summary(&self) -> Metrics {
+        let mut m = Metrics::new();
+        m.insert("rms_pos_err_m", self.rms_after(f64::NEG_INFINITY));
+        m.insert("rms_pos_err_after_2s_m", self.rms_after(2.0));
+        m.insert("max_pos_err_m", self.max_after(f64::NEG_INFINITY));
+        m.insert("max_pos_err_after_2s_m", self.max_after(2.0));
+        m.insert("p95_pos_err_m", self.percentile(95.0));
+        m.insert("settling_time_5cm_s", self.settling_time(0.05).unwrap_or(f64::NAN));
+        m.insert("max_speed_mps", self.max_speed());
+        m
+    }
+}
+
+/// Nearest-rank percentile of `v` (`q` in 0–100); NaN when empty.
+pub fn percentile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s: Vec<f64> = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let rank = ((q / 100.0) * s.len() as f64).ceil().max(1.0) as usize;
+    s[rank.min(s.len()) - 1]
+}
+
+/// Overshoot of a step from `from` to `to` (fraction of the step length): the largest excursion
+/// of `p` beyond `to`, measured along the step direction.
+pub fn step_overshoot(positions: &[Vector3<f64>], from: &Vector3<f64>, to: &Vector3<f64>) -> f64 {
+    let d = to - from;
+    let len = d.norm();
+    if len == 0.0 {
+        return 0.0;
+    }
+    let u = d / len;
+    positions.iter().map(|p| (p - to).dot(&u)).fold(0.0, f64::max) / len
+}
+
+/// Named scalar metrics of a run, in a stable (sorted) order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Metrics(pub BTreeMap<String, f64>);
+
+impl Metrics {
+    /// Empty.
+    pub fn new() -> Self {
+        Self(BTreeMap::new())
+    }
+    /// Set `name` to `value`.
+    pub fn insert(&mut self, name: &str, value: f64) {
+        self.0.insert(name.to_string(), value);
+    }
+    /// Value of `name`.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.0.get(name).copied()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rms_max_percentile_settling_on_known_data() {
+        let mut r = TrackingRecorder::default();
+        // Error 1.0 for t < 2, then 0.01.
+        for k in 0..400 {
+            let t = k as f64 * 0.01;
+            let e = if t < 2.0 { 1.0 } else { 0.01 };
+            r.record(t, &Vector3::new(e, 0.0, 0.0), &Vector3::zeros(), &Vector3::new(0.0, 3.0, 4.0));
+        }
+        assert!((r.rms_after(2.0) - 0.01).abs() < 1e-12);
+        assert!((r.rms_after(f64::NEG_INFINITY) - (0.5f64 * 1.0 + 0.5 * 1e-4).sqrt()).abs() < 1e-12);
+        assert_eq!(r.max_after(f64::NEG_INFINITY), 1.0);
+        assert_eq!(r.settling_time(0.05), Some(2.0));
+        assert_eq!(r.max_speed(), 5.0);
+        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 50.0), 2.0);
+        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 100.0), 4.0);
+    }
+
+    #[test]
+    fn overshoot_along_step() {
+        let to = Vector3::new(1.0, 0.0, 0.0);
+        let ps = [Vector3::zeros(), Vector3::new(1.1, 0.5, 0.0), to];
+        assert!((step_overshoot(&ps, &Vector3::zeros(), &to) - 0.1).abs() < 1e-12);
+    }
+}

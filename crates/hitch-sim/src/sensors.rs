@@ -1,0 +1,254 @@
+//! Sensors: ideal state, IMU, motion capture, and plant-signal sensors for the capability
+//! mechanism. Every noise draw comes from the RNG the harness hands in.
+
+use hitch_core::so3;
+use hitch_core::{
+    Actuation, Environment, ImuSample, MocapSample, ParamError, Plant, Provides, RigidBodyState, Sensor, Signal,
+};
+use hitch_core::error::{check_non_negative, check_vec3};
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use std::collections::VecDeque;
+use std::marker::PhantomData;
+
+/// Three independent standard normal draws.
+pub fn normal3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+    Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng))
+}
+
+/// The true rigid-body state, without noise.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IdealState;
+
+impl<P: Plant> Sensor<P> for IdealState {
+    type Out = RigidBodyState;
+    fn sample<R: Rng + ?Sized>(&mut self, _t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<RigidBodyState> {
+        Some(plant.vehicle(x))
+    }
+}
+
+/// No auxiliary measurement: what generic controllers (`Aux = ()`) get. Works with every plant.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoAux;
+
+impl<P: Plant> Sensor<P> for NoAux {
+    type Out = ();
+    fn sample<R: Rng + ?Sized>(&mut self, _t: f64, _p: &P, _x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<()> {
+        Some(())
+    }
+}
+
+/// The true value of a plant-specific signal `S`. Compiles only for plants that provide `S`.
+#[derive(Debug, Clone, Copy)]
+pub struct TruthSignal<S>(PhantomData<S>);
+
+impl<S> Default for TruthSignal<S> {
+    fn default() -> Self {
+        Self(PhantomData)
+    }
+}
+
+impl<S: Signal, P: Provides<S>> Sensor<P> for TruthSignal<S> {
+    type Out = S::Data;
+    fn sample<R: Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<S::Data> {
+        Some(plant.signal(t, x))
+    }
+}
+
+/// IMU noise parameters (continuous-time densities, as on a datasheet / Kalibr config).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuParams {
+    /// Gyro white-noise density (rad/s/√Hz).
+    pub gyro_noise_density: f64,
+    /// Gyro bias random walk (rad/s²/√Hz).
+    pub gyro_bias_random_walk: f64,
+    /// Accelerometer white-noise density (m/s²/√Hz).
+    pub accel_noise_density: f64,
+    /// Accelerometer bias random walk (m/s³/√Hz).
+    pub accel_bias_random_walk: f64,
+    /// IMU position in the body frame relative to the centre of mass (m).
+    pub lever_arm_b: Vector3<f64>,
+}
+
+impl ImuParams {
+    /// A consumer MEMS IMU (ICM-20602 class: gyro 0.004 °/s/√Hz ≈ 7e-5 rad/s/√Hz, accel 100
+    /// µg/√Hz ≈ 1e-3 m/s²/√Hz; bias random walks as in typical Kalibr configurations).
+    pub fn consumer_mems() -> Self {
+        Self {
+            gyro_noise_density: 7.0e-5,
+            gyro_bias_random_walk: 4.0e-6,
+            accel_noise_density: 1.0e-3,
+            accel_bias_random_walk: 4.0e-5,
+            lever_arm_b: Vector3::zeros(),
+        }
+    }
+
+    /// Validate the fields.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_non_negative("gyro_noise_density", self.gyro_noise_density)?;
+        check_non_negative("gyro_bias_random_walk", self.gyro_bias_random_walk)?;
+        check_non_negative("accel_noise_density", self.accel_noise_density)?;
+        check_non_negative("accel_bias_random_walk", self.accel_bias_random_walk)?;
+        check_vec3("lever_arm_b", &self.lever_arm_b, false)
+    }
+}
+
+/// An IMU sampled every `period` seconds: white noise `σ_d = σ_c/√Δt`, biases that random-walk
+/// with `σ_b √Δt` per sample, and the lever-arm terms `ẇ × r + w × (w × r)` of the specific
+/// force (with `ẇ` from the difference of consecutive rate samples).
+#[derive(Debug, Clone)]
+pub struct Imu {
+    params: ImuParams,
+    period: f64,
+    gyro_bias: Vector3<f64>,
+    accel_bias: Vector3<f64>,
+    last_w: Option<Vector3<f64>>,
+}
+
+impl Imu {
+    /// An IMU sampled every `period` seconds, biases starting at zero.
+    pub fn new(params: ImuParams, period: f64) -> Result<Self, ParamError> {
+        params.validate()?;
+        hitch_core::error::check_positive("period", period)?;
+        Ok(Self { params, period, gyro_bias: Vector3::zeros(), accel_bias: Vector3::zeros(), last_w: None })
+    }
+    /// The current true gyro bias (rad/s), for estimator tests.
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        self.gyro_bias
+    }
+}
+
+impl<P: Plant> Sensor<P> for Imu {
+    type Out = ImuSample;
+    fn sample<R: Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, u: &Actuation, env: &Environment, rng: &mut R) -> Option<ImuSample> {
+        let p = &self.params;
+        let dt = self.period;
+        let body = plant.vehicle(x);
+        let w = body.w_b;
+        let dw = self.last_w.map(|w0| (w - w0) / dt).unwrap_or_else(Vector3::zeros);
+        self.last_w = Some(w);
+        let r = p.lever_arm_b;
+        let f = plant.specific_force_b(t, x, u, env) + dw.cross(&r) + w.cross(&w.cross(&r));
+        self.gyro_bias += normal3(rng) * (p.gyro_bias_random_walk * dt.sqrt());
+        self.accel_bias += normal3(rng) * (p.accel_bias_random_walk * dt.sqrt());
+        let gyro_b = w + self.gyro_bias + normal3(rng) * (p.gyro_noise_density / dt.sqrt());
+        let accel_b = f + self.accel_bias + normal3(rng) * (p.accel_noise_density / dt.sqrt());
+        Some(ImuSample { t, gyro_b, accel_b })
+    }
+}
+
+/// Motion-capture noise and latency.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MocapParams {
+    /// Position noise standard deviation per axis (m).
+    pub position_std: f64,
+    /// Attitude noise standard deviation per axis of the rotation vector (rad).
+    pub attitude_std: f64,
+    /// Latency from capture to delivery (s), ≥ 0.
+    pub latency: f64,
+}
+
+impl MocapParams {
+    /// A typical optical system (Vicon/OptiTrack class): 1 mm, 0.5 mrad, no latency.
+    pub fn optical() -> Self {
+        Self { position_std: 1e-3, attitude_std: 5e-4, latency: 0.0 }
+    }
+    /// Validate the fields.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_non_negative("position_std", self.position_std)?;
+        check_non_negative("attitude_std", self.attitude_std)?;
+        check_non_negative("latency", self.latency)?;
+        Ok(())
+    }
+}
+
+/// Motion capture: noisy pose captured at the sampling instant and delivered `latency` later.
+#[derive(Debug, Clone)]
+pub struct Mocap {
+    params: MocapParams,
+    queue: VecDeque<MocapSample>,
+}
+
+impl Mocap {
+    /// A motion-capture sensor.
+    pub fn new(params: MocapParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self { params, queue: VecDeque::new() })
+    }
+}
+
+impl<P: Plant> Sensor<P> for Mocap {
+    type Out = MocapSample;
+    fn sample<R: Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, rng: &mut R) -> Option<MocapSample> {
+        let b = plant.vehicle(x);
+        let p_w = b.p_w + normal3(rng) * self.params.position_std;
+        let q_wb = so3::compose(&b.q_wb, &(normal3(rng) * self.params.attitude_std));
+        self.queue.push_back(MocapSample { t, p_w, q_wb });
+        // Deliver the newest sample whose latency has elapsed; older ones are superseded.
+        let mut out = None;
+        while let Some(front) = self.queue.front() {
+            if front.t + self.params.latency <= t + 1e-12 {
+                out = self.queue.pop_front();
+            } else {
+                break;
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hitch_dynamics::{Multirotor, params};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn imu_noise_statistics_match_the_densities() {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let x = quad.hover_state(Vector3::zeros());
+        let u = Actuation::Rotors(quad.hover_thrusts());
+        let mut p = ImuParams::consumer_mems();
+        p.gyro_bias_random_walk = 0.0;
+        p.accel_bias_random_walk = 0.0;
+        let dt = 0.005;
+        let mut imu = Imu::new(p, dt).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let n = 20_000;
+        let (mut s2g, mut s2a) = (0.0, 0.0);
+        for i in 0..n {
+            let s = Sensor::<Multirotor>::sample(&mut imu, i as f64 * dt, &quad, &x, &u, &Environment::default(), &mut rng).unwrap();
+            s2g += s.gyro_b.x * s.gyro_b.x;
+            s2a += (s.accel_b.z - hitch_core::GRAVITY).powi(2);
+        }
+        let (sg, sa) = ((s2g / n as f64).sqrt(), (s2a / n as f64).sqrt());
+        // Expected σ_c/√Δt; 20 000 samples give a ~0.5 % standard error on σ.
+        assert!((sg / (7e-5 / dt.sqrt()) - 1.0).abs() < 0.03, "gyro σ {sg}");
+        assert!((sa / (1e-3 / dt.sqrt()) - 1.0).abs() < 0.03, "accel σ {sa}");
+    }
+
+    #[test]
+    fn mocap_latency_delays_delivery() {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let mut x = quad.hover_state(Vector3::zeros());
+        let mut m = Mocap::new(MocapParams { position_std: 0.0, attitude_std: 0.0, latency: 0.02 }).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let u = Actuation::default();
+        let env = Environment::default();
+        let mut got = vec![];
+        for k in 0..10 {
+            let t = k as f64 * 0.01;
+            x.body.p_w.x = t; // position encodes the capture time
+            if let Some(s) = Sensor::<Multirotor>::sample(&mut m, t, &quad, &x, &u, &env, &mut rng) {
+                got.push((t, s.t, s.p_w.x));
+            }
+        }
+        assert_eq!(got.first().map(|g| g.0), Some(0.02));
+        for (t_arrive, t_cap, px) in got {
+            assert!((t_arrive - t_cap - 0.02).abs() < 1e-12);
+            assert!((px - t_cap).abs() < 1e-12);
+        }
+    }
+}
