@@ -3,7 +3,8 @@
 //!
 //! With `e_p = p − p_d`, `e_v = v − v_d` (Lee eq. (17)–(18)):
 //! ```text
-//! F_d = m (−k_p e_p − k_v e_v + a_d + g e₃)          desired force; Lee (15) with z up
+//! F_d = m (−k_p e_p − k_v e_v + a_d + g e₃ + R D Rᵀ v_d)   desired force; Lee (15) with z up,
+//!                                                    plus rotor-drag compensation (Faessler 2018)
 //! f   = F_d · R e₃                                   collective thrust; Lee (15)
 //! b₃d = F_d/|F_d|, b₂d ∝ b₃d × b₁c, b₁d = b₂d × b₃d  desired attitude R_d; Lee (16), b₁c = [cos ψ, sin ψ, 0]
 //! e_R = ½ (R_dᵀR − RᵀR_d)^∨,  e_w = w − RᵀR_d w_d      Lee (10)–(11)
@@ -35,6 +36,13 @@ pub struct Se3Gains {
 impl Se3Gains {
     /// RotorPy's SE3 gains for the Crazyflie (Folk et al., 2023, `se3_control.py`):
     /// `k_p = [6.5, 6.5, 15]`, `k_v = [4, 4, 9]`, `k_R = 544`, `k_w = 46.64`.
+    ///
+    /// With the Crazyflie's 72 ms motor time constant and the controller sampled at 100 Hz
+    /// (zero-order hold), this attitude loop is unstable: the linearised single-axis loop
+    /// `θ̈ = u`, `τ_m u̇ = u_cmd − u`, `u_cmd = −k_R θ − k_w θ̇` sampled at 10 ms has a closed-loop
+    /// spectral radius of 1.0069 (hitch's plant diverges after ~6 s on `circle_crazyflie`). Use
+    /// [`Se3Gains::crazyflie_100hz`] at that rate; these gains suit a controller run at ≥ 200 Hz
+    /// (spectral radius 0.9995 at 5 ms).
     pub fn rotorpy_crazyflie() -> Self {
         Self {
             kp: Vector3::new(6.5, 6.5, 15.0),
@@ -42,6 +50,13 @@ impl Se3Gains {
             kr: Vector3::repeat(544.0),
             kw: Vector3::repeat(46.64),
         }
+    }
+
+    /// Crazyflie gains for a 100 Hz controller: RotorPy's position gains, attitude gains
+    /// `k_R = 150`, `k_w = 22` chosen on the sampled loop described at
+    /// [`Se3Gains::rotorpy_crazyflie`] (spectral radius 0.9786 at 10 ms, ω_n ≈ 12 rad/s).
+    pub fn crazyflie_100hz() -> Self {
+        Self { kr: Vector3::repeat(150.0), kw: Vector3::repeat(22.0), ..Self::rotorpy_crazyflie() }
     }
 
     /// Moderate gains for 0.5–2 kg vehicles with 0.03–0.05 s motors: position loop ω_n ≈ 2.4
@@ -100,9 +115,11 @@ impl Controller for Se3Controller {
         let g = &self.gains;
         let e_p = x.p_w - r.p;
         let e_v = x.v_w - r.v;
-        let f_des = (-g.kp.component_mul(&e_p) - g.kv.component_mul(&e_v) + r.a + Vector3::new(0.0, 0.0, m.gravity))
-            * m.mass;
         let rot = x.q_wb.to_rotation_matrix().into_inner();
+        let drag_ff = rot * m.drag_b.component_mul(&(rot.transpose() * r.v));
+        let f_des =
+            (-g.kp.component_mul(&e_p) - g.kv.component_mul(&e_v) + r.a + Vector3::new(0.0, 0.0, m.gravity) + drag_ff)
+                * m.mass;
         let thrust = f_des.dot(&(rot * Vector3::z()));
         let rd = Self::desired_rotation(&f_des, r.yaw);
         let (w_d, dw_d) = match (self.rate_feedforward, flat_attitude(r, m.gravity)) {

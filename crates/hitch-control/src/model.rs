@@ -4,7 +4,7 @@ use hitch_core::error::{check_positive, check_vec3};
 use hitch_core::{GRAVITY, ParamError};
 use nalgebra::{Matrix3, Vector3};
 
-/// The controller's model of the vehicle (mass, inertia, gravity).
+/// The controller's model of the vehicle (mass, inertia, gravity, linear drag).
 ///
 /// Kept separate from the plant's parameters on purpose: model error (a wrong mass, as in the
 /// Freyja hover test) is a scenario setting, and `hitch-control` never imports a plant.
@@ -16,6 +16,11 @@ pub struct VehicleModel {
     pub inertia: Matrix3<f64>,
     /// Gravity (m/s²).
     pub gravity: f64,
+    /// Linear drag per unit mass along the body axes (1/s): the model `a_drag = −R D Rᵀ v`,
+    /// `D = diag(drag_b)`, of rotor drag (Faessler, Franchi & Scaramuzza, *Differential flatness
+    /// of quadrotor dynamics subject to rotor drag*, RA-L 2018, eq. (2) with the drag force at
+    /// the centre of mass). Zero: no drag compensation.
+    pub drag_b: Vector3<f64>,
 }
 
 impl VehicleModel {
@@ -23,6 +28,16 @@ impl VehicleModel {
     pub fn new(mass: f64, inertia_diag: Vector3<f64>) -> Result<Self, ParamError> {
         check_positive("mass", mass)?;
         check_vec3("inertia", &inertia_diag, true)?;
-        Ok(Self { mass, inertia: Matrix3::from_diagonal(&inertia_diag), gravity: GRAVITY })
+        Ok(Self { mass, inertia: Matrix3::from_diagonal(&inertia_diag), gravity: GRAVITY, drag_b: Vector3::zeros() })
+    }
+
+    /// The same model with linear drag `drag_b` (1/s per body axis); validated.
+    pub fn with_drag(mut self, drag_b: Vector3<f64>) -> Result<Self, ParamError> {
+        check_vec3("drag_b", &drag_b, false)?;
+        if drag_b.iter().any(|d| *d < 0.0) {
+            return Err(ParamError::new("drag_b", format!("{drag_b:?}"), "non-negative (1/s)"));
+        }
+        self.drag_b = drag_b;
+        Ok(self)
     }
 }

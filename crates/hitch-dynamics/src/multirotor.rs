@@ -4,9 +4,10 @@
 //! Equations (ENU world, FLU body, `R = R_wb`):
 //! ```text
 //! ṗ = v
-//! m v̇ = R (T e₃ + f_d) − m g e₃ + f_ext          T = Σ k_f ω_i²
+//! m v̇ = R (T e₃ + f_d + Σ H_i) − m g e₃ + f_ext   T = Σ k_f ω_i²
 //! Ṙ = R ŵ                                        (integrated on SO(3))
-//! J ẇ = τ − w × J w + τ_ext                      τ = Σ (r_i × k_f ω_i² e₃ + σ_i k_m ω_i² e₃)
+//! J ẇ = τ + Σ r_i × H_i − w × J w + τ_ext        τ = Σ (r_i × k_f ω_i² e₃ + σ_i k_m ω_i² e₃)
+//! H_i = −ω_i K_r (v_r + w × r_i)                  rotor drag (RotorPy's model), v_r = Rᵀ(v − v_wind)
 //! ω̇_i = (ω_cmd,i − ω_i) / τ_m                     ω_cmd,i = √(f_cmd,i / k_f) clamped to [ω_min, ω_max]
 //! ```
 //! Rotor gyroscopic and inflow effects are not modelled. [`Actuation::ThrustTorque`] bypasses
@@ -163,11 +164,32 @@ impl Multirotor {
         -p.drag_linear.component_mul(&v_r) - p.drag_quadratic.component_mul(&v_r) * v_r.norm()
     }
 
-    /// Non-gravitational force on the vehicle in the world frame (N).
+    /// Rotor drag force and its moment about the centre of mass, body frame: `Σ H_i` and
+    /// `Σ r_i × H_i` with `H_i = −ω_i K_r (v_r + w × r_i)`. Zero with ideal actuation.
     #[inline]
-    fn contact_free_force_w(&self, x: &MultirotorState, prop: &ThrustTorqueCmd, env: &Environment) -> Vector3<f64> {
-        let f_b = Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(&x.body, &env.wind_w);
-        x.body.q_wb * f_b + env.ext.force
+    pub fn rotor_drag_b(&self, x: &MultirotorState, u: &Actuation, wind_w: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let k = &self.params.rotor_drag;
+        if matches!(u, Actuation::ThrustTorque(_)) || (k.x == 0.0 && k.y == 0.0 && k.z == 0.0) {
+            return (Vector3::zeros(), Vector3::zeros());
+        }
+        let b = &x.body;
+        let v_r = b.q_wb.inverse_transform_vector(&(b.v_w - wind_w));
+        let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
+        for (i, r) in self.layout.positions_b().iter().enumerate() {
+            let h = -(v_r + b.w_b.cross(r)).component_mul(k) * x.rotor_speeds[i];
+            f += h;
+            m += r.cross(&h);
+        }
+        (f, m)
+    }
+
+    /// Non-gravitational force on the vehicle in the world frame (N) and the rotor-drag moment
+    /// (body frame, N·m).
+    #[inline]
+    fn contact_free_force_w(&self, x: &MultirotorState, u: &Actuation, prop: &ThrustTorqueCmd, env: &Environment) -> (Vector3<f64>, Vector3<f64>) {
+        let (h, mh) = self.rotor_drag_b(x, u, &env.wind_w);
+        let f_b = Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(&x.body, &env.wind_w) + h;
+        (x.body.q_wb * f_b + env.ext.force, mh)
     }
 }
 
@@ -178,9 +200,9 @@ impl Plant for Multirotor {
         let p = &self.params;
         let prop = self.propulsion(x, u);
         let b = &x.body;
-        let f_w = self.contact_free_force_w(x, &prop, env);
+        let (f_w, m_h) = self.contact_free_force_w(x, u, &prop, env);
         let a_w = f_w / p.mass - Vector3::new(0.0, 0.0, env.gravity);
-        let tau = prop.torque_b + env.ext.torque;
+        let tau = prop.torque_b + m_h + env.ext.torque;
         let jw = p.inertia * b.w_b;
         let dw = self.inertia_inv * (tau - b.w_b.cross(&jw));
         let mut d = MultirotorTangent::zeros();
@@ -204,7 +226,7 @@ impl Plant for Multirotor {
 
     fn specific_force_b(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> Vector3<f64> {
         let prop = self.propulsion(x, u);
-        x.body.q_wb.inverse_transform_vector(&self.contact_free_force_w(x, &prop, env)) / self.params.mass
+        x.body.q_wb.inverse_transform_vector(&self.contact_free_force_w(x, u, &prop, env).0) / self.params.mass
     }
 }
 
@@ -325,5 +347,28 @@ mod tests {
         let d = quad.derivative(0.0, &x0, &u, &env);
         assert_relative_eq!(d[4], 2.0, epsilon = 1e-12);
         assert_relative_eq!(d[11], 0.3 / 0.03, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn rotor_drag_opposes_airspeed_and_damps_roll() {
+        let quad = Multirotor::new(params::crazyflie()).unwrap();
+        let p = quad.params().clone();
+        let mut x = quad.hover_state(Vector3::zeros());
+        let w0 = x.rotor_speeds[0];
+        x.body.v_w = Vector3::new(1.0, 0.0, 0.0);
+        let u = Actuation::Rotors(quad.hover_thrusts());
+        let env = Environment::default();
+        let d = quad.derivative(0.0, &x, &u, &env);
+        // Four rotors at ω0: a = −4 ω0 k_d v / m along x.
+        assert_relative_eq!(d[3], -4.0 * w0 * p.rotor_drag.x / p.mass, max_relative = 1e-12);
+        // A roll rate meets a restoring moment −ω0 k_z Σ y_i² p (induced inflow).
+        let mut x = quad.hover_state(Vector3::zeros());
+        x.body.w_b = Vector3::new(2.0, 0.0, 0.0);
+        let (_, m) = quad.rotor_drag_b(&x, &u, &Vector3::zeros());
+        let sum_y2: f64 = quad.layout().positions_b().iter().map(|r| r.y * r.y).sum();
+        assert_relative_eq!(m.x, -w0 * p.rotor_drag.z * sum_y2 * 2.0, max_relative = 1e-12);
+        // Ideal actuation bypasses the rotors, and their drag.
+        let (f, _) = quad.rotor_drag_b(&x, &Actuation::ThrustTorque(ThrustTorqueCmd::default()), &Vector3::zeros());
+        assert_eq!(f, Vector3::zeros());
     }
 }

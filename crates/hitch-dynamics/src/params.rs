@@ -9,7 +9,8 @@ use nalgebra::{Matrix3, Vector3};
 /// Rotor model (as in RotorPy, Folk et al. 2023): thrust `f_i = k_f ω_i²`, yaw reaction torque
 /// `σ_i k_m ω_i²`, first-order motor lag `ω̇_i = (ω_cmd,i − ω_i)/τ_m`, `ω_i ∈ [ω_min, ω_max]`.
 /// Body drag in the body frame with `v_r = R_wbᵀ(v − v_wind)`:
-/// `f_d = −D_lin ⊙ v_r − |v_r| D_quad ⊙ v_r`.
+/// `f_d = −D_lin ⊙ v_r − |v_r| D_quad ⊙ v_r`; rotor drag at each hub
+/// `H_i = −ω_i K_r (v_r + w × r_i)` with `K_r = diag(rotor_drag)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MultirotorParams {
     /// Mass (kg).
@@ -34,6 +35,10 @@ pub struct MultirotorParams {
     pub drag_linear: Vector3<f64>,
     /// Quadratic drag coefficients, body axes (N/(m/s)²).
     pub drag_quadratic: Vector3<f64>,
+    /// Rotor drag ("H-force") and induced-inflow coefficients `[k_d, k_d, k_z]`
+    /// (N/(rad/s · m/s)): each rotor feels `H_i = −ω_i diag(k) (v_r + w × r_i)` at its hub, as in
+    /// RotorPy's multirotor model (after Förster 2015 for the Crazyflie).
+    pub rotor_drag: Vector3<f64>,
 }
 
 impl MultirotorParams {
@@ -58,7 +63,8 @@ impl MultirotorParams {
         }
         check_vec3("drag_linear", &self.drag_linear, false)?;
         check_vec3("drag_quadratic", &self.drag_quadratic, false)?;
-        if self.drag_linear.iter().chain(self.drag_quadratic.iter()).any(|c| *c < 0.0) {
+        check_vec3("rotor_drag", &self.rotor_drag, false)?;
+        if self.drag_linear.iter().chain(self.drag_quadratic.iter()).chain(self.rotor_drag.iter()).any(|c| *c < 0.0) {
             return Err(ParamError::new("drag", format!("{:?}", self.drag_linear), "non-negative coefficients"));
         }
         let j = self.inertia;
@@ -104,8 +110,10 @@ impl MultirotorParams {
 /// Bitcraze Crazyflie 2.x, as parametrised in RotorPy (Folk et al., *RotorPy*, 2023,
 /// `crazyflie_params.py`): mass 0.03 kg, inertia diag(1.43e-5, 1.43e-5, 2.89e-5) kg·m², arm
 /// 0.043 m, `k_f` 2.3e-8 N/(rad/s)², `k_m` 7.8e-10 N·m/(rad/s)², motor time constant 0.072 s,
-/// rotor speed 0–2500 rad/s (max thrust 0.144 N per rotor, thrust-to-weight 1.95). Drag is left
-/// at zero here; RotorPy adds parasitic and rotor drag of its own.
+/// rotor speed 0–2500 rad/s (max thrust 0.144 N per rotor, thrust-to-weight 1.95); rotor drag
+/// `k_d` = 10.2506e-7 and induced inflow `k_z` = 7.553e-7 N/(rad/s · m/s) (RotorPy, after Förster,
+/// *System identification of the Crazyflie 2.0 nano quadrocopter*, 2015); parasitic body drag
+/// zero, as in RotorPy.
 pub fn crazyflie() -> MultirotorParams {
     MultirotorParams {
         mass: 0.03,
@@ -119,6 +127,7 @@ pub fn crazyflie() -> MultirotorParams {
         rotor_speed_max: 2500.0,
         drag_linear: Vector3::zeros(),
         drag_quadratic: Vector3::zeros(),
+        rotor_drag: Vector3::new(10.2506e-7, 10.2506e-7, 7.553e-7),
     }
 }
 
@@ -140,6 +149,7 @@ pub fn generic_1kg() -> MultirotorParams {
         rotor_speed_max: 700.0,
         drag_linear: Vector3::zeros(),
         drag_quadratic: Vector3::new(0.0245, 0.0245, 0.049),
+        rotor_drag: Vector3::zeros(),
     }
 }
 
@@ -163,6 +173,7 @@ pub fn f450() -> MultirotorParams {
         rotor_speed_max: 1000.0,
         drag_linear: Vector3::zeros(),
         drag_quadratic: Vector3::new(0.03, 0.03, 0.06),
+        rotor_drag: Vector3::zeros(),
     }
 }
 

@@ -1,0 +1,16 @@
+//! The shipped scenario files, embedded so the `hitch` binary carries them.
+
+/// `(name, TOML text)` of every shipped scenario (files in `crates/hitch-validation/scenarios/`).
+pub const SHIPPED: &[(&str, &str)] = &[
+    ("hover", include_str!("../scenarios/hover.toml")),
+    ("hover_wind", include_str!("../scenarios/hover_wind.toml")),
+    ("circle", include_str!("../scenarios/circle.toml")),
+    ("circle_crazyflie", include_str!("../scenarios/circle_crazyflie.toml")),
+    ("figure8", include_str!("../scenarios/figure8.toml")),
+    ("step_cascade", include_str!("../scenarios/step_cascade.toml")),
+];
+
+/// The text of a shipped scenario by name.
+pub fn shipped(name: &str) -> Option<&'static str> {
+    SHIPPED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
