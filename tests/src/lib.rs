@@ -1,1 +1,1 @@
-
+//! Cross-crate integration tests of hitch live in `tests/`; benchmarks in `benches/`.

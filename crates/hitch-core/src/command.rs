@@ -68,10 +68,12 @@ impl RotorThrusts {
         Some(Self { n: f.len(), f: a })
     }
     /// `n` rotors, all at zero thrust (`n` is clamped to [`MAX_ROTORS`]).
+    #[inline]
     pub fn zeros(n: usize) -> Self {
         Self { n: n.min(MAX_ROTORS), f: [0.0; MAX_ROTORS] }
     }
     /// Number of rotors.
+    #[inline]
     pub fn len(&self) -> usize {
         self.n
     }
@@ -80,10 +82,12 @@ impl RotorThrusts {
         self.n == 0
     }
     /// The thrusts (N).
+    #[inline]
     pub fn as_slice(&self) -> &[f64] {
         &self.f[..self.n]
     }
     /// The thrusts (N), mutable.
+    #[inline]
     pub fn as_mut_slice(&mut self) -> &mut [f64] {
         &mut self.f[..self.n]
     }

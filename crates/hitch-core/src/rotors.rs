@@ -90,6 +90,7 @@ impl RotorLayout {
     }
 
     /// Number of rotors.
+    #[inline]
     pub fn len(&self) -> usize {
         self.n
     }
@@ -98,6 +99,7 @@ impl RotorLayout {
         false
     }
     /// Rotor positions in the body frame (m).
+    #[inline]
     pub fn positions_b(&self) -> &[Vector3<f64>] {
         &self.positions_b[..self.n]
     }
@@ -115,6 +117,7 @@ impl RotorLayout {
     }
 
     /// Collective thrust and torque produced by rotor thrusts `f` (N): `A f`.
+    #[inline]
     pub fn wrench(&self, f: &[f64]) -> ThrustTorqueCmd {
         let mut w = Vector4::zeros();
         for (i, fi) in f.iter().enumerate().take(self.n) {
@@ -124,6 +127,7 @@ impl RotorLayout {
     }
 
     /// Minimum-norm rotor thrusts for a wrench, `A⁺ [T, τ]`, with no bounds applied.
+    #[inline]
     pub fn allocate_unbounded(&self, c: &ThrustTorqueCmd) -> RotorThrusts {
         let w = Vector4::new(c.thrust, c.torque_b.x, c.torque_b.y, c.torque_b.z);
         let f = self.a_pinv * w;
@@ -133,6 +137,7 @@ impl RotorLayout {
     }
 
     /// Per-rotor thrusts `A⁺ w` for a wrench vector, into a fixed array (helper for mixers).
+    #[inline]
     pub fn pinv_times(&self, w: &Vector4<f64>) -> [f64; MAX_ROTORS] {
         let f = self.a_pinv * w;
         let mut out = [0.0; MAX_ROTORS];

@@ -29,11 +29,28 @@ pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     )
 }
 
-/// Exponential map from a rotation vector to a unit quaternion.
+/// Below this angle (rad) [`exp`] and [`right_jacobian_inv_mul`] use truncated series whose first
+/// omitted term is below 1e-17 relative (integrator steps rotate by ~1e-3 rad, so this is the
+/// hot path).
+const SERIES_ANGLE: f64 = 0.02;
+
+/// Exponential map from a rotation vector to a unit quaternion:
+/// `exp(θ) = [cos(|θ|/2), sin(|θ|/2) θ/|θ|]`.
 #[inline]
 pub fn exp(theta: &Vector3<f64>) -> UnitQuaternion<f64> {
-    // nalgebra's `from_scaled_axis` is exact and handles the zero vector.
-    UnitQuaternion::from_scaled_axis(*theta)
+    let a2 = theta.norm_squared();
+    let (w, s) = if a2 < SERIES_ANGLE * SERIES_ANGLE {
+        // x = |θ|/2: cos x and sin(x)/(2x) by Taylor series to x⁶ (next terms ~ 1e-20).
+        let x2 = 0.25 * a2;
+        let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0));
+        let sinc = 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0));
+        (c, 0.5 * sinc)
+    } else {
+        let a = a2.sqrt();
+        let (sn, cs) = (0.5 * a).sin_cos();
+        (cs, sn / a)
+    };
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, theta.x * s, theta.y * s, theta.z * s))
 }
 
 /// Logarithm map from a unit quaternion to the rotation vector of angle in `[0, π]`.
@@ -91,11 +108,13 @@ pub fn right_jacobian_inv_mul(theta: &Vector3<f64>, w: &Vector3<f64>) -> Vector3
     let a2 = theta.norm_squared();
     let tw = theta.cross(w);
     let ttw = theta.cross(&tw);
-    let c = if a2 < SMALL_ANGLE * SMALL_ANGLE {
-        1.0 / 12.0 + a2 / 720.0
+    let c = if a2 < SERIES_ANGLE * SERIES_ANGLE {
+        // 1/a² − (1 + cos a)/(2a sin a) = 1/12 + a²/720 + a⁴/30240 + O(a⁶).
+        1.0 / 12.0 + a2 * (1.0 / 720.0 + a2 / 30240.0)
     } else {
         let a = a2.sqrt();
-        1.0 / a2 - (1.0 + a.cos()) / (2.0 * a * a.sin())
+        let (sn, cs) = a.sin_cos();
+        1.0 / a2 - (1.0 + cs) / (2.0 * a * sn)
     };
     w + 0.5 * tw + c * ttw
 }
@@ -109,12 +128,15 @@ pub fn integrate_body_rate(q_wb: &UnitQuaternion<f64>, w_b: &Vector3<f64>, h: f6
 /// `q ⊗ exp(θ)`: the attitude reached by the body-frame rotation vector `θ`.
 ///
 /// The product of two unit quaternions is a unit quaternion; in floating point it drifts by
-/// ~1e-16 per product, which over 10⁶ steps would grow to ~1e-13. The result is divided by its
-/// norm to remove that round-off (a correction of order 1e-16 per step, not a fix of the
-/// integration scheme, which never leaves the group).
+/// ~1e-16 per product, which over 10⁶ steps would grow to ~1e-13. That round-off is removed by
+/// one Newton step of `1/√(|q|²)` about 1, `q ← q (3 − |q|²)/2`, exact to O(ε²) for
+/// `|q|² = 1 + ε` and free of square roots and divisions. This removes round-off only; the
+/// integration scheme itself never leaves the group.
 #[inline]
 pub fn compose(q: &UnitQuaternion<f64>, theta: &Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::new_normalize((q * exp(theta)).into_inner())
+    let p = q.quaternion() * exp(theta).quaternion();
+    let n2 = p.norm_squared();
+    UnitQuaternion::new_unchecked(p * (1.5 - 0.5 * n2))
 }
 
 /// Geodesic angle (rad, in `[0, π]`) between two attitudes.
@@ -142,6 +164,9 @@ mod tests {
             Vector3::new(0.0, 0.0, 0.0),
             Vector3::new(-2.0, 1.0, 0.5),
             Vector3::new(0.0, 3.1, 0.0),
+            Vector3::new(0.011, -0.012, 0.003),
+            Vector3::new(0.0199, 0.0, 0.0),
+            Vector3::new(0.0201, 0.0, 0.0),
         ]
     }
 
@@ -165,6 +190,23 @@ mod tests {
         let q = exp(&Vector3::new(0.4, 0.1, -0.3));
         let mq = UnitQuaternion::new_unchecked(-q.into_inner());
         assert_relative_eq!(log(&q), log(&mq), epsilon = 1e-14);
+    }
+
+    #[test]
+    fn series_branches_agree_with_closed_forms() {
+        // Either side of the series threshold, against nalgebra's closed-form exp and the
+        // closed-form J_r⁻¹ coefficient evaluated in extended form.
+        for a in [1e-4, 5e-3, 0.0199, 0.0201] {
+            let th = Vector3::new(a * 0.6, -a * 0.8, 0.0);
+            let q = exp(&th);
+            let q_ref = UnitQuaternion::from_scaled_axis(th);
+            assert!((q.coords - q_ref.coords).norm() < 1e-16, "exp at {a}");
+            let w = Vector3::new(0.3, 0.1, -2.0);
+            let c = 1.0 / (a * a) - (1.0 + a.cos()) / (2.0 * a * a.sin());
+            let want = w + 0.5 * th.cross(&w) + c * th.cross(&th.cross(&w));
+            // The closed form loses ~1e-9 to cancellation at these angles; the series does not.
+            assert_relative_eq!(right_jacobian_inv_mul(&th, &w), want, epsilon = 1e-8);
+        }
     }
 
     #[test]

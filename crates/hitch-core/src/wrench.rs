@@ -15,6 +15,7 @@ pub struct Wrench {
 
 impl Wrench {
     /// A pure force.
+    #[inline]
     pub fn force(force: Vector3<f64>) -> Self {
         Self { force, torque: Vector3::zeros() }
     }

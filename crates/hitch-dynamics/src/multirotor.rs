@@ -51,6 +51,7 @@ impl Manifold for MultirotorState {
     fn dexp_inv(&self, delta: &MultirotorTangent, v: &MultirotorTangent) -> MultirotorTangent {
         dexp_inv_rigid_body(delta, v, 0)
     }
+    #[inline]
     fn is_finite(&self) -> bool {
         rigid_body_is_finite(&self.body) && self.rotor_speeds.iter().all(|w| w.is_finite())
     }
@@ -74,6 +75,10 @@ pub struct Multirotor {
     params: MultirotorParams,
     layout: RotorLayout,
     inertia_inv: Matrix3<f64>,
+    // Reciprocals used on every derivative evaluation.
+    inv_mass: f64,
+    inv_k_thrust: f64,
+    inv_motor_tau: f64,
 }
 
 impl Multirotor {
@@ -85,7 +90,10 @@ impl Multirotor {
             .inertia
             .try_inverse()
             .ok_or_else(|| ParamError::new("inertia", "singular", "an invertible matrix"))?;
-        Ok(Self { params, layout, inertia_inv })
+        let inv_mass = 1.0 / params.mass;
+        let inv_k_thrust = 1.0 / params.k_thrust;
+        let inv_motor_tau = if params.motor_tau > 0.0 { 1.0 / params.motor_tau } else { 0.0 };
+        Ok(Self { params, layout, inertia_inv, inv_mass, inv_k_thrust, inv_motor_tau })
     }
 
     /// The parameters.
@@ -127,7 +135,7 @@ impl Multirotor {
     #[inline]
     fn commanded_speed(&self, f: f64) -> f64 {
         let p = &self.params;
-        let w = if f > 0.0 { (f / p.k_thrust).sqrt() } else { 0.0 };
+        let w = if f > 0.0 { (f * self.inv_k_thrust).sqrt() } else { 0.0 };
         // NaN commands map to the minimum speed rather than poisoning the state.
         if w.is_nan() { p.rotor_speed_min } else { w.clamp(p.rotor_speed_min, p.rotor_speed_max) }
     }
@@ -156,52 +164,52 @@ impl Multirotor {
         }
     }
 
-    /// Aerodynamic drag force in the body frame (N).
+    /// Aerodynamic drag force in the body frame (N) for the body-frame airspeed `v_r`.
     #[inline]
-    pub fn drag_b(&self, body: &RigidBodyState, wind_w: &Vector3<f64>) -> Vector3<f64> {
-        let v_r = body.q_wb.inverse_transform_vector(&(body.v_w - wind_w));
+    fn drag_b(&self, v_r: &Vector3<f64>) -> Vector3<f64> {
         let p = &self.params;
-        -p.drag_linear.component_mul(&v_r) - p.drag_quadratic.component_mul(&v_r) * v_r.norm()
+        -p.drag_linear.component_mul(v_r) - p.drag_quadratic.component_mul(v_r) * v_r.norm()
     }
 
     /// Rotor drag force and its moment about the centre of mass, body frame: `Σ H_i` and
-    /// `Σ r_i × H_i` with `H_i = −ω_i K_r (v_r + w × r_i)`. Zero with ideal actuation.
+    /// `Σ r_i × H_i` with `H_i = −ω_i K_r (v_r + w × r_i)`, for body-frame airspeed `v_r`.
+    /// Zero with ideal actuation.
     #[inline]
-    pub fn rotor_drag_b(&self, x: &MultirotorState, u: &Actuation, wind_w: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    pub fn rotor_drag_b(&self, x: &MultirotorState, u: &Actuation, v_r: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         let k = &self.params.rotor_drag;
         if matches!(u, Actuation::ThrustTorque(_)) || (k.x == 0.0 && k.y == 0.0 && k.z == 0.0) {
             return (Vector3::zeros(), Vector3::zeros());
         }
-        let b = &x.body;
-        let v_r = b.q_wb.inverse_transform_vector(&(b.v_w - wind_w));
+        let w = &x.body.w_b;
         let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
         for (i, r) in self.layout.positions_b().iter().enumerate() {
-            let h = -(v_r + b.w_b.cross(r)).component_mul(k) * x.rotor_speeds[i];
+            let h = -(v_r + w.cross(r)).component_mul(k) * x.rotor_speeds[i];
             f += h;
             m += r.cross(&h);
         }
         (f, m)
     }
 
-    /// Non-gravitational force on the vehicle in the world frame (N) and the rotor-drag moment
-    /// (body frame, N·m).
+    /// Non-gravitational force in the body frame (N) and the rotor-drag moment (N·m).
     #[inline]
-    fn contact_free_force_w(&self, x: &MultirotorState, u: &Actuation, prop: &ThrustTorqueCmd, env: &Environment) -> (Vector3<f64>, Vector3<f64>) {
-        let (h, mh) = self.rotor_drag_b(x, u, &env.wind_w);
-        let f_b = Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(&x.body, &env.wind_w) + h;
-        (x.body.q_wb * f_b + env.ext.force, mh)
+    fn body_loads(&self, x: &MultirotorState, u: &Actuation, prop: &ThrustTorqueCmd, v_r: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let (h, mh) = self.rotor_drag_b(x, u, v_r);
+        (Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(v_r) + h, mh)
     }
 }
 
 impl Plant for Multirotor {
     type State = MultirotorState;
 
+    #[inline]
     fn derivative(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> MultirotorTangent {
         let p = &self.params;
         let prop = self.propulsion(x, u);
         let b = &x.body;
-        let (f_w, m_h) = self.contact_free_force_w(x, u, &prop, env);
-        let a_w = f_w / p.mass - Vector3::new(0.0, 0.0, env.gravity);
+        let rot = b.q_wb.to_rotation_matrix();
+        let v_r = rot.inverse_transform_vector(&(b.v_w - env.wind_w));
+        let (f_b, m_h) = self.body_loads(x, u, &prop, &v_r);
+        let a_w = (rot * f_b + env.ext.force) * self.inv_mass - Vector3::new(0.0, 0.0, env.gravity);
         let tau = prop.torque_b + m_h + env.ext.torque;
         let jw = p.inertia * b.w_b;
         let dw = self.inertia_inv * (tau - b.w_b.cross(&jw));
@@ -212,21 +220,24 @@ impl Plant for Multirotor {
         d.fixed_rows_mut::<3>(9).copy_from(&dw);
         if let (Actuation::Rotors(cmd), true) = (u, p.motor_tau > 0.0) {
             let n = self.layout.len().min(cmd.len());
-            let inv_tau = 1.0 / p.motor_tau;
             for i in 0..n {
-                d[12 + i] = (self.commanded_speed(cmd.as_slice()[i]) - x.rotor_speeds[i]) * inv_tau;
+                d[12 + i] = (self.commanded_speed(cmd.as_slice()[i]) - x.rotor_speeds[i]) * self.inv_motor_tau;
             }
         }
         d
     }
 
+    #[inline]
     fn vehicle(&self, x: &MultirotorState) -> RigidBodyState {
         x.body
     }
 
     fn specific_force_b(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> Vector3<f64> {
         let prop = self.propulsion(x, u);
-        x.body.q_wb.inverse_transform_vector(&self.contact_free_force_w(x, u, &prop, env).0) / self.params.mass
+        let rot = x.body.q_wb.to_rotation_matrix();
+        let v_r = rot.inverse_transform_vector(&(x.body.v_w - env.wind_w));
+        let f_b = self.body_loads(x, u, &prop, &v_r).0 + rot.inverse_transform_vector(&env.ext.force);
+        f_b / self.params.mass
     }
 }
 
@@ -365,6 +376,7 @@ mod tests {
         let mut x = quad.hover_state(Vector3::zeros());
         x.body.w_b = Vector3::new(2.0, 0.0, 0.0);
         let (_, m) = quad.rotor_drag_b(&x, &u, &Vector3::zeros());
+        let _ = &env;
         let sum_y2: f64 = quad.layout().positions_b().iter().map(|r| r.y * r.y).sum();
         assert_relative_eq!(m.x, -w0 * p.rotor_drag.z * sum_y2 * 2.0, max_relative = 1e-12);
         // Ideal actuation bypasses the rotors, and their drag.

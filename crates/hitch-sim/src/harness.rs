@@ -147,9 +147,11 @@ impl DivergenceLimits {
         if speed > self.max_speed {
             return Some(DivergenceReason::OverSpeed { speed, limit: self.max_speed });
         }
-        let tl = tilt(&x.q_wb);
-        if tl > self.max_tilt {
-            return Some(DivergenceReason::OverTilt { tilt: tl, limit: self.max_tilt });
+        // cos(tilt) = R₃₃ = 1 − 2(q_x² + q_y²): compare without an acos on every step.
+        let q = x.q_wb.quaternion();
+        let r33 = 1.0 - 2.0 * (q.i * q.i + q.j * q.j);
+        if r33 < self.max_tilt.cos() {
+            return Some(DivergenceReason::OverTilt { tilt: tilt(&x.q_wb), limit: self.max_tilt });
         }
         if let Some(g) = self.ground_z {
             if x.p_w.z < g {

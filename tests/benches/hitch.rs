@@ -1,0 +1,69 @@
+//! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, and the
+//! closed-loop `circle_crazyflie` run with logging off and on.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hitch_control::prelude::*;
+use hitch_core::integrate::rk4_step;
+use hitch_core::{
+    AccelerationCmd, Actuation, AttitudeThrustCmd, Controller, Environment, FlatReference, Plant, RatesThrustCmd,
+    ThrustTorqueCmd, Trajectory,
+};
+use hitch_dynamics::{Multirotor, params};
+use hitch_sim::scenario::{RunOptions, Scenario};
+use hitch_trajectory::Circle;
+use nalgebra::{UnitQuaternion, Vector3};
+use std::hint::black_box;
+
+fn plant(c: &mut Criterion) {
+    let quad = Multirotor::new(params::crazyflie()).unwrap();
+    let x0 = quad.hover_state(Vector3::new(0.0, 0.0, 1.0));
+    let u = Actuation::Rotors(quad.hover_thrusts());
+    let env = Environment::default();
+    c.bench_function("plant/multirotor_rk4_step", |b| {
+        b.iter(|| rk4_step(0.0, black_box(&x0), 1e-3, |t, s| quad.derivative(t, s, &u, &env)))
+    });
+    c.bench_function("plant/multirotor_derivative", |b| b.iter(|| quad.derivative(0.0, black_box(&x0), &u, &env)));
+}
+
+fn controllers(c: &mut Criterion) {
+    let p = params::crazyflie();
+    let quad = Multirotor::new(p.clone()).unwrap();
+    let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+    let circle = Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 0.0, yaw: 0.0 };
+    let r: FlatReference = circle.eval(1.3);
+    let mut x = quad.hover_state(r.p + Vector3::new(0.01, -0.02, 0.005)).body;
+    x.v_w = r.v;
+    x.q_wb = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.2);
+    let mut se3 = Se3Controller::new(model, Se3Gains::crazyflie_100hz());
+    c.bench_function("control/se3_update", |b| b.iter(|| se3.update(1.3, black_box(&x), &(), black_box(&r))));
+    let mut pd = PositionPd { kp: Vector3::repeat(6.0), kv: Vector3::repeat(4.0) };
+    c.bench_function("control/position_pd_update", |b| b.iter(|| pd.update(1.3, black_box(&x), &(), black_box(&r))));
+    let mut inv = AccelerationInversion { model, max_tilt: 0.6 };
+    let acc = AccelerationCmd { a_w: Vector3::new(1.0, 0.5, 0.2), yaw: 0.3, yaw_rate: 0.1 };
+    c.bench_function("control/acceleration_inversion_update", |b| b.iter(|| inv.update(1.3, black_box(&x), &(), black_box(&acc))));
+    let mut att = AttitudeController { k: Vector3::repeat(8.0), max_rate: Vector3::repeat(6.0) };
+    let at = AttitudeThrustCmd { q_wb: UnitQuaternion::from_euler_angles(0.1, 0.0, 0.3), thrust: 0.3, w_ff_b: Vector3::zeros() };
+    c.bench_function("control/attitude_update", |b| b.iter(|| att.update(1.3, black_box(&x), &(), black_box(&at))));
+    let mut rate = RateController { model, k: Vector3::repeat(20.0) };
+    let rt = RatesThrustCmd { w_b: Vector3::new(0.1, -0.2, 0.05), thrust: 0.3 };
+    c.bench_function("control/rate_update", |b| b.iter(|| rate.update(1.3, black_box(&x), &(), black_box(&rt))));
+    let mut alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
+    let tt = ThrustTorqueCmd { thrust: 0.32, torque_b: Vector3::new(1e-4, -2e-4, 1e-5) };
+    c.bench_function("control/allocation_update", |b| b.iter(|| alloc.update(1.3, black_box(&x), &(), black_box(&tt))));
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let text = hitch_validation::scenarios::shipped("circle_crazyflie").unwrap();
+    let sc = Scenario::from_toml(text).unwrap();
+    let mut g = c.benchmark_group("loop");
+    g.sample_size(20);
+    g.bench_function("circle_crazyflie_10s_log_off", |b| b.iter(|| sc.run(RunOptions::default()).unwrap()));
+    let out = std::env::temp_dir().join("hitch_bench_circle_crazyflie.mcap");
+    g.bench_function("circle_crazyflie_10s_log_on", |b| {
+        b.iter(|| sc.run(RunOptions { out: Some(out.clone()), ..Default::default() }).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, plant, controllers, closed_loop);
+criterion_main!(benches);
