@@ -344,7 +344,11 @@ impl<P, C, T, F, A, I> SimulationBuilder<P, C, T, F, A, I> {
     }
     /// Use `aux` as the source of the controller's auxiliary measurement, sampled at the
     /// control rate (default: [`NoAux`]).
-    pub fn aux<A2>(self, aux: A2) -> SimulationBuilder<P, C, T, F, A2, I> {
+    pub fn aux<A2>(self, aux: A2) -> SimulationBuilder<P, C, T, F, A2, I>
+    where
+        P: Plant,
+        A2: Sensor<P>,
+    {
         let Self { plant, controller, reference, feedback, common, .. } = self;
         SimulationBuilder { plant, controller, reference, feedback, aux, common, _i: PhantomData }
     }
@@ -385,6 +389,8 @@ impl<P, C, T, F, A, I> SimulationBuilder<P, C, T, F, A, I> {
     where
         P: Plant,
         F: Feedback<P>,
+        C: Controller,
+        A: Sensor<P, Out = C::Aux>,
     {
         let Self { plant, controller, reference, mut feedback, aux, common, .. } = self;
         let c = &common.config;

@@ -303,68 +303,75 @@ impl Default for MocapSpec {
     }
 }
 
-/// `[reference]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, tag = "type", rename_all = "snake_case")]
-pub enum ReferenceSpec {
-    /// Hold a point.
-    Hover {
-        /// Position (m).
-        position: [f64; 3],
-        /// Heading (deg).
-        #[serde(default)]
-        yaw_deg: f64,
-    },
-    /// Smoothed step.
-    Step {
-        /// Start (m).
-        from: [f64; 3],
-        /// End (m).
-        to: [f64; 3],
-        /// Onset (s).
-        #[serde(default)]
-        t0: f64,
-        /// Transition time (s).
-        duration: f64,
-        /// Heading (deg).
-        #[serde(default)]
-        yaw_deg: f64,
-    },
-    /// Circle.
-    Circle {
-        /// Centre (m).
-        center: [f64; 3],
-        /// Radius (m).
-        radius: f64,
-        /// Period (s).
-        period: f64,
-        /// Ramp-in (s).
-        #[serde(default)]
-        ramp: f64,
-        /// Heading (deg).
-        #[serde(default)]
-        yaw_deg: f64,
-    },
-    /// Figure-eight.
-    FigureEight {
-        /// Centre (m).
-        center: [f64; 3],
-        /// Half-length along x (m).
-        a: f64,
-        /// Width along y (m).
-        b: f64,
-        /// Vertical excursion (m).
-        #[serde(default)]
-        h: f64,
-        /// Period (s).
-        period: f64,
-        /// Ramp-in (s).
-        #[serde(default)]
-        ramp: f64,
-        /// Heading (deg).
-        #[serde(default)]
-        yaw_deg: f64,
-    },
+/// `[reference]`: `type` is `hover`, `step`, `circle` or `figure_eight`; the fields that apply:
+///
+/// | type | required | optional |
+/// |---|---|---|
+/// | `hover` | `position` | `yaw_deg` |
+/// | `step` | `from`, `to`, `duration` | `t0`, `yaw_deg` |
+/// | `circle` | `center`, `radius`, `period` | `ramp`, `yaw_deg` |
+/// | `figure_eight` | `center`, `a`, `b`, `period` | `h`, `ramp`, `yaw_deg` |
+///
+/// A flat table (rather than a tagged enum) so that every error names its field.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Kind of reference.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Hover position (m).
+    pub position: Option<[f64; 3]>,
+    /// Step start (m).
+    pub from: Option<[f64; 3]>,
+    /// Step end (m).
+    pub to: Option<[f64; 3]>,
+    /// Step onset (s).
+    pub t0: Option<f64>,
+    /// Step transition time (s).
+    pub duration: Option<f64>,
+    /// Centre of a circle or figure-eight (m).
+    pub center: Option<[f64; 3]>,
+    /// Circle radius (m).
+    pub radius: Option<f64>,
+    /// Period (s).
+    pub period: Option<f64>,
+    /// Ramp-in time (s).
+    pub ramp: Option<f64>,
+    /// Figure-eight half-length along x (m).
+    pub a: Option<f64>,
+    /// Figure-eight width along y (m).
+    pub b: Option<f64>,
+    /// Figure-eight vertical excursion (m).
+    pub h: Option<f64>,
+    /// Heading (deg).
+    pub yaw_deg: Option<f64>,
+}
+
+/// Fields set in a flat spec table, by name.
+fn present(pairs: &[(&'static str, bool)]) -> Vec<&'static str> {
+    pairs.iter().filter(|(_, set)| *set).map(|(n, _)| *n).collect()
+}
+
+/// Check that `set` holds every field in `required` and nothing outside `required ∪ optional`.
+fn check_fields(section: &str, kind: &str, set: &[&str], required: &[&str], optional: &[&str]) -> Result<(), SimError> {
+    for r in required {
+        if !set.contains(r) {
+            return Err(ParamError::new(format!("{section}.{r}"), "missing", format!("a value (required for type {kind:?})")).into());
+        }
+    }
+    for f in set {
+        if !required.contains(f) && !optional.contains(f) {
+            let mut valid: Vec<&str> = required.to_vec();
+            valid.extend_from_slice(optional);
+            return Err(ParamError::new(
+                format!("{section}.{f}"),
+                "given",
+                format!("absent: type {kind:?} takes only {valid:?}"),
+            )
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// A built reference: any of the primitives.
@@ -404,26 +411,79 @@ impl Trajectory for AnyReference {
 impl ReferenceSpec {
     /// Build and validate.
     pub fn build(&self) -> Result<AnyReference, SimError> {
-        let r = match *self {
-            Self::Hover { position, yaw_deg } => {
-                check_vec3("position", &v3(position), false).map_err(at("reference"))?;
-                check_finite("yaw_deg", yaw_deg).map_err(at("reference"))?;
-                AnyReference::Hover(Hover { p: v3(position), yaw: yaw_deg.to_radians() })
+        let set = present(&[
+            ("position", self.position.is_some()),
+            ("from", self.from.is_some()),
+            ("to", self.to.is_some()),
+            ("t0", self.t0.is_some()),
+            ("duration", self.duration.is_some()),
+            ("center", self.center.is_some()),
+            ("radius", self.radius.is_some()),
+            ("period", self.period.is_some()),
+            ("ramp", self.ramp.is_some()),
+            ("a", self.a.is_some()),
+            ("b", self.b.is_some()),
+            ("h", self.h.is_some()),
+            ("yaw_deg", self.yaw_deg.is_some()),
+        ]);
+        let k = self.kind.as_str();
+        let yaw = self.yaw_deg.unwrap_or(0.0);
+        check_finite("reference.yaw_deg", yaw)?;
+        let yaw = yaw.to_radians();
+        let z = [0.0; 3];
+        let r = match k {
+            "hover" => {
+                check_fields("reference", k, &set, &["position"], &["yaw_deg"])?;
+                let p = v3(self.position.unwrap_or(z));
+                check_vec3("position", &p, false).map_err(at("reference"))?;
+                AnyReference::Hover(Hover { p, yaw })
             }
-            Self::Step { from, to, t0, duration, yaw_deg } => {
-                let s = SmoothStep { from: v3(from), to: v3(to), yaw_from: yaw_deg.to_radians(), yaw_to: yaw_deg.to_radians(), t0, duration };
+            "step" => {
+                check_fields("reference", k, &set, &["from", "to", "duration"], &["t0", "yaw_deg"])?;
+                let s = SmoothStep {
+                    from: v3(self.from.unwrap_or(z)),
+                    to: v3(self.to.unwrap_or(z)),
+                    yaw_from: yaw,
+                    yaw_to: yaw,
+                    t0: self.t0.unwrap_or(0.0),
+                    duration: self.duration.unwrap_or(0.0),
+                };
                 s.validate().map_err(at("reference"))?;
                 AnyReference::Step(s)
             }
-            Self::Circle { center, radius, period, ramp, yaw_deg } => {
-                let c = Circle { center: v3(center), radius, period, ramp, yaw: yaw_deg.to_radians() };
+            "circle" => {
+                check_fields("reference", k, &set, &["center", "radius", "period"], &["ramp", "yaw_deg"])?;
+                let c = Circle {
+                    center: v3(self.center.unwrap_or(z)),
+                    radius: self.radius.unwrap_or(0.0),
+                    period: self.period.unwrap_or(0.0),
+                    ramp: self.ramp.unwrap_or(0.0),
+                    yaw,
+                };
                 c.validate().map_err(at("reference"))?;
                 AnyReference::Circle(c)
             }
-            Self::FigureEight { center, a, b, h, period, ramp, yaw_deg } => {
-                let e = FigureEight { center: v3(center), a, b, h, period, ramp, yaw: yaw_deg.to_radians() };
+            "figure_eight" => {
+                check_fields("reference", k, &set, &["center", "a", "b", "period"], &["h", "ramp", "yaw_deg"])?;
+                let e = FigureEight {
+                    center: v3(self.center.unwrap_or(z)),
+                    a: self.a.unwrap_or(0.0),
+                    b: self.b.unwrap_or(0.0),
+                    h: self.h.unwrap_or(0.0),
+                    period: self.period.unwrap_or(0.0),
+                    ramp: self.ramp.unwrap_or(0.0),
+                    yaw,
+                };
                 e.validate().map_err(at("reference"))?;
                 AnyReference::FigureEight(e)
+            }
+            other => {
+                return Err(ParamError::new(
+                    "reference.type",
+                    format!("{other:?}"),
+                    "\"hover\", \"step\", \"circle\" or \"figure_eight\"",
+                )
+                .into());
             }
         };
         Ok(r)
@@ -478,41 +538,74 @@ pub struct DrydenSpec {
     pub airspeed: Option<f64>,
 }
 
-/// `[[forces]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, tag = "type", rename_all = "snake_case")]
-pub enum ForceSpec {
-    /// Always on.
-    Constant {
-        /// Force (N).
-        force: [f64; 3],
-    },
-    /// From `t0` on.
-    Step {
-        /// Onset (s).
-        t0: f64,
-        /// Force (N).
-        force: [f64; 3],
-    },
-    /// During `[t0, t0 + duration)`.
-    Pulse {
-        /// Onset (s).
-        t0: f64,
-        /// Duration (s).
-        duration: f64,
-        /// Force (N).
-        force: [f64; 3],
-    },
-    /// Sinusoid.
-    Sine {
-        /// Amplitude (N).
-        amplitude: [f64; 3],
-        /// Frequency (Hz).
-        frequency: f64,
-        /// Phase (deg).
-        #[serde(default)]
-        phase_deg: f64,
-    },
+/// `[[forces]]`: an external force on the centre of mass, world frame. `type` is `constant`
+/// (`force`), `step` (`t0`, `force`), `pulse` (`t0`, `duration`, `force`) or `sine`
+/// (`amplitude`, `frequency`, optional `phase_deg`).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSpec {
+    /// Kind of profile.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Force (N).
+    pub force: Option<[f64; 3]>,
+    /// Onset (s).
+    pub t0: Option<f64>,
+    /// Pulse duration (s).
+    pub duration: Option<f64>,
+    /// Sine amplitude (N).
+    pub amplitude: Option<[f64; 3]>,
+    /// Sine frequency (Hz).
+    pub frequency: Option<f64>,
+    /// Sine phase (deg).
+    pub phase_deg: Option<f64>,
+}
+
+impl ForceSpec {
+    fn build(&self, section: &str) -> Result<ForceProfile, SimError> {
+        let set = present(&[
+            ("force", self.force.is_some()),
+            ("t0", self.t0.is_some()),
+            ("duration", self.duration.is_some()),
+            ("amplitude", self.amplitude.is_some()),
+            ("frequency", self.frequency.is_some()),
+            ("phase_deg", self.phase_deg.is_some()),
+        ]);
+        let k = self.kind.as_str();
+        let f = v3(self.force.unwrap_or([0.0; 3]));
+        let p = match k {
+            "constant" => {
+                check_fields(section, k, &set, &["force"], &[])?;
+                ForceProfile::Constant { force: f }
+            }
+            "step" => {
+                check_fields(section, k, &set, &["t0", "force"], &[])?;
+                ForceProfile::Step { t0: self.t0.unwrap_or(0.0), force: f }
+            }
+            "pulse" => {
+                check_fields(section, k, &set, &["t0", "duration", "force"], &[])?;
+                ForceProfile::Pulse { t0: self.t0.unwrap_or(0.0), duration: self.duration.unwrap_or(0.0), force: f }
+            }
+            "sine" => {
+                check_fields(section, k, &set, &["amplitude", "frequency"], &["phase_deg"])?;
+                ForceProfile::Sine {
+                    amplitude: v3(self.amplitude.unwrap_or([0.0; 3])),
+                    frequency: self.frequency.unwrap_or(0.0),
+                    phase: self.phase_deg.unwrap_or(0.0).to_radians(),
+                }
+            }
+            other => {
+                return Err(ParamError::new(
+                    format!("{section}.type"),
+                    format!("{other:?}"),
+                    "\"constant\", \"step\", \"pulse\" or \"sine\"",
+                )
+                .into());
+            }
+        };
+        p.validate().map_err(at(section))?;
+        Ok(p)
+    }
 }
 
 /// `[limits]`.
@@ -627,16 +720,7 @@ impl Scenario {
             }
         }
         for (i, f) in file.forces.iter().enumerate() {
-            let p = match *f {
-                ForceSpec::Constant { force } => ForceProfile::Constant { force: v3(force) },
-                ForceSpec::Step { t0, force } => ForceProfile::Step { t0, force: v3(force) },
-                ForceSpec::Pulse { t0, duration, force } => ForceProfile::Pulse { t0, duration, force: v3(force) },
-                ForceSpec::Sine { amplitude, frequency, phase_deg } => {
-                    ForceProfile::Sine { amplitude: v3(amplitude), frequency, phase: phase_deg.to_radians() }
-                }
-            };
-            p.validate().map_err(|e| SimError::Param(e.within(&format!("forces[{i}]"))))?;
-            disturbances.forces.push(p);
+            disturbances.forces.push(f.build(&format!("forces[{i}]"))?);
         }
         let config = SimConfig {
             dt: r.physics_dt,

@@ -1,0 +1,129 @@
+//! Malformed scenario files give a clear error (field, value, valid range) and never panic.
+
+use hitch_sim::scenario::Scenario;
+
+const GOOD: &str = r#"
+name = "t"
+duration = 2.0
+[rates]
+physics_dt = 0.001
+control_period = 0.01
+[vehicle]
+preset = "generic_1kg"
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+"#;
+
+fn err(text: &str) -> String {
+    match std::panic::catch_unwind(|| Scenario::from_toml(text)) {
+        Ok(Ok(_)) => panic!("accepted a bad scenario:\n{text}"),
+        Ok(Err(e)) => e.to_string(),
+        Err(_) => panic!("panicked on:\n{text}"),
+    }
+}
+
+fn assert_mentions(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "error `{msg}` does not mention `{p}`");
+    }
+}
+
+#[test]
+fn the_good_file_loads() {
+    let s = Scenario::from_toml(GOOD).unwrap();
+    assert_eq!(s.params.mass, 1.0);
+}
+
+#[test]
+fn missing_field() {
+    let m = err(&GOOD.replace("duration = 2.0\n", ""));
+    assert_mentions(&m, &["missing field", "duration"]);
+}
+
+#[test]
+fn negative_mass() {
+    let m = err(&GOOD.replace("preset = \"generic_1kg\"", "preset = \"generic_1kg\"\nmass = -1.0"));
+    assert_mentions(&m, &["vehicle.mass", "-1", "> 0"]);
+}
+
+#[test]
+fn nan_value() {
+    let m = err(&GOOD.replace("radius", "x").replace("position = [0.0, 0.0, 1.0]", "position = [0.0, nan, 1.0]"));
+    assert_mentions(&m, &["reference.position[1]", "NaN", "finite"]);
+    let m = err(&GOOD.replace("duration = 2.0", "duration = nan"));
+    assert_mentions(&m, &["duration", "NaN"]);
+}
+
+#[test]
+fn control_period_not_dividing_the_physics_step() {
+    let m = err(&GOOD.replace("control_period = 0.01", "control_period = 0.0125"));
+    assert_mentions(&m, &["rates.control_period", "0.0125", "multiple of the physics step", "0.001"]);
+    let m = err(&GOOD.replace("control_period = 0.01", "control_period = 0.0005"));
+    assert_mentions(&m, &["rates.control_period", "0.0005"]);
+}
+
+#[test]
+fn unknown_key() {
+    let m = err(&GOOD.replace("preset = \"generic_1kg\"", "preset = \"generic_1kg\"\nmasss = 1.0"));
+    assert_mentions(&m, &["unknown field", "masss"]);
+    let m = err(&format!("{GOOD}\n[turbo]\nboost = 1\n"));
+    assert_mentions(&m, &["unknown field", "turbo"]);
+}
+
+#[test]
+fn wrong_type() {
+    let m = err(&GOOD.replace("duration = 2.0", "duration = \"long\""));
+    assert_mentions(&m, &["duration", "invalid type", "string"]);
+    let m = err(&GOOD.replace("position = [0.0, 0.0, 1.0]", "position = [0.0, 1.0]"));
+    assert_mentions(&m, &["position", "3"]);
+}
+
+#[test]
+fn bad_enumerations_and_ranges() {
+    assert_mentions(&err(&GOOD.replace("generic_1kg", "jumbo")), &["vehicle.preset", "jumbo", "crazyflie"]);
+    assert_mentions(&err(&GOOD.replace("type = \"hover\"", "type = \"spiral\"")), &["spiral", "hover"]);
+    assert_mentions(
+        &err(&GOOD.replace("position = [0.0, 0.0, 1.0]", "position = [0.0, 0.0, 1.0]\nradius = 2.0")),
+        &["reference.radius", "hover", "position"],
+    );
+    assert_mentions(&err(&GOOD.replace("position = [0.0, 0.0, 1.0]", "")), &["reference.position", "missing"]);
+    assert_mentions(
+        &err(&format!("{GOOD}\n[controller]\ntype = \"pid\"\n")),
+        &["controller.type", "pid", "se3"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[limits]\nmax_tilt_deg = 500.0\n")),
+        &["limits.max_tilt_deg", "500", "[1, 180]"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[estimator]\ntype = \"mocap_imu\"\n[estimator.imu]\nperiod = 0.0033\n")),
+        &["estimator.imu.period", "0.0033"],
+    );
+    assert_mentions(
+        &err(&GOOD.replace("preset = \"generic_1kg\"", "preset = \"generic_1kg\"\ninertia = [0.01, 0.01, 0.5]")),
+        &["vehicle.inertia", "I1 + I2 >= I3"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[[forces]]\ntype = \"pulse\"\nt0 = 1.0\nduration = -2.0\nforce = [1.0, 0.0, 0.0]\n")),
+        &["forces[0].duration", "-2"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[wind]\nvelocity = [1.0, 0.0, 0.0]\n[wind.dryden]\nheight = 5.0\n")),
+        &["wind.dryden", "sigma + length", "height + wind20"],
+    );
+}
+
+#[test]
+fn every_shipped_scenario_loads() {
+    for (name, text) in hitch_validation::scenarios::SHIPPED {
+        let s = Scenario::from_toml(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(&s.file.name, name);
+    }
+}
+
+#[test]
+fn a_missing_file_is_an_io_error_naming_the_path() {
+    let e = Scenario::load(std::path::Path::new("/nonexistent/dir/s.toml")).unwrap_err().to_string();
+    assert_mentions(&e, &["/nonexistent/dir/s.toml"]);
+}
