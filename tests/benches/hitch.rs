@@ -5,8 +5,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use hitch_control::prelude::*;
 use hitch_core::integrate::rk4_step;
 use hitch_core::{
-    AccelerationCmd, Actuation, AttitudeThrustCmd, Controller, Environment, FlatReference, Plant, RatesThrustCmd,
-    ThrustTorqueCmd, Trajectory,
+    AccelerationCmd, Actuation, AttitudeThrustCmd, Controller, Environment, FlatReference, Plant,
+    RatesThrustCmd, ThrustTorqueCmd, Trajectory,
 };
 use hitch_dynamics::{Multirotor, params};
 use hitch_sim::scenario::{RunOptions, Scenario};
@@ -22,14 +22,17 @@ fn plant(c: &mut Criterion) {
     c.bench_function("plant/multirotor_rk4_step", |b| {
         b.iter(|| rk4_step(0.0, black_box(&x0), 1e-3, |t, s| quad.derivative(t, s, &u, &env)))
     });
-    c.bench_function("plant/multirotor_derivative", |b| b.iter(|| quad.derivative(0.0, black_box(&x0), &u, &env)));
+    c.bench_function("plant/multirotor_derivative", |b| {
+        b.iter(|| quad.derivative(0.0, black_box(&x0), &u, &env))
+    });
 }
 
 fn controllers(c: &mut Criterion) {
     let p = params::crazyflie();
     let quad = Multirotor::new(p.clone()).unwrap();
     let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
-    let circle = Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 0.0, yaw: 0.0 };
+    let circle =
+        Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 0.0, yaw: 0.0 };
     let r: FlatReference = circle.eval(1.3);
     let mut x = quad.hover_state(r.p + Vector3::new(0.01, -0.02, 0.005)).body;
     x.v_w = r.v;
@@ -37,19 +40,33 @@ fn controllers(c: &mut Criterion) {
     let mut se3 = Se3Controller::new(model, Se3Gains::crazyflie_100hz());
     c.bench_function("control/se3_update", |b| b.iter(|| se3.update(1.3, black_box(&x), &(), black_box(&r))));
     let mut pd = PositionPd { kp: Vector3::repeat(6.0), kv: Vector3::repeat(4.0) };
-    c.bench_function("control/position_pd_update", |b| b.iter(|| pd.update(1.3, black_box(&x), &(), black_box(&r))));
+    c.bench_function("control/position_pd_update", |b| {
+        b.iter(|| pd.update(1.3, black_box(&x), &(), black_box(&r)))
+    });
     let mut inv = AccelerationInversion { model, max_tilt: 0.6 };
     let acc = AccelerationCmd { a_w: Vector3::new(1.0, 0.5, 0.2), yaw: 0.3, yaw_rate: 0.1 };
-    c.bench_function("control/acceleration_inversion_update", |b| b.iter(|| inv.update(1.3, black_box(&x), &(), black_box(&acc))));
+    c.bench_function("control/acceleration_inversion_update", |b| {
+        b.iter(|| inv.update(1.3, black_box(&x), &(), black_box(&acc)))
+    });
     let mut att = AttitudeController { k: Vector3::repeat(8.0), max_rate: Vector3::repeat(6.0) };
-    let at = AttitudeThrustCmd { q_wb: UnitQuaternion::from_euler_angles(0.1, 0.0, 0.3), thrust: 0.3, w_ff_b: Vector3::zeros() };
-    c.bench_function("control/attitude_update", |b| b.iter(|| att.update(1.3, black_box(&x), &(), black_box(&at))));
+    let at = AttitudeThrustCmd {
+        q_wb: UnitQuaternion::from_euler_angles(0.1, 0.0, 0.3),
+        thrust: 0.3,
+        w_ff_b: Vector3::zeros(),
+    };
+    c.bench_function("control/attitude_update", |b| {
+        b.iter(|| att.update(1.3, black_box(&x), &(), black_box(&at)))
+    });
     let mut rate = RateController { model, k: Vector3::repeat(20.0) };
     let rt = RatesThrustCmd { w_b: Vector3::new(0.1, -0.2, 0.05), thrust: 0.3 };
-    c.bench_function("control/rate_update", |b| b.iter(|| rate.update(1.3, black_box(&x), &(), black_box(&rt))));
+    c.bench_function("control/rate_update", |b| {
+        b.iter(|| rate.update(1.3, black_box(&x), &(), black_box(&rt)))
+    });
     let mut alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
     let tt = ThrustTorqueCmd { thrust: 0.32, torque_b: Vector3::new(1e-4, -2e-4, 1e-5) };
-    c.bench_function("control/allocation_update", |b| b.iter(|| alloc.update(1.3, black_box(&x), &(), black_box(&tt))));
+    c.bench_function("control/allocation_update", |b| {
+        b.iter(|| alloc.update(1.3, black_box(&x), &(), black_box(&tt)))
+    });
 }
 
 fn closed_loop(c: &mut Criterion) {
@@ -65,5 +82,10 @@ fn closed_loop(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant, controllers, closed_loop);
+#[allow(missing_docs)]
+mod groups {
+    use super::*;
+    criterion_group!(benches, plant, controllers, closed_loop);
+}
+use groups::benches;
 criterion_main!(benches);

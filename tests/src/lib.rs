@@ -5,8 +5,8 @@
 
 use hitch_core::manifold::Manifold;
 use hitch_core::{
-    Actuation, Controller, Environment, FlatReference, Plant, Provides, RigidBodyState, RotorLayout, Sensor, Signal,
-    ThrustTorqueCmd,
+    Actuation, Controller, Environment, FlatReference, Plant, Provides, RigidBodyState, RotorLayout, Sensor,
+    Signal, ThrustTorqueCmd,
 };
 use hitch_dynamics::{Multirotor, MultirotorState};
 use nalgebra::{Matrix3, SVector, Vector3};
@@ -34,9 +34,16 @@ impl PayloadQuad {
         let mass = m + m_p;
         let c = r_p * (m_p / mass);
         // Parallel axis: body about its CoM (at −c from the new CoM) + payload at r_p − c.
-        let pa = |mass: f64, d: Vector3<f64>| (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass;
+        let pa =
+            |mass: f64, d: Vector3<f64>| (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass;
         let inertia = j + pa(m, -c) + pa(m_p, r_p - c);
-        Self { mass, inertia, inertia_inv: inertia.try_inverse().expect("positive definite"), layout, com_b: c }
+        Self {
+            mass,
+            inertia,
+            inertia_inv: inertia.try_inverse().expect("positive definite"),
+            layout,
+            com_b: c,
+        }
     }
 
     fn wrench(&self, u: &Actuation) -> ThrustTorqueCmd {
@@ -57,14 +64,21 @@ impl Plant for PayloadQuad {
     type State = RigidBodyState;
     fn derivative(&self, _t: f64, x: &RigidBodyState, u: &Actuation, env: &Environment) -> SVector<f64, 12> {
         let w = self.wrench(u);
-        let a = (x.q_wb * Vector3::new(0.0, 0.0, w.thrust) + env.ext.force) / self.mass - Vector3::new(0.0, 0.0, env.gravity);
+        let a = (x.q_wb * Vector3::new(0.0, 0.0, w.thrust) + env.ext.force) / self.mass
+            - Vector3::new(0.0, 0.0, env.gravity);
         let dw = self.inertia_inv * (w.torque_b + env.ext.torque - x.w_b.cross(&(self.inertia * x.w_b)));
         RigidBodyState::tangent(&x.v_w, &a, &x.w_b, &dw)
     }
     fn vehicle(&self, x: &RigidBodyState) -> RigidBodyState {
         *x
     }
-    fn specific_force_b(&self, _t: f64, x: &RigidBodyState, u: &Actuation, env: &Environment) -> Vector3<f64> {
+    fn specific_force_b(
+        &self,
+        _t: f64,
+        x: &RigidBodyState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> Vector3<f64> {
         let w = self.wrench(u);
         (Vector3::new(0.0, 0.0, w.thrust) + x.q_wb.inverse_transform_vector(&env.ext.force)) / self.mass
     }
@@ -109,13 +123,25 @@ impl ElasticLineQuad {
 
 impl Plant for ElasticLineQuad {
     type State = MultirotorState;
-    fn derivative(&self, t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> <MultirotorState as Manifold>::Tangent {
+    fn derivative(
+        &self,
+        t: f64,
+        x: &MultirotorState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> <MultirotorState as Manifold>::Tangent {
         self.quad.derivative(t, x, u, &self.env_with_line(x, env))
     }
     fn vehicle(&self, x: &MultirotorState) -> RigidBodyState {
         x.body
     }
-    fn specific_force_b(&self, t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> Vector3<f64> {
+    fn specific_force_b(
+        &self,
+        t: f64,
+        x: &MultirotorState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> Vector3<f64> {
         self.quad.specific_force_b(t, x, u, &self.env_with_line(x, env))
     }
 }
@@ -136,7 +162,15 @@ pub struct LoadCell {
 
 impl<P: Provides<LineForce>> Sensor<P> for LoadCell {
     type Out = Vector3<f64>;
-    fn sample<R: rand::Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<Vector3<f64>> {
+    fn sample<R: rand::Rng + ?Sized>(
+        &mut self,
+        t: f64,
+        plant: &P,
+        x: &P::State,
+        _u: &Actuation,
+        _e: &Environment,
+        _r: &mut R,
+    ) -> Option<Vector3<f64>> {
         Some(plant.signal(t, x) + self.bias)
     }
 }

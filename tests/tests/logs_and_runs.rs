@@ -28,8 +28,18 @@ fn topics(path: &Path) -> BTreeMap<String, usize> {
     out
 }
 
-const DOCUMENTED: &[&str] =
-    &["/tf", "/pose", "/reference/pose", "/scene", "/state", "/reference", "/command", "/environment", "/metrics", "/events"];
+const DOCUMENTED: &[&str] = &[
+    "/tf",
+    "/pose",
+    "/reference/pose",
+    "/scene",
+    "/state",
+    "/reference",
+    "/command",
+    "/environment",
+    "/metrics",
+    "/events",
+];
 
 fn scenario(name: &str) -> Scenario {
     Scenario::from_toml(hitch_validation::scenarios::shipped(name).unwrap()).unwrap()
@@ -84,7 +94,12 @@ fn an_interrupted_run_still_leaves_a_readable_log() {
         }
     };
     let out = s
-        .run(RunOptions { out: Some(path.clone()), interrupt: Some(stop), progress: Some(Box::new(progress)), ..Default::default() })
+        .run(RunOptions {
+            out: Some(path.clone()),
+            interrupt: Some(stop),
+            progress: Some(Box::new(progress)),
+            ..Default::default()
+        })
         .unwrap();
     let Termination::Interrupted { t } = out.termination else { panic!("{:?}", out.termination) };
     assert!((t - 7.5).abs() < 0.2, "stopped at {t}");
@@ -112,7 +127,9 @@ fn a_panic_mid_run_still_leaves_a_readable_log() {
 #[test]
 fn same_seed_same_run_bit_for_bit() {
     let s = scenario("hover");
-    let run = |seed| s.run(RunOptions { seed: Some(seed), trace_period: Some(0.05), ..Default::default() }).unwrap();
+    let run = |seed| {
+        s.run(RunOptions { seed: Some(seed), trace_period: Some(0.05), ..Default::default() }).unwrap()
+    };
     let (a, b, c) = (run(3), run(3), run(4));
     let key = |r: &hitch_sim::RunResult| r.trace.iter().map(|row| row.x.p_w).collect::<Vec<_>>();
     assert_eq!(key(&a), key(&b));

@@ -49,7 +49,8 @@ fn negative_mass() {
 
 #[test]
 fn nan_value() {
-    let m = err(&GOOD.replace("radius", "x").replace("position = [0.0, 0.0, 1.0]", "position = [0.0, nan, 1.0]"));
+    let m =
+        err(&GOOD.replace("radius", "x").replace("position = [0.0, 0.0, 1.0]", "position = [0.0, nan, 1.0]"));
     assert_mentions(&m, &["reference.position[1]", "NaN", "finite"]);
     let m = err(&GOOD.replace("duration = 2.0", "duration = nan"));
     assert_mentions(&m, &["duration", "NaN"]);
@@ -87,7 +88,10 @@ fn bad_enumerations_and_ranges() {
         &err(&GOOD.replace("position = [0.0, 0.0, 1.0]", "position = [0.0, 0.0, 1.0]\nradius = 2.0")),
         &["reference.radius", "hover", "position"],
     );
-    assert_mentions(&err(&GOOD.replace("position = [0.0, 0.0, 1.0]", "")), &["reference.position", "missing"]);
+    assert_mentions(
+        &err(&GOOD.replace("position = [0.0, 0.0, 1.0]", "")),
+        &["reference.position", "missing"],
+    );
     assert_mentions(
         &err(&format!("{GOOD}\n[controller]\ntype = \"pid\"\n")),
         &["controller.type", "pid", "se3"],
@@ -101,11 +105,14 @@ fn bad_enumerations_and_ranges() {
         &["estimator.imu.period", "0.0033"],
     );
     assert_mentions(
-        &err(&GOOD.replace("preset = \"generic_1kg\"", "preset = \"generic_1kg\"\ninertia = [0.01, 0.01, 0.5]")),
+        &err(&GOOD
+            .replace("preset = \"generic_1kg\"", "preset = \"generic_1kg\"\ninertia = [0.01, 0.01, 0.5]")),
         &["vehicle.inertia", "I1 + I2 >= I3"],
     );
     assert_mentions(
-        &err(&format!("{GOOD}\n[[forces]]\ntype = \"pulse\"\nt0 = 1.0\nduration = -2.0\nforce = [1.0, 0.0, 0.0]\n")),
+        &err(&format!(
+            "{GOOD}\n[[forces]]\ntype = \"pulse\"\nt0 = 1.0\nduration = -2.0\nforce = [1.0, 0.0, 0.0]\n"
+        )),
         &["forces[0].duration", "-2"],
     );
     assert_mentions(

@@ -22,7 +22,8 @@ fn payload_quad_written_by_a_user_is_flown_by_the_se3_stack() {
     let plant = PayloadQuad::new(1.0, j, layout, 0.3, Vector3::new(0.05, 0.0, -0.1));
     assert!((plant.com_b - Vector3::new(0.3 * 0.05 / 1.3, 0.0, -0.3 * 0.1 / 1.3)).norm() < 1e-15);
     // The controller knows the total mass and the new inertia, not the CoM shift.
-    let model = VehicleModel { mass: plant.mass, inertia: plant.inertia, gravity: GRAVITY, drag_b: Vector3::zeros() };
+    let model =
+        VehicleModel { mass: plant.mass, inertia: plant.inertia, gravity: GRAVITY, drag_b: Vector3::zeros() };
     let gains = Se3Gains::medium_quad();
     let alloc = Allocator::new(layout, 0.0, 8.0).unwrap();
     let target = Vector3::new(0.0, 0.0, 2.0);

@@ -93,7 +93,10 @@ fn main() -> ExitCode {
     let r = match args.first().map(String::as_str) {
         Some("validate") => validate(&args[1..]),
         Some("bench") => bench(&args[1..]),
-        _ => Err("usage: cargo xtask validate [--quick] [--case ID] [--json] | cargo xtask bench [criterion args]".into()),
+        _ => Err(
+            "usage: cargo xtask validate [--quick] [--case ID] [--json] | cargo xtask bench [criterion args]"
+                .into(),
+        ),
     };
     match r {
         Ok(true) => ExitCode::SUCCESS,

@@ -58,7 +58,9 @@ enum Cmd {
 fn progress_bar(len: u64, msg: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     if std::io::stderr().is_terminal() {
-        pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}% ({elapsed})").expect("valid template"));
+        pb.set_style(
+            ProgressStyle::with_template("{msg} [{bar:40}] {pos}% ({elapsed})").expect("valid template"),
+        );
         pb.set_message(msg.to_string());
     } else {
         pb.set_draw_target(ProgressDrawTarget::hidden());
@@ -72,7 +74,11 @@ fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) ->
         _ => Scenario::load(std::path::Path::new(scenario)),
     }
     .map_err(|e| e.to_string())?;
-    let out = if no_log { None } else { Some(out.unwrap_or_else(|| PathBuf::from(format!("{}.mcap", sc.file.name)))) };
+    let out = if no_log {
+        None
+    } else {
+        Some(out.unwrap_or_else(|| PathBuf::from(format!("{}.mcap", sc.file.name))))
+    };
     let stop = Arc::new(AtomicBool::new(false));
     {
         let s = stop.clone();
@@ -98,7 +104,11 @@ fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) ->
     for (k, v) in &res.metrics.0 {
         println!("  {k:<28} {v:.6}");
     }
-    println!("  simulation loop wall time     {:.3} ms ({} steps)", res.wall_time.as_secs_f64() * 1e3, res.steps);
+    println!(
+        "  simulation loop wall time     {:.3} ms ({} steps)",
+        res.wall_time.as_secs_f64() * 1e3,
+        res.steps
+    );
     if let Some(o) = out {
         println!("  log: {}", o.display());
     }
@@ -123,9 +133,16 @@ fn validate(case: Option<String>, json: bool, out: PathBuf) -> Result<bool, Stri
     let results = hitch_validation::run_all(&out, case.as_deref()).map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     if json {
-        println!("{}", serde_json::to_string_pretty(&hitch_validation::report::summary_json(&results)).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&hitch_validation::report::summary_json(&results))
+                .map_err(|e| e.to_string())?
+        );
     } else {
-        println!("{:<24} {:<28} {:>10} {:>4} {:>10}  {:<5} source", "case", "metric", "ours", "op", "criterion", "pass");
+        println!(
+            "{:<24} {:<28} {:>10} {:>4} {:>10}  {:<5} source",
+            "case", "metric", "ours", "op", "criterion", "pass"
+        );
         for r in &results {
             for c in &r.criteria {
                 let v = r.metrics.get(c.metric).unwrap_or(f64::NAN);

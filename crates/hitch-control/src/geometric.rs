@@ -117,9 +117,11 @@ impl Controller for Se3Controller {
         let e_v = x.v_w - r.v;
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let drag_ff = rot * m.drag_b.component_mul(&(rot.transpose() * r.v));
-        let f_des =
-            (-g.kp.component_mul(&e_p) - g.kv.component_mul(&e_v) + r.a + Vector3::new(0.0, 0.0, m.gravity) + drag_ff)
-                * m.mass;
+        let f_des = (-g.kp.component_mul(&e_p) - g.kv.component_mul(&e_v)
+            + r.a
+            + Vector3::new(0.0, 0.0, m.gravity)
+            + drag_ff)
+            * m.mass;
         let thrust = f_des.dot(&(rot * Vector3::z()));
         let rd = Self::desired_rotation(&f_des, r.yaw);
         let (w_d, dw_d) = match (self.rate_feedforward, flat_attitude(r, m.gravity)) {

@@ -7,7 +7,8 @@ use crate::geometric::Se3Controller;
 use crate::model::VehicleModel;
 use hitch_core::so3::log;
 use hitch_core::{
-    AccelerationCmd, AttitudeThrustCmd, Controller, FlatReference, RatesThrustCmd, RigidBodyState, ThrustTorqueCmd,
+    AccelerationCmd, AttitudeThrustCmd, Controller, FlatReference, RatesThrustCmd, RigidBodyState,
+    ThrustTorqueCmd,
 };
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
@@ -124,10 +125,10 @@ mod tests {
         let cmd = AccelerationCmd { a_w: a, yaw: 0.4, yaw_rate: 0.0 };
         // With the vehicle already at the commanded attitude, R T e₃ / m − g e₃ = a.
         let first = inv.update(0.0, &RigidBodyState::default(), &(), &cmd);
-        let mut x = RigidBodyState::default();
-        x.q_wb = first.q_wb;
+        let x = RigidBodyState { q_wb: first.q_wb, ..Default::default() };
         let out = inv.update(0.0, &x, &(), &cmd);
-        let acc = out.q_wb * Vector3::new(0.0, 0.0, out.thrust) / 1.2 - Vector3::new(0.0, 0.0, hitch_core::GRAVITY);
+        let acc =
+            out.q_wb * Vector3::new(0.0, 0.0, out.thrust) / 1.2 - Vector3::new(0.0, 0.0, hitch_core::GRAVITY);
         assert_relative_eq!(acc, a, epsilon = 1e-12);
         // Heading: the body y axis is perpendicular to b1c = [cos ψ, sin ψ, 0] (Lee's construction).
         let yb = x.q_wb * Vector3::y();

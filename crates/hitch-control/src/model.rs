@@ -28,7 +28,12 @@ impl VehicleModel {
     pub fn new(mass: f64, inertia_diag: Vector3<f64>) -> Result<Self, ParamError> {
         check_positive("mass", mass)?;
         check_vec3("inertia", &inertia_diag, true)?;
-        Ok(Self { mass, inertia: Matrix3::from_diagonal(&inertia_diag), gravity: GRAVITY, drag_b: Vector3::zeros() })
+        Ok(Self {
+            mass,
+            inertia: Matrix3::from_diagonal(&inertia_diag),
+            gravity: GRAVITY,
+            drag_b: Vector3::zeros(),
+        })
     }
 
     /// The same model with linear drag `drag_b` (1/s per body axis); validated.

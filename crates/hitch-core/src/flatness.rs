@@ -40,7 +40,11 @@ pub enum FlatnessError {
 
 /// A unit vector and its first two time derivatives from `u, u̇, ü` (`n = u/|u|`).
 #[inline]
-fn normalize_d2(u: &Vector3<f64>, du: &Vector3<f64>, ddu: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+fn normalize_d2(
+    u: &Vector3<f64>,
+    du: &Vector3<f64>,
+    ddu: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
     let r = u.norm();
     let n = u / r;
     let dr = n.dot(du);
@@ -99,7 +103,16 @@ mod tests {
             Vector3::new(s(w1, 0.0), 0.5 * c(w2, 0.0), 0.3 * c(w1, 0.0))
         };
         assert_relative_eq!(d(0), p, epsilon = 1e-12);
-        FlatReference { p, v: d(1), a: d(2), j: d(3), s: d(4), yaw: 0.4 * t + 0.2 * (t).sin(), yaw_rate: 0.4 + 0.2 * t.cos(), yaw_acc: -0.2 * t.sin() }
+        FlatReference {
+            p,
+            v: d(1),
+            a: d(2),
+            j: d(3),
+            s: d(4),
+            yaw: 0.4 * t + 0.2 * (t).sin(),
+            yaw_rate: 0.4 + 0.2 * t.cos(),
+            yaw_acc: -0.2 * t.sin(),
+        }
     }
 
     #[test]
@@ -111,7 +124,8 @@ mod tests {
             let fp = flat_attitude(&reference(t + h), g).unwrap();
             let fm = flat_attitude(&reference(t - h), g).unwrap();
             // w_b = log(q(t)^-1 q(t+h)) / h, central form.
-            let w_fd = (log(&(f0.q_wb.inverse() * fp.q_wb)) - log(&(f0.q_wb.inverse() * fm.q_wb))) / (2.0 * h);
+            let w_fd =
+                (log(&(f0.q_wb.inverse() * fp.q_wb)) - log(&(f0.q_wb.inverse() * fm.q_wb))) / (2.0 * h);
             assert_relative_eq!(f0.w_b, w_fd, epsilon = 1e-7);
             let dw_fd = (fp.w_b - fm.w_b) / (2.0 * h);
             assert_relative_eq!(f0.dw_b, dw_fd, epsilon = 1e-6);
@@ -134,8 +148,7 @@ mod tests {
         let f = flat_attitude(&FlatReference::hover(Vector3::zeros(), 0.3), g).unwrap();
         assert_relative_eq!(f.thrust_acc, g);
         assert_relative_eq!(crate::so3::tilt(&f.q_wb), 0.0, epsilon = 1e-12);
-        let mut r = FlatReference::default();
-        r.a = Vector3::new(0.0, 0.0, -g);
+        let r = FlatReference { a: Vector3::new(0.0, 0.0, -g), ..Default::default() };
         assert!(matches!(flat_attitude(&r, g), Err(FlatnessError::ZeroThrust(_))));
     }
 }

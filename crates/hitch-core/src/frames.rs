@@ -34,9 +34,8 @@ pub fn flu_to_frd(v: &Vector3<f64>) -> Vector3<f64> {
 pub fn q_enu_flu_to_ned_frd(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     // R_ned_frd = C_ned_enu · R_enu_flu · C_flu_frd, with C_ned_enu the ENU→NED map and
     // C_flu_frd = diag(1, -1, -1) (a rotation by π about x).
-    let c_ned_enu = UnitQuaternion::from_matrix(&nalgebra::Matrix3::new(
-        0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0,
-    ));
+    let c_ned_enu =
+        UnitQuaternion::from_matrix(&nalgebra::Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0));
     let c_flu_frd = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
     c_ned_enu * q * c_flu_frd
 }

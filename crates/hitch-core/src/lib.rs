@@ -59,5 +59,7 @@ pub use reference::FlatReference;
 pub use rotors::RotorLayout;
 pub use samples::{GnssSample, ImuSample, Measurement, MocapSample};
 pub use state::{RigidBodyState, RigidBodyTangent};
-pub use traits::{Controller, Environment, Estimator, Plant, PlantEvent, Provides, Sensor, Signal, Trajectory};
+pub use traits::{
+    Controller, Environment, Estimator, Plant, PlantEvent, Provides, Sensor, Signal, Trajectory,
+};
 pub use wrench::Wrench;

@@ -57,7 +57,13 @@ impl RotorLayout {
         let inv = aat
             .try_inverse()
             .filter(|m| m.iter().all(|v| v.is_finite()) && aat.determinant().abs() > 1e-18)
-            .ok_or_else(|| ParamError::new("rotors", "rank-deficient layout", "a layout that controls thrust, roll, pitch and yaw"))?;
+            .ok_or_else(|| {
+                ParamError::new(
+                    "rotors",
+                    "rank-deficient layout",
+                    "a layout that controls thrust, roll, pitch and yaw",
+                )
+            })?;
         let a_pinv = a.transpose() * inv;
         Ok(Self { n, positions_b: pos, yaw_sign: sig, kappa, a, a_pinv })
     }

@@ -22,11 +22,7 @@ pub fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
 /// `vee(m) = ½ [m32 − m23, m13 − m31, m21 − m12]`. Exact for skew-symmetric input.
 #[inline]
 pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
-    Vector3::new(
-        0.5 * (m[(2, 1)] - m[(1, 2)]),
-        0.5 * (m[(0, 2)] - m[(2, 0)]),
-        0.5 * (m[(1, 0)] - m[(0, 1)]),
-    )
+    Vector3::new(0.5 * (m[(2, 1)] - m[(1, 2)]), 0.5 * (m[(0, 2)] - m[(2, 0)]), 0.5 * (m[(1, 0)] - m[(0, 1)]))
 }
 
 /// Below this angle (rad) [`exp`] and [`right_jacobian_inv_mul`] use truncated series whose first
@@ -57,11 +53,7 @@ pub fn exp(theta: &Vector3<f64>) -> UnitQuaternion<f64> {
 #[inline]
 pub fn log(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     // Pick the representative with w >= 0 so the angle is in [0, π].
-    let qq = if q.w < 0.0 {
-        UnitQuaternion::new_unchecked(-q.into_inner())
-    } else {
-        *q
-    };
+    let qq = if q.w < 0.0 { UnitQuaternion::new_unchecked(-q.into_inner()) } else { *q };
     let v = qq.imag();
     let s = v.norm();
     if s < SMALL_ANGLE {

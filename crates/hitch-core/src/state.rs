@@ -42,7 +42,12 @@ impl RigidBodyState {
 
     /// Pack a tangent from its four parts.
     #[inline]
-    pub fn tangent(dp: &Vector3<f64>, dv: &Vector3<f64>, dth: &Vector3<f64>, dw: &Vector3<f64>) -> RigidBodyTangent {
+    pub fn tangent(
+        dp: &Vector3<f64>,
+        dv: &Vector3<f64>,
+        dth: &Vector3<f64>,
+        dw: &Vector3<f64>,
+    ) -> RigidBodyTangent {
         let mut t = RigidBodyTangent::zeros();
         t.fixed_rows_mut::<3>(0).copy_from(dp);
         t.fixed_rows_mut::<3>(3).copy_from(dv);
@@ -54,7 +59,11 @@ impl RigidBodyState {
 
 /// Retract a rigid body by the first 12 components of `d` (offset `o`): used by composite states.
 #[inline]
-pub fn retract_rigid_body<const N: usize>(x: &RigidBodyState, d: &SVector<f64, N>, o: usize) -> RigidBodyState {
+pub fn retract_rigid_body<const N: usize>(
+    x: &RigidBodyState,
+    d: &SVector<f64, N>,
+    o: usize,
+) -> RigidBodyState {
     let v3 = |i: usize| Vector3::new(d[o + i], d[o + i + 1], d[o + i + 2]);
     RigidBodyState {
         p_w: x.p_w + v3(0),
@@ -66,7 +75,11 @@ pub fn retract_rigid_body<const N: usize>(x: &RigidBodyState, d: &SVector<f64, N
 
 /// Apply the SO(3) `dexp⁻¹` to the attitude block (components `o+6..o+9`) of a tangent.
 #[inline]
-pub fn dexp_inv_rigid_body<const N: usize>(delta: &SVector<f64, N>, v: &SVector<f64, N>, o: usize) -> SVector<f64, N> {
+pub fn dexp_inv_rigid_body<const N: usize>(
+    delta: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    o: usize,
+) -> SVector<f64, N> {
     let th = Vector3::new(delta[o + 6], delta[o + 7], delta[o + 8]);
     let w = Vector3::new(v[o + 6], v[o + 7], v[o + 8]);
     let mut out = *v;

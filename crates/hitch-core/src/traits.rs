@@ -10,11 +10,11 @@
 //! - [`Sensor`], [`Estimator`], [`Trajectory`].
 
 use crate::command::Actuation;
+use crate::frames::GRAVITY;
 use crate::manifold::Manifold;
 use crate::samples::{ImuSample, Measurement};
 use crate::state::RigidBodyState;
 use crate::wrench::Wrench;
-use crate::frames::GRAVITY;
 use nalgebra::Vector3;
 
 /// The exogenous inputs a plant sees during one physics step (held constant over the step).
@@ -55,8 +55,13 @@ pub trait Plant {
     type State: Manifold;
 
     /// Time derivative of the state, as a tangent vector at `x`.
-    fn derivative(&self, t: f64, x: &Self::State, u: &Actuation, env: &Environment)
-    -> <Self::State as Manifold>::Tangent;
+    fn derivative(
+        &self,
+        t: f64,
+        x: &Self::State,
+        u: &Actuation,
+        env: &Environment,
+    ) -> <Self::State as Manifold>::Tangent;
 
     /// The vehicle's rigid-body state: the view every controller understands.
     fn vehicle(&self, x: &Self::State) -> RigidBodyState;

@@ -127,7 +127,8 @@ impl Multirotor {
     pub fn state_with_rotors_at_hover(&self, body: RigidBodyState) -> MultirotorState {
         let w = (self.hover_rotor_thrust(hitch_core::GRAVITY) / self.params.k_thrust).sqrt();
         let mut rotor_speeds = [0.0; MAX_ROTORS];
-        rotor_speeds[..self.layout.len()].fill(w.clamp(self.params.rotor_speed_min, self.params.rotor_speed_max));
+        rotor_speeds[..self.layout.len()]
+            .fill(w.clamp(self.params.rotor_speed_min, self.params.rotor_speed_max));
         MultirotorState { body, rotor_speeds }
     }
 
@@ -148,15 +149,15 @@ impl Multirotor {
             Actuation::Rotors(cmd) => {
                 let n = self.layout.len();
                 let mut f = [0.0; MAX_ROTORS];
+                let kf = self.params.k_thrust;
                 if self.params.motor_tau > 0.0 {
-                    for i in 0..n {
-                        let w = x.rotor_speeds[i];
-                        f[i] = self.params.k_thrust * w * w;
+                    for (fi, w) in f.iter_mut().zip(&x.rotor_speeds[..n]) {
+                        *fi = kf * w * w;
                     }
                 } else {
-                    for i in 0..n.min(cmd.len()) {
-                        let w = self.commanded_speed(cmd.as_slice()[i]);
-                        f[i] = self.params.k_thrust * w * w;
+                    for (fi, c) in f.iter_mut().zip(cmd.as_slice().iter().take(n)) {
+                        let w = self.commanded_speed(*c);
+                        *fi = kf * w * w;
                     }
                 }
                 self.layout.wrench(&f[..n])
@@ -175,7 +176,12 @@ impl Multirotor {
     /// `Σ r_i × H_i` with `H_i = −ω_i K_r (v_r + w × r_i)`, for body-frame airspeed `v_r`.
     /// Zero with ideal actuation.
     #[inline]
-    pub fn rotor_drag_b(&self, x: &MultirotorState, u: &Actuation, v_r: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    pub fn rotor_drag_b(
+        &self,
+        x: &MultirotorState,
+        u: &Actuation,
+        v_r: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let k = &self.params.rotor_drag;
         if matches!(u, Actuation::ThrustTorque(_)) || (k.x == 0.0 && k.y == 0.0 && k.z == 0.0) {
             return (Vector3::zeros(), Vector3::zeros());
@@ -192,7 +198,13 @@ impl Multirotor {
 
     /// Non-gravitational force in the body frame (N) and the rotor-drag moment (N·m).
     #[inline]
-    fn body_loads(&self, x: &MultirotorState, u: &Actuation, prop: &ThrustTorqueCmd, v_r: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    fn body_loads(
+        &self,
+        x: &MultirotorState,
+        u: &Actuation,
+        prop: &ThrustTorqueCmd,
+        v_r: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let (h, mh) = self.rotor_drag_b(x, u, v_r);
         (Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(v_r) + h, mh)
     }
@@ -202,7 +214,13 @@ impl Plant for Multirotor {
     type State = MultirotorState;
 
     #[inline]
-    fn derivative(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> MultirotorTangent {
+    fn derivative(
+        &self,
+        _t: f64,
+        x: &MultirotorState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> MultirotorTangent {
         let p = &self.params;
         let prop = self.propulsion(x, u);
         let b = &x.body;
@@ -221,7 +239,8 @@ impl Plant for Multirotor {
         if let (Actuation::Rotors(cmd), true) = (u, p.motor_tau > 0.0) {
             let n = self.layout.len().min(cmd.len());
             for i in 0..n {
-                d[12 + i] = (self.commanded_speed(cmd.as_slice()[i]) - x.rotor_speeds[i]) * self.inv_motor_tau;
+                d[12 + i] =
+                    (self.commanded_speed(cmd.as_slice()[i]) - x.rotor_speeds[i]) * self.inv_motor_tau;
             }
         }
         d
@@ -232,7 +251,13 @@ impl Plant for Multirotor {
         x.body
     }
 
-    fn specific_force_b(&self, _t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> Vector3<f64> {
+    fn specific_force_b(
+        &self,
+        _t: f64,
+        x: &MultirotorState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> Vector3<f64> {
         let prop = self.propulsion(x, u);
         let rot = x.body.q_wb.to_rotation_matrix();
         let v_r = rot.inverse_transform_vector(&(x.body.v_w - env.wind_w));
@@ -250,7 +275,14 @@ mod tests {
     use hitch_core::{GRAVITY, Wrench};
     use nalgebra::UnitQuaternion;
 
-    fn simulate(quad: &Multirotor, x0: MultirotorState, u: Actuation, env: Environment, h: f64, n: usize) -> MultirotorState {
+    fn simulate(
+        quad: &Multirotor,
+        x0: MultirotorState,
+        u: Actuation,
+        env: Environment,
+        h: f64,
+        n: usize,
+    ) -> MultirotorState {
         let mut x = x0;
         for i in 0..n {
             x = rk4_step(i as f64 * h, &x, h, |t, s| quad.derivative(t, s, &u, &env));
@@ -354,7 +386,10 @@ mod tests {
         let d = quad.derivative(0.0, &x0, &u, &env);
         assert_relative_eq!(d[3], 0.0245 * 25.0 / 1.0, epsilon = 1e-12);
         // A pure external force accelerates the centre of mass by F/m, a torque spins it up.
-        let env = Environment { ext: Wrench { force: Vector3::new(0.0, 2.0, 0.0), torque: Vector3::new(0.0, 0.0, 0.3) }, ..Environment::default() };
+        let env = Environment {
+            ext: Wrench { force: Vector3::new(0.0, 2.0, 0.0), torque: Vector3::new(0.0, 0.0, 0.3) },
+            ..Environment::default()
+        };
         let d = quad.derivative(0.0, &x0, &u, &env);
         assert_relative_eq!(d[4], 2.0, epsilon = 1e-12);
         assert_relative_eq!(d[11], 0.3 / 0.03, epsilon = 1e-12);
@@ -380,7 +415,8 @@ mod tests {
         let sum_y2: f64 = quad.layout().positions_b().iter().map(|r| r.y * r.y).sum();
         assert_relative_eq!(m.x, -w0 * p.rotor_drag.z * sum_y2 * 2.0, max_relative = 1e-12);
         // Ideal actuation bypasses the rotors, and their drag.
-        let (f, _) = quad.rotor_drag_b(&x, &Actuation::ThrustTorque(ThrustTorqueCmd::default()), &Vector3::zeros());
+        let (f, _) =
+            quad.rotor_drag_b(&x, &Actuation::ThrustTorque(ThrustTorqueCmd::default()), &Vector3::zeros());
         assert_eq!(f, Vector3::zeros());
     }
 }

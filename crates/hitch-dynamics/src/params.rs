@@ -64,8 +64,18 @@ impl MultirotorParams {
         check_vec3("drag_linear", &self.drag_linear, false)?;
         check_vec3("drag_quadratic", &self.drag_quadratic, false)?;
         check_vec3("rotor_drag", &self.rotor_drag, false)?;
-        if self.drag_linear.iter().chain(self.drag_quadratic.iter()).chain(self.rotor_drag.iter()).any(|c| *c < 0.0) {
-            return Err(ParamError::new("drag", format!("{:?}", self.drag_linear), "non-negative coefficients"));
+        if self
+            .drag_linear
+            .iter()
+            .chain(self.drag_quadratic.iter())
+            .chain(self.rotor_drag.iter())
+            .any(|c| *c < 0.0)
+        {
+            return Err(ParamError::new(
+                "drag",
+                format!("{:?}", self.drag_linear),
+                "non-negative coefficients",
+            ));
         }
         let j = self.inertia;
         if !j.iter().all(|v| v.is_finite()) || (j - j.transpose()).norm() > 1e-12 * j.norm() {
@@ -74,7 +84,11 @@ impl MultirotorParams {
         let eig = j.symmetric_eigenvalues();
         let (min, max) = (eig.min(), eig.max());
         if min <= 0.0 {
-            return Err(ParamError::new("inertia", format!("eigenvalues {eig:?}"), "positive definite (kg m^2)"));
+            return Err(ParamError::new(
+                "inertia",
+                format!("eigenvalues {eig:?}"),
+                "positive definite (kg m^2)",
+            ));
         }
         // Principal moments of a physical body satisfy the triangle inequality I1 + I2 >= I3.
         // Measured sets can miss it slightly (the Crazyflie's published diag(1.43e-5, 1.43e-5,

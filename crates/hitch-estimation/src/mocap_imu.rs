@@ -162,10 +162,18 @@ mod tests {
     fn attitude_converges_to_mocap_and_covariance_stays_consistent() {
         let mut f = MocapImuFilter::new(MocapImuParams { attitude_gain: 0.2, ..Default::default() });
         let q_true = UnitQuaternion::from_euler_angles(0.1, -0.05, 1.0);
-        f.correct(&Measurement::Mocap(MocapSample { t: 0.0, p_w: Vector3::zeros(), q_wb: UnitQuaternion::identity() }));
+        f.correct(&Measurement::Mocap(MocapSample {
+            t: 0.0,
+            p_w: Vector3::zeros(),
+            q_wb: UnitQuaternion::identity(),
+        }));
         for k in 1..200 {
             let t = k as f64 * 0.01;
-            f.predict(&ImuSample { t, gyro_b: Vector3::zeros(), accel_b: q_true.inverse() * Vector3::new(0.0, 0.0, GRAVITY) });
+            f.predict(&ImuSample {
+                t,
+                gyro_b: Vector3::zeros(),
+                accel_b: q_true.inverse() * Vector3::new(0.0, 0.0, GRAVITY),
+            });
             f.correct(&Measurement::Mocap(MocapSample { t, p_w: Vector3::zeros(), q_wb: q_true }));
         }
         assert!(so3::angle_between(&f.estimate().q_wb, &q_true) < 1e-9);

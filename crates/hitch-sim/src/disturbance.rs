@@ -127,9 +127,19 @@ impl ForceProfile {
     pub fn force(&self, t: f64) -> Vector3<f64> {
         match *self {
             Self::Constant { force } => force,
-            Self::Step { t0, force } => if t >= t0 { force } else { Vector3::zeros() },
+            Self::Step { t0, force } => {
+                if t >= t0 {
+                    force
+                } else {
+                    Vector3::zeros()
+                }
+            }
             Self::Pulse { t0, duration, force } => {
-                if t >= t0 && t < t0 + duration { force } else { Vector3::zeros() }
+                if t >= t0 && t < t0 + duration {
+                    force
+                } else {
+                    Vector3::zeros()
+                }
             }
             Self::Sine { amplitude, frequency, phase } => {
                 amplitude * (std::f64::consts::TAU * frequency * t + phase).sin()
@@ -174,7 +184,13 @@ pub struct Disturbances {
 
 impl Disturbances {
     /// The environment at time `t`; advances the gust filters by `dt`.
-    pub fn environment<R: Rng + ?Sized>(&mut self, t: f64, dt: f64, _x: &RigidBodyState, rng: &mut R) -> Environment {
+    pub fn environment<R: Rng + ?Sized>(
+        &mut self,
+        t: f64,
+        dt: f64,
+        _x: &RigidBodyState,
+        rng: &mut R,
+    ) -> Environment {
         let mut wind = self.wind_w;
         if let Some(g) = self.gust.as_mut() {
             let uvw = g.step(dt, rng);
@@ -198,7 +214,8 @@ mod tests {
     #[test]
     fn dryden_standard_deviations_match_sigma() {
         // Short scale lengths so that 2000 s hold many correlation times.
-        let mut g = DrydenGust::new(Vector3::new(1.0, 0.8, 0.5), Vector3::new(20.0, 20.0, 10.0), 10.0).unwrap();
+        let mut g =
+            DrydenGust::new(Vector3::new(1.0, 0.8, 0.5), Vector3::new(20.0, 20.0, 10.0), 10.0).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let dt = 0.01;
         let n = 200_000;

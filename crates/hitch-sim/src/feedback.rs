@@ -1,9 +1,26 @@
 //! Where the controller's state comes from: the truth, or an estimator fed by sensors.
 
+use crate::SimError;
 use crate::harness::{SimRng, steps_per_period};
 use crate::sensors::{Imu, Mocap};
-use crate::SimError;
 use hitch_core::{Actuation, Environment, Estimator, Measurement, Plant, RigidBodyState, Sensor};
+
+/// What a feedback source sees at one physics step.
+#[derive(Debug)]
+pub struct StepContext<'a, P: Plant> {
+    /// Physics step index.
+    pub k: u64,
+    /// Time (s).
+    pub t: f64,
+    /// The plant.
+    pub plant: &'a P,
+    /// Its true state.
+    pub x: &'a P::State,
+    /// The actuation being applied.
+    pub u: &'a Actuation,
+    /// The environment of the step.
+    pub env: &'a Environment,
+}
 
 /// The state the controller sees. Called every physics step; samples its sensors when due.
 pub trait Feedback<P: Plant> {
@@ -13,8 +30,8 @@ pub trait Feedback<P: Plant> {
         let _ = dt;
         Ok(())
     }
-    /// One physics step `k` at time `t`.
-    fn on_step(&mut self, k: u64, t: f64, plant: &P, x: &P::State, u: &Actuation, env: &Environment, rng: &mut SimRng);
+    /// One physics step.
+    fn on_step(&mut self, c: &StepContext<'_, P>, rng: &mut SimRng);
     /// The state handed to the controller.
     fn state(&self) -> RigidBodyState;
     /// True when [`Feedback::state`] is an estimate (it is then logged on `/estimate`).
@@ -31,8 +48,8 @@ pub struct Truth {
 
 impl<P: Plant> Feedback<P> for Truth {
     #[inline]
-    fn on_step(&mut self, _k: u64, _t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut SimRng) {
-        self.x = plant.vehicle(x);
+    fn on_step(&mut self, c: &StepContext<'_, P>, _rng: &mut SimRng) {
+        self.x = c.plant.vehicle(c.x);
     }
     fn state(&self) -> RigidBodyState {
         self.x
@@ -65,16 +82,16 @@ impl<P: Plant, E: Estimator> Feedback<P> for Estimated<E> {
         self.mocap_every = steps_per_period("sensors.mocap.period", self.mocap_period, dt)?;
         Ok(())
     }
-    fn on_step(&mut self, k: u64, t: f64, plant: &P, x: &P::State, u: &Actuation, env: &Environment, rng: &mut SimRng) {
-        if k.is_multiple_of(self.imu_every) {
-            if let Some(s) = self.imu.sample(t, plant, x, u, env, rng) {
-                self.estimator.predict(&s);
-            }
+    fn on_step(&mut self, c: &StepContext<'_, P>, rng: &mut SimRng) {
+        if c.k.is_multiple_of(self.imu_every)
+            && let Some(s) = self.imu.sample(c.t, c.plant, c.x, c.u, c.env, rng)
+        {
+            self.estimator.predict(&s);
         }
-        if k.is_multiple_of(self.mocap_every) {
-            if let Some(m) = self.mocap.sample(t, plant, x, u, env, rng) {
-                self.estimator.correct(&Measurement::Mocap(m));
-            }
+        if c.k.is_multiple_of(self.mocap_every)
+            && let Some(m) = self.mocap.sample(c.t, c.plant, c.x, c.u, c.env, rng)
+        {
+            self.estimator.correct(&Measurement::Mocap(m));
         }
     }
     fn state(&self) -> RigidBodyState {

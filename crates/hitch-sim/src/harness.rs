@@ -6,24 +6,25 @@
 //! plant advances by one integrator step, plant events are applied, and divergence is checked.
 //! Every period must be a whole number of physics steps; [`steps_per_period`] checks it.
 
+use crate::SimError;
 use crate::disturbance::Disturbances;
-use crate::feedback::{Feedback, Truth};
+use crate::feedback::{Feedback, StepContext, Truth};
+use crate::log::LogSample;
 use crate::log::McapLog;
 use crate::metrics::{Metrics, TrackingRecorder};
 use crate::sensors::NoAux;
-use crate::SimError;
 use hitch_core::integrate::{rk4_step, semi_implicit_euler_step};
 use hitch_core::so3::tilt;
 use hitch_core::{
-    Actuation, Controller, Environment, FlatReference, Manifold, Plant, PlantEvent, RigidBodyState, SecondOrderState,
-    Sensor, Trajectory, VehicleCommand,
+    Actuation, Controller, Environment, FlatReference, Manifold, Plant, PlantEvent, RigidBodyState,
+    SecondOrderState, Sensor, Trajectory, VehicleCommand,
 };
 use nalgebra::Vector3;
 use rand::SeedableRng;
+use std::marker::PhantomData;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::marker::PhantomData;
 use std::time::{Duration, Instant};
 
 /// The RNG of a run: ChaCha8, seeded from the scenario, so runs are reproducible bit for bit
@@ -153,10 +154,10 @@ impl DivergenceLimits {
         if r33 < self.max_tilt.cos() {
             return Some(DivergenceReason::OverTilt { tilt: tilt(&x.q_wb), limit: self.max_tilt });
         }
-        if let Some(g) = self.ground_z {
-            if x.p_w.z < g {
-                return Some(DivergenceReason::GroundImpact { z: x.p_w.z, ground: g });
-            }
+        if let Some(g) = self.ground_z
+            && x.p_w.z < g
+        {
+            return Some(DivergenceReason::GroundImpact { z: x.p_w.z, ground: g });
         }
         let err = (x.p_w - p_ref).norm();
         if err > self.max_pos_err {
@@ -398,13 +399,28 @@ impl<P, C, T, F, A, I> SimulationBuilder<P, C, T, F, A, I> {
             return Err(SimError::Param(hitch_core::ParamError::new("dt", c.dt, "a finite number > 0 (s)")));
         }
         if !(c.duration.is_finite() && c.duration > 0.0) {
-            return Err(SimError::Param(hitch_core::ParamError::new("duration", c.duration, "a finite number > 0 (s)")));
+            return Err(SimError::Param(hitch_core::ParamError::new(
+                "duration",
+                c.duration,
+                "a finite number > 0 (s)",
+            )));
         }
         let control_every = steps_per_period("control_period", c.control_period, c.dt)?;
         let log_every = c.log_period.map(|p| steps_per_period("log_period", p, c.dt)).transpose()?;
         let trace_every = c.trace_period.map(|p| steps_per_period("trace_period", p, c.dt)).transpose()?;
         feedback.bind(c.dt)?;
-        Ok(Simulation { plant, controller, reference, feedback, aux, common, control_every, log_every, trace_every, _i: PhantomData })
+        Ok(Simulation {
+            plant,
+            controller,
+            reference,
+            feedback,
+            aux,
+            common,
+            control_every,
+            log_every,
+            trace_every,
+            _i: PhantomData,
+        })
     }
 }
 
@@ -465,7 +481,8 @@ where
             let t = k as f64 * dt;
             let body = self.plant.vehicle(&x);
             env = self.common.disturbances.environment(t, dt, &body, &mut rng);
-            self.feedback.on_step(k, t, &self.plant, &x, &u, &env, &mut rng);
+            self.feedback
+                .on_step(&StepContext { k, t, plant: &self.plant, x: &x, u: &u, env: &env }, &mut rng);
             let control_tick = k.is_multiple_of(self.control_every);
             let log_tick = self.log_every.is_some_and(|n| k.is_multiple_of(n));
             let trace_tick = self.trace_every.is_some_and(|n| k.is_multiple_of(n));
@@ -489,7 +506,15 @@ where
                 if let (true, Some(l)) = (log_tick, log.as_mut()) {
                     let sf = self.plant.specific_force_b(t, &x, &u, &env).z;
                     let est = if self.feedback.is_estimate() { Some(&x_hat) } else { None };
-                    l.log_step(t, &body, est, &fr, cmd.as_ref(), &env, sf)?;
+                    l.log_step(&LogSample {
+                        t,
+                        x: &body,
+                        estimate: est,
+                        reference: &fr,
+                        command: cmd.as_ref(),
+                        env: &env,
+                        thrust_acc: sf,
+                    })?;
                 }
             }
             let plant = &self.plant;
@@ -527,7 +552,16 @@ where
             let body = self.plant.vehicle(&x);
             if body.p_w.iter().all(|v| v.is_finite()) {
                 let fr = self.reference.eval(t_end).flat();
-                l.log_step(t_end, &body, None, &fr, cmd.as_ref(), &env, 0.0)?;
+                let sample = LogSample {
+                    t: t_end,
+                    x: &body,
+                    estimate: None,
+                    reference: &fr,
+                    command: cmd.as_ref(),
+                    env: &env,
+                    thrust_acc: 0.0,
+                };
+                l.log_step(&sample)?;
             }
             let detail = match termination {
                 Termination::Completed => "ran to the end".to_string(),

@@ -52,7 +52,9 @@ pub enum SimError {
     #[error(transparent)]
     Param(#[from] hitch_core::ParamError),
     /// A period that is not a whole number of physics steps.
-    #[error("invalid `{field}` = {period} s: must be a positive whole multiple of the physics step dt = {dt} s")]
+    #[error(
+        "invalid `{field}` = {period} s: must be a positive whole multiple of the physics step dt = {dt} s"
+    )]
     Rate {
         /// Field name.
         field: String,

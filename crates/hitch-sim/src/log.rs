@@ -33,7 +33,8 @@ use std::io::BufWriter;
 use std::path::Path;
 
 const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0}}}"#;
-const VEC3: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
+const VEC3: &str =
+    r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
 const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#;
 const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}"#;
 
@@ -97,6 +98,25 @@ struct Channels {
     events: u16,
 }
 
+/// One sample of a run, as [`McapLog::log_step`] writes it.
+#[derive(Debug, Clone, Copy)]
+pub struct LogSample<'a> {
+    /// Time (s).
+    pub t: f64,
+    /// True state.
+    pub x: &'a RigidBodyState,
+    /// The controller's estimate, when an estimator runs.
+    pub estimate: Option<&'a RigidBodyState>,
+    /// Reference.
+    pub reference: &'a FlatReference,
+    /// Last command.
+    pub command: Option<&'a VehicleCommand>,
+    /// Environment.
+    pub env: &'a Environment,
+    /// Specific force along body z (m/s²), for the thrust arrow.
+    pub thrust_acc: f64,
+}
+
 /// An MCAP log of one run; see the module docs for the topics.
 pub struct McapLog {
     w: mcap::Writer<BufWriter<File>>,
@@ -155,10 +175,18 @@ impl StateMsg {
 
 fn command_json(t: f64, c: &VehicleCommand) -> Value {
     match c {
-        VehicleCommand::Acceleration(a) => json!({"t": t, "level": c.level(), "a_w": arr3(&a.a_w), "yaw": a.yaw, "yaw_rate": a.yaw_rate}),
-        VehicleCommand::AttitudeThrust(a) => json!({"t": t, "level": c.level(), "q_wb_xyzw": [a.q_wb.i, a.q_wb.j, a.q_wb.k, a.q_wb.w], "thrust": a.thrust, "w_ff_b": arr3(&a.w_ff_b)}),
-        VehicleCommand::RatesThrust(a) => json!({"t": t, "level": c.level(), "w_b": arr3(&a.w_b), "thrust": a.thrust}),
-        VehicleCommand::ThrustTorque(a) => json!({"t": t, "level": c.level(), "thrust": a.thrust, "torque_b": arr3(&a.torque_b)}),
+        VehicleCommand::Acceleration(a) => {
+            json!({"t": t, "level": c.level(), "a_w": arr3(&a.a_w), "yaw": a.yaw, "yaw_rate": a.yaw_rate})
+        }
+        VehicleCommand::AttitudeThrust(a) => {
+            json!({"t": t, "level": c.level(), "q_wb_xyzw": [a.q_wb.i, a.q_wb.j, a.q_wb.k, a.q_wb.w], "thrust": a.thrust, "w_ff_b": arr3(&a.w_ff_b)})
+        }
+        VehicleCommand::RatesThrust(a) => {
+            json!({"t": t, "level": c.level(), "w_b": arr3(&a.w_b), "thrust": a.thrust})
+        }
+        VehicleCommand::ThrustTorque(a) => {
+            json!({"t": t, "level": c.level(), "thrust": a.thrust, "torque_b": arr3(&a.torque_b)})
+        }
         VehicleCommand::RotorThrusts(f) => json!({"t": t, "level": c.level(), "rotor_thrusts": f.as_slice()}),
         #[allow(unreachable_patterns)]
         _ => json!({"t": t, "level": c.level()}),
@@ -179,7 +207,14 @@ impl McapLog {
         };
         let state_schema = schema_object(
             "hitch.RigidBodyState",
-            &[("t", NUM), ("p_w", ARR3), ("v_w", ARR3), ("q_wb_xyzw", ARR4), ("w_b", ARR3), ("roll_pitch_yaw_deg", ARR3)],
+            &[
+                ("t", NUM),
+                ("p_w", ARR3),
+                ("v_w", ARR3),
+                ("q_wb_xyzw", ARR4),
+                ("w_b", ARR3),
+                ("roll_pitch_yaw_deg", ARR3),
+            ],
         );
         let pif = schema_pose_in_frame();
         let ch = Channels {
@@ -191,17 +226,51 @@ impl McapLog {
             estimate: add("hitch.RigidBodyState", &state_schema, "/estimate")?,
             reference: add(
                 "hitch.FlatReference",
-                &schema_object("hitch.FlatReference", &[("t", NUM), ("p", ARR3), ("v", ARR3), ("a", ARR3), ("j", ARR3), ("s", ARR3), ("yaw", NUM), ("yaw_rate", NUM), ("yaw_acc", NUM)]),
+                &schema_object(
+                    "hitch.FlatReference",
+                    &[
+                        ("t", NUM),
+                        ("p", ARR3),
+                        ("v", ARR3),
+                        ("a", ARR3),
+                        ("j", ARR3),
+                        ("s", ARR3),
+                        ("yaw", NUM),
+                        ("yaw_rate", NUM),
+                        ("yaw_acc", NUM),
+                    ],
+                ),
                 "/reference",
             )?,
-            command: add("hitch.VehicleCommand", &schema_object("hitch.VehicleCommand", &[("t", NUM), ("level", STR)]), "/command")?,
+            command: add(
+                "hitch.VehicleCommand",
+                &schema_object("hitch.VehicleCommand", &[("t", NUM), ("level", STR)]),
+                "/command",
+            )?,
             environment: add(
                 "hitch.Environment",
-                &schema_object("hitch.Environment", &[("t", NUM), ("wind_w", ARR3), ("ext_force_w", ARR3), ("ext_torque_b", ARR3), ("gravity", NUM)]),
+                &schema_object(
+                    "hitch.Environment",
+                    &[
+                        ("t", NUM),
+                        ("wind_w", ARR3),
+                        ("ext_force_w", ARR3),
+                        ("ext_torque_b", ARR3),
+                        ("gravity", NUM),
+                    ],
+                ),
                 "/environment",
             )?,
-            metrics: add("hitch.Metrics", r#"{"title":"hitch.Metrics","type":"object","additionalProperties":{"type":"number"}}"#, "/metrics")?,
-            events: add("hitch.Event", &schema_object("hitch.Event", &[("t", NUM), ("kind", STR), ("detail", STR)]), "/events")?,
+            metrics: add(
+                "hitch.Metrics",
+                r#"{"title":"hitch.Metrics","type":"object","additionalProperties":{"type":"number"}}"#,
+                "/metrics",
+            )?,
+            events: add(
+                "hitch.Event",
+                &schema_object("hitch.Event", &[("t", NUM), ("kind", STR), ("detail", STR)]),
+                "/events",
+            )?,
         };
         Ok(Self { w, ch, seq: 0, vehicle_size })
     }
@@ -209,7 +278,8 @@ impl McapLog {
     fn write(&mut self, channel: u16, t: f64, data: &[u8]) -> Result<(), SimError> {
         let ns = (t.max(0.0) * 1e9).round() as u64;
         self.seq += 1;
-        let header = MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
+        let header =
+            MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
         self.w.write_to_known_channel(&header, data).map_err(mcap_err)
     }
 
@@ -219,25 +289,19 @@ impl McapLog {
     }
 
     /// Log one sample of the run (every log period).
-    pub fn log_step(
-        &mut self,
-        t: f64,
-        x: &RigidBodyState,
-        estimate: Option<&RigidBodyState>,
-        r: &FlatReference,
-        cmd: Option<&VehicleCommand>,
-        env: &Environment,
-        thrust_n: f64,
-    ) -> Result<(), SimError> {
+    pub fn log_step(&mut self, s: &LogSample<'_>) -> Result<(), SimError> {
+        let LogSample { t, x, estimate, reference: r, command: cmd, env, thrust_acc } = *s;
         let ts = stamp(t);
         let tf = json!({"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "base_link", "translation": v3(&x.p_w), "rotation": q4(&x.q_wb)});
         self.write_json(self.ch.tf, t, &tf)?;
         let pose = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&x.p_w), "orientation": q4(&x.q_wb)}});
         self.write_json(self.ch.pose, t, &pose)?;
-        let q_ref = flat_attitude(r, env.gravity).map(|f| f.q_wb).unwrap_or_else(|_| UnitQuaternion::from_euler_angles(0.0, 0.0, r.yaw));
+        let q_ref = flat_attitude(r, env.gravity)
+            .map(|f| f.q_wb)
+            .unwrap_or_else(|_| UnitQuaternion::from_euler_angles(0.0, 0.0, r.yaw));
         let rp = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&r.p), "orientation": q4(&q_ref)}});
         self.write_json(self.ch.ref_pose, t, &rp)?;
-        self.write_json(self.ch.scene, t, &self.vehicle_scene(t, x, thrust_n))?;
+        self.write_json(self.ch.scene, t, &self.vehicle_scene(t, x, thrust_acc))?;
         self.write_json(self.ch.state, t, &StateMsg::new(t, x))?;
         if let Some(e) = estimate {
             self.write_json(self.ch.estimate, t, &StateMsg::new(t, e))?;
@@ -251,12 +315,15 @@ impl McapLog {
         self.write_json(self.ch.environment, t, &ej)
     }
 
-    fn vehicle_scene(&self, t: f64, x: &RigidBodyState, thrust_n: f64) -> Value {
+    fn vehicle_scene(&self, t: f64, x: &RigidBodyState, thrust_acc: f64) -> Value {
         let s = self.vehicle_size;
         let pose = json!({"position": v3(&x.p_w), "orientation": q4(&x.q_wb)});
         let zero = json!({"sec": 0, "nsec": 0});
         let d = s * std::f64::consts::FRAC_1_SQRT_2;
-        let arms: Vec<Value> = [(d, d), (-d, -d), (d, -d), (-d, d)].iter().map(|(a, b)| json!({"x": a, "y": b, "z": 0.0})).collect();
+        let arms: Vec<Value> = [(d, d), (-d, -d), (d, -d), (-d, d)]
+            .iter()
+            .map(|(a, b)| json!({"x": a, "y": b, "z": 0.0}))
+            .collect();
         // Thrust arrow along +z_b: rotate the x-pointing arrow by −90° about y.
         let up = x.q_wb * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2);
         json!({"deletions": [], "entities": [{
@@ -264,7 +331,7 @@ impl McapLog {
             "metadata": [],
             "cubes": [{"pose": pose, "size": {"x": 0.6 * s, "y": 0.6 * s, "z": 0.25 * s}, "color": color(0.2, 0.4, 0.9, 1.0)}],
             "lines": [{"type": 2, "pose": pose, "thickness": 0.08 * s, "scale_invariant": false, "points": arms, "color": color(0.1, 0.1, 0.1, 1.0), "colors": [], "indices": []}],
-            "arrows": [{"pose": {"position": v3(&x.p_w), "orientation": q4(&up)}, "shaft_length": s * (0.2 + 0.1 * thrust_n.max(0.0).ln_1p()), "shaft_diameter": 0.05 * s, "head_length": 0.15 * s, "head_diameter": 0.12 * s, "color": color(0.9, 0.3, 0.1, 1.0)}],
+            "arrows": [{"pose": {"position": v3(&x.p_w), "orientation": q4(&up)}, "shaft_length": s * (0.2 + 0.05 * thrust_acc.max(0.0)), "shaft_diameter": 0.05 * s, "head_length": 0.15 * s, "head_diameter": 0.12 * s, "color": color(0.9, 0.3, 0.1, 1.0)}],
             "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []
         }]})
     }
@@ -290,7 +357,9 @@ impl McapLog {
     /// Log the final metrics (NaN values are written as null).
     pub fn metrics(&mut self, t: f64, m: &crate::metrics::Metrics) -> Result<(), SimError> {
         let obj: serde_json::Map<String, Value> =
-            m.0.iter().map(|(k, v)| (k.clone(), if v.is_finite() { json!(v) } else { Value::Null })).collect();
+            m.0.iter()
+                .map(|(k, v)| (k.clone(), if v.is_finite() { json!(v) } else { Value::Null }))
+                .collect();
         self.write_json(self.ch.metrics, t, &Value::Object(obj))
     }
 

@@ -44,7 +44,12 @@ impl TrackingRecorder {
 
     /// Largest error over samples with `t >= t_from` (m).
     pub fn max_after(&self, t_from: f64) -> f64 {
-        self.t.iter().zip(&self.err).filter(|(t, _)| **t >= t_from - 1e-12).map(|(_, e)| *e).fold(f64::NAN, f64::max)
+        self.t
+            .iter()
+            .zip(&self.err)
+            .filter(|(t, _)| **t >= t_from - 1e-12)
+            .map(|(_, e)| *e)
+            .fold(f64::NAN, f64::max)
     }
 
     /// The `q`-th percentile (0–100, nearest rank) of the error (m).

@@ -19,11 +19,13 @@
 //! Everything else has a default: RK4 at 1 kHz, control at 100 Hz, log at 50 Hz, the SE(3)
 //! controller with gains for the preset, truth feedback, no disturbances, seed 0.
 
+use crate::SimError;
 use crate::disturbance::{Disturbances, DrydenGust, ForceProfile};
 use crate::feedback::{Estimated, Feedback, Truth};
-use crate::harness::{DivergenceLimits, Integrator, Rk4, RunResult, SemiImplicitEuler, SimConfig, Simulation};
+use crate::harness::{
+    DivergenceLimits, Integrator, Rk4, RunResult, SemiImplicitEuler, SimConfig, Simulation,
+};
 use crate::sensors::{Imu, ImuParams, Mocap, MocapParams};
-use crate::SimError;
 use hitch_control::prelude::*;
 use hitch_core::error::{check_finite, check_non_negative, check_positive, check_range, check_vec3};
 use hitch_core::flatness::flat_attitude;
@@ -150,7 +152,11 @@ impl VehicleSpec {
     /// The plant parameters: preset, then overrides; validated.
     pub fn params(&self) -> Result<MultirotorParams, SimError> {
         let mut p = params::by_name(&self.preset).ok_or_else(|| {
-            SimError::Param(ParamError::new("vehicle.preset", format!("{:?}", self.preset), format!("one of {:?}", params::PRESETS)))
+            SimError::Param(ParamError::new(
+                "vehicle.preset",
+                format!("{:?}", self.preset),
+                format!("one of {:?}", params::PRESETS),
+            ))
         })?;
         macro_rules! set {
             ($($f:ident),*) => {$( if let Some(v) = self.$f { p.$f = v; } )*};
@@ -246,7 +252,12 @@ pub struct EstimatorSpec {
 
 impl Default for EstimatorSpec {
     fn default() -> Self {
-        Self { kind: "truth".into(), imu: ImuSpec::default(), mocap: MocapSpec::default(), attitude_gain: 0.05 }
+        Self {
+            kind: "truth".into(),
+            imu: ImuSpec::default(),
+            mocap: MocapSpec::default(),
+            attitude_gain: 0.05,
+        }
     }
 }
 
@@ -353,10 +364,21 @@ fn present(pairs: &[(&'static str, bool)]) -> Vec<&'static str> {
 }
 
 /// Check that `set` holds every field in `required` and nothing outside `required ∪ optional`.
-fn check_fields(section: &str, kind: &str, set: &[&str], required: &[&str], optional: &[&str]) -> Result<(), SimError> {
+fn check_fields(
+    section: &str,
+    kind: &str,
+    set: &[&str],
+    required: &[&str],
+    optional: &[&str],
+) -> Result<(), SimError> {
     for r in required {
         if !set.contains(r) {
-            return Err(ParamError::new(format!("{section}.{r}"), "missing", format!("a value (required for type {kind:?})")).into());
+            return Err(ParamError::new(
+                format!("{section}.{r}"),
+                "missing",
+                format!("a value (required for type {kind:?})"),
+            )
+            .into());
         }
     }
     for f in set {
@@ -464,7 +486,13 @@ impl ReferenceSpec {
                 AnyReference::Circle(c)
             }
             "figure_eight" => {
-                check_fields("reference", k, &set, &["center", "a", "b", "period"], &["h", "ramp", "yaw_deg"])?;
+                check_fields(
+                    "reference",
+                    k,
+                    &set,
+                    &["center", "a", "b", "period"],
+                    &["h", "ramp", "yaw_deg"],
+                )?;
                 let e = FigureEight {
                     center: v3(self.center.unwrap_or(z)),
                     a: self.a.unwrap_or(0.0),
@@ -584,7 +612,11 @@ impl ForceSpec {
             }
             "pulse" => {
                 check_fields(section, k, &set, &["t0", "duration", "force"], &[])?;
-                ForceProfile::Pulse { t0: self.t0.unwrap_or(0.0), duration: self.duration.unwrap_or(0.0), force: f }
+                ForceProfile::Pulse {
+                    t0: self.t0.unwrap_or(0.0),
+                    duration: self.duration.unwrap_or(0.0),
+                    force: f,
+                }
             }
             "sine" => {
                 check_fields(section, k, &set, &["amplitude", "frequency"], &["phase_deg"])?;
@@ -625,7 +657,12 @@ pub struct LimitsSpec {
 impl Default for LimitsSpec {
     fn default() -> Self {
         let d = DivergenceLimits::default();
-        Self { max_speed: d.max_speed, max_tilt_deg: d.max_tilt.to_degrees(), ground_z: None, max_pos_err: d.max_pos_err }
+        Self {
+            max_speed: d.max_speed,
+            max_tilt_deg: d.max_tilt.to_degrees(),
+            ground_z: None,
+            max_pos_err: d.max_pos_err,
+        }
     }
 }
 
@@ -664,7 +701,8 @@ pub struct RunOptions {
 impl Scenario {
     /// Read and validate a scenario file.
     pub fn load(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
         Self::from_toml(&text).map_err(|e| match e {
             SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),
             other => other,
@@ -686,11 +724,21 @@ impl Scenario {
         check_positive("rates.control_period", r.control_period)?;
         check_non_negative("rates.log_period", r.log_period)?;
         if r.integrator != "rk4" && r.integrator != "semi_implicit_euler" {
-            return Err(ParamError::new("rates.integrator", format!("{:?}", r.integrator), "\"rk4\" or \"semi_implicit_euler\"").into());
+            return Err(ParamError::new(
+                "rates.integrator",
+                format!("{:?}", r.integrator),
+                "\"rk4\" or \"semi_implicit_euler\"",
+            )
+            .into());
         }
         let params = file.vehicle.params()?;
         if file.vehicle.actuation != "rotors" && file.vehicle.actuation != "ideal" {
-            return Err(ParamError::new("vehicle.actuation", format!("{:?}", file.vehicle.actuation), "\"rotors\" or \"ideal\"").into());
+            return Err(ParamError::new(
+                "vehicle.actuation",
+                format!("{:?}", file.vehicle.actuation),
+                "\"rotors\" or \"ideal\"",
+            )
+            .into());
         }
         validate_controller(&file.controller)?;
         validate_estimator(&file.estimator)?;
@@ -712,7 +760,12 @@ impl Scenario {
                     (Some(s), Some(len), None, None) => DrydenGust::new(v3(s), v3(len), airspeed),
                     (None, None, Some(h), Some(w20)) => DrydenGust::low_altitude(h, w20, airspeed),
                     _ => {
-                        return Err(ParamError::new("wind.dryden", "an incomplete set", "either sigma + length, or height + wind20").into());
+                        return Err(ParamError::new(
+                            "wind.dryden",
+                            "an incomplete set",
+                            "either sigma + length, or height + wind20",
+                        )
+                        .into());
                     }
                 }
                 .map_err(at("wind.dryden"))?;
@@ -743,12 +796,23 @@ impl Scenario {
         }
         if file.estimator.kind == "mocap_imu" {
             crate::harness::steps_per_period("estimator.imu.period", file.estimator.imu.period, config.dt)?;
-            crate::harness::steps_per_period("estimator.mocap.period", file.estimator.mocap.period, config.dt)?;
+            crate::harness::steps_per_period(
+                "estimator.mocap.period",
+                file.estimator.mocap.period,
+                config.dt,
+            )?;
         }
         let initial = initial_state(&file.initial, &reference)?;
-        if let Some(g) = config.limits.ground_z {
-            if initial.p_w.z < g {
-                return Err(ParamError::new("initial.position[2]", initial.p_w.z, format!(">= limits.ground_z ({g})")).into());
+        if let Some(g) = config.limits.ground_z
+            && initial.p_w.z < g
+        {
+            {
+                return Err(ParamError::new(
+                    "initial.position[2]",
+                    initial.p_w.z,
+                    format!(">= limits.ground_z ({g})"),
+                )
+                .into());
             }
         }
         Ok(Self { file, params, reference, config, disturbances, initial })
@@ -806,14 +870,19 @@ impl Scenario {
         let x0 = quad.state_with_rotors_at_hover(self.initial);
         let model = self.model()?;
         let c = &self.file.controller;
-        let alloc = Allocator::new(*quad.layout(), self.params.min_rotor_thrust(), self.params.max_rotor_thrust())
-            .map_err(at("vehicle"))?;
+        let alloc =
+            Allocator::new(*quad.layout(), self.params.min_rotor_thrust(), self.params.max_rotor_thrust())
+                .map_err(at("vehicle"))?;
         let ideal = self.file.vehicle.actuation == "ideal";
         match c.kind.as_str() {
             "se3" => {
                 let mut se3 = Se3Controller::new(model, self.se3_gains()?);
                 se3.rate_feedforward = c.rate_feedforward;
-                if ideal { self.with_feedback(quad, x0, se3, opts) } else { self.with_feedback(quad, x0, se3.then(alloc), opts) }
+                if ideal {
+                    self.with_feedback(quad, x0, se3, opts)
+                } else {
+                    self.with_feedback(quad, x0, se3.then(alloc), opts)
+                }
             }
             _ => {
                 let g = self.se3_gains()?;
@@ -821,12 +890,22 @@ impl Scenario {
                     .then(AccelerationInversion { model, max_tilt: c.max_tilt_deg.to_radians() })
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
-                if ideal { self.with_feedback(quad, x0, cascade, opts) } else { self.with_feedback(quad, x0, cascade.then(alloc), opts) }
+                if ideal {
+                    self.with_feedback(quad, x0, cascade, opts)
+                } else {
+                    self.with_feedback(quad, x0, cascade.then(alloc), opts)
+                }
             }
         }
     }
 
-    fn with_feedback<C>(&self, quad: Multirotor, x0: hitch_dynamics::MultirotorState, ctrl: C, opts: RunOptions) -> Result<RunResult, SimError>
+    fn with_feedback<C>(
+        &self,
+        quad: Multirotor,
+        x0: hitch_dynamics::MultirotorState,
+        ctrl: C,
+        opts: RunOptions,
+    ) -> Result<RunResult, SimError>
     where
         C: Controller<Reference = FlatReference, Aux = ()>,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
@@ -844,10 +923,18 @@ impl Scenario {
                 e.imu.period,
             )
             .map_err(at("estimator.imu"))?;
-            let mocap = Mocap::new(MocapParams { position_std: e.mocap.position_std, attitude_std: e.mocap.attitude_std, latency: e.mocap.latency })
-                .map_err(at("estimator.mocap"))?;
+            let mocap = Mocap::new(MocapParams {
+                position_std: e.mocap.position_std,
+                attitude_std: e.mocap.attitude_std,
+                latency: e.mocap.latency,
+            })
+            .map_err(at("estimator.mocap"))?;
             let filter = MocapImuFilter::with_initial(
-                MocapImuParams { mocap_position_std: e.mocap.position_std.max(1e-4), attitude_gain: e.attitude_gain, ..Default::default() },
+                MocapImuParams {
+                    mocap_position_std: e.mocap.position_std.max(1e-4),
+                    attitude_gain: e.attitude_gain,
+                    ..Default::default()
+                },
                 &self.initial,
             );
             let fb = Estimated::new(filter, imu, e.imu.period, mocap, e.mocap.period);
@@ -857,7 +944,14 @@ impl Scenario {
         }
     }
 
-    fn with_integrator<C, F>(&self, quad: Multirotor, x0: hitch_dynamics::MultirotorState, ctrl: C, fb: F, opts: RunOptions) -> Result<RunResult, SimError>
+    fn with_integrator<C, F>(
+        &self,
+        quad: Multirotor,
+        x0: hitch_dynamics::MultirotorState,
+        ctrl: C,
+        fb: F,
+        opts: RunOptions,
+    ) -> Result<RunResult, SimError>
     where
         C: Controller<Reference = FlatReference, Aux = ()>,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
@@ -870,7 +964,14 @@ impl Scenario {
         }
     }
 
-    fn finish<C, F, I>(&self, quad: Multirotor, x0: hitch_dynamics::MultirotorState, ctrl: C, fb: F, opts: RunOptions) -> Result<RunResult, SimError>
+    fn finish<C, F, I>(
+        &self,
+        quad: Multirotor,
+        x0: hitch_dynamics::MultirotorState,
+        ctrl: C,
+        fb: F,
+        opts: RunOptions,
+    ) -> Result<RunResult, SimError>
     where
         C: Controller<Reference = FlatReference, Aux = ()>,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
@@ -906,7 +1007,9 @@ impl Scenario {
 
 fn validate_controller(c: &ControllerSpec) -> Result<(), SimError> {
     if c.kind != "se3" && c.kind != "cascade" {
-        return Err(ParamError::new("controller.type", format!("{:?}", c.kind), "\"se3\" or \"cascade\"").into());
+        return Err(
+            ParamError::new("controller.type", format!("{:?}", c.kind), "\"se3\" or \"cascade\"").into()
+        );
     }
     for (name, k) in [("kp", c.kp), ("kv", c.kv), ("kr", c.kr), ("kw", c.kw)] {
         if let Some(k) = k {
@@ -925,7 +1028,9 @@ fn validate_controller(c: &ControllerSpec) -> Result<(), SimError> {
 
 fn validate_estimator(e: &EstimatorSpec) -> Result<(), SimError> {
     if e.kind != "truth" && e.kind != "mocap_imu" {
-        return Err(ParamError::new("estimator.type", format!("{:?}", e.kind), "\"truth\" or \"mocap_imu\"").into());
+        return Err(
+            ParamError::new("estimator.type", format!("{:?}", e.kind), "\"truth\" or \"mocap_imu\"").into()
+        );
     }
     check_range("estimator.attitude_gain", e.attitude_gain, 1e-6, 1.0)?;
     let i = &e.imu;

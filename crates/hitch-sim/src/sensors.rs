@@ -1,11 +1,12 @@
 //! Sensors: ideal state, IMU, motion capture, and plant-signal sensors for the capability
 //! mechanism. Every noise draw comes from the RNG the harness hands in.
 
+use hitch_core::error::{check_non_negative, check_vec3};
 use hitch_core::so3;
 use hitch_core::{
-    Actuation, Environment, ImuSample, MocapSample, ParamError, Plant, Provides, RigidBodyState, Sensor, Signal,
+    Actuation, Environment, ImuSample, MocapSample, ParamError, Plant, Provides, RigidBodyState, Sensor,
+    Signal,
 };
-use hitch_core::error::{check_non_negative, check_vec3};
 use nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -23,7 +24,15 @@ pub struct IdealState;
 
 impl<P: Plant> Sensor<P> for IdealState {
     type Out = RigidBodyState;
-    fn sample<R: Rng + ?Sized>(&mut self, _t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<RigidBodyState> {
+    fn sample<R: Rng + ?Sized>(
+        &mut self,
+        _t: f64,
+        plant: &P,
+        x: &P::State,
+        _u: &Actuation,
+        _e: &Environment,
+        _r: &mut R,
+    ) -> Option<RigidBodyState> {
         Some(plant.vehicle(x))
     }
 }
@@ -34,7 +43,15 @@ pub struct NoAux;
 
 impl<P: Plant> Sensor<P> for NoAux {
     type Out = ();
-    fn sample<R: Rng + ?Sized>(&mut self, _t: f64, _p: &P, _x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<()> {
+    fn sample<R: Rng + ?Sized>(
+        &mut self,
+        _t: f64,
+        _p: &P,
+        _x: &P::State,
+        _u: &Actuation,
+        _e: &Environment,
+        _r: &mut R,
+    ) -> Option<()> {
         Some(())
     }
 }
@@ -51,7 +68,15 @@ impl<S> Default for TruthSignal<S> {
 
 impl<S: Signal, P: Provides<S>> Sensor<P> for TruthSignal<S> {
     type Out = S::Data;
-    fn sample<R: Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, _r: &mut R) -> Option<S::Data> {
+    fn sample<R: Rng + ?Sized>(
+        &mut self,
+        t: f64,
+        plant: &P,
+        x: &P::State,
+        _u: &Actuation,
+        _e: &Environment,
+        _r: &mut R,
+    ) -> Option<S::Data> {
         Some(plant.signal(t, x))
     }
 }
@@ -121,7 +146,15 @@ impl Imu {
 
 impl<P: Plant> Sensor<P> for Imu {
     type Out = ImuSample;
-    fn sample<R: Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, u: &Actuation, env: &Environment, rng: &mut R) -> Option<ImuSample> {
+    fn sample<R: Rng + ?Sized>(
+        &mut self,
+        t: f64,
+        plant: &P,
+        x: &P::State,
+        u: &Actuation,
+        env: &Environment,
+        rng: &mut R,
+    ) -> Option<ImuSample> {
         let p = &self.params;
         let dt = self.period;
         let body = plant.vehicle(x);
@@ -180,7 +213,15 @@ impl Mocap {
 
 impl<P: Plant> Sensor<P> for Mocap {
     type Out = MocapSample;
-    fn sample<R: Rng + ?Sized>(&mut self, t: f64, plant: &P, x: &P::State, _u: &Actuation, _e: &Environment, rng: &mut R) -> Option<MocapSample> {
+    fn sample<R: Rng + ?Sized>(
+        &mut self,
+        t: f64,
+        plant: &P,
+        x: &P::State,
+        _u: &Actuation,
+        _e: &Environment,
+        rng: &mut R,
+    ) -> Option<MocapSample> {
         let b = plant.vehicle(x);
         let p_w = b.p_w + normal3(rng) * self.params.position_std;
         let q_wb = so3::compose(&b.q_wb, &(normal3(rng) * self.params.attitude_std));
@@ -219,7 +260,16 @@ mod tests {
         let n = 20_000;
         let (mut s2g, mut s2a) = (0.0, 0.0);
         for i in 0..n {
-            let s = Sensor::<Multirotor>::sample(&mut imu, i as f64 * dt, &quad, &x, &u, &Environment::default(), &mut rng).unwrap();
+            let s = Sensor::<Multirotor>::sample(
+                &mut imu,
+                i as f64 * dt,
+                &quad,
+                &x,
+                &u,
+                &Environment::default(),
+                &mut rng,
+            )
+            .unwrap();
             s2g += s.gyro_b.x * s.gyro_b.x;
             s2a += (s.accel_b.z - hitch_core::GRAVITY).powi(2);
         }

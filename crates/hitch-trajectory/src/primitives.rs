@@ -218,7 +218,15 @@ impl Trajectory for Circle {
             Vector3::new(r * dsin(1.0, th[0] + std::f64::consts::FRAC_PI_2, n), r * dsin(1.0, th[0], n), 0.0)
         });
         let d = chain(&c, &th);
-        FlatReference { p: self.center + d[0], v: d[1], a: d[2], j: d[3], s: d[4], yaw: self.yaw, ..Default::default() }
+        FlatReference {
+            p: self.center + d[0],
+            v: d[1],
+            a: d[2],
+            j: d[3],
+            s: d[4],
+            yaw: self.yaw,
+            ..Default::default()
+        }
     }
     fn duration(&self) -> f64 {
         f64::INFINITY
@@ -263,7 +271,8 @@ impl FigureEight {
 impl Trajectory for FigureEight {
     type Output = FlatReference;
     fn eval(&self, t: f64) -> FlatReference {
-        let th = RampedPhase { rate: std::f64::consts::TAU / self.period, ramp: self.ramp, phase0: 0.0 }.eval(t);
+        let th =
+            RampedPhase { rate: std::f64::consts::TAU / self.period, ramp: self.ramp, phase0: 0.0 }.eval(t);
         let c: [Vector3<f64>; 5] = std::array::from_fn(|n| {
             let n = n as i32;
             Vector3::new(
@@ -273,7 +282,15 @@ impl Trajectory for FigureEight {
             )
         });
         let d = chain(&c, &th);
-        FlatReference { p: self.center + d[0], v: d[1], a: d[2], j: d[3], s: d[4], yaw: self.yaw, ..Default::default() }
+        FlatReference {
+            p: self.center + d[0],
+            v: d[1],
+            a: d[2],
+            j: d[3],
+            s: d[4],
+            yaw: self.yaw,
+            ..Default::default()
+        }
     }
     fn duration(&self) -> f64 {
         f64::INFINITY
@@ -318,11 +335,27 @@ mod tests {
 
     #[test]
     fn derivatives_match_finite_differences() {
-        let step = SmoothStep { from: Vector3::new(0.0, 0.0, 1.0), to: Vector3::new(2.0, -1.0, 2.0), yaw_from: 0.0, yaw_to: 1.0, t0: 0.5, duration: 2.0 };
+        let step = SmoothStep {
+            from: Vector3::new(0.0, 0.0, 1.0),
+            to: Vector3::new(2.0, -1.0, 2.0),
+            yaw_from: 0.0,
+            yaw_to: 1.0,
+            t0: 0.5,
+            duration: 2.0,
+        };
         check_derivatives(&step, &[0.7, 1.5, 2.3]);
-        let circle = Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 2.0, yaw: 0.0 };
+        let circle =
+            Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 2.0, yaw: 0.0 };
         check_derivatives(&circle, &[0.3, 1.0, 1.9, 2.0, 3.7]);
-        let eight = FigureEight { center: Vector3::zeros(), a: 2.0, b: 1.5, h: 0.4, period: 8.0, ramp: 3.0, yaw: 0.2 };
+        let eight = FigureEight {
+            center: Vector3::zeros(),
+            a: 2.0,
+            b: 1.5,
+            h: 0.4,
+            period: 8.0,
+            ramp: 3.0,
+            yaw: 0.2,
+        };
         check_derivatives(&eight, &[0.2, 1.4, 2.9, 5.0]);
     }
 
@@ -334,7 +367,11 @@ mod tests {
             assert_relative_eq!((r.p - c.center).norm(), 1.5, epsilon = 1e-12);
             assert_relative_eq!(r.v.norm(), 1.5 * std::f64::consts::TAU / 6.0, epsilon = 1e-12);
             // Centripetal acceleration v²/r toward the centre.
-            assert_relative_eq!(r.a, -(r.p - c.center) * (std::f64::consts::TAU / 6.0).powi(2), epsilon = 1e-12);
+            assert_relative_eq!(
+                r.a,
+                -(r.p - c.center) * (std::f64::consts::TAU / 6.0).powi(2),
+                epsilon = 1e-12
+            );
         }
         // With a ramp it starts at rest and reaches full rate after the ramp.
         let c2 = Circle { ramp: 2.0, ..c };
@@ -344,10 +381,25 @@ mod tests {
 
     #[test]
     fn figure_eight_crosses_center_and_step_lands() {
-        let e = FigureEight { center: Vector3::new(0.0, 0.0, 1.0), a: 2.0, b: 1.0, h: 0.0, period: 8.0, ramp: 0.0, yaw: 0.0 };
+        let e = FigureEight {
+            center: Vector3::new(0.0, 0.0, 1.0),
+            a: 2.0,
+            b: 1.0,
+            h: 0.0,
+            period: 8.0,
+            ramp: 0.0,
+            yaw: 0.0,
+        };
         assert_relative_eq!(e.eval(4.0).p, e.center, epsilon = 1e-12);
         assert_relative_eq!(e.eval(2.0).p.x, 2.0, epsilon = 1e-12);
-        let s = SmoothStep { from: Vector3::zeros(), to: Vector3::new(1.0, 2.0, 3.0), yaw_from: 0.0, yaw_to: 0.0, t0: 1.0, duration: 2.0 };
+        let s = SmoothStep {
+            from: Vector3::zeros(),
+            to: Vector3::new(1.0, 2.0, 3.0),
+            yaw_from: 0.0,
+            yaw_to: 0.0,
+            t0: 1.0,
+            duration: 2.0,
+        };
         assert_relative_eq!(s.eval(0.5).p, Vector3::zeros());
         assert_relative_eq!(s.eval(3.5).p, Vector3::new(1.0, 2.0, 3.0));
         assert_relative_eq!(s.eval(2.0).p, Vector3::new(0.5, 1.0, 1.5), epsilon = 1e-12);

@@ -144,13 +144,15 @@ pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationErr
     let text = shipped(case.scenario).ok_or_else(|| ValidationError::UnknownCase(case.scenario.into()))?;
     let sim_err = |e| ValidationError::Sim { case: case.id.into(), source: e };
     let scenario = Scenario::from_toml(text).map_err(sim_err)?;
-    std::fs::create_dir_all(out_dir).map_err(|e| ValidationError::Io(format!("{}: {e}", out_dir.display())))?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| ValidationError::Io(format!("{}: {e}", out_dir.display())))?;
     let mcap = out_dir.join(format!("{}.mcap", case.id));
     let run: RunResult = scenario
         .run(RunOptions { out: Some(mcap.clone()), trace_period: Some(0.01), ..Default::default() })
         .map_err(sim_err)?;
     let completed = run.termination == Termination::Completed;
-    let pass = completed && case.criteria.iter().all(|c| run.metrics.get(c.metric).is_some_and(|v| c.holds(v)));
+    let pass =
+        completed && case.criteria.iter().all(|c| run.metrics.get(c.metric).is_some_and(|v| c.holds(v)));
     let figure = out_dir.join(format!("{}.svg", case.id));
     crate::plot::tracking_figure(&figure, case.id, &run).map_err(ValidationError::Io)?;
     Ok(CaseResult {
@@ -169,7 +171,8 @@ pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationErr
 pub fn run_all(out_dir: &Path, only: Option<&str>) -> Result<Vec<CaseResult>, ValidationError> {
     let selected: Vec<&Case> = match only {
         Some(id) => {
-            let c = CASES.iter().find(|c| c.id == id).ok_or_else(|| ValidationError::UnknownCase(id.into()))?;
+            let c =
+                CASES.iter().find(|c| c.id == id).ok_or_else(|| ValidationError::UnknownCase(id.into()))?;
             vec![c]
         }
         None => CASES.iter().collect(),

@@ -15,8 +15,11 @@ pub fn tracking_figure(path: &Path, title: &str, run: &RunResult) -> Result<(), 
     for (axis, area) in panels.iter().take(3).enumerate() {
         let name = ["x", "y", "z"][axis];
         let vals: Vec<(f64, f64, f64)> = tr.iter().map(|r| (r.t, r.x.p_w[axis], r.p_ref[axis])).collect();
-        let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.1).min(v.2), hi.max(v.1).max(v.2)));
-        let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0) };
+        let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v.1).min(v.2), hi.max(v.1).max(v.2))
+        });
+        let (lo, hi) =
+            if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0) };
         let pad = 0.05 * (hi - lo).max(1e-3);
         let mut chart = ChartBuilder::on(area)
             .margin(8)
@@ -24,7 +27,12 @@ pub fn tracking_figure(path: &Path, title: &str, run: &RunResult) -> Result<(), 
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
             .map_err(|e| e.to_string())?;
-        chart.configure_mesh().x_desc("t [s]").y_desc(format!("{name} [m]")).draw().map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc(format!("{name} [m]"))
+            .draw()
+            .map_err(|e| e.to_string())?;
         chart
             .draw_series(LineSeries::new(vals.iter().map(|v| (v.0, v.2)), GREEN.stroke_width(2)))
             .map_err(|e| e.to_string())?
@@ -35,7 +43,12 @@ pub fn tracking_figure(path: &Path, title: &str, run: &RunResult) -> Result<(), 
             .map_err(|e| e.to_string())?
             .label(format!("{name} flown"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|e| e.to_string())?;
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(|e| e.to_string())?;
     }
     let err: Vec<(f64, f64)> = tr.iter().map(|r| (r.t, (r.x.p_w - r.p_ref).norm() * 100.0)).collect();
     let emax = err.iter().map(|e| e.1).fold(0.0, f64::max).max(1e-3);

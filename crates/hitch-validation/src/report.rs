@@ -33,7 +33,8 @@ pub fn summary_json(results: &[CaseResult]) -> Value {
 /// Write `summary.json`.
 pub fn write_summary(dir: &Path, results: &[CaseResult]) -> Result<(), ValidationError> {
     let p = dir.join("summary.json");
-    let s = serde_json::to_string_pretty(&summary_json(results)).map_err(|e| ValidationError::Io(e.to_string()))?;
+    let s = serde_json::to_string_pretty(&summary_json(results))
+        .map_err(|e| ValidationError::Io(e.to_string()))?;
     std::fs::write(&p, s).map_err(|e| ValidationError::Io(format!("{}: {e}", p.display())))
 }
 
@@ -61,9 +62,15 @@ pub fn markdown(results: &[CaseResult]) -> String {
     }
     s.push_str("\n## All metrics\n\n");
     for r in results {
-        let _ = writeln!(s, "### `{}` ({}; loop wall time {:.2} ms)\n", r.id, r.termination, r.wall_time_s * 1e3);
+        let _ =
+            writeln!(s, "### `{}` ({}; loop wall time {:.2} ms)\n", r.id, r.termination, r.wall_time_s * 1e3);
         if let Some(f) = &r.figure {
-            let _ = writeln!(s, "![{}]({})\n", r.id, f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+            let _ = writeln!(
+                s,
+                "![{}]({})\n",
+                r.id,
+                f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+            );
         }
         for (k, v) in &r.metrics.0 {
             let _ = writeln!(s, "- `{k}`: {v:.6}");
