@@ -195,3 +195,7 @@ impl<C: Controller<Reference = FlatReference, Aux = ()>> Controller for LineForc
         self.inner.update(t, x, &(), &r2)
     }
 }
+
+/// The README, so that its Rust example is compiled and run as a doctest.
+#[doc = include_str!("../../README.md")]
+pub mod readme {}
