@@ -59,7 +59,7 @@ fn progress_bar(len: u64, msg: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     if std::io::stderr().is_terminal() {
         pb.set_style(
-            ProgressStyle::with_template("{msg} [{bar:40}] {pos}% ({elapsed})").expect("valid template"),
+            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({elapsed})").expect("valid template"),
         );
         pb.set_message(msg.to_string());
     } else {
@@ -85,7 +85,7 @@ fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) ->
         // A second Ctrl-C while stopping is ignored; the loop stops at the next step.
         let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
     }
-    let pb = progress_bar(100, &sc.file.name);
+    let pb = progress_bar(100, &format!("{} (%)", sc.file.name));
     let pb2 = pb.clone();
     let res = sc
         .run(RunOptions {
@@ -130,7 +130,8 @@ fn list() {
 fn validate(case: Option<String>, json: bool, out: PathBuf) -> Result<bool, String> {
     let n = case.as_ref().map(|_| 1).unwrap_or(hitch_validation::CASES.len()) as u64;
     let pb = progress_bar(n, "validate");
-    let results = hitch_validation::run_all(&out, case.as_deref()).map_err(|e| e.to_string())?;
+    let results =
+        hitch_validation::run_all_with(&out, case.as_deref(), |_| pb.inc(1)).map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     if json {
         println!(

@@ -141,6 +141,18 @@ impl std::fmt::Display for DivergenceReason {
 impl DivergenceLimits {
     /// Check a state against the limits.
     pub fn check(&self, x: &RigidBodyState, finite: bool, p_ref: &Vector3<f64>) -> Option<DivergenceReason> {
+        self.check_with_cos(x, finite, p_ref, self.max_tilt.cos())
+    }
+
+    /// [`DivergenceLimits::check`] with `cos(max_tilt)` computed once by the caller (hot path).
+    #[inline]
+    fn check_with_cos(
+        &self,
+        x: &RigidBodyState,
+        finite: bool,
+        p_ref: &Vector3<f64>,
+        cos_max_tilt: f64,
+    ) -> Option<DivergenceReason> {
         if !finite {
             return Some(DivergenceReason::NonFinite);
         }
@@ -151,7 +163,7 @@ impl DivergenceLimits {
         // cos(tilt) = R₃₃ = 1 − 2(q_x² + q_y²): compare without an acos on every step.
         let q = x.q_wb.quaternion();
         let r33 = 1.0 - 2.0 * (q.i * q.i + q.j * q.j);
-        if r33 < self.max_tilt.cos() {
+        if r33 < cos_max_tilt {
             return Some(DivergenceReason::OverTilt { tilt: tilt(&x.q_wb), limit: self.max_tilt });
         }
         if let Some(g) = self.ground_z
@@ -477,6 +489,7 @@ where
         let mut k = 0u64;
         let mut env = Environment::default();
         let mut p_ref = self.plant.vehicle(&x).p_w;
+        let cos_max_tilt = cfg.limits.max_tilt.cos();
         while k < n_steps {
             let t = k as f64 * dt;
             let body = self.plant.vehicle(&x);
@@ -528,7 +541,7 @@ where
                 events.push((t1, ev));
             }
             let b1 = plant.vehicle(&x);
-            if let Some(reason) = cfg.limits.check(&b1, x.is_finite(), &p_ref) {
+            if let Some(reason) = cfg.limits.check_with_cos(&b1, x.is_finite(), &p_ref, cos_max_tilt) {
                 termination = Termination::Diverged { t: t1, reason };
                 break;
             }

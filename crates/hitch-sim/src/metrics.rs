@@ -10,6 +10,7 @@ pub struct TrackingRecorder {
     t: Vec<f64>,
     err: Vec<f64>,
     speed: Vec<f64>,
+    p: Vec<Vector3<f64>>,
 }
 
 impl TrackingRecorder {
@@ -18,6 +19,29 @@ impl TrackingRecorder {
         self.t.push(t);
         self.err.push((p - p_ref).norm());
         self.speed.push(v.norm());
+        self.p.push(*p);
+    }
+
+    /// Recorded times (s).
+    pub fn times(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// Recorded true positions (m).
+    pub fn positions(&self) -> &[Vector3<f64>] {
+        &self.p
+    }
+
+    /// Time after `t_from` from which the distance to `target` stays below `band` (s, measured
+    /// from `t_from`); `None` if it never settles.
+    pub fn settling_time_to(&self, target: &Vector3<f64>, t_from: f64, band: f64) -> Option<f64> {
+        let idx: Vec<usize> = (0..self.t.len()).filter(|&i| self.t[i] >= t_from - 1e-12).collect();
+        let last_out = idx.iter().rposition(|&i| (self.p[i] - target).norm() > band);
+        match last_out {
+            None => idx.first().map(|&i| self.t[i] - t_from),
+            Some(j) if j + 1 < idx.len() => Some(self.t[idx[j + 1]] - t_from),
+            Some(_) => None,
+        }
     }
 
     /// Number of samples.
@@ -151,6 +175,20 @@ mod tests {
         assert_eq!(r.max_speed(), 5.0);
         assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 50.0), 2.0);
         assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 100.0), 4.0);
+    }
+
+    #[test]
+    fn settling_to_a_target() {
+        let mut r = TrackingRecorder::default();
+        for k in 0..100 {
+            let t = k as f64 * 0.1;
+            // Exponential approach from 0 to 1 with a 1 s time constant, starting at t = 2.
+            let x = if t < 2.0 { 0.0 } else { 1.0 - (-(t - 2.0)).exp() };
+            r.record(t, &Vector3::new(x, 0.0, 0.0), &Vector3::zeros(), &Vector3::zeros());
+        }
+        // |1 − x| < 0.05 once t − 2 > ln 20 ≈ 3.0 s: first sample after is at 3.1 s.
+        let ts = r.settling_time_to(&Vector3::new(1.0, 0.0, 0.0), 2.0, 0.05).unwrap();
+        assert!((ts - 3.1).abs() < 1e-9, "{ts}");
     }
 
     #[test]

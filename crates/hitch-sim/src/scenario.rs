@@ -29,7 +29,7 @@ use crate::sensors::{Imu, ImuParams, Mocap, MocapParams};
 use hitch_control::prelude::*;
 use hitch_core::error::{check_finite, check_non_negative, check_positive, check_range, check_vec3};
 use hitch_core::flatness::flat_attitude;
-use hitch_core::{Controller, FlatReference, ParamError, RigidBodyState, ThrustTorqueCmd, Trajectory};
+use hitch_core::{Controller, FlatReference, ParamError, RigidBodyState, Trajectory};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
 use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
 use hitch_trajectory::{Circle, FigureEight, Hover, SmoothStep};
@@ -806,14 +806,12 @@ impl Scenario {
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
         {
-            {
-                return Err(ParamError::new(
-                    "initial.position[2]",
-                    initial.p_w.z,
-                    format!(">= limits.ground_z ({g})"),
-                )
-                .into());
-            }
+            return Err(ParamError::new(
+                "initial.position[2]",
+                initial.p_w.z,
+                format!(">= limits.ground_z ({g})"),
+            )
+            .into());
         }
         Ok(Self { file, params, reference, config, disturbances, initial })
     }
@@ -1001,7 +999,17 @@ impl Scenario {
         if let Some(p) = opts.progress {
             b = b.progress(p);
         }
-        b.build()?.run(x0)
+        let mut out = b.build()?.run(x0)?;
+        if let AnyReference::Step(s) = self.reference {
+            // Step-response metrics against the step's end point, from the step's onset.
+            let p = out.recorder.positions();
+            let overshoot = crate::metrics::step_overshoot(p, &s.from, &s.to);
+            out.metrics.insert("overshoot_pct", 100.0 * overshoot);
+            let band = 0.05 * (s.to - s.from).norm().max(1e-9);
+            let ts = out.recorder.settling_time_to(&s.to, s.t0, band).unwrap_or(f64::NAN);
+            out.metrics.insert("settling_time_5pct_s", ts);
+        }
+        Ok(out)
     }
 }
 
@@ -1064,7 +1072,3 @@ fn initial_state(i: &InitialSpec, r: &AnyReference) -> Result<RigidBodyState, Si
     x.q_wb = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, i.yaw_deg.to_radians());
     Ok(x)
 }
-
-/// Unused-import guard for `ThrustTorqueCmd` in docs.
-#[doc(hidden)]
-pub type _IdealOutput = ThrustTorqueCmd;

@@ -169,6 +169,15 @@ pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationErr
 
 /// Run every case (or only `only`), then write `summary.json` and `report.md` into `out_dir`.
 pub fn run_all(out_dir: &Path, only: Option<&str>) -> Result<Vec<CaseResult>, ValidationError> {
+    run_all_with(out_dir, only, |_| {})
+}
+
+/// [`run_all`], calling `on_case` after each case (for progress display).
+pub fn run_all_with(
+    out_dir: &Path,
+    only: Option<&str>,
+    mut on_case: impl FnMut(&CaseResult),
+) -> Result<Vec<CaseResult>, ValidationError> {
     let selected: Vec<&Case> = match only {
         Some(id) => {
             let c =
@@ -179,7 +188,9 @@ pub fn run_all(out_dir: &Path, only: Option<&str>) -> Result<Vec<CaseResult>, Va
     };
     let mut results = Vec::new();
     for c in selected {
-        results.push(run_case(c, out_dir)?);
+        let r = run_case(c, out_dir)?;
+        on_case(&r);
+        results.push(r);
     }
     crate::report::write_summary(out_dir, &results)?;
     crate::report::write_markdown(out_dir, &results)?;
