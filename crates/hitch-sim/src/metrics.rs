@@ -186,9 +186,10 @@ mod tests {
             let x = if t < 2.0 { 0.0 } else { 1.0 - (-(t - 2.0)).exp() };
             r.record(t, &Vector3::new(x, 0.0, 0.0), &Vector3::zeros(), &Vector3::zeros());
         }
-        // |1 − x| < 0.05 once t − 2 > ln 20 ≈ 3.0 s: first sample after is at 3.1 s.
+        // |1 − x| = e^−(t−2) < 0.05 once t − 2 > ln 20 = 2.996 s: the last sample outside the
+        // band is at t − 2 = 2.9 (e^−2.9 = 0.055), so it settles at the next one, 3.0 s.
         let ts = r.settling_time_to(&Vector3::new(1.0, 0.0, 0.0), 2.0, 0.05).unwrap();
-        assert!((ts - 3.1).abs() < 1e-9, "{ts}");
+        assert!((ts - 3.0).abs() < 1e-9, "{ts}");
     }
 
     #[test]
