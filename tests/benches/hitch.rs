@@ -19,12 +19,12 @@ fn plant(c: &mut Criterion) {
     let x0 = quad.hover_state(Vector3::new(0.0, 0.0, 1.0));
     let u = Actuation::Rotors(quad.hover_thrusts());
     let env = Environment::default();
-    c.bench_function("plant/multirotor_rk4_step", |b| {
+    let mut g = c.benchmark_group("plant");
+    g.bench_function("multirotor_rk4_step", |b| {
         b.iter(|| rk4_step(0.0, black_box(&x0), 1e-3, |t, s| quad.derivative(t, s, &u, &env)))
     });
-    c.bench_function("plant/multirotor_derivative", |b| {
-        b.iter(|| quad.derivative(0.0, black_box(&x0), &u, &env))
-    });
+    g.bench_function("multirotor_derivative", |b| b.iter(|| quad.derivative(0.0, black_box(&x0), &u, &env)));
+    g.finish();
 }
 
 fn controllers(c: &mut Criterion) {
@@ -38,14 +38,13 @@ fn controllers(c: &mut Criterion) {
     x.v_w = r.v;
     x.q_wb = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.2);
     let mut se3 = Se3Controller::new(model, Se3Gains::crazyflie_100hz());
-    c.bench_function("control/se3_update", |b| b.iter(|| se3.update(1.3, black_box(&x), &(), black_box(&r))));
+    let mut c = c.benchmark_group("control");
+    c.bench_function("se3_update", |b| b.iter(|| se3.update(1.3, black_box(&x), &(), black_box(&r))));
     let mut pd = PositionPd { kp: Vector3::repeat(6.0), kv: Vector3::repeat(4.0) };
-    c.bench_function("control/position_pd_update", |b| {
-        b.iter(|| pd.update(1.3, black_box(&x), &(), black_box(&r)))
-    });
+    c.bench_function("position_pd_update", |b| b.iter(|| pd.update(1.3, black_box(&x), &(), black_box(&r))));
     let mut inv = AccelerationInversion { model, max_tilt: 0.6 };
     let acc = AccelerationCmd { a_w: Vector3::new(1.0, 0.5, 0.2), yaw: 0.3, yaw_rate: 0.1 };
-    c.bench_function("control/acceleration_inversion_update", |b| {
+    c.bench_function("acceleration_inversion_update", |b| {
         b.iter(|| inv.update(1.3, black_box(&x), &(), black_box(&acc)))
     });
     let mut att = AttitudeController { k: Vector3::repeat(8.0), max_rate: Vector3::repeat(6.0) };
@@ -54,17 +53,13 @@ fn controllers(c: &mut Criterion) {
         thrust: 0.3,
         w_ff_b: Vector3::zeros(),
     };
-    c.bench_function("control/attitude_update", |b| {
-        b.iter(|| att.update(1.3, black_box(&x), &(), black_box(&at)))
-    });
+    c.bench_function("attitude_update", |b| b.iter(|| att.update(1.3, black_box(&x), &(), black_box(&at))));
     let mut rate = RateController { model, k: Vector3::repeat(20.0) };
     let rt = RatesThrustCmd { w_b: Vector3::new(0.1, -0.2, 0.05), thrust: 0.3 };
-    c.bench_function("control/rate_update", |b| {
-        b.iter(|| rate.update(1.3, black_box(&x), &(), black_box(&rt)))
-    });
+    c.bench_function("rate_update", |b| b.iter(|| rate.update(1.3, black_box(&x), &(), black_box(&rt))));
     let mut alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
     let tt = ThrustTorqueCmd { thrust: 0.32, torque_b: Vector3::new(1e-4, -2e-4, 1e-5) };
-    c.bench_function("control/allocation_update", |b| {
+    c.bench_function("allocation_update", |b| {
         b.iter(|| alloc.update(1.3, black_box(&x), &(), black_box(&tt)))
     });
 }
