@@ -29,7 +29,7 @@ enum Cmd {
     Run {
         /// Scenario file or shipped name (see `hitch list`).
         scenario: String,
-        /// Write the MCAP log here (default: <name>.mcap in the current folder).
+        /// Write the MCAP log here (default: `<name>.mcap` in the current folder).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Override the scenario's seed.
