@@ -10,7 +10,7 @@ use hitch_core::{
 };
 use hitch_dynamics::{Multirotor, params};
 use hitch_sim::scenario::{RunOptions, Scenario};
-use hitch_trajectory::Circle;
+use hitch_trajectory::{Circle, EndCondition, WaypointProblem};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::hint::black_box;
 
@@ -64,6 +64,36 @@ fn controllers(c: &mut Criterion) {
     });
 }
 
+/// A pseudo-random 3-D course of `n` waypoints (deterministic).
+fn course(n: usize) -> WaypointProblem {
+    let waypoints: Vec<Vector3<f64>> = (0..n)
+        .map(|i| {
+            let t = i as f64;
+            Vector3::new(3.0 * (0.7 * t).sin(), 2.0 * (1.3 * t).cos(), 1.5 + 0.5 * (0.4 * t).sin())
+        })
+        .collect();
+    let durations = vec![1.2; n - 1];
+    WaypointProblem {
+        waypoints,
+        durations,
+        order: 4,
+        start: EndCondition::Rest,
+        end: EndCondition::Rest,
+        t0: 0.0,
+    }
+}
+
+fn trajectory(c: &mut Criterion) {
+    let mut g = c.benchmark_group("trajectory");
+    for n in [10usize, 100, 1500] {
+        let pb = course(n);
+        g.bench_function(format!("minsnap_{n}_waypoints"), |b| b.iter(|| black_box(&pb).solve().unwrap()));
+    }
+    let sol = course(100).solve().unwrap().trajectory;
+    g.bench_function("piecewise_eval_100_segments", |b| b.iter(|| sol.eval(black_box(57.3))));
+    g.finish();
+}
+
 fn closed_loop(c: &mut Criterion) {
     let text = hitch_validation::scenarios::shipped("circle_crazyflie").unwrap();
     let sc = Scenario::from_toml(text).unwrap();
@@ -80,7 +110,7 @@ fn closed_loop(c: &mut Criterion) {
 #[allow(missing_docs)]
 mod groups {
     use super::*;
-    criterion_group!(benches, plant, controllers, closed_loop);
+    criterion_group!(benches, plant, controllers, closed_loop, trajectory);
 }
 use groups::benches;
 criterion_main!(benches);

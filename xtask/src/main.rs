@@ -78,6 +78,10 @@ fn bench(args: &[String]) -> Result<bool, String> {
         ("control/attitude_update", "attitude controller update"),
         ("control/rate_update", "body-rate controller update"),
         ("control/allocation_update", "allocation update"),
+        ("trajectory/minsnap_10_waypoints", "minimum snap, 10 waypoints"),
+        ("trajectory/minsnap_100_waypoints", "minimum snap, 100 waypoints"),
+        ("trajectory/minsnap_1500_waypoints", "minimum snap, 1500 waypoints"),
+        ("trajectory/piecewise_eval_100_segments", "piecewise polynomial eval (100 segments)"),
         ("loop/circle_crazyflie_10s_log_off", "circle_crazyflie 10 s loop, log off"),
         ("loop/circle_crazyflie_10s_log_on", "circle_crazyflie 10 s loop, log on"),
     ];

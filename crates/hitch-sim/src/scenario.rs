@@ -32,7 +32,10 @@ use hitch_core::flatness::flat_attitude;
 use hitch_core::{Controller, FlatReference, ParamError, RigidBodyState, Trajectory};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
 use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
-use hitch_trajectory::{Circle, FigureEight, Hover, SmoothStep};
+use hitch_trajectory::{
+    Circle, EndCondition, FigureEight, Hover, PiecewisePolynomial, PiecewisePolynomial1, SmoothStep,
+    WaypointProblem,
+};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -322,6 +325,11 @@ impl Default for MocapSpec {
 /// | `step` | `from`, `to`, `duration` | `t0`, `yaw_deg` |
 /// | `circle` | `center`, `radius`, `period` | `ramp`, `yaw_deg` |
 /// | `figure_eight` | `center`, `a`, `b`, `period` | `h`, `ramp`, `yaw_deg` |
+/// | `waypoints` | `points`, and `durations` or `mean_speed` | `order` (2–5, default 4: minimum snap), `t0`, `yaw_deg` |
+///
+/// `waypoints` flies the minimum-derivative trajectory through `points`, at rest at both ends
+/// ([`hitch_trajectory::WaypointProblem`]); with `mean_speed` each segment lasts its straight-line
+/// length divided by that speed.
 ///
 /// A flat table (rather than a tagged enum) so that every error names its field.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -356,6 +364,14 @@ pub struct ReferenceSpec {
     pub h: Option<f64>,
     /// Heading (deg).
     pub yaw_deg: Option<f64>,
+    /// Waypoints (m).
+    pub points: Option<Vec<[f64; 3]>>,
+    /// Segment durations (s).
+    pub durations: Option<Vec<f64>>,
+    /// Mean speed for the segment durations (m/s).
+    pub mean_speed: Option<f64>,
+    /// Minimised derivative: 2 acceleration, 3 jerk, 4 snap, 5 crackle.
+    pub order: Option<usize>,
 }
 
 /// Fields set in a flat spec table, by name.
@@ -396,8 +412,8 @@ fn check_fields(
     Ok(())
 }
 
-/// A built reference: any of the primitives.
-#[derive(Debug, Clone, Copy)]
+/// A built reference: any of the primitives, or a waypoint trajectory.
+#[derive(Debug, Clone)]
 pub enum AnyReference {
     /// Hover.
     Hover(Hover),
@@ -407,6 +423,8 @@ pub enum AnyReference {
     Circle(Circle),
     /// Figure-eight.
     FigureEight(FigureEight),
+    /// Minimum-derivative trajectory through waypoints.
+    Waypoints(Box<PiecewisePolynomial>),
 }
 
 impl Trajectory for AnyReference {
@@ -418,6 +436,7 @@ impl Trajectory for AnyReference {
             Self::Step(r) => r.eval(t),
             Self::Circle(r) => r.eval(t),
             Self::FigureEight(r) => r.eval(t),
+            Self::Waypoints(r) => r.eval(t),
         }
     }
     fn duration(&self) -> f64 {
@@ -426,6 +445,7 @@ impl Trajectory for AnyReference {
             Self::Step(r) => r.duration(),
             Self::Circle(r) => r.duration(),
             Self::FigureEight(r) => r.duration(),
+            Self::Waypoints(r) => r.duration(),
         }
     }
 }
@@ -447,6 +467,10 @@ impl ReferenceSpec {
             ("b", self.b.is_some()),
             ("h", self.h.is_some()),
             ("yaw_deg", self.yaw_deg.is_some()),
+            ("points", self.points.is_some()),
+            ("durations", self.durations.is_some()),
+            ("mean_speed", self.mean_speed.is_some()),
+            ("order", self.order.is_some()),
         ]);
         let k = self.kind.as_str();
         let yaw = self.yaw_deg.unwrap_or(0.0);
@@ -505,11 +529,46 @@ impl ReferenceSpec {
                 e.validate().map_err(at("reference"))?;
                 AnyReference::FigureEight(e)
             }
+            "waypoints" => {
+                let timing = if self.durations.is_some() { "durations" } else { "mean_speed" };
+                check_fields("reference", k, &set, &["points", timing], &["order", "t0", "yaw_deg"])?;
+                let points: Vec<Vector3<f64>> = self.points.iter().flatten().map(|p| v3(*p)).collect();
+                let durations = match (&self.durations, self.mean_speed) {
+                    (Some(d), None) => d.clone(),
+                    (None, Some(s)) => {
+                        check_positive("reference.mean_speed", s)?;
+                        points.windows(2).map(|w| ((w[1] - w[0]).norm() / s).max(1e-3)).collect()
+                    }
+                    _ => {
+                        return Err(ParamError::new(
+                            "reference.mean_speed",
+                            "given with durations",
+                            "one of durations or mean_speed",
+                        )
+                        .into());
+                    }
+                };
+                let problem = WaypointProblem {
+                    waypoints: points,
+                    durations,
+                    order: self.order.unwrap_or(4),
+                    start: EndCondition::Rest,
+                    end: EndCondition::Rest,
+                    t0: self.t0.unwrap_or(0.0),
+                };
+                let mut tr = problem.solve().map_err(at("reference"))?.trajectory;
+                if yaw != 0.0 {
+                    let knots = tr.axes[0].knots().to_vec();
+                    let rows = vec![vec![yaw]; knots.len() - 1];
+                    tr.yaw = Some(PiecewisePolynomial1::new(knots, rows).map_err(at("reference"))?);
+                }
+                AnyReference::Waypoints(Box::new(tr))
+            }
             other => {
                 return Err(ParamError::new(
                     "reference.type",
                     format!("{other:?}"),
-                    "\"hover\", \"step\", \"circle\" or \"figure_eight\"",
+                    "\"hover\", \"step\", \"circle\", \"figure_eight\" or \"waypoints\"",
                 )
                 .into());
             }
@@ -985,7 +1044,7 @@ impl Scenario {
             cfg.log_period = None;
         }
         let arm = self.params.arm_length;
-        let mut b = Simulation::builder(quad, ctrl, self.reference)
+        let mut b = Simulation::builder(quad, ctrl, self.reference.clone())
             .feedback(fb)
             .integrator::<I>()
             .disturbances(self.disturbances.clone())
@@ -1000,7 +1059,7 @@ impl Scenario {
             b = b.progress(p);
         }
         let mut out = b.build()?.run(x0)?;
-        if let AnyReference::Step(s) = self.reference {
+        if let AnyReference::Step(s) = &self.reference {
             // Step-response metrics against the step's end point, from the step's onset.
             let p = out.recorder.positions();
             let overshoot = crate::metrics::step_overshoot(p, &s.from, &s.to);

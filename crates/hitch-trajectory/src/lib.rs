@@ -17,6 +17,10 @@
 //! assert!((r.v.norm() - 1.5 * std::f64::consts::TAU / 6.0).abs() < 1e-12);
 //! ```
 
+pub mod minsnap;
+pub mod polynomial;
 pub mod primitives;
 
+pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
+pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 pub use primitives::{Circle, FigureEight, Hover, SmoothStep};

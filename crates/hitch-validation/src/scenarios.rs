@@ -8,6 +8,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("circle_crazyflie", include_str!("../scenarios/circle_crazyflie.toml")),
     ("figure8", include_str!("../scenarios/figure8.toml")),
     ("step_cascade", include_str!("../scenarios/step_cascade.toml")),
+    ("waypoints", include_str!("../scenarios/waypoints.toml")),
 ];
 
 /// The text of a shipped scenario by name.

@@ -1,0 +1,448 @@
+//! Minimum-derivative trajectories through waypoints in linear time: minimum acceleration
+//! (`r = 2`), jerk (`r = 3`), snap (`r = 4`) or crackle (`r = 5`).
+//!
+//! Problem (per axis, axes independent): given waypoints `q₀ … qₙ` and segment durations
+//! `T₁ … Tₙ`, find the piecewise polynomial minimising `J = Σᵢ ∫ (p⁽ʳ⁾)² dt` that passes every
+//! waypoint, with the derivatives `1 … r−1` at each end fixed (e.g. at rest) or free.
+//!
+//! Method. The optimum is a polynomial of degree `2r − 1` on each segment (Euler–Lagrange:
+//! `p⁽²ʳ⁾ = 0`), fully determined by its Hermite data — value and derivatives `1 … r−1` — at its
+//! two ends. Writing segment `i` on the unit interval, `J_i = T_i^{1−2r} x̂ᵢᵀ H x̂ᵢ` with the
+//! Hermite data scaled by `T_i^k` and one constant matrix `H = M⁻ᵀ Q M⁻¹` (`M` maps unit-interval
+//! coefficients to Hermite data, `Q` is the Gram matrix of `p⁽ʳ⁾`). The unknowns are the
+//! interior waypoints' derivatives `zₖ ∈ ℝ^{r−1}` (plus the free end derivatives); `∂J/∂zₖ`
+//! involves only the two segments meeting at `k`, so the optimality conditions form a
+//! symmetric positive-definite **block-tridiagonal** system, solved by block elimination in
+//! `O(n r³)` — linear in the number of segments, the same structure MINCO (Wang et al., IEEE
+//! T-RO 2022) exploits. The three axes share the matrix and are solved together. The solution is
+//! `C^{2r−2}` at interior waypoints, as the optimality conditions require.
+//!
+//! The blocks are at most 4 × 4, where `nalgebra` is the right tool; faer's strength (large
+//! dense factorisations) has nothing to do here.
+
+use crate::polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
+use hitch_core::ParamError;
+use nalgebra::{DMatrix, DVector, Vector3};
+
+/// Derivative values at an end of the trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EndCondition {
+    /// Derivatives `1 … r−1` all zero.
+    Rest,
+    /// Derivatives `1 … r−1` given (velocity first); missing higher ones are zero.
+    Fixed(Vec<Vector3<f64>>),
+    /// Left to the optimiser (natural boundary conditions).
+    Free,
+}
+
+/// A minimum-derivative problem through waypoints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WaypointProblem {
+    /// Waypoints (m), at least two.
+    pub waypoints: Vec<Vector3<f64>>,
+    /// Segment durations (s), one fewer than the waypoints, each > 0.
+    pub durations: Vec<f64>,
+    /// The derivative whose square is integrated: 2 acceleration, 3 jerk, 4 snap, 5 crackle.
+    pub order: usize,
+    /// Start condition.
+    pub start: EndCondition,
+    /// End condition.
+    pub end: EndCondition,
+    /// Start time (s).
+    pub t0: f64,
+}
+
+/// The optimum: the trajectory, its cost and the derivatives found at the waypoints.
+#[derive(Debug, Clone)]
+pub struct MinDerivSolution {
+    /// The trajectory.
+    pub trajectory: PiecewisePolynomial,
+    /// `Σ_axes Σᵢ ∫ (p⁽ʳ⁾)² dt`.
+    pub cost: f64,
+}
+
+fn fall(k: usize, d: usize) -> f64 {
+    (0..d).map(|m| (k - m) as f64).product()
+}
+
+/// Unit-interval matrices of order `r`: `M` (Hermite data from coefficients), its inverse, and
+/// `H = M⁻ᵀ Q M⁻¹`.
+fn unit_matrices(r: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+    let m = 2 * r;
+    let mut mm = DMatrix::zeros(m, m);
+    for k in 0..r {
+        mm[(k, k)] = fall(k, k);
+        for j in k..m {
+            mm[(r + k, j)] = fall(j, k);
+        }
+    }
+    let mut q = DMatrix::zeros(m, m);
+    for j in r..m {
+        for l in r..m {
+            q[(j, l)] = fall(j, r) * fall(l, r) / (j + l + 1 - 2 * r) as f64;
+        }
+    }
+    let minv = mm.clone().try_inverse().expect("the Hermite matrix is invertible for every order");
+    let h = minv.transpose() * q * &minv;
+    (minv, h)
+}
+
+impl WaypointProblem {
+    fn validate(&self) -> Result<(), ParamError> {
+        let n = self.waypoints.len();
+        if n < 2 {
+            return Err(ParamError::new("waypoints", n, "at least 2 waypoints"));
+        }
+        if self.durations.len() != n - 1 {
+            return Err(ParamError::new(
+                "durations",
+                self.durations.len(),
+                format!("one per segment ({})", n - 1),
+            ));
+        }
+        if !(2..=5).contains(&self.order) {
+            return Err(ParamError::new("order", self.order, "2 (acceleration) to 5 (crackle)"));
+        }
+        for (i, w) in self.waypoints.iter().enumerate() {
+            hitch_core::error::check_vec3(&format!("waypoints[{i}]"), w, false)?;
+        }
+        for (i, t) in self.durations.iter().enumerate() {
+            hitch_core::error::check_positive(&format!("durations[{i}]"), *t)?;
+        }
+        hitch_core::error::check_finite("t0", self.t0)?;
+        for (name, c) in [("start", &self.start), ("end", &self.end)] {
+            if let EndCondition::Fixed(d) = c {
+                if d.len() > self.order - 1 {
+                    return Err(ParamError::new(
+                        name,
+                        d.len(),
+                        format!("at most {} derivatives", self.order - 1),
+                    ));
+                }
+                for (k, v) in d.iter().enumerate() {
+                    hitch_core::error::check_vec3(&format!("{name}[{k}]"), v, false)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solve in linear time (see the module docs).
+    pub fn solve(&self) -> Result<MinDerivSolution, ParamError> {
+        self.validate()?;
+        let r = self.order;
+        let rm = r - 1;
+        let n = self.durations.len();
+        let (minv, h1) = unit_matrices(r);
+        // Per-segment Hessians in physical units: H_i = T^{1−2r} D H D, D = diag(T^k, T^k).
+        let seg_h: Vec<DMatrix<f64>> = self
+            .durations
+            .iter()
+            .map(|&t| {
+                let d = DVector::from_fn(2 * r, |i, _| t.powi((i % r) as i32));
+                let mut h = h1.clone();
+                for a in 0..2 * r {
+                    for b in 0..2 * r {
+                        h[(a, b)] *= d[a] * d[b] * t.powi(1 - 2 * r as i32);
+                    }
+                }
+                h
+            })
+            .collect();
+        let za: Vec<usize> = (1..r).collect();
+        let zb: Vec<usize> = (r + 1..2 * r).collect();
+        let blk = |h: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
+            DMatrix::from_fn(rows.len(), cols.len(), |i, j| h[(rows[i], cols[j])])
+        };
+        let col =
+            |h: &DMatrix<f64>, rows: &[usize], c: usize| DVector::from_fn(rows.len(), |i, _| h[(rows[i], c)]);
+        let fixed = |c: &EndCondition| -> Option<DMatrix<f64>> {
+            match c {
+                EndCondition::Rest => Some(DMatrix::zeros(rm, 3)),
+                EndCondition::Fixed(d) => {
+                    Some(DMatrix::from_fn(rm, 3, |k, a| d.get(k).map(|v| v[a]).unwrap_or(0.0)))
+                }
+                EndCondition::Free => None,
+            }
+        };
+        let z0 = fixed(&self.start);
+        let zn = fixed(&self.end);
+        let first = if z0.is_some() { 1 } else { 0 };
+        let last = if zn.is_some() { n as isize - 1 } else { n as isize };
+        let q = |k: usize| self.waypoints[k];
+        let qrow = |v: Vector3<f64>| DMatrix::from_row_slice(1, 3, &[v.x, v.y, v.z]);
+        // Unknown derivatives at every waypoint; fixed ends filled in directly.
+        let mut z: Vec<DMatrix<f64>> = vec![DMatrix::zeros(rm, 3); n + 1];
+        if let Some(v) = &z0 {
+            z[0] = v.clone();
+        }
+        if let Some(v) = &zn {
+            z[n] = v.clone();
+        }
+        if last >= first as isize {
+            let (first, last) = (first, last as usize);
+            let m = last - first + 1;
+            let mut diag: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            let mut upper: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            let mut lower: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            let mut rhs: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            for k in first..=last {
+                let mut d = DMatrix::zeros(rm, rm);
+                let mut b = DMatrix::zeros(rm, 3);
+                let mut l = DMatrix::zeros(rm, rm);
+                let mut u = DMatrix::zeros(rm, rm);
+                if k >= 1 {
+                    // Segment k−1 ends at waypoint k: z_k plays the role of Z_b.
+                    let h = &seg_h[k - 1];
+                    d += blk(h, &zb, &zb);
+                    l = blk(h, &zb, &za);
+                    b -= col(h, &zb, 0) * qrow(q(k - 1)) + col(h, &zb, r) * qrow(q(k));
+                }
+                if k < n {
+                    // Segment k starts at waypoint k: z_k plays the role of Z_a.
+                    let h = &seg_h[k];
+                    d += blk(h, &za, &za);
+                    u = blk(h, &za, &zb);
+                    b -= col(h, &za, 0) * qrow(q(k)) + col(h, &za, r) * qrow(q(k + 1));
+                }
+                // Known neighbours move to the right-hand side.
+                if k == first && k >= 1 {
+                    b -= &l * &z[k - 1];
+                }
+                if k == last && k < n {
+                    b -= &u * &z[k + 1];
+                }
+                diag.push(d);
+                lower.push(l);
+                upper.push(u);
+                rhs.push(b);
+            }
+            // Block elimination (block Thomas); the system is SPD, so no pivoting is needed.
+            let singular = || {
+                ParamError::new("durations", "a degenerate set", "durations that give a well-posed problem")
+            };
+            let mut dinv: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            for i in 0..m {
+                if i > 0 {
+                    let li_dinv = &lower[i] * &dinv[i - 1];
+                    diag[i] = &diag[i] - &li_dinv * &upper[i - 1];
+                    let prev = rhs[i - 1].clone();
+                    rhs[i] = &rhs[i] - &li_dinv * prev;
+                }
+                let inv = diag[i].clone().cholesky().ok_or_else(singular)?.inverse();
+                dinv.push(inv);
+            }
+            let mut sol = vec![DMatrix::zeros(rm, 3); m];
+            sol[m - 1] = &dinv[m - 1] * &rhs[m - 1];
+            for i in (0..m - 1).rev() {
+                sol[i] = &dinv[i] * (&rhs[i] - &upper[i] * &sol[i + 1]);
+            }
+            for (i, s) in sol.into_iter().enumerate() {
+                z[first + i] = s;
+            }
+        }
+        // Coefficients and cost.
+        let mut knots = Vec::with_capacity(n + 1);
+        knots.push(self.t0);
+        for t in &self.durations {
+            knots.push(knots.last().expect("non-empty") + t);
+        }
+        let mut coeffs: [Vec<Vec<f64>>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let mut cost = 0.0;
+        for i in 0..n {
+            let t = self.durations[i];
+            for (a, c_axis) in coeffs.iter_mut().enumerate() {
+                let mut x = DVector::zeros(2 * r);
+                x[0] = q(i)[a];
+                x[r] = q(i + 1)[a];
+                for k in 0..rm {
+                    x[1 + k] = z[i][(k, a)];
+                    x[r + 1 + k] = z[i + 1][(k, a)];
+                }
+                cost += (x.transpose() * &seg_h[i] * &x)[0];
+                let xs = DVector::from_fn(2 * r, |j, _| x[j] * t.powi((j % r) as i32));
+                let c_unit = &minv * xs;
+                c_axis.push((0..2 * r).map(|j| c_unit[j] / t.powi(j as i32)).collect());
+            }
+        }
+        let [cx, cy, cz] = coeffs;
+        let axes = [
+            PiecewisePolynomial1::new(knots.clone(), cx)?,
+            PiecewisePolynomial1::new(knots.clone(), cy)?,
+            PiecewisePolynomial1::new(knots, cz)?,
+        ];
+        Ok(MinDerivSolution { trajectory: PiecewisePolynomial { axes, yaw: None }, cost })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use hitch_core::Trajectory;
+
+    fn course() -> WaypointProblem {
+        WaypointProblem {
+            waypoints: vec![
+                Vector3::new(0.0, 0.0, 1.0),
+                Vector3::new(1.0, 2.0, 1.5),
+                Vector3::new(3.0, 1.0, 2.0),
+                Vector3::new(4.0, -1.0, 1.0),
+                Vector3::new(2.0, -2.0, 1.2),
+                Vector3::new(0.0, 0.0, 1.0),
+            ],
+            durations: vec![1.5, 2.0, 1.0, 2.5, 1.8],
+            order: 4,
+            start: EndCondition::Rest,
+            end: EndCondition::Rest,
+            t0: 0.5,
+        }
+    }
+
+    #[test]
+    fn min_jerk_between_two_points_is_the_known_quintic() {
+        let pb = WaypointProblem {
+            waypoints: vec![Vector3::new(1.0, 0.0, 0.0), Vector3::new(3.0, -1.0, 2.0)],
+            durations: vec![2.0],
+            order: 3,
+            start: EndCondition::Rest,
+            end: EndCondition::Rest,
+            t0: 0.0,
+        };
+        let sol = pb.solve().unwrap();
+        let d = Vector3::new(2.0, -1.0, 2.0);
+        for &t in &[0.0, 0.3, 1.0, 1.7, 2.0] {
+            let s: f64 = t / 2.0;
+            let want =
+                Vector3::new(1.0, 0.0, 0.0) + d * (10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5));
+            assert_relative_eq!(sol.trajectory.eval(t).p, want, epsilon = 1e-12);
+        }
+        // Its cost, ∫ jerk² = 720 |Δ|² / T⁵ (closed form of the quintic).
+        assert_relative_eq!(sol.cost, 720.0 * d.norm_squared() / 32.0, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn interpolates_waypoints_and_is_c6_at_joints() {
+        let pb = course();
+        let sol = pb.solve().unwrap();
+        let tr = &sol.trajectory;
+        let mut t = pb.t0;
+        for (i, w) in pb.waypoints.iter().enumerate() {
+            assert_relative_eq!(tr.eval(t).p, *w, epsilon = 1e-10);
+            if i < pb.durations.len() {
+                t += pb.durations[i];
+            }
+        }
+        // Rest at both ends.
+        let r0 = tr.eval(pb.t0);
+        assert!(r0.v.norm() < 1e-12 && r0.a.norm() < 1e-12 && r0.j.norm() < 1e-12);
+        // Derivatives 1..6 continuous across interior joints (the optimality conditions).
+        for axis in &tr.axes {
+            for k in 1..pb.durations.len() {
+                let left = axis.eval_segment::<7>(k - 1, pb.durations[k - 1]);
+                let right = axis.eval_segment::<7>(k, 0.0);
+                for d in 0..7 {
+                    let scale = 1.0 + left[d].abs();
+                    assert!(
+                        (left[d] - right[d]).abs() < 1e-8 * scale,
+                        "joint {k} derivative {d}: {} vs {}",
+                        left[d],
+                        right[d]
+                    );
+                }
+            }
+        }
+    }
+
+    /// The same problem as a dense equality-constrained QP over all coefficients, solved through
+    /// its KKT system: an independent derivation of the optimum.
+    fn dense_qp_cost(pb: &WaypointProblem) -> f64 {
+        let r = pb.order;
+        let m = 2 * r;
+        let n = pb.durations.len();
+        let mut total = 0.0;
+        for a in 0..3 {
+            let nv = m * n;
+            let mut q = DMatrix::zeros(nv, nv);
+            for (i, &t) in pb.durations.iter().enumerate() {
+                for j in r..m {
+                    for l in r..m {
+                        let e = (j + l + 1 - 2 * r) as i32;
+                        q[(i * m + j, i * m + l)] = fall(j, r) * fall(l, r) * t.powi(e) / e as f64;
+                    }
+                }
+            }
+            let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
+            let deriv_row = |seg: usize, tau: f64, d: usize| {
+                let mut row = DVector::zeros(nv);
+                for j in d..m {
+                    row[seg * m + j] = fall(j, d) * tau.powi((j - d) as i32);
+                }
+                row
+            };
+            for i in 0..n {
+                rows.push((deriv_row(i, 0.0, 0), pb.waypoints[i][a]));
+                rows.push((deriv_row(i, pb.durations[i], 0), pb.waypoints[i + 1][a]));
+            }
+            for k in 1..n {
+                for d in 1..r {
+                    rows.push((deriv_row(k - 1, pb.durations[k - 1], d) - deriv_row(k, 0.0, d), 0.0));
+                }
+            }
+            for d in 1..r {
+                rows.push((deriv_row(0, 0.0, d), 0.0));
+                rows.push((deriv_row(n - 1, pb.durations[n - 1], d), 0.0));
+            }
+            let nc = rows.len();
+            let mut kkt = DMatrix::zeros(nv + nc, nv + nc);
+            let mut rhs = DVector::zeros(nv + nc);
+            kkt.view_mut((0, 0), (nv, nv)).copy_from(&(&q * 2.0));
+            for (c, (row, b)) in rows.iter().enumerate() {
+                for j in 0..nv {
+                    kkt[(nv + c, j)] = row[j];
+                    kkt[(j, nv + c)] = row[j];
+                }
+                rhs[nv + c] = *b;
+            }
+            let x = kkt.lu().solve(&rhs).expect("KKT solvable");
+            let c = x.rows(0, nv).into_owned();
+            total += (c.transpose() * &q * &c)[0];
+        }
+        total
+    }
+
+    #[test]
+    fn linear_time_solution_equals_the_dense_qp_optimum() {
+        for order in [2, 3, 4] {
+            let pb = WaypointProblem { order, ..course() };
+            let fast = pb.solve().unwrap().cost;
+            let dense = dense_qp_cost(&pb);
+            assert!(((fast - dense) / dense).abs() < 1e-9, "order {order}: {fast} vs {dense}");
+        }
+    }
+
+    #[test]
+    fn free_ends_lower_the_cost_and_bad_input_is_rejected() {
+        let fixed = course().solve().unwrap().cost;
+        let free = WaypointProblem { start: EndCondition::Free, end: EndCondition::Free, ..course() }
+            .solve()
+            .unwrap()
+            .cost;
+        assert!(free < fixed);
+        // Natural boundary condition at a free end: derivatives r..2r−2 vanish (here snap..).
+        let pb = WaypointProblem { start: EndCondition::Free, ..course() };
+        let tr = pb.solve().unwrap().trajectory;
+        let d = tr.axes[0].eval_segment::<7>(0, 0.0);
+        for k in 4..7 {
+            assert!(d[k].abs() < 1e-7 * (1.0 + d[3].abs()), "derivative {k} = {}", d[k]);
+        }
+        assert_eq!(
+            WaypointProblem { durations: vec![1.0], ..course() }.solve().unwrap_err().field,
+            "durations"
+        );
+        assert_eq!(WaypointProblem { order: 7, ..course() }.solve().unwrap_err().field, "order");
+        let mut bad = course();
+        bad.durations[2] = -1.0;
+        assert_eq!(bad.solve().unwrap_err().field, "durations[2]");
+    }
+}
