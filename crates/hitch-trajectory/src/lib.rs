@@ -17,10 +17,12 @@
 //! assert!((r.v.norm() - 1.5 * std::f64::consts::TAU / 6.0).abs() < 1e-12);
 //! ```
 
+pub mod flatness;
 pub mod minsnap;
 pub mod polynomial;
 pub mod primitives;
 
+pub use flatness::{FlatInputs, FlatnessError, flat_inputs};
 pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
 pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 pub use primitives::{Circle, FigureEight, Hover, SmoothStep};
