@@ -17,11 +17,17 @@
 //! assert!((r.v.norm() - 1.5 * std::f64::consts::TAU / 6.0).abs() < 1e-12);
 //! ```
 
+#[cfg(feature = "constrained")]
+pub mod constrained;
 pub mod flatness;
 pub mod minsnap;
 pub mod polynomial;
 pub mod primitives;
 
+#[cfg(feature = "constrained")]
+pub use constrained::{
+    BoxCorridor, ConstrainedError, ConstrainedProblem, ConstrainedSolution, Family, Limits,
+};
 pub use flatness::{FlatInputs, FlatnessError, flat_inputs};
 pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
 pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
