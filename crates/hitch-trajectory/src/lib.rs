@@ -23,6 +23,7 @@ pub mod flatness;
 pub mod minsnap;
 pub mod polynomial;
 pub mod primitives;
+pub mod timealloc;
 
 #[cfg(feature = "constrained")]
 pub use constrained::{
@@ -32,3 +33,4 @@ pub use flatness::{FlatInputs, FlatnessError, flat_inputs};
 pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
 pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 pub use primitives::{Circle, FigureEight, Hover, SmoothStep};
+pub use timealloc::{RefinedTimes, TimeRefinement, initial_durations, refine_durations};

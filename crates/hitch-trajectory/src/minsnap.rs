@@ -52,13 +52,17 @@ pub struct WaypointProblem {
     pub t0: f64,
 }
 
-/// The optimum: the trajectory, its cost and the derivatives found at the waypoints.
+/// The optimum: the trajectory, its cost, and the cost's sensitivity to the durations.
 #[derive(Debug, Clone)]
 pub struct MinDerivSolution {
     /// The trajectory.
     pub trajectory: PiecewisePolynomial,
     /// `Σ_axes Σᵢ ∫ (p⁽ʳ⁾)² dt`.
     pub cost: f64,
+    /// `∂J*/∂Tᵢ` for every segment. By the envelope theorem (the interior derivatives are
+    /// optimal) it is the partial derivative of `J_i = Σ_ab H_ab x_a x_b T^{1−2r+k_a+k_b}` at the
+    /// optimal Hermite data `x`, in closed form.
+    pub cost_gradient: Vec<f64>,
 }
 
 fn fall(k: usize, d: usize) -> f64 {
@@ -249,6 +253,7 @@ impl WaypointProblem {
         }
         let mut coeffs: [Vec<Vec<f64>>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut cost = 0.0;
+        let mut cost_gradient = vec![0.0; n];
         for i in 0..n {
             let t = self.durations[i];
             for (a, c_axis) in coeffs.iter_mut().enumerate() {
@@ -260,6 +265,12 @@ impl WaypointProblem {
                     x[r + 1 + k] = z[i + 1][(k, a)];
                 }
                 cost += (x.transpose() * &seg_h[i] * &x)[0];
+                for ia in 0..2 * r {
+                    for ib in 0..2 * r {
+                        let e = (1 + (ia % r) + (ib % r)) as i32 - 2 * r as i32;
+                        cost_gradient[i] += h1[(ia, ib)] * x[ia] * x[ib] * e as f64 * t.powi(e - 1);
+                    }
+                }
                 let xs = DVector::from_fn(2 * r, |j, _| x[j] * t.powi((j % r) as i32));
                 let c_unit = &minv * xs;
                 c_axis.push((0..2 * r).map(|j| c_unit[j] / t.powi(j as i32)).collect());
@@ -271,7 +282,7 @@ impl WaypointProblem {
             PiecewisePolynomial1::new(knots.clone(), cy)?,
             PiecewisePolynomial1::new(knots, cz)?,
         ];
-        Ok(MinDerivSolution { trajectory: PiecewisePolynomial { axes, yaw: None }, cost })
+        Ok(MinDerivSolution { trajectory: PiecewisePolynomial { axes, yaw: None }, cost, cost_gradient })
     }
 }
 
@@ -418,6 +429,24 @@ mod tests {
             let fast = pb.solve().unwrap().cost;
             let dense = dense_qp_cost(&pb);
             assert!(((fast - dense) / dense).abs() < 1e-9, "order {order}: {fast} vs {dense}");
+        }
+    }
+
+    #[test]
+    fn cost_gradient_matches_finite_differences() {
+        for order in [3, 4] {
+            let pb = WaypointProblem { order, ..course() };
+            let sol = pb.solve().unwrap();
+            for i in 0..pb.durations.len() {
+                let h = 1e-6 * pb.durations[i];
+                let mut p = pb.clone();
+                p.durations[i] += h;
+                let mut m = pb.clone();
+                m.durations[i] -= h;
+                let fd = (p.solve().unwrap().cost - m.solve().unwrap().cost) / (2.0 * h);
+                let g = sol.cost_gradient[i];
+                assert!((g - fd).abs() < 1e-6 * (1.0 + g.abs()), "order {order} segment {i}: {g} vs {fd}");
+            }
         }
     }
 
