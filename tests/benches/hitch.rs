@@ -10,7 +10,7 @@ use hitch_core::{
 };
 use hitch_dynamics::{Multirotor, params};
 use hitch_sim::scenario::{RunOptions, Scenario};
-use hitch_trajectory::{Circle, EndCondition, WaypointProblem};
+use hitch_trajectory::{Circle, ConstrainedProblem, EndCondition, Limits, WaypointProblem, flat_inputs};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::hint::black_box;
 
@@ -89,6 +89,18 @@ fn trajectory(c: &mut Criterion) {
         let pb = course(n);
         g.bench_function(format!("minsnap_{n}_waypoints"), |b| b.iter(|| black_box(&pb).solve().unwrap()));
     }
+    let pb10 = course(11);
+    let free = pb10.solve().unwrap().trajectory;
+    let vmax = free.sample(4000).iter().map(|(_, r)| r.v.norm()).fold(0.0, f64::max);
+    let cp = ConstrainedProblem::new(
+        pb10,
+        Limits { v_norm: Some(0.9 * vmax), a_norm: Some(6.0), ..Limits::default() },
+    );
+    cp.solve().expect("the benchmark's constrained problem is feasible");
+    g.bench_function("constrained_10_segments", |b| b.iter(|| black_box(&cp).solve().unwrap()));
+    let j = nalgebra::Matrix3::from_diagonal(&Vector3::new(0.025, 0.025, 0.03));
+    let r = free.eval(3.3);
+    g.bench_function("flatness_map", |b| b.iter(|| flat_inputs(black_box(&r), 1.0, &j, 9.80665).unwrap()));
     let sol = course(100).solve().unwrap().trajectory;
     g.bench_function("piecewise_eval_100_segments", |b| b.iter(|| sol.eval(black_box(57.3))));
     g.finish();

@@ -81,6 +81,8 @@ fn bench(args: &[String]) -> Result<bool, String> {
         ("trajectory/minsnap_10_waypoints", "minimum snap, 10 waypoints"),
         ("trajectory/minsnap_100_waypoints", "minimum snap, 100 waypoints"),
         ("trajectory/minsnap_1500_waypoints", "minimum snap, 1500 waypoints"),
+        ("trajectory/constrained_10_segments", "constrained minimum snap, 10 segments (clarabel)"),
+        ("trajectory/flatness_map", "flatness map, one evaluation"),
         ("trajectory/piecewise_eval_100_segments", "piecewise polynomial eval (100 segments)"),
         ("loop/circle_crazyflie_10s_log_off", "circle_crazyflie 10 s loop, log off"),
         ("loop/circle_crazyflie_10s_log_on", "circle_crazyflie 10 s loop, log on"),

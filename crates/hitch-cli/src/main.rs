@@ -141,14 +141,14 @@ fn validate(case: Option<String>, json: bool, out: PathBuf) -> Result<bool, Stri
         );
     } else {
         println!(
-            "{:<24} {:<28} {:>10} {:>4} {:>10}  {:<5} source",
+            "{:<30} {:<28} {:>10} {:>4} {:>10}  {:<5} source",
             "case", "metric", "ours", "op", "criterion", "pass"
         );
         for r in &results {
             for c in &r.criteria {
                 let v = r.metrics.get(c.metric).unwrap_or(f64::NAN);
                 println!(
-                    "{:<24} {:<28} {:>10.5} {:>4} {:>10}  {:<5} {}",
+                    "{:<30} {:<28} {:>10.5} {:>4} {:>10}  {:<5} {}",
                     r.id,
                     c.metric,
                     v,

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 pub struct TrackingRecorder {
     t: Vec<f64>,
     err: Vec<f64>,
-    speed: Vec<f64>,
+    v: Vec<Vector3<f64>>,
     p: Vec<Vector3<f64>>,
 }
 
@@ -18,7 +18,7 @@ impl TrackingRecorder {
     pub fn record(&mut self, t: f64, p: &Vector3<f64>, p_ref: &Vector3<f64>, v: &Vector3<f64>) {
         self.t.push(t);
         self.err.push((p - p_ref).norm());
-        self.speed.push(v.norm());
+        self.v.push(*v);
         self.p.push(*p);
     }
 
@@ -93,12 +93,20 @@ impl TrackingRecorder {
 
     /// Largest speed (m/s).
     pub fn max_speed(&self) -> f64 {
-        self.speed.iter().copied().fold(0.0, f64::max)
+        self.v.iter().map(|v| v.norm()).fold(0.0, f64::max)
+    }
+
+    /// Largest acceleration (m/s²), from differences of consecutive velocity samples.
+    pub fn max_accel(&self) -> f64 {
+        (1..self.t.len())
+            .map(|i| (self.v[i] - self.v[i - 1]).norm() / (self.t[i] - self.t[i - 1]))
+            .fold(0.0, f64::max)
     }
 
     /// The standard metric set every case reports: `rms_pos_err_m`, `rms_pos_err_after_2s_m`,
     /// `max_pos_err_m`, `max_pos_err_after_2s_m`, `p95_pos_err_m`, `settling_time_5cm_s`
-    /// (NaN if it never settles), `max_speed_mps`.
+    /// (NaN if it never settles), `max_speed_mps`, `max_accel_mps2` (flown, from velocity
+    /// differences at the control rate).
     pub fn summary(&self) -> Metrics {
         let mut m = Metrics::new();
         m.insert("rms_pos_err_m", self.rms_after(f64::NEG_INFINITY));
@@ -108,6 +116,7 @@ impl TrackingRecorder {
         m.insert("p95_pos_err_m", self.percentile(95.0));
         m.insert("settling_time_5cm_s", self.settling_time(0.05).unwrap_or(f64::NAN));
         m.insert("max_speed_mps", self.max_speed());
+        m.insert("max_accel_mps2", self.max_accel());
         m
     }
 }

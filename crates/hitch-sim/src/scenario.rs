@@ -25,6 +25,7 @@ use crate::feedback::{Estimated, Feedback, Truth};
 use crate::harness::{
     DivergenceLimits, Integrator, Rk4, RunResult, SemiImplicitEuler, SimConfig, Simulation,
 };
+use crate::metrics::Metrics;
 use crate::sensors::{Imu, ImuParams, Mocap, MocapParams};
 use hitch_control::prelude::*;
 use hitch_core::error::{check_finite, check_non_negative, check_positive, check_range, check_vec3};
@@ -33,8 +34,9 @@ use hitch_core::{Controller, FlatReference, ParamError, RigidBodyState, Trajecto
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
 use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
 use hitch_trajectory::{
-    Circle, EndCondition, FigureEight, Hover, PiecewisePolynomial, PiecewisePolynomial1, SmoothStep,
-    WaypointProblem,
+    Circle, ConstrainedError, ConstrainedProblem, EndCondition, FigureEight, Hover, Limits,
+    PiecewisePolynomial, PiecewisePolynomial1, SmoothStep, TimeRefinement, WaypointProblem,
+    initial_durations, refine_durations,
 };
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -325,11 +327,15 @@ impl Default for MocapSpec {
 /// | `step` | `from`, `to`, `duration` | `t0`, `yaw_deg` |
 /// | `circle` | `center`, `radius`, `period` | `ramp`, `yaw_deg` |
 /// | `figure_eight` | `center`, `a`, `b`, `period` | `h`, `ramp`, `yaw_deg` |
-/// | `waypoints` | `points`, and `durations` or `mean_speed` | `order` (2–5, default 4: minimum snap), `t0`, `yaw_deg` |
+/// | `waypoints` | `points`; `durations`, `mean_speed`, or `v_max` + `a_max` | `order` (2–5, default 4: minimum snap), `v_max`, `a_max`, `solver`, `refine_times`, `time_weight`, `t0`, `yaw_deg` |
 ///
 /// `waypoints` flies the minimum-derivative trajectory through `points`, at rest at both ends
-/// ([`hitch_trajectory::WaypointProblem`]); with `mean_speed` each segment lasts its straight-line
-/// length divided by that speed.
+/// ([`hitch_trajectory::WaypointProblem`]). Segment times: `durations`; or each segment's
+/// straight-line length over `mean_speed`; or rest-to-rest trapezoids within `v_max`, `a_max`
+/// ([`hitch_trajectory::initial_durations`]), optionally refined (`refine_times`). With
+/// `v_max`/`a_max` the constrained solver ([`hitch_trajectory::ConstrainedProblem`]) bounds the
+/// speed and acceleration norms; the run then reports `planned_max_speed_mps`,
+/// `planned_max_accel_mps2` and `max_constraint_violation`.
 ///
 /// A flat table (rather than a tagged enum) so that every error names its field.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -372,6 +378,17 @@ pub struct ReferenceSpec {
     pub mean_speed: Option<f64>,
     /// Minimised derivative: 2 acceleration, 3 jerk, 4 snap, 5 crackle.
     pub order: Option<usize>,
+    /// Speed bound (m/s) for the constrained solver and the trapezoidal segment times.
+    pub v_max: Option<f64>,
+    /// Acceleration bound (m/s²), likewise.
+    pub a_max: Option<f64>,
+    /// `"linear"` (unconstrained, linear time) or `"constrained"` (clarabel, with the bounds);
+    /// default: constrained when a bound is given.
+    pub solver: Option<String>,
+    /// Refine the segment times (snap cost + `time_weight` × total time).
+    pub refine_times: Option<bool>,
+    /// Weight of the total time in the refinement.
+    pub time_weight: Option<f64>,
 }
 
 /// Fields set in a flat spec table, by name.
@@ -424,7 +441,17 @@ pub enum AnyReference {
     /// Figure-eight.
     FigureEight(FigureEight),
     /// Minimum-derivative trajectory through waypoints.
-    Waypoints(Box<PiecewisePolynomial>),
+    Waypoints(Box<WaypointPlan>),
+}
+
+/// A planned waypoint trajectory and the metrics of the plan (planned extremes, constraint
+/// violation on the verification grid), which runs report alongside the tracking metrics.
+#[derive(Debug, Clone)]
+pub struct WaypointPlan {
+    /// The trajectory.
+    pub trajectory: PiecewisePolynomial,
+    /// Plan metrics.
+    pub metrics: Metrics,
 }
 
 impl Trajectory for AnyReference {
@@ -436,7 +463,7 @@ impl Trajectory for AnyReference {
             Self::Step(r) => r.eval(t),
             Self::Circle(r) => r.eval(t),
             Self::FigureEight(r) => r.eval(t),
-            Self::Waypoints(r) => r.eval(t),
+            Self::Waypoints(r) => r.trajectory.eval(t),
         }
     }
     fn duration(&self) -> f64 {
@@ -445,7 +472,7 @@ impl Trajectory for AnyReference {
             Self::Step(r) => r.duration(),
             Self::Circle(r) => r.duration(),
             Self::FigureEight(r) => r.duration(),
-            Self::Waypoints(r) => r.duration(),
+            Self::Waypoints(r) => r.trajectory.duration(),
         }
     }
 }
@@ -471,6 +498,11 @@ impl ReferenceSpec {
             ("durations", self.durations.is_some()),
             ("mean_speed", self.mean_speed.is_some()),
             ("order", self.order.is_some()),
+            ("v_max", self.v_max.is_some()),
+            ("a_max", self.a_max.is_some()),
+            ("solver", self.solver.is_some()),
+            ("refine_times", self.refine_times.is_some()),
+            ("time_weight", self.time_weight.is_some()),
         ]);
         let k = self.kind.as_str();
         let yaw = self.yaw_deg.unwrap_or(0.0);
@@ -530,8 +562,24 @@ impl ReferenceSpec {
                 AnyReference::FigureEight(e)
             }
             "waypoints" => {
-                let timing = if self.durations.is_some() { "durations" } else { "mean_speed" };
-                check_fields("reference", k, &set, &["points", timing], &["order", "t0", "yaw_deg"])?;
+                let timing = if self.durations.is_some() {
+                    "durations"
+                } else if self.mean_speed.is_some() {
+                    "mean_speed"
+                } else {
+                    "v_max"
+                };
+                let mut required = vec!["points", timing];
+                if timing == "v_max" {
+                    required.push("a_max");
+                }
+                check_fields(
+                    "reference",
+                    k,
+                    &set,
+                    &required,
+                    &["order", "t0", "yaw_deg", "v_max", "a_max", "solver", "refine_times", "time_weight"],
+                )?;
                 let points: Vec<Vector3<f64>> = self.points.iter().flatten().map(|p| v3(*p)).collect();
                 let durations = match (&self.durations, self.mean_speed) {
                     (Some(d), None) => d.clone(),
@@ -539,6 +587,13 @@ impl ReferenceSpec {
                         check_positive("reference.mean_speed", s)?;
                         points.windows(2).map(|w| ((w[1] - w[0]).norm() / s).max(1e-3)).collect()
                     }
+                    (None, None) => initial_durations(
+                        &points,
+                        self.v_max.unwrap_or(f64::NAN),
+                        self.a_max.unwrap_or(f64::NAN),
+                        0.1,
+                    )
+                    .map_err(at("reference"))?,
                     _ => {
                         return Err(ParamError::new(
                             "reference.mean_speed",
@@ -548,7 +603,7 @@ impl ReferenceSpec {
                         .into());
                     }
                 };
-                let problem = WaypointProblem {
+                let mut problem = WaypointProblem {
                     waypoints: points,
                     durations,
                     order: self.order.unwrap_or(4),
@@ -556,13 +611,80 @@ impl ReferenceSpec {
                     end: EndCondition::Rest,
                     t0: self.t0.unwrap_or(0.0),
                 };
-                let mut tr = problem.solve().map_err(at("reference"))?.trajectory;
+                if self.refine_times.unwrap_or(false) {
+                    let total: f64 = problem.durations.iter().sum();
+                    let r = TimeRefinement {
+                        time_weight: self.time_weight.unwrap_or(1.0),
+                        t_min: 0.1,
+                        t_max: 10.0 * total,
+                        total_max: None,
+                        max_iterations: 100,
+                    };
+                    problem = refine_durations(&problem, &r).map_err(at("reference"))?.problem;
+                }
+                let limits = Limits { v_norm: self.v_max, a_norm: self.a_max, ..Limits::default() };
+                let solver = self.solver.clone().unwrap_or_else(|| {
+                    if self.v_max.is_some() || self.a_max.is_some() { "constrained" } else { "linear" }
+                        .to_string()
+                });
+                let mut plan = Metrics::new();
+                let mut tr = match solver.as_str() {
+                    "linear" => problem.solve().map_err(at("reference"))?.trajectory,
+                    "constrained" => {
+                        // With automatic (trapezoidal) times, stretch them by 1.2× until the bounds
+                        // can hold; given durations are used as they are.
+                        let auto_times = timing == "v_max";
+                        let mut stretch = 1.0;
+                        let (cp, sol) = loop {
+                            let mut p = problem.clone();
+                            p.durations.iter_mut().for_each(|t| *t *= stretch);
+                            let cp = ConstrainedProblem::new(p, limits);
+                            match cp.solve() {
+                                Ok(sol) => break (cp, sol),
+                                Err(ConstrainedError::Infeasible { .. }) if auto_times && stretch < 5.0 => {
+                                    stretch *= 1.2
+                                }
+                                Err(ConstrainedError::Invalid(p)) => {
+                                    return Err(SimError::Param(p.within("reference")));
+                                }
+                                Err(other) => return Err(SimError::Scenario(format!("reference: {other}"))),
+                            }
+                        };
+                        let n = sol.verification_samples;
+                        plan.insert(
+                            "max_constraint_violation",
+                            cp.max_violation(&sol.trajectory, n).max(0.0),
+                        );
+                        plan.insert("time_stretch", stretch);
+                        sol.trajectory
+                    }
+                    other => {
+                        return Err(ParamError::new(
+                            "reference.solver",
+                            format!("{other:?}"),
+                            "\"linear\" or \"constrained\"",
+                        )
+                        .into());
+                    }
+                };
+                // Planned extremes, sampled at 1 ms.
+                let n = ((tr.end() - tr.start()) / 1e-3).ceil() as usize + 1;
+                let samples = tr.sample(n);
+                plan.insert(
+                    "planned_max_speed_mps",
+                    samples.iter().map(|(_, r)| r.v.norm()).fold(0.0, f64::max),
+                );
+                plan.insert(
+                    "planned_max_accel_mps2",
+                    samples.iter().map(|(_, r)| r.a.norm()).fold(0.0, f64::max),
+                );
+                plan.insert("planned_duration_s", tr.end() - tr.start());
                 if yaw != 0.0 {
                     let knots = tr.axes[0].knots().to_vec();
                     let rows = vec![vec![yaw]; knots.len() - 1];
                     tr.yaw = Some(PiecewisePolynomial1::new(knots, rows).map_err(at("reference"))?);
                 }
-                AnyReference::Waypoints(Box::new(tr))
+                AnyReference::Waypoints(Box::new(WaypointPlan { trajectory: tr, metrics: plan }))
             }
             other => {
                 return Err(ParamError::new(
@@ -1059,6 +1181,11 @@ impl Scenario {
             b = b.progress(p);
         }
         let mut out = b.build()?.run(x0)?;
+        if let AnyReference::Waypoints(plan) = &self.reference {
+            for (k, v) in &plan.metrics.0 {
+                out.metrics.insert(k, *v);
+            }
+        }
         if let AnyReference::Step(s) = &self.reference {
             // Step-response metrics against the step's end point, from the step's onset.
             let p = out.recorder.positions();

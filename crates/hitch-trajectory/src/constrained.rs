@@ -7,9 +7,11 @@
 //! - bounds on their norms (`‖v‖ ≤ v_max`, second-order cones),
 //! - an axis-aligned box corridor per segment (`lo ≤ p ≤ hi`).
 //!
-//! Variables are the unit-interval coefficients of every segment and axis; the pieces join
-//! with continuous derivatives `1 … r−1` (the Hermite data of [`crate::minsnap`], so without
-//! active inequalities the optimum is exactly the linear-time one). After a solve the
+//! The decision variables are the Hermite data of [`crate::minsnap`]: the derivatives `1 … r−1`
+//! at every waypoint not fixed by an end condition. Positions and the continuity of those
+//! derivatives are thus built in (no equality constraints), the cost is the same
+//! block-tridiagonal quadratic, and without active inequalities the optimum is exactly the
+//! linear-time one. After a solve the
 //! constraints are checked on a grid 10× finer; if any is violated by more than the tolerance,
 //! the enforcement grid is doubled and the problem solved again, so a returned trajectory meets
 //! every bound to the stated tolerance on the 10× grid. An infeasible set of constraints is an
@@ -22,7 +24,7 @@ use crate::polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
-    SupportedConeT, ZeroConeT,
+    SupportedConeT,
 };
 use hitch_core::ParamError;
 use nalgebra::Vector3;
@@ -66,9 +68,9 @@ pub struct ConstrainedProblem {
 }
 
 impl ConstrainedProblem {
-    /// A problem with the default grid (12 samples per segment) and tolerance (1e-3).
+    /// A problem with the default grid (8 samples per segment) and tolerance (1e-3).
     pub fn new(base: WaypointProblem, limits: Limits) -> Self {
-        Self { base, limits, corridors: None, samples_per_segment: 12, tolerance: 1e-3 }
+        Self { base, limits, corridors: None, samples_per_segment: 8, tolerance: 1e-3 }
     }
 }
 
@@ -129,19 +131,17 @@ pub struct ConstrainedSolution {
     pub cost: f64,
     /// Largest violation found on the 10× verification grid, relative to the bound (≤ 0: none).
     pub max_violation: f64,
-    /// Samples per segment of the final enforcement grid.
-    pub samples_per_segment: usize,
+    /// Points per segment of the verification grid (10× the initial enforcement grid).
+    pub verification_samples: usize,
+    /// Enforcement points over all segments in the final solve (the initial grid plus the
+    /// points added where the verification grid found violations).
+    pub constraint_points: usize,
     /// Conic solves performed.
     pub solves: usize,
 }
 
 fn fall(k: usize, d: usize) -> f64 {
     (0..d).map(|m| (k - m) as f64).product()
-}
-
-/// Row of `p⁽ᵈ⁾(s)` (physical units) over the `m` unit-interval coefficients, for duration `t`.
-fn deriv_row(m: usize, d: usize, s: f64, t: f64) -> Vec<(usize, f64)> {
-    (d..m).map(|j| (j, fall(j, d) * s.powi((j - d) as i32) / t.powi(d as i32))).collect()
 }
 
 /// Sparse rows under construction, with their cone layout.
@@ -161,6 +161,43 @@ impl Rows {
             self.v.push(v);
         }
         self.b.push(b);
+    }
+}
+
+/// One Hermite datum of a segment: a decision variable or a known value.
+#[derive(Debug, Clone, Copy)]
+enum Entry {
+    Var(usize),
+    Known(f64),
+}
+
+/// The decision variables: the derivatives `1 … r−1` at every waypoint whose derivatives are
+/// not fixed (the interior ones, and free ends); positions are always known.
+struct Hermite {
+    r: usize,
+    base: Vec<Option<usize>>,
+    known: Vec<Option<Vec<Vector3<f64>>>>,
+    nv: usize,
+    minv: nalgebra::DMatrix<f64>,
+    h1: nalgebra::DMatrix<f64>,
+}
+
+impl Hermite {
+    /// Hermite data `[q_i, d¹…d^{r−1} at i, q_{i+1}, d¹…d^{r−1} at i+1]` of segment `i`, axis `a`.
+    fn entries(&self, pb: &WaypointProblem, i: usize, a: usize) -> Vec<Entry> {
+        let r = self.r;
+        let mut e = Vec::with_capacity(2 * r);
+        for k in [i, i + 1] {
+            e.push(Entry::Known(pb.waypoints[k][a]));
+            for d in 0..r - 1 {
+                e.push(match (&self.known[k], self.base[k]) {
+                    (Some(v), _) => Entry::Known(v[d][a]),
+                    (None, Some(b)) => Entry::Var(b + a * (r - 1) + d),
+                    (None, None) => unreachable!("every waypoint is known or has variables"),
+                });
+            }
+        }
+        e
     }
 }
 
@@ -265,169 +302,207 @@ impl ConstrainedProblem {
         // Validates the base problem (and gives the unconstrained cost as a sanity bound).
         self.base.solve()?;
         self.prechecks()?;
-        let mut samples = self.samples_per_segment;
-        for solves in 1..=4 {
-            let (x, cost, status) = self.solve_once(samples, &Vec::new())?;
+        let m0 = self.samples_per_segment;
+        let mut grids: Vec<Vec<f64>> =
+            vec![(0..m0).map(|k| k as f64 / (m0 - 1) as f64).collect(); self.base.durations.len()];
+        let fine = 10 * (m0 - 1) + 1;
+        for solves in 1..=8 {
+            let (x, cost, status) = self.solve_once(&grids, &Vec::new())?;
             match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => {
                     let trajectory = self.to_trajectory(&x)?;
-                    let max_violation = self.max_violation(&trajectory, 10 * (samples - 1) + 1);
+                    let max_violation = self.max_violation(&trajectory, fine);
                     if max_violation <= self.tolerance {
                         return Ok(ConstrainedSolution {
                             trajectory,
                             cost,
                             max_violation,
-                            samples_per_segment: samples,
+                            verification_samples: fine,
+                            constraint_points: grids.iter().map(Vec::len).sum(),
                             solves,
                         });
                     }
-                    samples = 2 * samples - 1;
+                    // Enforce the bounds also where the verification grid found the local
+                    // maxima of the violation.
+                    for (i, g) in grids.iter_mut().enumerate() {
+                        let v: Vec<f64> = (0..fine)
+                            .map(|k| self.violation_at(&trajectory, i, k as f64 / (fine - 1) as f64))
+                            .collect();
+                        for k in 0..fine {
+                            let left = if k > 0 { v[k - 1] } else { f64::NEG_INFINITY };
+                            let right = if k + 1 < fine { v[k + 1] } else { f64::NEG_INFINITY };
+                            if v[k] > 0.25 * self.tolerance && v[k] >= left && v[k] >= right {
+                                g.push(k as f64 / (fine - 1) as f64);
+                            }
+                        }
+                    }
                 }
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    return Err(self.diagnose(samples));
+                    return Err(self.diagnose(&grids));
                 }
                 other => return Err(ConstrainedError::Solver(format!("{other:?}"))),
             }
         }
         Err(ConstrainedError::Solver(format!(
-            "violations above the tolerance {} remain after refining the grid to {samples} samples per segment",
+            "violations above the tolerance {} remain after 8 refinements of the enforcement grid",
             self.tolerance
         )))
     }
 
-    fn n_vars(&self) -> usize {
-        3 * self.base.durations.len() * 2 * self.base.order
-    }
-
-    fn var(&self, seg: usize, axis: usize, j: usize) -> usize {
-        (seg * 3 + axis) * 2 * self.base.order + j
-    }
-
-    fn solve_once(
-        &self,
-        samples: usize,
-        dropped: &Dropped,
-    ) -> Result<(Vec<f64>, f64, SolverStatus), ConstrainedError> {
+    /// The Hermite parametrisation: which waypoint derivatives are decision variables, the known
+    /// ones, and the unit-interval matrices.
+    fn layout(&self) -> Hermite {
         let pb = &self.base;
         let r = pb.order;
-        let m = 2 * r;
         let n = pb.durations.len();
-        let nv = self.n_vars();
-        // Cost: T^{1−2r} ĉᵀ Q ĉ per segment and axis; clarabel minimises ½ xᵀ P x.
-        let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
-        for (i, &t) in pb.durations.iter().enumerate() {
-            let scale = 2.0 * t.powi(1 - 2 * r as i32);
-            for a in 0..3 {
-                for j in r..m {
-                    for l in j..m {
-                        let q = fall(j, r) * fall(l, r) / (j + l + 1 - 2 * r) as f64;
-                        pi.push(self.var(i, a, j));
-                        pj.push(self.var(i, a, l));
-                        pv.push(scale * q);
-                    }
-                }
-            }
-        }
-        let p = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
-        let q = vec![0.0; nv];
-        let mut rows = Rows { i: Vec::new(), j: Vec::new(), v: Vec::new(), b: Vec::new() };
-        let shift = |e: Vec<(usize, f64)>, i: usize, a: usize, sign: f64| -> Vec<(usize, f64)> {
-            e.into_iter().map(|(j, v)| (self.var(i, a, j), sign * v)).collect()
-        };
-        // Equalities: positions, end derivatives, continuity of derivatives 1..r−1.
-        for i in 0..n {
-            let t = pb.durations[i];
-            for a in 0..3 {
-                rows.push(&shift(deriv_row(m, 0, 0.0, t), i, a, 1.0), pb.waypoints[i][a]);
-                rows.push(&shift(deriv_row(m, 0, 1.0, t), i, a, 1.0), pb.waypoints[i + 1][a]);
-            }
-        }
-        let end_values = |c: &EndCondition| -> Option<Vec<Vector3<f64>>> {
+        let rm = r - 1;
+        let known_end = |c: &EndCondition| -> Option<Vec<Vector3<f64>>> {
             match c {
-                EndCondition::Rest => Some(vec![Vector3::zeros(); r - 1]),
+                EndCondition::Rest => Some(vec![Vector3::zeros(); rm]),
                 EndCondition::Fixed(d) => {
-                    Some((0..r - 1).map(|k| d.get(k).copied().unwrap_or_else(Vector3::zeros)).collect())
+                    Some((0..rm).map(|k| d.get(k).copied().unwrap_or_else(Vector3::zeros)).collect())
                 }
                 EndCondition::Free => None,
             }
         };
-        if let Some(d) = end_values(&pb.start) {
-            for (k, dk) in d.iter().enumerate() {
-                for (a, val) in dk.iter().enumerate() {
-                    rows.push(&shift(deriv_row(m, k + 1, 0.0, pb.durations[0]), 0, a, 1.0), *val);
-                }
+        let mut known: Vec<Option<Vec<Vector3<f64>>>> = vec![None; n + 1];
+        known[0] = known_end(&pb.start);
+        known[n] = known_end(&pb.end);
+        let mut base = vec![None; n + 1];
+        let mut nv = 0;
+        for (k, b) in base.iter_mut().enumerate() {
+            if known[k].is_none() {
+                *b = Some(nv);
+                nv += 3 * rm;
             }
         }
-        if let Some(d) = end_values(&pb.end) {
-            for (k, dk) in d.iter().enumerate() {
-                for (a, val) in dk.iter().enumerate() {
-                    rows.push(&shift(deriv_row(m, k + 1, 1.0, pb.durations[n - 1]), n - 1, a, 1.0), *val);
-                }
-            }
-        }
-        for i in 1..n {
-            for k in 1..r {
-                for a in 0..3 {
-                    let mut e = shift(deriv_row(m, k, 1.0, pb.durations[i - 1]), i - 1, a, 1.0);
-                    e.extend(shift(deriv_row(m, k, 0.0, pb.durations[i]), i, a, -1.0));
-                    rows.push(&e, 0.0);
-                }
-            }
-        }
-        let n_eq = rows.b.len();
-        let keep =
-            |f: Family, i: usize| !dropped.iter().any(|(df, ds)| *df == f && ds.is_none_or(|s| s == i));
-        // Linear inequalities (b − A x ≥ 0).
-        let grid: Vec<f64> = (0..samples).map(|k| k as f64 / (samples - 1) as f64).collect();
-        let l = &self.limits;
+        let (minv, h1) = crate::minsnap::unit_matrices(r);
+        Hermite { r, base, known, nv, minv, h1 }
+    }
+
+    fn solve_once(
+        &self,
+        grids: &[Vec<f64>],
+        dropped: &Dropped,
+    ) -> Result<(Vec<f64>, f64, SolverStatus), ConstrainedError> {
+        let pb = &self.base;
+        let h = self.layout();
+        let r = h.r;
+        let m = 2 * r;
+        let n = pb.durations.len();
+        let nv = h.nv;
+        // Cost Σ xᵢᵀ Hᵢ xᵢ over segments and axes, split into variable–variable (P), variable–known
+        // (q) and known–known (constant) parts; clarabel minimises ½ zᵀ P z + qᵀ z.
+        let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+        let mut q = vec![0.0; nv];
+        let mut constant = 0.0;
         for i in 0..n {
             let t = pb.durations[i];
-            for &s in &grid {
+            for a in 0..3 {
+                let ent = h.entries(pb, i, a);
+                for ja in 0..m {
+                    for jb in 0..m {
+                        let e = (1 + ja % r + jb % r) as i32 - 2 * r as i32;
+                        let hab = h.h1[(ja, jb)] * t.powi(e);
+                        match (ent[ja], ent[jb]) {
+                            (Entry::Var(u), Entry::Var(v)) => {
+                                if u <= v {
+                                    pi.push(u);
+                                    pj.push(v);
+                                    pv.push(2.0 * hab);
+                                }
+                            }
+                            (Entry::Var(u), Entry::Known(c)) | (Entry::Known(c), Entry::Var(u)) => {
+                                q[u] += hab * c
+                            }
+                            (Entry::Known(c1), Entry::Known(c2)) => constant += hab * c1 * c2,
+                        }
+                    }
+                }
+            }
+        }
+        // P = 2 Σ H restricted to the variables, upper triangle: a pair u < v is met from both
+        // (ja, jb) orders but pushed once (the u ≤ v test), and every segment touching it adds.
+        let p = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+        let mut rows = Rows { i: Vec::new(), j: Vec::new(), v: Vec::new(), b: Vec::new() };
+        // A row "value of p_a^(d)(s) on segment i" as (sparse entries over z, constant).
+        let value_row = |i: usize, a: usize, d: usize, s: f64| -> (Vec<(usize, f64)>, f64) {
+            let t = pb.durations[i];
+            let ent = h.entries(pb, i, a);
+            // p^(d)(s) = Σ_j fall(j,d) s^(j−d)/T^d ĉ_j and ĉ = M⁻¹ (D ⊙ x).
+            let mut w = vec![0.0; m];
+            for j in d..m {
+                let cj = fall(j, d) * s.powi((j - d) as i32) / t.powi(d as i32);
+                for (col, wc) in w.iter_mut().enumerate() {
+                    *wc += cj * h.minv[(j, col)];
+                }
+            }
+            let mut e = Vec::new();
+            let mut c0 = 0.0;
+            for (col, wc) in w.iter().enumerate() {
+                let scaled = wc * t.powi((col % r) as i32);
+                match ent[col] {
+                    Entry::Var(u) => e.push((u, scaled)),
+                    Entry::Known(c) => c0 += scaled * c,
+                }
+            }
+            (e, c0)
+        };
+        let keep =
+            |f: Family, i: usize| !dropped.iter().any(|(df, ds)| *df == f && ds.is_none_or(|s| s == i));
+        let l = &self.limits;
+        // Linear inequalities b − A z ≥ 0, for ±(value) ≤ bound: A = ±e, b = bound ∓ c0.
+        let two_sided = |rows: &mut Rows, (e, c0): (Vec<(usize, f64)>, f64), lo: f64, hi: f64| {
+            rows.push(&e, hi - c0);
+            let neg: Vec<(usize, f64)> = e.iter().map(|(j, v)| (*j, -v)).collect();
+            rows.push(&neg, c0 - lo);
+        };
+        for i in 0..n {
+            for &s in &grids[i] {
                 for (fam, bound, d) in
                     [(Family::VelocityAxis, l.v_axis, 1), (Family::AccelerationAxis, l.a_axis, 2)]
                 {
                     if let (Some(bnd), true) = (bound, keep(fam, i)) {
                         for a in 0..3 {
-                            let e = shift(deriv_row(m, d, s, t), i, a, 1.0);
-                            rows.push(&e, bnd[a]);
-                            let neg: Vec<(usize, f64)> = e.iter().map(|(j, v)| (*j, -v)).collect();
-                            rows.push(&neg, bnd[a]);
+                            two_sided(&mut rows, value_row(i, a, d, s), -bnd[a], bnd[a]);
                         }
                     }
                 }
                 if let (Some(c), true) = (&self.corridors, keep(Family::Corridor, i)) {
                     for a in 0..3 {
-                        let e = shift(deriv_row(m, 0, s, t), i, a, 1.0);
-                        rows.push(&e, c[i].hi[a]);
-                        let neg: Vec<(usize, f64)> = e.iter().map(|(j, v)| (*j, -v)).collect();
-                        rows.push(&neg, -c[i].lo[a]);
+                        two_sided(&mut rows, value_row(i, a, 0, s), c[i].lo[a], c[i].hi[a]);
                     }
                 }
             }
         }
-        let n_ineq = rows.b.len() - n_eq;
-        // Second-order cones: (bound, −A_v x) with bound − 0 ≥ ‖A_v x‖.
+        let n_ineq = rows.b.len();
+        // Second-order cones (bound, value): bound ≥ ‖value‖, value = e·z + c0 → A = −e, b = c0.
         let mut n_soc = 0;
-        for i in 0..n {
-            let t = pb.durations[i];
-            for &s in &grid {
+        for (i, grid) in grids.iter().enumerate() {
+            for &s in grid {
                 for (fam, bound, d) in
                     [(Family::VelocityNorm, l.v_norm, 1), (Family::AccelerationNorm, l.a_norm, 2)]
                 {
                     if let (Some(bnd), true) = (bound, keep(fam, i)) {
                         rows.push(&[], bnd);
                         for a in 0..3 {
-                            let neg: Vec<(usize, f64)> = shift(deriv_row(m, d, s, t), i, a, -1.0);
-                            rows.push(&neg, 0.0);
+                            let (e, c0) = value_row(i, a, d, s);
+                            let neg: Vec<(usize, f64)> = e.iter().map(|(j, v)| (*j, -v)).collect();
+                            rows.push(&neg, c0);
                         }
                         n_soc += 1;
                     }
                 }
             }
         }
+        if rows.b.is_empty() {
+            // No inequality at all: one trivially true row keeps the conic form well defined.
+            rows.push(&[], 1.0);
+        }
+        let n_ineq = if n_ineq == 0 && n_soc == 0 { 1 } else { n_ineq };
         let nrows = rows.b.len();
         let a = CscMatrix::new_from_triplets(nrows, nv, rows.i, rows.j, rows.v);
-        let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(n_eq)];
+        let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
         if n_ineq > 0 {
             cones.push(NonnegativeConeT(n_ineq));
         }
@@ -437,67 +512,87 @@ impl ConstrainedProblem {
             .map_err(|e| ConstrainedError::Solver(format!("{e:?}")))?;
         solver.solve();
         let sol = &solver.solution;
-        Ok((sol.x.clone(), sol.obj_val, sol.status))
+        Ok((sol.x.clone(), sol.obj_val + constant, sol.status))
     }
 
-    fn to_trajectory(&self, x: &[f64]) -> Result<PiecewisePolynomial, ConstrainedError> {
+    fn to_trajectory(&self, z: &[f64]) -> Result<PiecewisePolynomial, ConstrainedError> {
         let pb = &self.base;
-        let m = 2 * pb.order;
+        let h = self.layout();
+        let r = h.r;
+        let m = 2 * r;
         let mut knots = vec![pb.t0];
         for t in &pb.durations {
             knots.push(knots.last().expect("non-empty") + t);
         }
         let axis = |a: usize| -> Result<PiecewisePolynomial1, ParamError> {
             let rows = (0..pb.durations.len())
-                .map(|i| (0..m).map(|j| x[self.var(i, a, j)] / pb.durations[i].powi(j as i32)).collect())
+                .map(|i| {
+                    let t = pb.durations[i];
+                    let ent = h.entries(pb, i, a);
+                    let xs: Vec<f64> = (0..m)
+                        .map(|col| {
+                            let x = match ent[col] {
+                                Entry::Var(u) => z[u],
+                                Entry::Known(c) => c,
+                            };
+                            x * t.powi((col % r) as i32)
+                        })
+                        .collect();
+                    (0..m)
+                        .map(|j| (0..m).map(|col| h.minv[(j, col)] * xs[col]).sum::<f64>() / t.powi(j as i32))
+                        .collect()
+                })
                 .collect();
             PiecewisePolynomial1::new(knots.clone(), rows)
         };
         Ok(PiecewisePolynomial { axes: [axis(0)?, axis(1)?, axis(2)?], yaw: None })
     }
 
-    /// Largest relative violation of any bound at `k` evenly spaced samples per segment.
-    pub fn max_violation(&self, tr: &PiecewisePolynomial, k: usize) -> f64 {
+    /// Largest relative violation of any bound on segment `i` at unit time `s` (≤ 0: none).
+    pub fn violation_at(&self, tr: &PiecewisePolynomial, i: usize, s: f64) -> f64 {
         let l = &self.limits;
-        let mut worst = f64::NEG_INFINITY;
-        for (i, &t) in self.base.durations.iter().enumerate() {
-            for s in 0..k {
-                let tau = t * s as f64 / (k - 1) as f64;
-                let d: [[f64; 3]; 3] = std::array::from_fn(|a| tr.axes[a].eval_segment::<3>(i, tau));
-                let p = Vector3::new(d[0][0], d[1][0], d[2][0]);
-                let v = Vector3::new(d[0][1], d[1][1], d[2][1]);
-                let acc = Vector3::new(d[0][2], d[1][2], d[2][2]);
-                if let Some(b) = l.v_axis {
-                    worst =
-                        worst.max((0..3).map(|a| v[a].abs() / b[a] - 1.0).fold(f64::NEG_INFINITY, f64::max));
-                }
-                if let Some(b) = l.a_axis {
-                    worst = worst
-                        .max((0..3).map(|a| acc[a].abs() / b[a] - 1.0).fold(f64::NEG_INFINITY, f64::max));
-                }
-                if let Some(b) = l.v_norm {
-                    worst = worst.max(v.norm() / b - 1.0);
-                }
-                if let Some(b) = l.a_norm {
-                    worst = worst.max(acc.norm() / b - 1.0);
-                }
-                if let Some(c) = &self.corridors {
-                    let side = (c[i].hi - c[i].lo).min();
-                    for a in 0..3 {
-                        worst = worst.max((p[a] - c[i].hi[a]) / side).max((c[i].lo[a] - p[a]) / side);
-                    }
-                }
+        let tau = self.base.durations[i] * s;
+        let d: [[f64; 3]; 3] = std::array::from_fn(|a| tr.axes[a].eval_segment::<3>(i, tau));
+        let p = Vector3::new(d[0][0], d[1][0], d[2][0]);
+        let v = Vector3::new(d[0][1], d[1][1], d[2][1]);
+        let acc = Vector3::new(d[0][2], d[1][2], d[2][2]);
+        let mut worst = -1.0f64;
+        if let Some(b) = l.v_axis {
+            worst = (0..3).map(|a| v[a].abs() / b[a] - 1.0).fold(worst, f64::max);
+        }
+        if let Some(b) = l.a_axis {
+            worst = (0..3).map(|a| acc[a].abs() / b[a] - 1.0).fold(worst, f64::max);
+        }
+        if let Some(b) = l.v_norm {
+            worst = worst.max(v.norm() / b - 1.0);
+        }
+        if let Some(b) = l.a_norm {
+            worst = worst.max(acc.norm() / b - 1.0);
+        }
+        if let Some(c) = &self.corridors {
+            let side = (c[i].hi - c[i].lo).min();
+            for a in 0..3 {
+                worst = worst.max((p[a] - c[i].hi[a]) / side).max((c[i].lo[a] - p[a]) / side);
             }
         }
-        worst.max(-1.0)
+        worst
+    }
+
+    /// Largest relative violation of any bound at `k` evenly spaced samples per segment.
+    pub fn max_violation(&self, tr: &PiecewisePolynomial, k: usize) -> f64 {
+        let k = k.max(2);
+        (0..self.base.durations.len())
+            .flat_map(|i| (0..k).map(move |j| (i, j as f64 / (k - 1) as f64)))
+            .map(|(i, s)| self.violation_at(tr, i, s))
+            .fold(-1.0, f64::max)
     }
 
     /// After an infeasibility certificate: find a constraint group whose removal restores
     /// feasibility — first the family, then the segment.
-    fn diagnose(&self, samples: usize) -> ConstrainedError {
+    fn diagnose(&self, grids: &[Vec<f64>]) -> ConstrainedError {
         let feasible = |dropped: &Dropped| {
             matches!(
-                self.solve_once(samples, dropped).map(|r| r.2),
+                self.solve_once(grids, dropped).map(|r| r.2),
                 Ok(SolverStatus::Solved | SolverStatus::AlmostSolved)
             )
         };

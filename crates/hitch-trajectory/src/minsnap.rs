@@ -71,7 +71,7 @@ fn fall(k: usize, d: usize) -> f64 {
 
 /// Unit-interval matrices of order `r`: `M` (Hermite data from coefficients), its inverse, and
 /// `H = M⁻ᵀ Q M⁻¹`.
-fn unit_matrices(r: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+pub(crate) fn unit_matrices(r: usize) -> (DMatrix<f64>, DMatrix<f64>) {
     let m = 2 * r;
     let mut mm = DMatrix::zeros(m, m);
     for k in 0..r {

@@ -116,6 +116,43 @@ pub const CASES: &[Case] = &[
             },
         ],
     },
+    Case {
+        id: "trajectory.minsnap_waypoints",
+        title: "10-waypoint 3-D course, minimum snap within |v| <= 2 m/s, |a| <= 3 m/s^2 (clarabel), flown by SE(3) on the 1 kg quad",
+        scenario: "minsnap_waypoints",
+        criteria: &[
+            Criterion {
+                metric: "max_constraint_violation",
+                op: Op::Le,
+                value: 1e-3,
+                source: "hitch requirement (issue #3): bounds hold on a 10x finer grid to the solver's stated tolerance, 1e-3 of the bound",
+            },
+            Criterion {
+                metric: "planned_max_speed_mps",
+                op: Op::Le,
+                value: 2.002,
+                source: "the scenario's speed bound, 2 m/s, within the 1e-3 tolerance",
+            },
+            Criterion {
+                metric: "planned_max_accel_mps2",
+                op: Op::Le,
+                value: 3.003,
+                source: "the scenario's acceleration bound, 3 m/s^2, within the 1e-3 tolerance",
+            },
+            Criterion {
+                metric: "max_speed_mps",
+                op: Op::Le,
+                value: 2.1,
+                source: "hitch requirement: the flown speed stays within 5 % of the planned bound",
+            },
+            Criterion {
+                metric: "rms_pos_err_m",
+                op: Op::Le,
+                value: 0.03,
+                source: "hitch requirement: 3 cm RMS tracking of a 2 m/s minimum-snap course on a 1 kg quad (no paper figure)",
+            },
+        ],
+    },
 ];
 
 /// The outcome of one case.

@@ -9,6 +9,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("figure8", include_str!("../scenarios/figure8.toml")),
     ("step_cascade", include_str!("../scenarios/step_cascade.toml")),
     ("waypoints", include_str!("../scenarios/waypoints.toml")),
+    ("minsnap_waypoints", include_str!("../scenarios/minsnap_waypoints.toml")),
 ];
 
 /// The text of a shipped scenario by name.
