@@ -22,7 +22,7 @@
 
 use crate::polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 use hitch_core::ParamError;
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, SMatrix, SVector, Vector3};
 
 /// Derivative values at an end of the trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -134,87 +134,93 @@ impl WaypointProblem {
     /// Solve in linear time (see the module docs).
     pub fn solve(&self) -> Result<MinDerivSolution, ParamError> {
         self.validate()?;
-        let r = self.order;
-        let rm = r - 1;
+        // Fixed-size blocks per order: no allocation in the per-waypoint work.
+        match self.order {
+            2 => self.solve_fixed::<2, 1, 4>(),
+            3 => self.solve_fixed::<3, 2, 6>(),
+            4 => self.solve_fixed::<4, 3, 8>(),
+            _ => self.solve_fixed::<5, 4, 10>(),
+        }
+    }
+
+    /// The solver for order `R` with `RM = R − 1` unknown derivatives per waypoint and `M = 2R`
+    /// Hermite data per segment.
+    fn solve_fixed<const R: usize, const RM: usize, const M: usize>(&self) -> Result<MinDerivSolution, ParamError> {
+        debug_assert!(RM + 1 == R && M == 2 * R && self.order == R);
         let n = self.durations.len();
-        let (minv, h1) = unit_matrices(r);
-        // Per-segment Hessians in physical units: H_i = T^{1−2r} D H D, D = diag(T^k, T^k).
-        let seg_h: Vec<DMatrix<f64>> = self
+        let (minv_d, h1_d) = unit_matrices(R);
+        let minv = SMatrix::<f64, M, M>::from_fn(|i, j| minv_d[(i, j)]);
+        let h1 = SMatrix::<f64, M, M>::from_fn(|i, j| h1_d[(i, j)]);
+        // (H_i)_ab = H_ab T^{e_ab}, e_ab = 1 + (a mod r) + (b mod r) − 2r: the per-segment
+        // Hessian in physical units (H_i = T^{1−2r} D H D with D = diag(T^k, T^k)).
+        let lo = 1 - 2 * R as i32;
+        let expo = SMatrix::<i32, M, M>::from_fn(|a, b| (1 + a % R + b % R) as i32 - 2 * R as i32);
+        let seg_h: Vec<SMatrix<f64, M, M>> = self
             .durations
             .iter()
             .map(|&t| {
-                let d = DVector::from_fn(2 * r, |i, _| t.powi((i % r) as i32));
-                let mut h = h1.clone();
-                for a in 0..2 * r {
-                    for b in 0..2 * r {
-                        h[(a, b)] *= d[a] * d[b] * t.powi(1 - 2 * r as i32);
-                    }
+                let mut pw = [0.0; 24];
+                pw[0] = t.powi(lo);
+                for k in 1..(4 * R - 1) {
+                    pw[k] = pw[k - 1] * t;
                 }
-                h
+                SMatrix::<f64, M, M>::from_fn(|a, b| h1[(a, b)] * pw[(expo[(a, b)] - lo) as usize])
             })
             .collect();
-        let za: Vec<usize> = (1..r).collect();
-        let zb: Vec<usize> = (r + 1..2 * r).collect();
-        let blk = |h: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
-            DMatrix::from_fn(rows.len(), cols.len(), |i, j| h[(rows[i], cols[j])])
-        };
-        let col =
-            |h: &DMatrix<f64>, rows: &[usize], c: usize| DVector::from_fn(rows.len(), |i, _| h[(rows[i], c)]);
-        let fixed = |c: &EndCondition| -> Option<DMatrix<f64>> {
+        // Index sets: Z_a = 1..R (derivatives at the start), Z_b = R+1..2R (at the end).
+        let blk = |h: &SMatrix<f64, M, M>, ro: usize, co: usize| SMatrix::<f64, RM, RM>::from_fn(|i, j| h[(ro + i, co + j)]);
+        let col = |h: &SMatrix<f64, M, M>, ro: usize, c: usize| SVector::<f64, RM>::from_fn(|i, _| h[(ro + i, c)]);
+        let fixed = |c: &EndCondition| -> Option<SMatrix<f64, RM, 3>> {
             match c {
-                EndCondition::Rest => Some(DMatrix::zeros(rm, 3)),
-                EndCondition::Fixed(d) => {
-                    Some(DMatrix::from_fn(rm, 3, |k, a| d.get(k).map(|v| v[a]).unwrap_or(0.0)))
-                }
+                EndCondition::Rest => Some(SMatrix::zeros()),
+                EndCondition::Fixed(d) => Some(SMatrix::from_fn(|k, a| d.get(k).map(|v| v[a]).unwrap_or(0.0))),
                 EndCondition::Free => None,
             }
         };
         let z0 = fixed(&self.start);
         let zn = fixed(&self.end);
-        let first = if z0.is_some() { 1 } else { 0 };
+        let first = usize::from(z0.is_some());
         let last = if zn.is_some() { n as isize - 1 } else { n as isize };
-        let q = |k: usize| self.waypoints[k];
-        let qrow = |v: Vector3<f64>| DMatrix::from_row_slice(1, 3, &[v.x, v.y, v.z]);
-        // Unknown derivatives at every waypoint; fixed ends filled in directly.
-        let mut z: Vec<DMatrix<f64>> = vec![DMatrix::zeros(rm, 3); n + 1];
-        if let Some(v) = &z0 {
-            z[0] = v.clone();
+        let q = |k: usize| self.waypoints[k].transpose();
+        let mut z: Vec<SMatrix<f64, RM, 3>> = vec![SMatrix::zeros(); n + 1];
+        if let Some(v) = z0 {
+            z[0] = v;
         }
-        if let Some(v) = &zn {
-            z[n] = v.clone();
+        if let Some(v) = zn {
+            z[n] = v;
         }
         if last >= first as isize {
-            let (first, last) = (first, last as usize);
+            let last = last as usize;
             let m = last - first + 1;
-            let mut diag: Vec<DMatrix<f64>> = Vec::with_capacity(m);
-            let mut upper: Vec<DMatrix<f64>> = Vec::with_capacity(m);
-            let mut lower: Vec<DMatrix<f64>> = Vec::with_capacity(m);
-            let mut rhs: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            let mut diag: Vec<SMatrix<f64, RM, RM>> = Vec::with_capacity(m);
+            let mut upper: Vec<SMatrix<f64, RM, RM>> = Vec::with_capacity(m);
+            let mut lower: Vec<SMatrix<f64, RM, RM>> = Vec::with_capacity(m);
+            let mut rhs: Vec<SMatrix<f64, RM, 3>> = Vec::with_capacity(m);
             for k in first..=last {
-                let mut d = DMatrix::zeros(rm, rm);
-                let mut b = DMatrix::zeros(rm, 3);
-                let mut l = DMatrix::zeros(rm, rm);
-                let mut u = DMatrix::zeros(rm, rm);
+                let mut d = SMatrix::<f64, RM, RM>::zeros();
+                let mut b = SMatrix::<f64, RM, 3>::zeros();
+                let mut l = SMatrix::<f64, RM, RM>::zeros();
+                let mut u = SMatrix::<f64, RM, RM>::zeros();
                 if k >= 1 {
-                    // Segment k−1 ends at waypoint k: z_k plays the role of Z_b.
+                    // Segment k−1 ends at waypoint k: z_k is its Z_b block.
                     let h = &seg_h[k - 1];
-                    d += blk(h, &zb, &zb);
-                    l = blk(h, &zb, &za);
-                    b -= col(h, &zb, 0) * qrow(q(k - 1)) + col(h, &zb, r) * qrow(q(k));
+                    d += blk(h, R + 1, R + 1);
+                    l = blk(h, R + 1, 1);
+                    b -= col(h, R + 1, 0) * q(k - 1) + col(h, R + 1, R) * q(k);
                 }
                 if k < n {
-                    // Segment k starts at waypoint k: z_k plays the role of Z_a.
+                    // Segment k starts at waypoint k: z_k is its Z_a block.
                     let h = &seg_h[k];
-                    d += blk(h, &za, &za);
-                    u = blk(h, &za, &zb);
-                    b -= col(h, &za, 0) * qrow(q(k)) + col(h, &za, r) * qrow(q(k + 1));
+                    d += blk(h, 1, 1);
+                    u = blk(h, 1, R + 1);
+                    b -= col(h, 1, 0) * q(k) + col(h, 1, R) * q(k + 1);
                 }
                 // Known neighbours move to the right-hand side.
                 if k == first && k >= 1 {
-                    b -= &l * &z[k - 1];
+                    b -= l * z[k - 1];
                 }
                 if k == last && k < n {
-                    b -= &u * &z[k + 1];
+                    b -= u * z[k + 1];
                 }
                 diag.push(d);
                 lower.push(l);
@@ -222,30 +228,28 @@ impl WaypointProblem {
                 rhs.push(b);
             }
             // Block elimination (block Thomas); the system is SPD, so no pivoting is needed.
-            let singular = || {
-                ParamError::new("durations", "a degenerate set", "durations that give a well-posed problem")
-            };
-            let mut dinv: Vec<DMatrix<f64>> = Vec::with_capacity(m);
+            let singular =
+                || ParamError::new("durations", "a degenerate set", "durations that give a well-posed problem");
+            let mut dinv: Vec<SMatrix<f64, RM, RM>> = Vec::with_capacity(m);
             for i in 0..m {
                 if i > 0 {
-                    let li_dinv = &lower[i] * &dinv[i - 1];
-                    diag[i] = &diag[i] - &li_dinv * &upper[i - 1];
-                    let prev = rhs[i - 1].clone();
-                    rhs[i] = &rhs[i] - &li_dinv * prev;
+                    let li_dinv = lower[i] * dinv[i - 1];
+                    diag[i] -= li_dinv * upper[i - 1];
+                    let prev = rhs[i - 1];
+                    rhs[i] -= li_dinv * prev;
                 }
-                let inv = diag[i].clone().cholesky().ok_or_else(singular)?.inverse();
-                dinv.push(inv);
+                dinv.push(diag[i].cholesky().ok_or_else(singular)?.inverse());
             }
-            let mut sol = vec![DMatrix::zeros(rm, 3); m];
-            sol[m - 1] = &dinv[m - 1] * &rhs[m - 1];
+            let mut sol = vec![SMatrix::<f64, RM, 3>::zeros(); m];
+            sol[m - 1] = dinv[m - 1] * rhs[m - 1];
             for i in (0..m - 1).rev() {
-                sol[i] = &dinv[i] * (&rhs[i] - &upper[i] * &sol[i + 1]);
+                sol[i] = dinv[i] * (rhs[i] - upper[i] * sol[i + 1]);
             }
             for (i, s) in sol.into_iter().enumerate() {
                 z[first + i] = s;
             }
         }
-        // Coefficients and cost.
+        // Coefficients, cost and its gradient.
         let mut knots = Vec::with_capacity(n + 1);
         knots.push(self.t0);
         for t in &self.durations {
@@ -256,24 +260,31 @@ impl WaypointProblem {
         let mut cost_gradient = vec![0.0; n];
         for i in 0..n {
             let t = self.durations[i];
+            let mut tk = [1.0; 12];
+            for k in 1..M {
+                tk[k] = tk[k - 1] * t;
+            }
             for (a, c_axis) in coeffs.iter_mut().enumerate() {
-                let mut x = DVector::zeros(2 * r);
-                x[0] = q(i)[a];
-                x[r] = q(i + 1)[a];
-                for k in 0..rm {
+                let mut x = SVector::<f64, M>::zeros();
+                x[0] = self.waypoints[i][a];
+                x[R] = self.waypoints[i + 1][a];
+                for k in 0..RM {
                     x[1 + k] = z[i][(k, a)];
-                    x[r + 1 + k] = z[i + 1][(k, a)];
+                    x[R + 1 + k] = z[i + 1][(k, a)];
                 }
-                cost += (x.transpose() * &seg_h[i] * &x)[0];
-                for ia in 0..2 * r {
-                    for ib in 0..2 * r {
-                        let e = (1 + (ia % r) + (ib % r)) as i32 - 2 * r as i32;
-                        cost_gradient[i] += h1[(ia, ib)] * x[ia] * x[ib] * e as f64 * t.powi(e - 1);
+                let hx = seg_h[i] * x;
+                cost += x.dot(&hx);
+                // ∂/∂T of Σ H_ab T^{e_ab} x_a x_b = Σ (H_i)_ab e_ab x_a x_b / T.
+                let mut g = 0.0;
+                for ia in 0..M {
+                    for ib in 0..M {
+                        g += seg_h[i][(ia, ib)] * expo[(ia, ib)] as f64 * x[ia] * x[ib];
                     }
                 }
-                let xs = DVector::from_fn(2 * r, |j, _| x[j] * t.powi((j % r) as i32));
-                let c_unit = &minv * xs;
-                c_axis.push((0..2 * r).map(|j| c_unit[j] / t.powi(j as i32)).collect());
+                cost_gradient[i] += g / t;
+                let xs = SVector::<f64, M>::from_fn(|j, _| x[j] * tk[j % R]);
+                let c_unit = minv * xs;
+                c_axis.push((0..M).map(|j| c_unit[j] / tk[j]).collect());
             }
         }
         let [cx, cy, cz] = coeffs;
@@ -289,6 +300,7 @@ impl WaypointProblem {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DVector;
     use approx::assert_relative_eq;
     use hitch_core::Trajectory;
 
