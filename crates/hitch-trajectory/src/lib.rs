@@ -20,6 +20,7 @@
 #[cfg(feature = "constrained")]
 pub mod constrained;
 pub mod flatness;
+pub mod intercept;
 pub mod minsnap;
 pub mod polynomial;
 pub mod primitives;
@@ -30,6 +31,10 @@ pub use constrained::{
     BoxCorridor, ConstrainedError, ConstrainedProblem, ConstrainedSolution, Family, Limits,
 };
 pub use flatness::{FlatInputs, FlatnessError, flat_inputs};
+pub use intercept::{
+    InterceptError, InterceptOptions, InterceptTrajectory, MotionModel, TargetPrediction, VehicleStart,
+    fit_target, plan_intercept,
+};
 pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
 pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 pub use primitives::{Circle, FigureEight, Hover, SmoothStep};

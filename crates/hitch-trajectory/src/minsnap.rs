@@ -145,7 +145,9 @@ impl WaypointProblem {
 
     /// The solver for order `R` with `RM = R − 1` unknown derivatives per waypoint and `M = 2R`
     /// Hermite data per segment.
-    fn solve_fixed<const R: usize, const RM: usize, const M: usize>(&self) -> Result<MinDerivSolution, ParamError> {
+    fn solve_fixed<const R: usize, const RM: usize, const M: usize>(
+        &self,
+    ) -> Result<MinDerivSolution, ParamError> {
         debug_assert!(RM + 1 == R && M == 2 * R && self.order == R);
         let n = self.durations.len();
         let (minv_d, h1_d) = unit_matrices(R);
@@ -168,12 +170,17 @@ impl WaypointProblem {
             })
             .collect();
         // Index sets: Z_a = 1..R (derivatives at the start), Z_b = R+1..2R (at the end).
-        let blk = |h: &SMatrix<f64, M, M>, ro: usize, co: usize| SMatrix::<f64, RM, RM>::from_fn(|i, j| h[(ro + i, co + j)]);
-        let col = |h: &SMatrix<f64, M, M>, ro: usize, c: usize| SVector::<f64, RM>::from_fn(|i, _| h[(ro + i, c)]);
+        let blk = |h: &SMatrix<f64, M, M>, ro: usize, co: usize| {
+            SMatrix::<f64, RM, RM>::from_fn(|i, j| h[(ro + i, co + j)])
+        };
+        let col =
+            |h: &SMatrix<f64, M, M>, ro: usize, c: usize| SVector::<f64, RM>::from_fn(|i, _| h[(ro + i, c)]);
         let fixed = |c: &EndCondition| -> Option<SMatrix<f64, RM, 3>> {
             match c {
                 EndCondition::Rest => Some(SMatrix::zeros()),
-                EndCondition::Fixed(d) => Some(SMatrix::from_fn(|k, a| d.get(k).map(|v| v[a]).unwrap_or(0.0))),
+                EndCondition::Fixed(d) => {
+                    Some(SMatrix::from_fn(|k, a| d.get(k).map(|v| v[a]).unwrap_or(0.0)))
+                }
                 EndCondition::Free => None,
             }
         };
@@ -228,8 +235,9 @@ impl WaypointProblem {
                 rhs.push(b);
             }
             // Block elimination (block Thomas); the system is SPD, so no pivoting is needed.
-            let singular =
-                || ParamError::new("durations", "a degenerate set", "durations that give a well-posed problem");
+            let singular = || {
+                ParamError::new("durations", "a degenerate set", "durations that give a well-posed problem")
+            };
             let mut dinv: Vec<SMatrix<f64, RM, RM>> = Vec::with_capacity(m);
             for i in 0..m {
                 if i > 0 {
@@ -300,9 +308,9 @@ impl WaypointProblem {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::DVector;
     use approx::assert_relative_eq;
     use hitch_core::Trajectory;
+    use nalgebra::DVector;
 
     fn course() -> WaypointProblem {
         WaypointProblem {

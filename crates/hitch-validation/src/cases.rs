@@ -52,15 +52,24 @@ impl Criterion {
     }
 }
 
-/// A validation case: a shipped scenario and its criteria.
+/// What a case runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CaseKind {
+    /// A shipped scenario, by name.
+    Scenario(&'static str),
+    /// The intercept case ([`crate::intercept`]): observations, fit, plan, flight.
+    Intercept,
+}
+
+/// A validation case: what it runs and its criteria.
 #[derive(Debug, Clone, Copy)]
 pub struct Case {
     /// Stable id, e.g. `core.circle_crazyflie`.
     pub id: &'static str,
     /// One line on what it shows.
     pub title: &'static str,
-    /// The shipped scenario it runs.
-    pub scenario: &'static str,
+    /// What it runs.
+    pub kind: CaseKind,
     /// Pass criteria.
     pub criteria: &'static [Criterion],
 }
@@ -70,7 +79,7 @@ pub const CASES: &[Case] = &[
     Case {
         id: "core.hover",
         title: "1 kg quad hovering at 1 m on an IMU + mocap filter (IMU 200 Hz, mocap 100 Hz, 1 mm noise)",
-        scenario: "hover",
+        kind: CaseKind::Scenario("hover"),
         criteria: &[
             Criterion {
                 metric: "rms_pos_err_after_2s_m",
@@ -89,7 +98,7 @@ pub const CASES: &[Case] = &[
     Case {
         id: "core.circle_crazyflie",
         title: "Crazyflie on a 1.5 m / 6 s circle, SE(3) at 100 Hz, started on the reference (RotorPy 3.0's example case)",
-        scenario: "circle_crazyflie",
+        kind: CaseKind::Scenario("circle_crazyflie"),
         criteria: &[Criterion {
             metric: "rms_pos_err_after_2s_m",
             op: Op::Le,
@@ -100,7 +109,7 @@ pub const CASES: &[Case] = &[
     Case {
         id: "core.figure8",
         title: "F450-class quad on a 4 m x 2 m figure-eight with 0.5 m climb, 10 s period, SE(3) with flatness feedforward",
-        scenario: "figure8",
+        kind: CaseKind::Scenario("figure8"),
         criteria: &[
             Criterion {
                 metric: "rms_pos_err_after_2s_m",
@@ -119,7 +128,7 @@ pub const CASES: &[Case] = &[
     Case {
         id: "trajectory.minsnap_waypoints",
         title: "10-waypoint 3-D course, minimum snap within |v| <= 2 m/s, |a| <= 3 m/s^2 (clarabel), flown by SE(3) on the 1 kg quad",
-        scenario: "minsnap_waypoints",
+        kind: CaseKind::Scenario("minsnap_waypoints"),
         criteria: &[
             Criterion {
                 metric: "max_constraint_violation",
@@ -153,6 +162,37 @@ pub const CASES: &[Case] = &[
             },
         ],
     },
+    Case {
+        id: "trajectory.intercept",
+        title: "Meet a target moving at 0.94 m/s known from 2 Hz observations with 0.1 m noise: fit, minimum-snap intercept within 3 m/s and 3 m/s^2, SE(3) flight",
+        kind: CaseKind::Intercept,
+        criteria: &[
+            Criterion {
+                metric: "meet_pos_err_over_budget",
+                op: Op::Le,
+                value: 1.0,
+                source: "budget = 3x the last fit's predicted 3-D position error at the meeting time (predicted_pos_std_m, from 0.1 m noise at 2 Hz) + 5 cm tracking (hitch requirement)",
+            },
+            Criterion {
+                metric: "meet_vel_err_over_budget",
+                op: Op::Le,
+                value: 1.0,
+                source: "budget = 3x the last fit's predicted 3-D velocity error (predicted_vel_std_mps) + 0.1 m/s tracking (hitch requirement)",
+            },
+            Criterion {
+                metric: "planned_max_speed_mps",
+                op: Op::Le,
+                value: 3.0,
+                source: "the planner's speed bound",
+            },
+            Criterion {
+                metric: "planned_max_accel_mps2",
+                op: Op::Le,
+                value: 3.0,
+                source: "the planner's acceleration bound",
+            },
+        ],
+    },
 ];
 
 /// The outcome of one case.
@@ -178,25 +218,31 @@ pub struct CaseResult {
 
 /// Run one case, writing its log and figure into `out_dir`.
 pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationError> {
-    let text = shipped(case.scenario).ok_or_else(|| ValidationError::UnknownCase(case.scenario.into()))?;
-    let sim_err = |e| ValidationError::Sim { case: case.id.into(), source: e };
-    let scenario = Scenario::from_toml(text).map_err(sim_err)?;
     std::fs::create_dir_all(out_dir)
         .map_err(|e| ValidationError::Io(format!("{}: {e}", out_dir.display())))?;
     let mcap = out_dir.join(format!("{}.mcap", case.id));
-    let run: RunResult = scenario
-        .run(RunOptions { out: Some(mcap.clone()), trace_period: Some(0.01), ..Default::default() })
-        .map_err(sim_err)?;
+    let (run, metrics): (RunResult, Metrics) = match case.kind {
+        CaseKind::Scenario(name) => {
+            let text = shipped(name).ok_or_else(|| ValidationError::UnknownCase(name.into()))?;
+            let sim_err = |e| ValidationError::Sim { case: case.id.into(), source: e };
+            let scenario = Scenario::from_toml(text).map_err(sim_err)?;
+            let run = scenario
+                .run(RunOptions { out: Some(mcap.clone()), trace_period: Some(0.01), ..Default::default() })
+                .map_err(sim_err)?;
+            let m = run.metrics.clone();
+            (run, m)
+        }
+        CaseKind::Intercept => crate::intercept::run(&mcap)?,
+    };
     let completed = run.termination == Termination::Completed;
-    let pass =
-        completed && case.criteria.iter().all(|c| run.metrics.get(c.metric).is_some_and(|v| c.holds(v)));
+    let pass = completed && case.criteria.iter().all(|c| metrics.get(c.metric).is_some_and(|v| c.holds(v)));
     let figure = out_dir.join(format!("{}.svg", case.id));
     crate::plot::tracking_figure(&figure, case.id, &run).map_err(ValidationError::Io)?;
     Ok(CaseResult {
         id: case.id.into(),
         pass,
         termination: run.termination.kind().into(),
-        metrics: run.metrics,
+        metrics,
         criteria: case.criteria.to_vec(),
         mcap: Some(mcap),
         figure: Some(figure),

@@ -16,11 +16,12 @@
 //! ```
 
 pub mod cases;
+pub mod intercept;
 pub mod plot;
 pub mod report;
 pub mod scenarios;
 
-pub use cases::{CASES, Case, CaseResult, Criterion, Op, run_all, run_all_with, run_case};
+pub use cases::{CASES, Case, CaseKind, CaseResult, Criterion, Op, run_all, run_all_with, run_case};
 
 /// Errors of the suite.
 #[derive(Debug, thiserror::Error)]

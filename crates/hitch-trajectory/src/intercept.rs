@@ -1,0 +1,343 @@
+//! Intercepting a moving target: fit its motion from intermittent noisy observations, then plan
+//! a smooth trajectory that meets it with matched position, velocity and acceleration.
+//!
+//! - [`fit_target`]: per-axis linear least squares of a constant-velocity or
+//!   constant-acceleration model `p(t) = p₀ + v (t − t_r) [+ ½ a (t − t_r)²]` to `(t, p)`
+//!   observations, with the parameter covariance from the residuals (or a given noise level),
+//!   so the prediction's uncertainty at any time is known.
+//! - [`plan_intercept`]: from the vehicle's current state, the minimum-snap (or -jerk) segment
+//!   that ends on the predicted target state at the meeting time `t_m`; `t_m` is the earliest
+//!   time in a window at which the plan respects the speed and acceleration bounds (scan, then
+//!   bisection), or a time given by the caller. After `t_m` the trajectory follows the
+//!   prediction ([`InterceptTrajectory`]), which is what docking needs.
+
+use crate::minsnap::{EndCondition, WaypointProblem};
+use crate::polynomial::PiecewisePolynomial;
+use hitch_core::{FlatReference, ParamError, Trajectory};
+use nalgebra::{DMatrix, DVector, Vector3};
+
+/// Motion model of the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotionModel {
+    /// Constant velocity.
+    ConstantVelocity,
+    /// Constant acceleration (parabolic).
+    ConstantAcceleration,
+}
+
+/// A predicted target motion (a polynomial in time) with its uncertainty.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetPrediction {
+    /// Reference time of the parameters (s): the mean observation time.
+    pub t_ref: f64,
+    /// Position at `t_ref` (m).
+    pub p: Vector3<f64>,
+    /// Velocity (m/s).
+    pub v: Vector3<f64>,
+    /// Acceleration (m/s², zero for constant velocity).
+    pub a: Vector3<f64>,
+    /// Per-axis parameter covariance (shared by the axes: isotropic noise), over `[p, v(, a)]`.
+    pub covariance: DMatrix<f64>,
+}
+
+impl TargetPrediction {
+    /// Predicted position standard deviation per axis at time `t` (m).
+    pub fn position_std(&self, t: f64) -> f64 {
+        let dt = t - self.t_ref;
+        let phi =
+            DVector::from_fn(
+                self.covariance.nrows(),
+                |k, _| if k == 2 { 0.5 * dt * dt } else { dt.powi(k as i32) },
+            );
+        (phi.transpose() * &self.covariance * &phi)[0].max(0.0).sqrt()
+    }
+    /// Predicted velocity standard deviation per axis at time `t` (m/s).
+    pub fn velocity_std(&self, t: f64) -> f64 {
+        let dt = t - self.t_ref;
+        let phi = DVector::from_fn(self.covariance.nrows(), |k, _| match k {
+            0 => 0.0,
+            1 => 1.0,
+            _ => dt,
+        });
+        (phi.transpose() * &self.covariance * &phi)[0].max(0.0).sqrt()
+    }
+}
+
+impl Trajectory for TargetPrediction {
+    type Output = FlatReference;
+    fn eval(&self, t: f64) -> FlatReference {
+        let dt = t - self.t_ref;
+        FlatReference {
+            p: self.p + self.v * dt + self.a * (0.5 * dt * dt),
+            v: self.v + self.a * dt,
+            a: self.a,
+            ..Default::default()
+        }
+    }
+    fn duration(&self) -> f64 {
+        f64::INFINITY
+    }
+}
+
+/// Least-squares fit of `model` to observations `(t, p)`. `noise_std` (m), when given, is the
+/// known observation noise for the covariance; otherwise it is estimated from the residuals.
+pub fn fit_target(
+    obs: &[(f64, Vector3<f64>)],
+    model: MotionModel,
+    noise_std: Option<f64>,
+) -> Result<TargetPrediction, ParamError> {
+    let k = match model {
+        MotionModel::ConstantVelocity => 2,
+        MotionModel::ConstantAcceleration => 3,
+    };
+    if obs.len() < k {
+        return Err(ParamError::new(
+            "observations",
+            obs.len(),
+            format!("at least {k} for this motion model"),
+        ));
+    }
+    for (i, (t, p)) in obs.iter().enumerate() {
+        hitch_core::error::check_finite(&format!("observations[{i}].t"), *t)?;
+        hitch_core::error::check_vec3(&format!("observations[{i}].p"), p, false)?;
+    }
+    let t_ref = obs.iter().map(|o| o.0).sum::<f64>() / obs.len() as f64;
+    let a = DMatrix::from_fn(obs.len(), k, |r, c| {
+        let dt = obs[r].0 - t_ref;
+        if c == 2 { 0.5 * dt * dt } else { dt.powi(c as i32) }
+    });
+    let ata = a.transpose() * &a;
+    let ata_inv = ata.clone().try_inverse().filter(|m| m.iter().all(|v| v.is_finite())).ok_or_else(|| {
+        ParamError::new(
+            "observations",
+            "too few distinct times",
+            format!("at least {k} distinct observation times"),
+        )
+    })?;
+    let mut params = [Vector3::zeros(); 3];
+    let mut ss = 0.0;
+    for axis in 0..3 {
+        let y = DVector::from_fn(obs.len(), |r, _| obs[r].1[axis]);
+        let x = &ata_inv * (a.transpose() * &y);
+        for (c, p) in params.iter_mut().enumerate().take(k) {
+            p[axis] = x[c];
+        }
+        ss += (&y - &a * &x).norm_squared();
+    }
+    let sigma2 = match noise_std {
+        Some(s) => s * s,
+        None if obs.len() > k => ss / (3 * (obs.len() - k)) as f64,
+        None => 0.0,
+    };
+    Ok(TargetPrediction { t_ref, p: params[0], v: params[1], a: params[2], covariance: ata_inv * sigma2 })
+}
+
+/// The vehicle's state when planning.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleStart {
+    /// Time (s).
+    pub t: f64,
+    /// Position (m).
+    pub p: Vector3<f64>,
+    /// Velocity (m/s).
+    pub v: Vector3<f64>,
+    /// Acceleration (m/s²).
+    pub a: Vector3<f64>,
+    /// Jerk (m/s³); for minimum snap the plan starts with it, so replanning from a reference
+    /// state keeps the reference C³.
+    pub j: Vector3<f64>,
+}
+
+/// Options of [`plan_intercept`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InterceptOptions {
+    /// Speed bound (m/s).
+    pub v_max: f64,
+    /// Acceleration bound (m/s²).
+    pub a_max: f64,
+    /// Earliest and latest meeting time after the start (s).
+    pub window: (f64, f64),
+    /// Meet at exactly this time after the start instead of the earliest feasible one.
+    pub fixed_duration: Option<f64>,
+    /// 3 minimum jerk, 4 minimum snap.
+    pub order: usize,
+}
+
+/// A planned intercept: the approach, then the target's predicted motion.
+#[derive(Debug, Clone)]
+pub struct InterceptTrajectory {
+    /// The approach segment.
+    pub approach: PiecewisePolynomial,
+    /// The target prediction followed after the meeting.
+    pub target: TargetPrediction,
+    /// Meeting time (s, absolute).
+    pub t_meet: f64,
+    /// Largest speed and acceleration of the approach (m/s, m/s²).
+    pub peaks: (f64, f64),
+}
+
+impl Trajectory for InterceptTrajectory {
+    type Output = FlatReference;
+    fn eval(&self, t: f64) -> FlatReference {
+        if t < self.t_meet { self.approach.eval(t) } else { self.target.eval(t) }
+    }
+    fn duration(&self) -> f64 {
+        f64::INFINITY
+    }
+}
+
+/// Why there is no intercept.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InterceptError {
+    /// Bad input.
+    #[error(transparent)]
+    Invalid(#[from] ParamError),
+    /// No meeting time in the window respects the bounds.
+    #[error(
+        "no intercept within {window:?} s respects |v| <= {v_max} m/s and |a| <= {a_max} m/s^2 (best peaks at the window's end: {peaks:?})"
+    )]
+    Unreachable {
+        /// The window searched.
+        window: (f64, f64),
+        /// Speed bound.
+        v_max: f64,
+        /// Acceleration bound.
+        a_max: f64,
+        /// Peak speed and acceleration of the plan at the end of the window.
+        peaks: (f64, f64),
+    },
+}
+
+fn approach(
+    start: &VehicleStart,
+    target: &TargetPrediction,
+    duration: f64,
+    order: usize,
+) -> Result<(PiecewisePolynomial, (f64, f64)), ParamError> {
+    let tm = start.t + duration;
+    let goal = target.eval(tm);
+    let pb = WaypointProblem {
+        waypoints: vec![start.p, goal.p],
+        durations: vec![duration],
+        order,
+        start: EndCondition::Fixed([start.v, start.a, start.j].into_iter().take(order - 1).collect()),
+        end: EndCondition::Fixed(vec![goal.v, goal.a]),
+        t0: start.t,
+    };
+    let tr = pb.solve()?.trajectory;
+    let n = 400;
+    let (mut vm, mut am) = (0.0f64, 0.0f64);
+    for k in 0..=n {
+        let r = tr.eval(start.t + duration * k as f64 / n as f64);
+        vm = vm.max(r.v.norm());
+        am = am.max(r.a.norm());
+    }
+    Ok((tr, (vm, am)))
+}
+
+/// Plan an intercept; see the module docs.
+pub fn plan_intercept(
+    start: &VehicleStart,
+    target: &TargetPrediction,
+    o: &InterceptOptions,
+) -> Result<InterceptTrajectory, InterceptError> {
+    hitch_core::error::check_positive("v_max", o.v_max)?;
+    hitch_core::error::check_positive("a_max", o.a_max)?;
+    hitch_core::error::check_positive("window.0", o.window.0)?;
+    if !(o.window.1.is_finite() && o.window.1 > o.window.0) {
+        return Err(ParamError::new("window.1", o.window.1, format!("> window.0 ({})", o.window.0)).into());
+    }
+    if o.order != 3 && o.order != 4 {
+        return Err(ParamError::new("order", o.order, "3 (minimum jerk) or 4 (minimum snap)").into());
+    }
+    let ok = |peaks: (f64, f64)| peaks.0 <= o.v_max && peaks.1 <= o.a_max;
+    let done = |d: f64| -> Result<InterceptTrajectory, InterceptError> {
+        let (tr, peaks) = approach(start, target, d, o.order)?;
+        Ok(InterceptTrajectory { approach: tr, target: target.clone(), t_meet: start.t + d, peaks })
+    };
+    if let Some(d) = o.fixed_duration {
+        hitch_core::error::check_positive("fixed_duration", d)?;
+        return done(d);
+    }
+    let (lo, hi) = o.window;
+    let steps = 60;
+    let mut prev = lo;
+    for k in 0..=steps {
+        let d = lo + (hi - lo) * k as f64 / steps as f64;
+        let (_, peaks) = approach(start, target, d, o.order)?;
+        if ok(peaks) {
+            if k == 0 {
+                return done(d);
+            }
+            // Bisection between the last infeasible and the first feasible duration.
+            let (mut a, mut b) = (prev, d);
+            for _ in 0..40 {
+                let mid = 0.5 * (a + b);
+                if ok(approach(start, target, mid, o.order)?.1) { b = mid } else { a = mid }
+            }
+            return done(b);
+        }
+        prev = d;
+    }
+    let (_, peaks) = approach(start, target, hi, o.order)?;
+    Err(InterceptError::Unreachable { window: o.window, v_max: o.v_max, a_max: o.a_max, peaks })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_recovers_exact_motion_and_its_uncertainty_shrinks_with_data() {
+        let truth = |t: f64| Vector3::new(1.0 + 0.5 * t, -2.0 + 0.2 * t * t, 3.0);
+        let obs: Vec<_> = (0..8).map(|k| (0.5 * k as f64, truth(0.5 * k as f64))).collect();
+        let f = fit_target(&obs, MotionModel::ConstantAcceleration, None).unwrap();
+        for t in [0.0, 5.0, 10.0] {
+            assert!((f.eval(t).p - truth(t)).norm() < 1e-9);
+        }
+        assert!(f.position_std(5.0) < 1e-6, "exact data: zero residual variance");
+        // Known noise: the extrapolation variance grows away from the data, as σ² φᵀ(AᵀA)⁻¹φ.
+        let g = fit_target(&obs, MotionModel::ConstantVelocity, Some(0.1)).unwrap();
+        assert!(g.position_std(g.t_ref) < g.position_std(g.t_ref + 5.0));
+        assert!((g.position_std(g.t_ref) - 0.1 / 8f64.sqrt()).abs() < 1e-12);
+        assert!(fit_target(&obs[..1], MotionModel::ConstantVelocity, None).is_err());
+        let same_time = vec![(1.0, Vector3::zeros()), (1.0, Vector3::x())];
+        assert!(fit_target(&same_time, MotionModel::ConstantVelocity, None).is_err());
+    }
+
+    #[test]
+    fn intercept_meets_the_target_within_limits() {
+        let target = TargetPrediction {
+            t_ref: 0.0,
+            p: Vector3::new(6.0, -3.0, 1.5),
+            v: Vector3::new(0.5, 0.8, 0.0),
+            a: Vector3::zeros(),
+            covariance: DMatrix::zeros(2, 2),
+        };
+        let start = VehicleStart {
+            t: 2.0,
+            p: Vector3::new(0.0, 0.0, 1.5),
+            v: Vector3::zeros(),
+            a: Vector3::zeros(),
+            j: Vector3::zeros(),
+        };
+        let o =
+            InterceptOptions { v_max: 3.0, a_max: 3.0, window: (0.5, 20.0), fixed_duration: None, order: 4 };
+        let plan = plan_intercept(&start, &target, &o).unwrap();
+        let (r_meet, tg) = (plan.approach.eval(plan.t_meet), target.eval(plan.t_meet));
+        assert!(
+            (r_meet.p - tg.p).norm() < 1e-9
+                && (r_meet.v - tg.v).norm() < 1e-9
+                && (r_meet.a - tg.a).norm() < 1e-9
+        );
+        assert!(plan.peaks.0 <= 3.0 && plan.peaks.1 <= 3.0);
+        // The earliest feasible time: a little earlier violates a bound.
+        let (_, peaks) = approach(&start, &target, plan.t_meet - start.t - 0.01, 4).unwrap();
+        assert!(peaks.0 > 3.0 || peaks.1 > 3.0, "{peaks:?}");
+        // After the meeting the trajectory follows the target.
+        assert!((plan.eval(plan.t_meet + 3.0).p - target.eval(plan.t_meet + 3.0).p).norm() < 1e-12);
+        // A target too fast to catch within the window.
+        let fast = TargetPrediction { v: Vector3::new(5.0, 0.0, 0.0), ..target };
+        assert!(matches!(plan_intercept(&start, &fast, &o), Err(InterceptError::Unreachable { .. })));
+    }
+}
