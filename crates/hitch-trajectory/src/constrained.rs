@@ -13,8 +13,10 @@
 //! block-tridiagonal quadratic, and without active inequalities the optimum is exactly the
 //! linear-time one. After a solve the
 //! constraints are checked on a grid 10× finer; if any is violated by more than the tolerance,
-//! the enforcement grid is doubled and the problem solved again, so a returned trajectory meets
-//! every bound to the stated tolerance on the 10× grid. An infeasible set of constraints is an
+//! the points where the violation peaks join the enforcement grid and the problem is solved
+//! again, so a returned trajectory meets every bound to the stated tolerance on the 10× grid.
+//! On the enforcement grid the bounds are tightened by the tolerance (a relative margin of
+//! 1e-3 by default), which absorbs the overshoot between grid points in most cases. An infeasible set of constraints is an
 //! error that names the constraint family and the segment, found by pre-checks (a waypoint
 //! outside its corridor, a mean speed above the bound) or, after the solver's certificate, by
 //! dropping constraint groups until the problem becomes feasible.
@@ -300,12 +302,15 @@ impl ConstrainedProblem {
     pub fn solve(&self) -> Result<ConstrainedSolution, ConstrainedError> {
         self.validate()?;
         // Validates the base problem (and gives the unconstrained cost as a sanity bound).
-        self.base.solve()?;
+        let unconstrained = self.base.solve()?.trajectory;
         self.prechecks()?;
         let m0 = self.samples_per_segment;
         let mut grids: Vec<Vec<f64>> =
             vec![(0..m0).map(|k| k as f64 / (m0 - 1) as f64).collect(); self.base.durations.len()];
         let fine = 10 * (m0 - 1) + 1;
+        // Seed the grid with the peaks of the unconstrained optimum's violation profile: active
+        // bounds of the constrained optimum sit near them.
+        self.add_peaks(&unconstrained, &mut grids, fine, -0.3);
         for solves in 1..=8 {
             let (x, cost, status) = self.solve_once(&grids, &Vec::new())?;
             match status {
@@ -324,18 +329,7 @@ impl ConstrainedProblem {
                     }
                     // Enforce the bounds also where the verification grid found the local
                     // maxima of the violation.
-                    for (i, g) in grids.iter_mut().enumerate() {
-                        let v: Vec<f64> = (0..fine)
-                            .map(|k| self.violation_at(&trajectory, i, k as f64 / (fine - 1) as f64))
-                            .collect();
-                        for k in 0..fine {
-                            let left = if k > 0 { v[k - 1] } else { f64::NEG_INFINITY };
-                            let right = if k + 1 < fine { v[k + 1] } else { f64::NEG_INFINITY };
-                            if v[k] > 0.25 * self.tolerance && v[k] >= left && v[k] >= right {
-                                g.push(k as f64 / (fine - 1) as f64);
-                            }
-                        }
-                    }
+                    self.add_peaks(&trajectory, &mut grids, fine, 0.25 * self.tolerance);
                 }
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                     return Err(self.diagnose(&grids));
@@ -451,6 +445,9 @@ impl ConstrainedProblem {
         let keep =
             |f: Family, i: usize| !dropped.iter().any(|(df, ds)| *df == f && ds.is_none_or(|s| s == i));
         let l = &self.limits;
+        // On the enforcement grid the bounds are tightened by the tolerance, which absorbs the
+        // overshoot between grid points in most cases and saves a refinement solve.
+        let shrink = 1.0 - self.tolerance;
         // Linear inequalities b − A z ≥ 0, for ±(value) ≤ bound: A = ±e, b = bound ∓ c0.
         let two_sided = |rows: &mut Rows, (e, c0): (Vec<(usize, f64)>, f64), lo: f64, hi: f64| {
             rows.push(&e, hi - c0);
@@ -464,13 +461,14 @@ impl ConstrainedProblem {
                 {
                     if let (Some(bnd), true) = (bound, keep(fam, i)) {
                         for a in 0..3 {
-                            two_sided(&mut rows, value_row(i, a, d, s), -bnd[a], bnd[a]);
+                            two_sided(&mut rows, value_row(i, a, d, s), -bnd[a] * shrink, bnd[a] * shrink);
                         }
                     }
                 }
                 if let (Some(c), true) = (&self.corridors, keep(Family::Corridor, i)) {
                     for a in 0..3 {
-                        two_sided(&mut rows, value_row(i, a, 0, s), c[i].lo[a], c[i].hi[a]);
+                        let inset = (1.0 - shrink) * (c[i].hi - c[i].lo).min();
+                        two_sided(&mut rows, value_row(i, a, 0, s), c[i].lo[a] + inset, c[i].hi[a] - inset);
                     }
                 }
             }
@@ -484,7 +482,7 @@ impl ConstrainedProblem {
                     [(Family::VelocityNorm, l.v_norm, 1), (Family::AccelerationNorm, l.a_norm, 2)]
                 {
                     if let (Some(bnd), true) = (bound, keep(fam, i)) {
-                        rows.push(&[], bnd);
+                        rows.push(&[], bnd * shrink);
                         for a in 0..3 {
                             let (e, c0) = value_row(i, a, d, s);
                             let neg: Vec<(usize, f64)> = e.iter().map(|(j, v)| (*j, -v)).collect();
@@ -546,6 +544,22 @@ impl ConstrainedProblem {
             PiecewisePolynomial1::new(knots.clone(), rows)
         };
         Ok(PiecewisePolynomial { axes: [axis(0)?, axis(1)?, axis(2)?], yaw: None })
+    }
+
+    /// Add to each segment's grid the local maxima (on `fine` samples) of the violation profile
+    /// of `tr` that exceed `threshold`.
+    fn add_peaks(&self, tr: &PiecewisePolynomial, grids: &mut [Vec<f64>], fine: usize, threshold: f64) {
+        for (i, g) in grids.iter_mut().enumerate() {
+            let v: Vec<f64> =
+                (0..fine).map(|k| self.violation_at(tr, i, k as f64 / (fine - 1) as f64)).collect();
+            for k in 0..fine {
+                let left = if k > 0 { v[k - 1] } else { f64::NEG_INFINITY };
+                let right = if k + 1 < fine { v[k + 1] } else { f64::NEG_INFINITY };
+                if v[k] > threshold && v[k] >= left && v[k] >= right && (k > 0 && k + 1 < fine) {
+                    g.push(k as f64 / (fine - 1) as f64);
+                }
+            }
+        }
     }
 
     /// Largest relative violation of any bound on segment `i` at unit time `s` (≤ 0: none).
