@@ -2,19 +2,38 @@
 //!
 //! Reference trajectories for hitch. Every trajectory implements [`hitch_core::Trajectory`] with
 //! `Output = FlatReference`: position with analytic derivatives up to snap, yaw up to its second
-//! derivative, ready for flatness feedforward. This release has the analytic primitives
-//! ([`primitives`]): hover, smoothed step, circle with smooth ramp-in, figure-eight.
+//! derivative, ready for flatness feedforward.
+//!
+//! - [`primitives`]: hover, smoothed step, circle with smooth ramp-in, figure-eight;
+//! - [`polynomial`]: piecewise polynomials of any degree, O(log n) evaluation;
+//! - [`minsnap`]: minimum acceleration / jerk / snap / crackle through waypoints in linear time
+//!   (block-tridiagonal optimality conditions), with the cost's sensitivity to segment times;
+//! - [`constrained`] (feature `constrained`, on by default): the same with velocity and
+//!   acceleration bounds (per axis and on the norm) and box corridors, solved by clarabel and
+//!   verified on a 10× finer grid; infeasible sets are named by constraint and segment;
+//! - [`timealloc`]: segment times from velocity/acceleration limits, and their refinement;
+//! - [`flatness`]: flat outputs → attitude, rates, angular acceleration, thrust, torques;
+//! - [`intercept`]: least-squares fit of a moving target from noisy observations and the
+//!   earliest intercept that meets it within bounds.
 //!
 //! ```
 //! use hitch_core::Trajectory;
-//! use hitch_trajectory::primitives::Circle;
+//! use hitch_trajectory::{EndCondition, WaypointProblem};
 //! use nalgebra::Vector3;
 //!
-//! let c = Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.5, period: 6.0, ramp: 2.0, yaw: 0.0 };
-//! let r = c.eval(0.0);
-//! assert_eq!(r.v.norm(), 0.0); // ramps in from rest
-//! let r = c.eval(10.0);
-//! assert!((r.v.norm() - 1.5 * std::f64::consts::TAU / 6.0).abs() < 1e-12);
+//! // Minimum snap through three waypoints, at rest at both ends.
+//! let pb = WaypointProblem {
+//!     waypoints: vec![Vector3::zeros(), Vector3::new(1.0, 1.0, 0.5), Vector3::new(2.0, 0.0, 1.0)],
+//!     durations: vec![1.5, 1.5],
+//!     order: 4,
+//!     start: EndCondition::Rest,
+//!     end: EndCondition::Rest,
+//!     t0: 0.0,
+//! };
+//! let sol = pb.solve().unwrap();
+//! let r = sol.trajectory.eval(1.5);
+//! assert!((r.p - Vector3::new(1.0, 1.0, 0.5)).norm() < 1e-12); // passes the waypoint
+//! assert!(r.v.norm() > 0.0); // without stopping
 //! ```
 
 #[cfg(feature = "constrained")]
