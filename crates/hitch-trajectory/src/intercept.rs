@@ -165,18 +165,18 @@ pub struct InterceptOptions {
 
 /// A planned intercept: the approach, then the target's predicted motion.
 #[derive(Debug, Clone)]
-pub struct InterceptTrajectory {
+pub struct InterceptTrajectory<T = TargetPrediction> {
     /// The approach segment.
     pub approach: PiecewisePolynomial,
-    /// The target prediction followed after the meeting.
-    pub target: TargetPrediction,
+    /// The target's predicted path, followed after the meeting.
+    pub target: T,
     /// Meeting time (s, absolute).
     pub t_meet: f64,
     /// Largest speed and acceleration of the approach (m/s, m/s²).
     pub peaks: (f64, f64),
 }
 
-impl Trajectory for InterceptTrajectory {
+impl<T: Trajectory<Output = FlatReference>> Trajectory for InterceptTrajectory<T> {
     type Output = FlatReference;
     fn eval(&self, t: f64) -> FlatReference {
         if t < self.t_meet { self.approach.eval(t) } else { self.target.eval(t) }
@@ -208,9 +208,9 @@ pub enum InterceptError {
     },
 }
 
-fn approach(
+fn approach<T: Trajectory<Output = FlatReference>>(
     start: &VehicleStart,
-    target: &TargetPrediction,
+    target: &T,
     duration: f64,
     order: usize,
 ) -> Result<(PiecewisePolynomial, (f64, f64)), ParamError> {
@@ -221,7 +221,7 @@ fn approach(
         durations: vec![duration],
         order,
         start: EndCondition::Fixed([start.v, start.a, start.j].into_iter().take(order - 1).collect()),
-        end: EndCondition::Fixed(vec![goal.v, goal.a]),
+        end: EndCondition::Fixed([goal.v, goal.a, goal.j].into_iter().take(order - 1).collect()),
         t0: start.t,
     };
     let tr = pb.solve()?.trajectory;
@@ -235,12 +235,13 @@ fn approach(
     Ok((tr, (vm, am)))
 }
 
-/// Plan an intercept; see the module docs.
-pub fn plan_intercept(
+/// Plan an intercept of a predicted target path — a [`TargetPrediction`] from [`fit_target`], or
+/// any trajectory with derivatives; see the module docs.
+pub fn plan_intercept<T: Trajectory<Output = FlatReference> + Clone>(
     start: &VehicleStart,
-    target: &TargetPrediction,
+    target: &T,
     o: &InterceptOptions,
-) -> Result<InterceptTrajectory, InterceptError> {
+) -> Result<InterceptTrajectory<T>, InterceptError> {
     hitch_core::error::check_positive("v_max", o.v_max)?;
     hitch_core::error::check_positive("a_max", o.a_max)?;
     hitch_core::error::check_positive("window.0", o.window.0)?;
@@ -251,7 +252,7 @@ pub fn plan_intercept(
         return Err(ParamError::new("order", o.order, "3 (minimum jerk) or 4 (minimum snap)").into());
     }
     let ok = |peaks: (f64, f64)| peaks.0 <= o.v_max && peaks.1 <= o.a_max;
-    let done = |d: f64| -> Result<InterceptTrajectory, InterceptError> {
+    let done = |d: f64| -> Result<InterceptTrajectory<T>, InterceptError> {
         let (tr, peaks) = approach(start, target, d, o.order)?;
         Ok(InterceptTrajectory { approach: tr, target: target.clone(), t_meet: start.t + d, peaks })
     };
@@ -339,5 +340,32 @@ mod tests {
         // A target too fast to catch within the window.
         let fast = TargetPrediction { v: Vector3::new(5.0, 0.0, 0.0), ..target };
         assert!(matches!(plan_intercept(&start, &fast, &o), Err(InterceptError::Unreachable { .. })));
+    }
+
+    #[test]
+    fn intercepts_any_target_path_such_as_a_circle() {
+        let circle = crate::Circle {
+            center: Vector3::new(4.0, 0.0, 2.0),
+            radius: 1.5,
+            period: 8.0,
+            ramp: 0.0,
+            yaw: 0.0,
+        };
+        let start = VehicleStart {
+            t: 0.0,
+            p: Vector3::new(0.0, 0.0, 1.0),
+            v: Vector3::zeros(),
+            a: Vector3::zeros(),
+            j: Vector3::zeros(),
+        };
+        let o =
+            InterceptOptions { v_max: 4.0, a_max: 4.0, window: (0.5, 15.0), fixed_duration: None, order: 4 };
+        let plan = plan_intercept(&start, &circle, &o).unwrap();
+        let (a, b) = (plan.approach.eval(plan.t_meet), circle.eval(plan.t_meet));
+        // Matched up to jerk, so the reference is C³ across the meeting.
+        for (x, y) in [(a.p, b.p), (a.v, b.v), (a.a, b.a), (a.j, b.j)] {
+            assert!((x - y).norm() < 1e-8, "{x:?} vs {y:?}");
+        }
+        assert!(plan.peaks.0 <= 4.0 && plan.peaks.1 <= 4.0);
     }
 }
