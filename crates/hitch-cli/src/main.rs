@@ -123,7 +123,7 @@ fn list() {
     }
     println!("\nvalidation cases (hitch validate --case <id>):");
     for c in hitch_validation::CASES {
-        println!("  {:<24} {}", c.id, c.title);
+        println!("  {:<30} {}", c.id, c.title);
     }
 }
 

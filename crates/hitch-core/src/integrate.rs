@@ -2,19 +2,10 @@
 //!
 //! Both take the vector field as a closure `f(t, x) -> ẋ` so they serve any [`crate::Plant`]
 //! (with actuation and environment held over the step, the zero-order hold of the harness).
+//! RK4 is the default everywhere; semi-implicit (symplectic) Euler — velocities first, then
+//! positions with the new velocities, first order — is kept for comparison.
 
 use crate::manifold::{Manifold, SecondOrderState, TangentVector};
-
-/// Which fixed-step scheme the harness uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum IntegratorKind {
-    /// Classical 4th-order Runge–Kutta, Munthe-Kaas form on the manifold (default).
-    #[default]
-    Rk4,
-    /// Semi-implicit (symplectic) Euler: velocities first, then positions with the new
-    /// velocities. First order; kept for comparison.
-    SemiImplicitEuler,
-}
 
 /// One RK4 step of `h` seconds from `(t, x)`.
 ///

@@ -53,7 +53,6 @@ pub use command::{
 };
 pub use error::ParamError;
 pub use frames::GRAVITY;
-pub use integrate::IntegratorKind;
 pub use manifold::{Manifold, SecondOrderState, TangentVector};
 pub use reference::FlatReference;
 pub use rotors::RotorLayout;
