@@ -21,7 +21,7 @@
 //! outside its corridor, a mean speed above the bound) or, after the solver's certificate, by
 //! dropping constraint groups until the problem becomes feasible.
 
-use crate::minsnap::{EndCondition, WaypointProblem};
+use crate::minsnap::{EndCondition, WaypointProblem, fall};
 use crate::polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -140,10 +140,6 @@ pub struct ConstrainedSolution {
     pub constraint_points: usize,
     /// Conic solves performed.
     pub solves: usize,
-}
-
-fn fall(k: usize, d: usize) -> f64 {
-    (0..d).map(|m| (k - m) as f64).product()
 }
 
 /// Sparse rows under construction, with their cone layout.

@@ -65,7 +65,9 @@ pub struct MinDerivSolution {
     pub cost_gradient: Vec<f64>,
 }
 
-fn fall(k: usize, d: usize) -> f64 {
+/// Falling factorial `k (k−1) … (k−d+1)`: the factor of `τ^{k−d}` in the `d`-th derivative of
+/// `τ^k`.
+pub(crate) fn fall(k: usize, d: usize) -> f64 {
     (0..d).map(|m| (k - m) as f64).product()
 }
 
