@@ -703,6 +703,22 @@ mod tests {
     }
 
     #[test]
+    fn per_axis_velocity_bounds_hold() {
+        let free = base().solve().unwrap();
+        let vx = free.trajectory.sample(2000).iter().map(|(_, r)| r.v.x.abs()).fold(0.0, f64::max);
+        let vy = free.trajectory.sample(2000).iter().map(|(_, r)| r.v.y.abs()).fold(0.0, f64::max);
+        let limits = Limits { v_axis: Some(Vector3::new(0.85 * vx, 0.85 * vy, 5.0)), ..Limits::default() };
+        let pb = ConstrainedProblem::new(base(), limits);
+        let sol = pb.solve().unwrap();
+        for (_, r) in sol.trajectory.sample(5000) {
+            assert!(
+                r.v.x.abs() <= 0.85 * vx * (1.0 + pb.tolerance)
+                    && r.v.y.abs() <= 0.85 * vy * (1.0 + pb.tolerance)
+            );
+        }
+    }
+
+    #[test]
     fn corridors_are_respected() {
         let b = base();
         let corridors: Vec<BoxCorridor> = b

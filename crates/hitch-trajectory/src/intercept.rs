@@ -335,6 +335,11 @@ mod tests {
         // The earliest feasible time: a little earlier violates a bound.
         let (_, peaks) = approach(&start, &target, plan.t_meet - start.t - 0.01, 4).unwrap();
         assert!(peaks.0 > 3.0 || peaks.1 > 3.0, "{peaks:?}");
+        // A chosen meeting time is honoured as given.
+        let fixed =
+            plan_intercept(&start, &target, &InterceptOptions { fixed_duration: Some(9.0), ..o }).unwrap();
+        assert!((fixed.t_meet - 11.0).abs() < 1e-12);
+        assert!((fixed.eval(11.0).p - target.eval(11.0).p).norm() < 1e-9);
         // After the meeting the trajectory follows the target.
         assert!((plan.eval(plan.t_meet + 3.0).p - target.eval(plan.t_meet + 3.0).p).norm() < 1e-12);
         // A target too fast to catch within the window.
