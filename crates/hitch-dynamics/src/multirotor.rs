@@ -10,7 +10,8 @@
 //! H_i = −ω_i K_r (v_r + w × r_i)                  rotor drag (RotorPy's model), v_r = Rᵀ(v − v_wind)
 //! ω̇_i = (ω_cmd,i − ω_i) / τ_m                     ω_cmd,i = √(f_cmd,i / k_f) clamped to [ω_min, ω_max]
 //! ```
-//! Rotor gyroscopic and inflow effects are not modelled. [`Actuation::ThrustTorque`] bypasses
+//! Rotor gyroscopic torques, blade flapping and translational lift are not modelled.
+//! [`Actuation::ThrustTorque`] bypasses
 //! the rotors (ideal actuators: the wrench acts as commanded, rotor speeds are held).
 
 use crate::params::MultirotorParams;

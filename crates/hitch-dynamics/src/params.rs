@@ -145,7 +145,7 @@ pub fn crazyflie() -> MultirotorParams {
     }
 }
 
-/// A generic 1 kg quadrotor: inertia diag(0.025, 0.025, 0.03) kg·m² (the reference set),
+/// A generic 1 kg quadrotor: inertia diag(0.025, 0.025, 0.03) kg·m² (hitch's reference 1 kg vehicle),
 /// arm 0.2 m, `k_f` 1e-5 N/(rad/s)² with `ω_max` 700 rad/s (4.9 N per rotor, thrust-to-weight
 /// 2.0), `κ = k_m/k_f` = 0.016 m, motor time constant 0.03 s. Drag: quadratic
 /// `½ ρ C_d A` with ρ = 1.225 kg/m³, `C_d A` = 0.04 m² side-on and 0.08 m² face-on (0.0245 and

@@ -198,7 +198,12 @@ impl McapLog {
     /// view (the arm length is a good value).
     pub fn create(path: &Path, vehicle_size: f64) -> Result<Self, SimError> {
         let file = File::create(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
-        let opts = mcap::WriteOptions::new().compression(None).profile("").library("hitch");
+        // zstd chunks with the `zstd` feature, uncompressed otherwise (see the manifest).
+        #[cfg(feature = "zstd")]
+        let compression = Some(mcap::Compression::Zstd);
+        #[cfg(not(feature = "zstd"))]
+        let compression = None;
+        let opts = mcap::WriteOptions::new().compression(compression).profile("").library("hitch");
         let mut w = opts.create(BufWriter::new(file)).map_err(mcap_err)?;
         let none = BTreeMap::new();
         let mut add = |schema_name: &str, schema: &str, topic: &str| -> Result<u16, SimError> {
