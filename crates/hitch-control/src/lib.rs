@@ -6,7 +6,8 @@
 //! checked at compile time ([`stack`]):
 //!
 //! - [`geometric::Se3Controller`]: Lee, Leok & McClamroch (CDC 2010) on SE(3), flat reference →
-//!   thrust + torque, with flatness feedforward of body rate and angular acceleration;
+//!   thrust + torque, with flatness feedforward of body rate and angular acceleration and
+//!   rotor-drag compensation (Faessler, Franchi & Scaramuzza, RA-L 2018);
 //! - [`layers`]: position PD → acceleration; acceleration inversion → attitude + thrust;
 //!   geometric attitude → body rates; body-rate → thrust + torque;
 //! - [`allocation::Allocator`]: thrust + torque → rotor thrusts with saturation that keeps
