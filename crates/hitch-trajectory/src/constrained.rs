@@ -514,10 +514,7 @@ impl ConstrainedProblem {
         let h = self.layout();
         let r = h.r;
         let m = 2 * r;
-        let mut knots = vec![pb.t0];
-        for t in &pb.durations {
-            knots.push(knots.last().expect("non-empty") + t);
-        }
+        let knots = pb.knots();
         let axis = |a: usize| -> Result<PiecewisePolynomial1, ParamError> {
             let rows = (0..pb.durations.len())
                 .map(|i| {

@@ -133,6 +133,16 @@ impl WaypointProblem {
         Ok(())
     }
 
+    /// Segment start times and the end time: `t0`, `t0 + T₁`, ….
+    pub fn knots(&self) -> Vec<f64> {
+        std::iter::once(self.t0)
+            .chain(self.durations.iter().scan(self.t0, |acc, t| {
+                *acc += t;
+                Some(*acc)
+            }))
+            .collect()
+    }
+
     /// Solve in linear time (see the module docs).
     pub fn solve(&self) -> Result<MinDerivSolution, ParamError> {
         self.validate()?;
@@ -260,11 +270,7 @@ impl WaypointProblem {
             }
         }
         // Coefficients, cost and its gradient.
-        let mut knots = Vec::with_capacity(n + 1);
-        knots.push(self.t0);
-        for t in &self.durations {
-            knots.push(knots.last().expect("non-empty") + t);
-        }
+        let knots = self.knots();
         let mut coeffs: [Vec<Vec<f64>>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut cost = 0.0;
         let mut cost_gradient = vec![0.0; n];

@@ -170,6 +170,19 @@ fn chain(c: &[Vector3<f64>; 5], th: &[f64; 5]) -> [Vector3<f64>; 5] {
     ]
 }
 
+/// The flat reference of `center + c(θ(t))` with constant `yaw`, from the phase derivatives
+/// `th` and `curve(θ, n)` = the n-th θ-derivative of `c`.
+fn phase_curve(
+    center: &Vector3<f64>,
+    yaw: f64,
+    th: &[f64; 5],
+    curve: impl Fn(f64, i32) -> Vector3<f64>,
+) -> FlatReference {
+    let c: [Vector3<f64>; 5] = std::array::from_fn(|n| curve(th[0], n as i32));
+    let d = chain(&c, th);
+    FlatReference { p: center + d[0], v: d[1], a: d[2], j: d[3], s: d[4], yaw, ..Default::default() }
+}
+
 /// n-th derivative of `sin(kθ)` in θ.
 fn dsin(k: f64, th: f64, n: i32) -> f64 {
     k.powi(n) * (k * th + n as f64 * std::f64::consts::FRAC_PI_2).sin()
@@ -210,23 +223,11 @@ impl Circle {
 impl Trajectory for Circle {
     type Output = FlatReference;
     fn eval(&self, t: f64) -> FlatReference {
-        let th = self.phase().eval(t);
         let r = self.radius;
-        let c: [Vector3<f64>; 5] = std::array::from_fn(|n| {
-            let n = n as i32;
+        phase_curve(&self.center, self.yaw, &self.phase().eval(t), |th, n| {
             // cos θ = sin(θ + π/2)
-            Vector3::new(r * dsin(1.0, th[0] + std::f64::consts::FRAC_PI_2, n), r * dsin(1.0, th[0], n), 0.0)
-        });
-        let d = chain(&c, &th);
-        FlatReference {
-            p: self.center + d[0],
-            v: d[1],
-            a: d[2],
-            j: d[3],
-            s: d[4],
-            yaw: self.yaw,
-            ..Default::default()
-        }
+            Vector3::new(r * dsin(1.0, th + std::f64::consts::FRAC_PI_2, n), r * dsin(1.0, th, n), 0.0)
+        })
     }
     fn duration(&self) -> f64 {
         f64::INFINITY
@@ -273,24 +274,13 @@ impl Trajectory for FigureEight {
     fn eval(&self, t: f64) -> FlatReference {
         let th =
             RampedPhase { rate: std::f64::consts::TAU / self.period, ramp: self.ramp, phase0: 0.0 }.eval(t);
-        let c: [Vector3<f64>; 5] = std::array::from_fn(|n| {
-            let n = n as i32;
+        phase_curve(&self.center, self.yaw, &th, |th, n| {
             Vector3::new(
-                self.a * dsin(1.0, th[0], n),
-                0.5 * self.b * dsin(2.0, th[0], n),
-                0.5 * self.h * dsin(2.0, th[0], n),
+                self.a * dsin(1.0, th, n),
+                0.5 * self.b * dsin(2.0, th, n),
+                0.5 * self.h * dsin(2.0, th, n),
             )
-        });
-        let d = chain(&c, &th);
-        FlatReference {
-            p: self.center + d[0],
-            v: d[1],
-            a: d[2],
-            j: d[3],
-            s: d[4],
-            yaw: self.yaw,
-            ..Default::default()
-        }
+        })
     }
     fn duration(&self) -> f64 {
         f64::INFINITY
