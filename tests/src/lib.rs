@@ -5,8 +5,8 @@
 
 use hitch_core::manifold::Manifold;
 use hitch_core::{
-    Actuation, Controller, Environment, FlatReference, Plant, Provides, RigidBodyState, RotorLayout, Sensor,
-    Signal, ThrustTorqueCmd,
+    Actuation, Controller, Diagnostics, Environment, Fault, FlatReference, Plant, Provides, RigidBodyState,
+    RotorLayout, Sampled, Sensor, SensorContext, SensorOf, Signal, ThrustTorqueCmd,
 };
 use hitch_dynamics::{Multirotor, MultirotorState};
 use nalgebra::{Matrix3, SVector, Vector3};
@@ -164,35 +164,66 @@ impl<P: Provides<LineForce>> Sensor<P> for LoadCell {
     type Out = Vector3<f64>;
     fn sample<R: rand::Rng + ?Sized>(
         &mut self,
-        t: f64,
-        plant: &P,
-        x: &P::State,
-        _u: &Actuation,
-        _e: &Environment,
+        c: &SensorContext<'_, P>,
         _r: &mut R,
     ) -> Option<Vector3<f64>> {
-        Some(plant.signal(t, x) + self.bias)
+        Some(c.plant.signal(c.t, c.x) + self.bias)
     }
 }
 
+impl<P: Provides<LineForce>> SensorOf<P> for LoadCell {
+    type Signal = LineForce;
+}
+
 /// A controller that needs the line force: it feeds the measured force forward by asking the
-/// inner flat-reference controller for `a_ref − f/m`.
+/// inner flat-reference controller for `a_ref − f/m`. A sample older than `max_age` is not
+/// used (the feedforward drops to zero and the controller reports a `stale_line_force` fault).
 #[derive(Debug, Clone)]
 pub struct LineForceFeedforward<C> {
     /// Inner controller.
     pub inner: C,
     /// Vehicle mass the feedforward divides by (kg).
     pub mass: f64,
+    /// Oldest sample used (s).
+    pub max_age: f64,
+    /// Age of the sample at the last update (s); infinite before the first.
+    pub last_age: f64,
+}
+
+impl<C> LineForceFeedforward<C> {
+    /// `inner` with a feedforward over `mass`, using samples up to 0.1 s old.
+    pub fn new(inner: C, mass: f64) -> Self {
+        Self { inner, mass, max_age: 0.1, last_age: f64::INFINITY }
+    }
 }
 
 impl<C: Controller<Reference = FlatReference, Aux = ()>> Controller for LineForceFeedforward<C> {
     type Reference = FlatReference;
-    type Aux = Vector3<f64>;
+    type Aux = LineForce;
     type Output = C::Output;
-    fn update(&mut self, t: f64, x: &RigidBodyState, f_line: &Vector3<f64>, r: &FlatReference) -> C::Output {
+    fn update(
+        &mut self,
+        t: f64,
+        x: &RigidBodyState,
+        f_line: &Option<Sampled<Vector3<f64>>>,
+        r: &FlatReference,
+    ) -> C::Output {
         let mut r2 = *r;
-        r2.a -= f_line / self.mass;
+        self.last_age = f_line.as_ref().map_or(f64::INFINITY, |s| s.age(t));
+        if let Some(s) = f_line.as_ref().filter(|s| s.age(t) <= self.max_age) {
+            r2.a -= s.value / self.mass;
+        }
         self.inner.update(t, x, &(), &r2)
+    }
+    fn diagnostics(&self, d: &mut Diagnostics) {
+        d.values.push(("line_force_age_s", self.last_age));
+        if self.last_age > self.max_age {
+            d.faults.push(Fault {
+                kind: "stale_line_force",
+                detail: format!("line force sample {:.3} s old (limit {} s)", self.last_age, self.max_age),
+            });
+        }
+        self.inner.diagnostics(d);
     }
 }
 

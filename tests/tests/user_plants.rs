@@ -87,7 +87,7 @@ fn capability_mechanism_end_to_end() {
     assert!(e_generic > 0.1, "generic error {e_generic}");
 
     // The signal-hungry controller with a load cell on the line: the feedforward cancels it.
-    let ff = LineForceFeedforward { inner: se3_stack(), mass: 1.0 };
+    let ff = LineForceFeedforward::new(se3_stack(), 1.0);
     let mut with_ff = Simulation::builder(elastic_plant(), ff, Hover { p: target, yaw: 0.0 })
         .aux(LoadCell::default())
         .config(cfg(10.0))
@@ -97,7 +97,7 @@ fn capability_mechanism_end_to_end() {
     assert!(e_ff < 0.01 * e_generic.max(0.1) + 1e-3, "feedforward error {e_ff} vs generic {e_generic}");
 
     // The truth-signal sensor from hitch-sim works with any plant that provides the signal.
-    let ff = LineForceFeedforward { inner: se3_stack(), mass: 1.0 };
+    let ff = LineForceFeedforward::new(se3_stack(), 1.0);
     let mut truth = Simulation::builder(elastic_plant(), ff, Hover { p: target, yaw: 0.0 })
         .aux(TruthSignal::<LineForce>::default())
         .config(cfg(10.0))
@@ -115,7 +115,7 @@ fn a_biased_load_cell_leaves_the_predicted_offset() {
     let plant = elastic_plant();
     let x0 = plant.quad.hover_state(target);
     let bias = Vector3::new(0.3, 0.0, 0.0);
-    let ff = LineForceFeedforward { inner: se3_stack(), mass: 1.0 };
+    let ff = LineForceFeedforward::new(se3_stack(), 1.0);
     let mut sim = Simulation::builder(elastic_plant(), ff, Hover { p: target, yaw: 0.0 })
         .aux(LoadCell { bias })
         .config(SimConfig { trace_period: Some(0.1), ..cfg(15.0) })

@@ -12,6 +12,6 @@ fn main() {
     let quad = Multirotor::new(p.clone()).unwrap();
     let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
     let alloc = Allocator::new(*quad.layout(), 0.0, p.max_rotor_thrust()).unwrap();
-    let ff = LineForceFeedforward { inner: Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc), mass: 1.0 };
+    let ff = LineForceFeedforward::new(Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc), 1.0);
     let _sim = Simulation::builder(quad, ff, Hover { p: Vector3::zeros(), yaw: 0.0 }).aux(LoadCell::default());
 }

@@ -22,7 +22,7 @@
 //! let alloc = Allocator::new(RotorLayout::x_quad(0.2, 0.016).unwrap(), 0.0, 4.9).unwrap();
 //! let mut stack = Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc);
 //! let x = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
-//! let f = stack.update(0.0, &x, &(), &FlatReference::hover(x.p_w, 0.0));
+//! let f = stack.update(0.0, &x, &(), &FlatReference::hover(x.p_w, 0.0)); // no plant signals
 //! // On the reference at hover, each rotor carries a quarter of the weight.
 //! assert!(f.as_slice().iter().all(|fi| (fi - 9.80665 / 4.0).abs() < 1e-12));
 //! ```

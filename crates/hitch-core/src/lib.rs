@@ -6,11 +6,13 @@
 //!
 //! - conventions ([`frames`]): ENU world, FLU body, thrust along `+z_b`, gravity `−g e₃`,
 //!   `g = 9.80665`, SI units, `f64`; NED/FRD conversions for the edges (PX4, the papers);
-//! - states and references: [`RigidBodyState`], [`FlatReference`];
+//! - states and references: [`RigidBodyState`], [`FlatReference`]; the unit sphere [`S2`] for
+//!   cable and link directions; tuples of states are states ([`manifold`]);
 //! - command levels ([`command`]) from acceleration down to rotor thrusts, one type per level so
 //!   controller stacks are checked at compile time, and the [`Actuation`] a plant consumes;
-//! - the traits [`Plant`], [`Controller`], [`Sensor`], [`Estimator`], [`Trajectory`], and the
-//!   capability mechanism [`Signal`] + [`Provides`] for plant-specific measurements;
+//! - the traits [`Plant`], [`Controller`], [`Sensor`], [`Estimator`], [`Trajectory`],
+//!   [`DescribeVehicle`], and the capability mechanism [`Signal`] + [`Provides`] for
+//!   plant-specific measurements ([`signals`]); estimate errors and NEES ([`estimate`]);
 //! - Lie-group helpers ([`so3`]), manifold states ([`Manifold`]) and integrators ([`integrate`]):
 //!   RK4 in Runge–Kutta–Munthe-Kaas form (4th order on SO(3)) and semi-implicit Euler;
 //! - rotor layouts and the allocation matrix ([`rotors`]), the quadrotor flatness map
@@ -35,13 +37,16 @@
 
 pub mod command;
 pub mod error;
+pub mod estimate;
 pub mod flatness;
 pub mod frames;
 pub mod integrate;
 pub mod manifold;
 pub mod reference;
 pub mod rotors;
+pub mod s2;
 pub mod samples;
+pub mod signals;
 pub mod so3;
 pub mod state;
 pub mod traits;
@@ -56,9 +61,12 @@ pub use frames::GRAVITY;
 pub use manifold::{Manifold, SecondOrderState, TangentVector};
 pub use reference::FlatReference;
 pub use rotors::RotorLayout;
-pub use samples::{GnssSample, ImuSample, Measurement, MocapSample};
+pub use s2::S2;
+pub use samples::{GnssSample, HeadingSample, ImuSample, Measurement, MocapSample};
+pub use signals::{Provides, ProvidesAll, Sampled, Signal, SignalSet};
 pub use state::{RigidBodyState, RigidBodyTangent};
 pub use traits::{
-    Controller, Environment, Estimator, Plant, PlantEvent, Provides, Sensor, Signal, Trajectory,
+    Controller, DescribeVehicle, Diagnostics, Environment, ErrorCovariance, Estimator, Fault, Health, Plant,
+    PlantEvent, Sensor, SensorContext, SensorOf, Trajectory, VehicleDescription,
 };
 pub use wrench::Wrench;

@@ -82,3 +82,76 @@ pub trait SecondOrderState: Manifold {
     /// Keep only the dynamic components of a tangent (zero the rest).
     fn dynamic_part(delta: &Self::Tangent) -> Self::Tangent;
 }
+
+/// Product states and their tangents, written as tuples: `(RigidBodyState, S2, SVector<f64, 2>)`
+/// is a state whose tangent is `(RigidBodyTangent, Vector3<f64>, SVector<f64, 2>)`. Every map
+/// acts component by component, so the Munthe-Kaas RK4 keeps its order on each factor.
+macro_rules! product_manifold {
+    ($($name:ident $idx:tt),+) => {
+        impl<$($name: TangentVector),+> TangentVector for ($($name,)+) {
+            #[inline]
+            fn axpy(&mut self, a: f64, other: &Self) {
+                $( self.$idx.axpy(a, &other.$idx); )+
+            }
+            #[inline]
+            fn scaled(&self, a: f64) -> Self {
+                ($( self.$idx.scaled(a), )+)
+            }
+            #[inline]
+            fn is_finite(&self) -> bool {
+                true $( && self.$idx.is_finite() )+
+            }
+        }
+
+        impl<$($name: Manifold),+> Manifold for ($($name,)+) {
+            type Tangent = ($($name::Tangent,)+);
+            #[inline]
+            fn retract(&self, d: &Self::Tangent) -> Self {
+                ($( self.$idx.retract(&d.$idx), )+)
+            }
+            #[inline]
+            fn dexp_inv(&self, delta: &Self::Tangent, v: &Self::Tangent) -> Self::Tangent {
+                ($( self.$idx.dexp_inv(&delta.$idx, &v.$idx), )+)
+            }
+            #[inline]
+            fn is_finite(&self) -> bool {
+                true $( && self.$idx.is_finite() )+
+            }
+        }
+    };
+}
+
+product_manifold!(A 0, B 1);
+product_manifold!(A 0, B 1, C 2);
+product_manifold!(A 0, B 1, C 2, D 3);
+product_manifold!(A 0, B 1, C 2, D 3, E 4);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::rk4_step;
+    use crate::{RigidBodyState, S2};
+    use nalgebra::{Vector2, Vector3};
+
+    #[test]
+    fn tuple_state_retracts_and_integrates_component_by_component() {
+        // (rigid body, cable direction, 2-vector): every factor moves as it would alone.
+        let x = (RigidBodyState::default(), S2::new(Vector3::x()).unwrap(), Vector2::new(1.0, 0.0));
+        let mut d =
+            (nalgebra::SVector::<f64, 12>::zeros(), Vector3::new(0.0, 0.0, 0.5), Vector2::new(0.0, 1.0));
+        d.0[0] = 2.0;
+        let y = x.retract(&d);
+        assert_eq!(y.0.p_w.x, 2.0);
+        assert!((y.1.dir().into_inner() - Vector3::new(0.5f64.cos(), 0.5f64.sin(), 0.0)).norm() < 1e-15);
+        assert_eq!(y.2, Vector2::new(1.0, 1.0));
+        // ż = −z on the 2-vector factor only: RK4 gives e^{−1} to 1e-9 at h = 0.01.
+        let mut s = x;
+        for i in 0..100 {
+            s = rk4_step(i as f64 * 0.01, &s, 0.01, |_, s| {
+                (nalgebra::SVector::<f64, 12>::zeros(), Vector3::zeros(), -s.2)
+            });
+        }
+        assert!((s.2[0] - (-1.0f64).exp()).abs() < 1e-9);
+        assert!(s.is_finite());
+    }
+}

@@ -35,6 +35,15 @@ pub struct GnssSample {
     pub v_w: Option<Vector3<f64>>,
 }
 
+/// One heading (magnetometer / compass, or dual-antenna GNSS) measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadingSample {
+    /// Time of the measurement (s).
+    pub t: f64,
+    /// Yaw (rad), heading of the body x axis from east, counter-clockwise.
+    pub yaw: f64,
+}
+
 /// A measurement an estimator corrects with.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -43,4 +52,33 @@ pub enum Measurement {
     Mocap(MocapSample),
     /// GNSS fix.
     Gnss(GnssSample),
+    /// Heading.
+    Heading(HeadingSample),
+}
+
+impl Measurement {
+    /// Time the measurement was taken (s).
+    pub fn t(&self) -> f64 {
+        match self {
+            Self::Mocap(m) => m.t,
+            Self::Gnss(g) => g.t,
+            Self::Heading(h) => h.t,
+        }
+    }
+}
+
+impl From<MocapSample> for Measurement {
+    fn from(m: MocapSample) -> Self {
+        Self::Mocap(m)
+    }
+}
+impl From<GnssSample> for Measurement {
+    fn from(g: GnssSample) -> Self {
+        Self::Gnss(g)
+    }
+}
+impl From<HeadingSample> for Measurement {
+    fn from(h: HeadingSample) -> Self {
+        Self::Heading(h)
+    }
 }

@@ -11,15 +11,15 @@
 //! ω̇_i = (ω_cmd,i − ω_i) / τ_m                     ω_cmd,i = √(f_cmd,i / k_f) clamped to [ω_min, ω_max]
 //! ```
 //! Rotor gyroscopic torques, blade flapping and translational lift are not modelled.
-//! [`Actuation::ThrustTorque`] bypasses
-//! the rotors (ideal actuators: the wrench acts as commanded, rotor speeds are held).
+//! [`Actuation::ThrustTorque`] bypasses the rotors (ideal actuators: the wrench acts as
+//! commanded, rotor speeds are held).
 
 use crate::params::MultirotorParams;
 use hitch_core::manifold::{Manifold, SecondOrderState};
 use hitch_core::state::{dexp_inv_rigid_body, retract_rigid_body, rigid_body_is_finite};
 use hitch_core::{
-    Actuation, Environment, MAX_ROTORS, ParamError, Plant, RigidBodyState, RotorLayout, RotorThrusts,
-    ThrustTorqueCmd,
+    Actuation, DescribeVehicle, Environment, MAX_ROTORS, ParamError, Plant, RigidBodyState, RotorLayout,
+    RotorThrusts, ThrustTorqueCmd, VehicleDescription,
 };
 use nalgebra::{Matrix3, SVector, Vector3};
 
@@ -126,7 +126,7 @@ impl Multirotor {
 
     /// The given rigid-body state with the rotors spinning at hover speed.
     pub fn state_with_rotors_at_hover(&self, body: RigidBodyState) -> MultirotorState {
-        let w = (self.hover_rotor_thrust(hitch_core::GRAVITY) / self.params.k_thrust).sqrt();
+        let w = self.params.hover_rotor_speed(hitch_core::GRAVITY);
         let mut rotor_speeds = [0.0; MAX_ROTORS];
         rotor_speeds[..self.layout.len()]
             .fill(w.clamp(self.params.rotor_speed_min, self.params.rotor_speed_max));
@@ -208,6 +208,20 @@ impl Multirotor {
     ) -> (Vector3<f64>, Vector3<f64>) {
         let (h, mh) = self.rotor_drag_b(x, u, v_r);
         (Vector3::new(0.0, 0.0, prop.thrust) + self.drag_b(v_r) + h, mh)
+    }
+}
+
+impl DescribeVehicle for Multirotor {
+    fn description(&self) -> VehicleDescription {
+        let p = &self.params;
+        VehicleDescription {
+            mass: p.mass,
+            inertia: p.inertia,
+            layout: self.layout,
+            rotor_thrust_min: p.min_rotor_thrust(),
+            rotor_thrust_max: p.max_rotor_thrust(),
+            size: p.arm_length,
+        }
     }
 }
 

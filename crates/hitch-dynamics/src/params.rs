@@ -64,18 +64,18 @@ impl MultirotorParams {
         check_vec3("drag_linear", &self.drag_linear, false)?;
         check_vec3("drag_quadratic", &self.drag_quadratic, false)?;
         check_vec3("rotor_drag", &self.rotor_drag, false)?;
-        if self
-            .drag_linear
-            .iter()
-            .chain(self.drag_quadratic.iter())
-            .chain(self.rotor_drag.iter())
-            .any(|c| *c < 0.0)
-        {
-            return Err(ParamError::new(
-                "drag",
-                format!("{:?}", self.drag_linear),
-                "non-negative coefficients",
-            ));
+        for (name, d) in [
+            ("drag_linear", &self.drag_linear),
+            ("drag_quadratic", &self.drag_quadratic),
+            ("rotor_drag", &self.rotor_drag),
+        ] {
+            if d.iter().any(|c| *c < 0.0) {
+                return Err(ParamError::new(
+                    name,
+                    format!("{:?}", d.as_slice()),
+                    "non-negative coefficients",
+                ));
+            }
         }
         let j = self.inertia;
         if !j.iter().all(|v| v.is_finite()) || (j - j.transpose()).norm() > 1e-12 * j.norm() {
@@ -104,6 +104,25 @@ impl MultirotorParams {
         Ok(())
     }
 
+    /// [`MultirotorParams::validate`], and the vehicle must be able to lift itself: thrust-to-weight
+    /// above 1 under gravity `g` (an error names it with the value).
+    pub fn validate_flyable(&self, g: f64) -> Result<(), ParamError> {
+        self.validate()?;
+        let tw = self.thrust_to_weight(g);
+        if tw <= 1.0 {
+            return Err(ParamError::new(
+                "thrust_to_weight",
+                format!(
+                    "{tw:.3} (mass {} kg, max thrust {:.3} N)",
+                    self.mass,
+                    self.rotors as f64 * self.max_rotor_thrust()
+                ),
+                "> 1: the rotors cannot lift the vehicle",
+            ));
+        }
+        Ok(())
+    }
+
     /// The rotor layout implied by `rotors`, `arm_length` and `k_torque / k_thrust`.
     pub fn layout(&self) -> Result<RotorLayout, ParamError> {
         let phase = std::f64::consts::PI / self.rotors as f64;
@@ -113,6 +132,17 @@ impl MultirotorParams {
     /// Largest thrust one rotor can produce (N).
     pub fn max_rotor_thrust(&self) -> f64 {
         self.k_thrust * self.rotor_speed_max * self.rotor_speed_max
+    }
+
+    /// Rotor speed at which equal rotors carry the weight under gravity `g` (rad/s):
+    /// `ω_h = √(m g / (n k_f))`, unclamped.
+    pub fn hover_rotor_speed(&self, g: f64) -> f64 {
+        (self.mass * g / self.rotors as f64 / self.k_thrust).sqrt()
+    }
+
+    /// Largest collective thrust over weight under gravity `g`.
+    pub fn thrust_to_weight(&self, g: f64) -> f64 {
+        self.rotors as f64 * self.max_rotor_thrust() / (self.mass * g)
     }
 
     /// Smallest thrust one rotor produces (N).

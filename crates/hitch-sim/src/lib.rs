@@ -5,9 +5,15 @@
 //! plant-specific signals, and disturbances, and runs them at their own rates:
 //!
 //! - [`harness`]: the multi-rate fixed-step loop, divergence detection, interruption;
+//! - [`reference`]: what the controller follows — any trajectory, or a source with state that
+//!   replans in the loop from the estimate;
+//! - [`aux`]: the plant-signal sensors a controller needs, each at its own rate, with sample ages;
+//! - [`probe`]: plant-specific metrics, log channels, scene entities and divergence limits;
 //! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
-//!   capture (noise, latency), [`sensors::TruthSignal`] for any signal a plant provides;
-//! - [`feedback`]: truth or [`feedback::Estimated`];
+//!   capture (noise, latency), GNSS, compass, [`sensors::TruthSignal`] for any plant signal;
+//! - [`feedback`]: truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
+//!   any aiding sensors with their own rates, latencies and dropouts);
+//! - [`rng`]: one seeded random stream per component; [`timing`]: periods in physics steps;
 //! - [`disturbance`]: steady wind, Dryden gusts, external force profiles;
 //! - [`metrics`]: RMS / max / percentile position error, settling time, overshoot;
 //! - [`log`]: MCAP logs with Foxglove schemas;
@@ -35,13 +41,18 @@
 //! assert!(out.recorder.rms_after(4.0) < 1e-3); // settled on the target
 //! ```
 
+pub mod aux;
 pub mod disturbance;
 pub mod feedback;
 pub mod harness;
 pub mod log;
 pub mod metrics;
+pub mod probe;
+pub mod reference;
+pub mod rng;
 pub mod scenario;
 pub mod sensors;
+pub mod timing;
 
 pub use harness::{RunResult, SimConfig, Simulation, Termination};
 
@@ -66,6 +77,15 @@ pub enum SimError {
     /// A scenario file that cannot be read or parsed.
     #[error("{0}")]
     Scenario(String),
+    /// A component failed (a planner, a solver), with the underlying error as its source.
+    #[error("{context}: {source}")]
+    Component {
+        /// What failed (`reference`, `planner`).
+        context: String,
+        /// The underlying error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// A file-system error.
     #[error("i/o: {0}")]
     Io(String),

@@ -969,6 +969,7 @@ impl Scenario {
                 ground_z: l.ground_z,
                 max_pos_err: l.max_pos_err,
             },
+            ..SimConfig::default()
         };
         // Check every period against the physics step now, so a bad file fails on load.
         crate::harness::steps_per_period("rates.control_period", config.control_period, config.dt)?;

@@ -1,11 +1,12 @@
-//! Sensors: ideal state, IMU, motion capture, and plant-signal sensors for the capability
-//! mechanism. Every noise draw comes from the RNG the harness hands in.
+//! Sensors: ideal state, IMU, motion capture, GNSS, compass, and plant-signal sensors for the
+//! capability mechanism. Every noise draw comes from the RNG the harness hands in (each sensor's
+//! own stream, see [`crate::rng`]).
 
 use hitch_core::error::{check_non_negative, check_vec3};
 use hitch_core::so3;
 use hitch_core::{
-    Actuation, Environment, ImuSample, MocapSample, ParamError, Plant, Provides, RigidBodyState, Sensor,
-    Signal,
+    GnssSample, HeadingSample, ImuSample, MocapSample, ParamError, Plant, Provides, RigidBodyState, Sensor,
+    SensorContext, SensorOf, Signal,
 };
 use nalgebra::Vector3;
 use rand::Rng;
@@ -24,35 +25,8 @@ pub struct IdealState;
 
 impl<P: Plant> Sensor<P> for IdealState {
     type Out = RigidBodyState;
-    fn sample<R: Rng + ?Sized>(
-        &mut self,
-        _t: f64,
-        plant: &P,
-        x: &P::State,
-        _u: &Actuation,
-        _e: &Environment,
-        _r: &mut R,
-    ) -> Option<RigidBodyState> {
-        Some(plant.vehicle(x))
-    }
-}
-
-/// No auxiliary measurement: what generic controllers (`Aux = ()`) get. Works with every plant.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NoAux;
-
-impl<P: Plant> Sensor<P> for NoAux {
-    type Out = ();
-    fn sample<R: Rng + ?Sized>(
-        &mut self,
-        _t: f64,
-        _p: &P,
-        _x: &P::State,
-        _u: &Actuation,
-        _e: &Environment,
-        _r: &mut R,
-    ) -> Option<()> {
-        Some(())
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, _rng: &mut R) -> Option<RigidBodyState> {
+        Some(c.plant.vehicle(c.x))
     }
 }
 
@@ -68,17 +42,13 @@ impl<S> Default for TruthSignal<S> {
 
 impl<S: Signal, P: Provides<S>> Sensor<P> for TruthSignal<S> {
     type Out = S::Data;
-    fn sample<R: Rng + ?Sized>(
-        &mut self,
-        t: f64,
-        plant: &P,
-        x: &P::State,
-        _u: &Actuation,
-        _e: &Environment,
-        _r: &mut R,
-    ) -> Option<S::Data> {
-        Some(plant.signal(t, x))
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, _rng: &mut R) -> Option<S::Data> {
+        Some(c.plant.signal(c.t, c.x))
     }
+}
+
+impl<S: Signal, P: Provides<S>> SensorOf<P> for TruthSignal<S> {
+    type Signal = S;
 }
 
 /// IMU noise parameters (continuous-time densities, as on a datasheet / Kalibr config).
@@ -146,28 +116,20 @@ impl Imu {
 
 impl<P: Plant> Sensor<P> for Imu {
     type Out = ImuSample;
-    fn sample<R: Rng + ?Sized>(
-        &mut self,
-        t: f64,
-        plant: &P,
-        x: &P::State,
-        u: &Actuation,
-        env: &Environment,
-        rng: &mut R,
-    ) -> Option<ImuSample> {
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<ImuSample> {
         let p = &self.params;
         let dt = self.period;
-        let body = plant.vehicle(x);
+        let body = c.plant.vehicle(c.x);
         let w = body.w_b;
         let dw = self.last_w.map(|w0| (w - w0) / dt).unwrap_or_else(Vector3::zeros);
         self.last_w = Some(w);
         let r = p.lever_arm_b;
-        let f = plant.specific_force_b(t, x, u, env) + dw.cross(&r) + w.cross(&w.cross(&r));
+        let f = c.plant.specific_force_b(c.t, c.x, c.u, c.env) + dw.cross(&r) + w.cross(&w.cross(&r));
         self.gyro_bias += normal3(rng) * (p.gyro_bias_random_walk * dt.sqrt());
         self.accel_bias += normal3(rng) * (p.accel_bias_random_walk * dt.sqrt());
         let gyro_b = w + self.gyro_bias + normal3(rng) * (p.gyro_noise_density / dt.sqrt());
         let accel_b = f + self.accel_bias + normal3(rng) * (p.accel_noise_density / dt.sqrt());
-        Some(ImuSample { t, gyro_b, accel_b })
+        Some(ImuSample { t: c.t, gyro_b, accel_b })
     }
 }
 
@@ -213,16 +175,9 @@ impl Mocap {
 
 impl<P: Plant> Sensor<P> for Mocap {
     type Out = MocapSample;
-    fn sample<R: Rng + ?Sized>(
-        &mut self,
-        t: f64,
-        plant: &P,
-        x: &P::State,
-        _u: &Actuation,
-        _e: &Environment,
-        rng: &mut R,
-    ) -> Option<MocapSample> {
-        let b = plant.vehicle(x);
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<MocapSample> {
+        let t = c.t;
+        let b = c.plant.vehicle(c.x);
         let p_w = b.p_w + normal3(rng) * self.params.position_std;
         let q_wb = so3::compose(&b.q_wb, &(normal3(rng) * self.params.attitude_std));
         self.queue.push_back(MocapSample { t, p_w, q_wb });
@@ -239,9 +194,76 @@ impl<P: Plant> Sensor<P> for Mocap {
     }
 }
 
+/// GNSS (e.g. RTK) position and velocity in the local ENU frame, with white noise per axis:
+/// the antenna at `lever_arm_b` from the centre of mass. Latency and dropout are the
+/// [`crate::feedback::Scheduled`] wrapper's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gnss {
+    /// Horizontal position noise, 1σ per axis (m); RTK fixed: ~0.01–0.02 m.
+    pub horizontal_std: f64,
+    /// Vertical position noise, 1σ (m); RTK fixed: ~0.02–0.03 m.
+    pub vertical_std: f64,
+    /// Velocity noise, 1σ per axis (m/s); `None`: no velocity output.
+    pub velocity_std: Option<f64>,
+    /// Antenna position in the body frame (m).
+    pub lever_arm_b: Vector3<f64>,
+}
+
+impl Gnss {
+    /// An RTK-fixed receiver (u-blox ZED-F9P class datasheet: 0.01 m + 1 ppm horizontal,
+    /// ~0.02 m vertical; 0.05 m/s velocity).
+    pub fn rtk() -> Self {
+        Self {
+            horizontal_std: 0.01,
+            vertical_std: 0.02,
+            velocity_std: Some(0.05),
+            lever_arm_b: Vector3::zeros(),
+        }
+    }
+    /// Validate the fields.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_non_negative("horizontal_std", self.horizontal_std)?;
+        check_non_negative("vertical_std", self.vertical_std)?;
+        if let Some(v) = self.velocity_std {
+            check_non_negative("velocity_std", v)?;
+        }
+        check_vec3("lever_arm_b", &self.lever_arm_b, false)
+    }
+}
+
+impl<P: Plant> Sensor<P> for Gnss {
+    type Out = GnssSample;
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<GnssSample> {
+        let b = c.plant.vehicle(c.x);
+        let n = normal3(rng);
+        let p = b.p_w
+            + b.q_wb * self.lever_arm_b
+            + Vector3::new(n.x * self.horizontal_std, n.y * self.horizontal_std, n.z * self.vertical_std);
+        let v_w =
+            self.velocity_std.map(|s| b.v_w + b.q_wb * b.w_b.cross(&self.lever_arm_b) + normal3(rng) * s);
+        Some(GnssSample { t: c.t, p_w: p, v_w })
+    }
+}
+
+/// A compass (magnetometer heading, or dual-antenna GNSS heading) with white noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compass {
+    /// Heading noise, 1σ (rad).
+    pub std: f64,
+}
+
+impl<P: Plant> Sensor<P> for Compass {
+    type Out = HeadingSample;
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<HeadingSample> {
+        let n: f64 = StandardNormal.sample(rng);
+        Some(HeadingSample { t: c.t, yaw: c.plant.vehicle(c.x).yaw() + n * self.std })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hitch_core::{Actuation, Environment};
     use hitch_dynamics::{Multirotor, params};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -260,16 +282,9 @@ mod tests {
         let n = 20_000;
         let (mut s2g, mut s2a) = (0.0, 0.0);
         for i in 0..n {
-            let s = Sensor::<Multirotor>::sample(
-                &mut imu,
-                i as f64 * dt,
-                &quad,
-                &x,
-                &u,
-                &Environment::default(),
-                &mut rng,
-            )
-            .unwrap();
+            let env = Environment::default();
+            let c = SensorContext { t: i as f64 * dt, plant: &quad, x: &x, u: &u, env: &env };
+            let s = Sensor::<Multirotor>::sample(&mut imu, &c, &mut rng).unwrap();
             s2g += s.gyro_b.x * s.gyro_b.x;
             s2a += (s.accel_b.z - hitch_core::GRAVITY).powi(2);
         }
@@ -291,7 +306,8 @@ mod tests {
         for k in 0..10 {
             let t = k as f64 * 0.01;
             x.body.p_w.x = t; // position encodes the capture time
-            if let Some(s) = Sensor::<Multirotor>::sample(&mut m, t, &quad, &x, &u, &env, &mut rng) {
+            let c = SensorContext { t, plant: &quad, x: &x, u: &u, env: &env };
+            if let Some(s) = Sensor::<Multirotor>::sample(&mut m, &c, &mut rng) {
                 got.push((t, s.t, s.p_w.x));
             }
         }

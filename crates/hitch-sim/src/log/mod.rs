@@ -14,73 +14,30 @@
 //! | `/command` | `hitch.VehicleCommand` | the stack's output command |
 //! | `/environment` | `hitch.Environment` | wind and external wrench |
 //! | `/metrics` | `hitch.Metrics` | final metrics of the run |
-//! | `/events` | `hitch.Event` | start, plant events, divergence, interruption, end |
+//! | `/controller` | `hitch.ControllerDiagnostics` | the controller's named signals, faults and the command of every upper layer |
+//! | `/events` | `hitch.Event` | start, plant events (with payload), controller faults, estimator health, divergence, interruption, end |
+//!
+//! Probes ([`crate::probe`]) add channels of their own and entities to `/scene`.
 //!
 //! The writer finishes the file (summary and footer) when dropped, so a run that diverges,
 //! returns an error or unwinds from a panic still leaves a valid file; Ctrl-C is turned into a
 //! clean stop by the harness's interrupt flag.
+
+pub mod scene;
+pub mod schema;
 
 use crate::SimError;
 use hitch_core::flatness::flat_attitude;
 use hitch_core::{Environment, FlatReference, RigidBodyState, VehicleCommand};
 use mcap::records::MessageHeader;
 use nalgebra::{UnitQuaternion, Vector3};
+use schema::*;
 use serde::Serialize;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
-
-const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0}}}"#;
-const VEC3: &str =
-    r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
-const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#;
-const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}"#;
-
-fn pose_schema() -> String {
-    format!(r#"{{"type":"object","properties":{{"position":{VEC3},"orientation":{QUAT}}}}}"#)
-}
-
-fn schema_pose_in_frame() -> String {
-    format!(
-        r#"{{"title":"foxglove.PoseInFrame","type":"object","properties":{{"timestamp":{TIME},"frame_id":{{"type":"string"}},"pose":{}}}}}"#,
-        pose_schema()
-    )
-}
-
-fn schema_frame_transform() -> String {
-    format!(
-        r#"{{"title":"foxglove.FrameTransform","type":"object","properties":{{"timestamp":{TIME},"parent_frame_id":{{"type":"string"}},"child_frame_id":{{"type":"string"}},"translation":{VEC3},"rotation":{QUAT}}}}}"#
-    )
-}
-
-fn schema_scene_update() -> String {
-    let pose = pose_schema();
-    let cube = format!(r#"{{"type":"object","properties":{{"pose":{pose},"size":{VEC3},"color":{COLOR}}}}}"#);
-    let arrow = format!(
-        r#"{{"type":"object","properties":{{"pose":{pose},"shaft_length":{{"type":"number"}},"shaft_diameter":{{"type":"number"}},"head_length":{{"type":"number"}},"head_diameter":{{"type":"number"}},"color":{COLOR}}}}}"#
-    );
-    let line = format!(
-        r#"{{"type":"object","properties":{{"type":{{"type":"integer"}},"pose":{pose},"thickness":{{"type":"number"}},"scale_invariant":{{"type":"boolean"}},"points":{{"type":"array","items":{VEC3}}},"color":{COLOR},"colors":{{"type":"array","items":{COLOR}}},"indices":{{"type":"array","items":{{"type":"integer"}}}}}}}}"#
-    );
-    let entity = format!(
-        r#"{{"type":"object","properties":{{"timestamp":{TIME},"frame_id":{{"type":"string"}},"id":{{"type":"string"}},"lifetime":{TIME},"frame_locked":{{"type":"boolean"}},"metadata":{{"type":"array"}},"arrows":{{"type":"array","items":{arrow}}},"cubes":{{"type":"array","items":{cube}}},"spheres":{{"type":"array"}},"cylinders":{{"type":"array"}},"lines":{{"type":"array","items":{line}}},"triangles":{{"type":"array"}},"texts":{{"type":"array"}},"models":{{"type":"array"}}}}}}"#
-    );
-    format!(
-        r#"{{"title":"foxglove.SceneUpdate","type":"object","properties":{{"deletions":{{"type":"array"}},"entities":{{"type":"array","items":{entity}}}}}}}"#
-    )
-}
-
-fn schema_object(title: &str, props: &[(&str, &str)]) -> String {
-    let p: Vec<String> = props.iter().map(|(k, v)| format!(r#""{k}":{v}"#)).collect();
-    format!(r#"{{"title":"{title}","type":"object","properties":{{{}}}}}"#, p.join(","))
-}
-
-const ARR3: &str = r#"{"type":"array","items":{"type":"number"},"minItems":3,"maxItems":3}"#;
-const ARR4: &str = r#"{"type":"array","items":{"type":"number"},"minItems":4,"maxItems":4}"#;
-const NUM: &str = r#"{"type":"number"}"#;
-const STR: &str = r#"{"type":"string"}"#;
 
 /// Channel ids of a run log.
 #[derive(Debug, Clone, Copy)]
@@ -96,6 +53,7 @@ struct Channels {
     environment: u16,
     metrics: u16,
     events: u16,
+    controller: u16,
 }
 
 /// One sample of a run, as [`McapLog::log_step`] writes it.
@@ -107,8 +65,8 @@ pub struct LogSample<'a> {
     pub x: &'a RigidBodyState,
     /// The controller's estimate, when an estimator runs.
     pub estimate: Option<&'a RigidBodyState>,
-    /// Reference.
-    pub reference: &'a FlatReference,
+    /// The vehicle's flat reference, when the reference gives one.
+    pub reference: Option<&'a FlatReference>,
     /// Last command.
     pub command: Option<&'a VehicleCommand>,
     /// Environment.
@@ -273,8 +231,24 @@ impl McapLog {
             )?,
             events: add(
                 "hitch.Event",
-                &schema_object("hitch.Event", &[("t", NUM), ("kind", STR), ("detail", STR)]),
+                &schema_object(
+                    "hitch.Event",
+                    &[("t", NUM), ("kind", STR), ("detail", STR), ("payload", NUM_MAP)],
+                ),
                 "/events",
+            )?,
+            controller: add(
+                "hitch.ControllerDiagnostics",
+                &schema_object(
+                    "hitch.ControllerDiagnostics",
+                    &[
+                        ("t", NUM),
+                        ("values", NUM_MAP),
+                        ("faults", r#"{"type":"array"}"#),
+                        ("commands", r#"{"type":"array"}"#),
+                    ],
+                ),
+                "/controller",
             )?,
         };
         Ok(Self { w, ch, seq: 0, vehicle_size })
@@ -293,6 +267,46 @@ impl McapLog {
         self.write(channel, t, &bytes)
     }
 
+    /// Register a JSON channel on `topic` whose schema is an object titled `title` with the
+    /// given `(name, schema)` properties; returns its id.
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        title: &str,
+        properties: &[(&str, &str)],
+    ) -> Result<u16, SimError> {
+        let schema = schema_object(title, properties);
+        let sid = self.w.add_schema(title, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
+        self.w.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)
+    }
+
+    /// Write `msg` as JSON on a channel registered with [`McapLog::add_json_channel`].
+    pub fn write_json_on<T: Serialize>(&mut self, channel: u16, t: f64, msg: &T) -> Result<(), SimError> {
+        self.write_json(channel, t, msg)
+    }
+
+    /// Write scene entities (see [`scene::Entity`]) on `/scene`.
+    pub fn scene_entities(&mut self, t: f64, entities: Vec<Value>) -> Result<(), SimError> {
+        self.write_json(self.ch.scene, t, &json!({"deletions": [], "entities": entities}))
+    }
+
+    /// Log the controller's diagnostics on `/controller`.
+    pub fn controller(&mut self, t: f64, d: &hitch_core::Diagnostics) -> Result<(), SimError> {
+        let values: serde_json::Map<String, Value> = d
+            .values
+            .iter()
+            .map(|(k, v)| (k.to_string(), if v.is_finite() { json!(v) } else { Value::Null }))
+            .collect();
+        let faults: Vec<Value> =
+            d.faults.iter().map(|f| json!({"kind": f.kind, "detail": f.detail})).collect();
+        let commands: Vec<Value> = d.commands.iter().map(|c| command_json(t, c)).collect();
+        self.write_json(
+            self.ch.controller,
+            t,
+            &json!({"t": t, "values": values, "faults": faults, "commands": commands}),
+        )
+    }
+
     /// Log one sample of the run (every log period).
     pub fn log_step(&mut self, s: &LogSample<'_>) -> Result<(), SimError> {
         let LogSample { t, x, estimate, reference: r, command: cmd, env, thrust_acc } = *s;
@@ -301,18 +315,22 @@ impl McapLog {
         self.write_json(self.ch.tf, t, &tf)?;
         let pose = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&x.p_w), "orientation": q4(&x.q_wb)}});
         self.write_json(self.ch.pose, t, &pose)?;
-        let q_ref = flat_attitude(r, env.gravity)
-            .map(|f| f.q_wb)
-            .unwrap_or_else(|_| UnitQuaternion::from_euler_angles(0.0, 0.0, r.yaw));
-        let rp = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&r.p), "orientation": q4(&q_ref)}});
-        self.write_json(self.ch.ref_pose, t, &rp)?;
+        if let Some(r) = r {
+            let q_ref = flat_attitude(r, env.gravity)
+                .map(|f| f.q_wb)
+                .unwrap_or_else(|_| UnitQuaternion::from_euler_angles(0.0, 0.0, r.yaw));
+            let rp = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&r.p), "orientation": q4(&q_ref)}});
+            self.write_json(self.ch.ref_pose, t, &rp)?;
+        }
         self.write_json(self.ch.scene, t, &self.vehicle_scene(t, x, thrust_acc))?;
         self.write_json(self.ch.state, t, &StateMsg::new(t, x))?;
         if let Some(e) = estimate {
             self.write_json(self.ch.estimate, t, &StateMsg::new(t, e))?;
         }
-        let rj = json!({"t": t, "p": arr3(&r.p), "v": arr3(&r.v), "a": arr3(&r.a), "j": arr3(&r.j), "s": arr3(&r.s), "yaw": r.yaw, "yaw_rate": r.yaw_rate, "yaw_acc": r.yaw_acc});
-        self.write_json(self.ch.reference, t, &rj)?;
+        if let Some(r) = r {
+            let rj = json!({"t": t, "p": arr3(&r.p), "v": arr3(&r.v), "a": arr3(&r.a), "j": arr3(&r.j), "s": arr3(&r.s), "yaw": r.yaw, "yaw_rate": r.yaw_rate, "yaw_acc": r.yaw_acc});
+            self.write_json(self.ch.reference, t, &rj)?;
+        }
         if let Some(c) = cmd {
             self.write_json(self.ch.command, t, &command_json(t, c))?;
         }
@@ -356,7 +374,22 @@ impl McapLog {
 
     /// Log an event.
     pub fn event(&mut self, t: f64, kind: &str, detail: &str) -> Result<(), SimError> {
-        self.write_json(self.ch.events, t, &json!({"t": t, "kind": kind, "detail": detail}))
+        self.event_with(t, kind, detail, &[])
+    }
+
+    /// Log an event with named payload values.
+    pub fn event_with(
+        &mut self,
+        t: f64,
+        kind: &str,
+        detail: &str,
+        payload: &[(&str, f64)],
+    ) -> Result<(), SimError> {
+        let p: serde_json::Map<String, Value> = payload
+            .iter()
+            .map(|(k, v)| (k.to_string(), if v.is_finite() { json!(v) } else { Value::Null }))
+            .collect();
+        self.write_json(self.ch.events, t, &json!({"t": t, "kind": kind, "detail": detail, "payload": p}))
     }
 
     /// Log the final metrics (NaN values are written as null).

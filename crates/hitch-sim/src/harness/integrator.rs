@@ -1,0 +1,30 @@
+//! Fixed-step integration schemes the harness can use.
+
+use hitch_core::integrate::{rk4_step, semi_implicit_euler_step};
+use hitch_core::{Manifold, SecondOrderState};
+
+/// A fixed-step integration scheme usable by the harness.
+pub trait Integrator<X: Manifold> {
+    /// One step of `h` from `(t, x)` along `f`.
+    fn step<F: FnMut(f64, &X) -> X::Tangent>(t: f64, x: &X, h: f64, f: F) -> X;
+}
+
+/// RK4 (Munthe-Kaas), the default: 4th order on the manifold.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Rk4;
+impl<X: Manifold> Integrator<X> for Rk4 {
+    #[inline]
+    fn step<F: FnMut(f64, &X) -> X::Tangent>(t: f64, x: &X, h: f64, f: F) -> X {
+        rk4_step(t, x, h, f)
+    }
+}
+
+/// Semi-implicit Euler, for comparison (needs a [`SecondOrderState`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SemiImplicitEuler;
+impl<X: SecondOrderState> Integrator<X> for SemiImplicitEuler {
+    #[inline]
+    fn step<F: FnMut(f64, &X) -> X::Tangent>(t: f64, x: &X, h: f64, f: F) -> X {
+        semi_implicit_euler_step(t, x, h, f)
+    }
+}

@@ -1,0 +1,76 @@
+//! What the controller is asked to follow: a fixed trajectory, or a reference source with state
+//! that the harness steps (a planner that replans in the loop).
+//!
+//! Every [`Trajectory`] is a [`ReferenceSource`] (blanket impl). A source with state sees the
+//! time, the plant and its true state (to make its own observations, with noise from its own
+//! random stream) and the controller's estimate, so it can replan from what the vehicle knows:
+//! docking on observations that depend on the vehicle's position, receding-horizon intercept,
+//! a scripted teleoperation operator acting on a haptic master. The harness steps it at the
+//! control rate, just before the controller.
+
+use crate::rng::SimRng;
+use hitch_core::{FlatReference, Plant, RigidBodyState, Trajectory};
+
+/// What a reference source sees when the harness steps it.
+#[derive(Debug)]
+pub struct ReferenceContext<'a, P: Plant> {
+    /// Time (s).
+    pub t: f64,
+    /// The plant.
+    pub plant: &'a P,
+    /// Its true state.
+    pub x: &'a P::State,
+    /// The controller's state (truth or estimate).
+    pub estimate: &'a RigidBodyState,
+}
+
+/// A reference stepped by the harness at the control rate.
+pub trait ReferenceSource<P: Plant> {
+    /// What it gives the controller.
+    type Output;
+    /// The reference at `c.t`. Randomness only from `rng` (the reference's own stream).
+    fn reference(&mut self, c: &ReferenceContext<'_, P>, rng: &mut SimRng) -> Self::Output;
+    /// The reference that would be given at `t`, if known in advance (a fixed trajectory):
+    /// used to draw the planned path in the log. `None` for sources that replan.
+    fn preview(&self, t: f64) -> Option<Self::Output> {
+        let _ = t;
+        None
+    }
+    /// Duration (s); `f64::INFINITY` when open-ended.
+    fn duration(&self) -> f64 {
+        f64::INFINITY
+    }
+    /// Clear internal state before a new run.
+    fn reset(&mut self) {}
+}
+
+impl<P: Plant, T: Trajectory> ReferenceSource<P> for T {
+    type Output = T::Output;
+    #[inline]
+    fn reference(&mut self, c: &ReferenceContext<'_, P>, _rng: &mut SimRng) -> T::Output {
+        self.eval(c.t)
+    }
+    fn preview(&self, t: f64) -> Option<T::Output> {
+        Some(self.eval(t))
+    }
+    fn duration(&self) -> f64 {
+        Trajectory::duration(self)
+    }
+}
+
+/// A reference the harness can log and score: the vehicle's flat reference when it has one.
+///
+/// Plant-specific references (a load trajectory, tether coordinates on a moving platform)
+/// return `None` when they do not fix the vehicle's position; the vehicle-position metrics and
+/// the position-error divergence limit then do not apply, and a probe scores what is tracked.
+pub trait LoggableReference {
+    /// The vehicle's flat reference (position to snap, yaw), if this reference gives one.
+    fn flat(&self) -> Option<FlatReference>;
+}
+
+impl LoggableReference for FlatReference {
+    #[inline]
+    fn flat(&self) -> Option<FlatReference> {
+        Some(*self)
+    }
+}
