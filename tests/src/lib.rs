@@ -4,6 +4,12 @@
 //! the existing controller stacks; `tests/ui/` holds the compile-fail cases.
 
 use hitch_core::manifold::Manifold;
+use hitch_core::{ParamError, S2};
+use hitch_dynamics::multirotor::MultirotorTangent;
+use hitch_sim::SimError;
+use hitch_sim::log::scene::{Color, Entity};
+use hitch_sim::metrics::Metrics;
+use hitch_sim::probe::{Probe, ProbeContext, ProbeLog};
 use hitch_core::{
     Actuation, Controller, Diagnostics, Environment, Fault, FlatReference, Plant, Provides, RigidBodyState,
     RotorLayout, Sampled, Sensor, SensorContext, SensorOf, Signal, ThrustTorqueCmd,
@@ -224,6 +230,170 @@ impl<C: Controller<Reference = FlatReference, Aux = ()>> Controller for LineForc
             });
         }
         self.inner.diagnostics(d);
+    }
+}
+
+/// A quadrotor carrying a point mass `m_l` on a massless rigid rod of length `l` hinged at the
+/// vehicle's centre of mass: state `(MultirotorState, S2, ω)` with `q` the rod direction from
+/// vehicle to load and `ω ⊥ q` its angular velocity. Written against the traits, with hitch's
+/// [`Multirotor`] for the vehicle.
+///
+/// With `a_f = f/m_q − g e₃` the acceleration the vehicle's own forces `f` (thrust, drag,
+/// external) would give it alone, Newton on both bodies with the rod force `T q` on the vehicle
+/// and `−T q` on the load (`x_l = x_q + l q`, `q̈ = ω̇ × q − |ω|² q`) gives
+/// ```text
+/// ẍ_q = (I − q qᵀ) a_f + q [ m_q q·(a_f + g e₃)/(m_q + m_l) − g q_z + m_l l |ω|²/(m_q + m_l) ]
+/// ω̇   = −(1/l) q × (ẍ_q + g e₃)
+/// T   = m_l (l |ω|² − q·(ẍ_q + g e₃))
+/// ```
+/// The rod passes through the centre of mass, so it exerts no torque on the vehicle.
+#[derive(Debug, Clone)]
+pub struct RodQuad {
+    /// The vehicle.
+    pub quad: Multirotor,
+    /// Load mass (kg).
+    pub m_l: f64,
+    /// Rod length (m).
+    pub l: f64,
+}
+
+/// State of [`RodQuad`]: vehicle, rod direction, rod angular velocity (world frame).
+pub type RodState = (MultirotorState, S2, Vector3<f64>);
+
+impl RodQuad {
+    /// Vehicle acceleration, rod angular acceleration and tension.
+    pub fn accelerations(
+        &self,
+        x: &RodState,
+        a_f: &Vector3<f64>,
+        g: f64,
+    ) -> (Vector3<f64>, Vector3<f64>, f64) {
+        let (q, w) = (x.1.vec(), x.2);
+        let m_q = self.quad.params().mass;
+        let m = m_q + self.m_l;
+        let ge3 = Vector3::new(0.0, 0.0, g);
+        let along = m_q * q.dot(&(a_f + ge3)) / m - g * q.z + self.m_l * self.l * w.norm_squared() / m;
+        let a_q = x.1.project(a_f) + q * along;
+        let dw = -q.cross(&(a_q + ge3)) / self.l;
+        let tension = self.m_l * (self.l * w.norm_squared() - q.dot(&(a_q + ge3)));
+        (a_q, dw, tension)
+    }
+    /// Load position and velocity (m, m/s).
+    pub fn load(&self, x: &RodState) -> (Vector3<f64>, Vector3<f64>) {
+        let q = x.1.vec();
+        (x.0.body.p_w + q * self.l, x.0.body.v_w + x.2.cross(&q) * self.l)
+    }
+    /// Total energy with gravity `g` and a constant external force `f_ext` on the vehicle (J).
+    pub fn energy(&self, x: &RodState, g: f64, f_ext: &Vector3<f64>) -> f64 {
+        let b = &x.0.body;
+        let m_q = self.quad.params().mass;
+        let (p_l, v_l) = self.load(x);
+        let j = self.quad.params().inertia;
+        0.5 * m_q * b.v_w.norm_squared()
+            + 0.5 * self.m_l * v_l.norm_squared()
+            + 0.5 * b.w_b.dot(&(j * b.w_b))
+            + g * (m_q * b.p_w.z + self.m_l * p_l.z)
+            - f_ext.dot(&b.p_w)
+    }
+    fn split(&self, t: f64, x: &RodState, u: &Actuation, env: &Environment) -> (MultirotorTangent, Vector3<f64>, f64) {
+        let d = self.quad.derivative(t, &x.0, u, env);
+        let a_f = Vector3::new(d[3], d[4], d[5]);
+        let (a_q, dw, tension) = self.accelerations(x, &a_f, env.gravity);
+        let mut d = d;
+        d.fixed_rows_mut::<3>(3).copy_from(&a_q);
+        (d, dw, tension)
+    }
+}
+
+impl Plant for RodQuad {
+    type State = RodState;
+    fn derivative(
+        &self,
+        t: f64,
+        x: &RodState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> (MultirotorTangent, Vector3<f64>, Vector3<f64>) {
+        let (d, dw, _) = self.split(t, x, u, env);
+        (d, x.2, dw)
+    }
+    fn vehicle(&self, x: &RodState) -> RigidBodyState {
+        x.0.body
+    }
+    fn specific_force_b(&self, t: f64, x: &RodState, u: &Actuation, env: &Environment) -> Vector3<f64> {
+        let (d, _, _) = self.split(t, x, u, env);
+        let a = Vector3::new(d[3], d[4], d[5]) + Vector3::new(0.0, 0.0, env.gravity);
+        x.0.body.q_wb.inverse_transform_vector(&a)
+    }
+    fn check_state(&self, x: &RodState) -> Result<(), ParamError> {
+        let dot = x.1.vec().dot(&x.2);
+        if dot.abs() > 1e-9 * (1.0 + x.2.norm()) {
+            return Err(ParamError::new("rod angular velocity · rod direction", dot, "0 (ω ⊥ q)"));
+        }
+        if !x.is_finite() {
+            return Err(ParamError::new("initial state", "not finite", "finite components"));
+        }
+        Ok(())
+    }
+}
+
+/// A probe for [`RodQuad`]: the swing angle (from the downward vertical) and the rod tension on
+/// `/rod` (`t`, `swing_deg`, `tension_N`), the rod and load in the 3-D scene, the metrics
+/// `max_swing_deg`, `final_swing_deg`, `mean_tension_after_2s_N`, and a divergence limit on the
+/// swing.
+#[derive(Debug, Clone, Default)]
+pub struct SwingProbe {
+    ch: Option<hitch_sim::probe::ChannelId>,
+    /// `(t, swing angle rad, tension N)` at every control update.
+    pub samples: Vec<(f64, f64, f64)>,
+    /// Swing angle beyond which the run is stopped (rad); 0: no limit.
+    pub max_swing: f64,
+}
+
+impl SwingProbe {
+    /// A probe that stops the run when the swing exceeds `max_swing` (rad; 0: never).
+    pub fn new(max_swing: f64) -> Self {
+        Self { max_swing, ..Self::default() }
+    }
+}
+
+impl<R, D> Probe<RodQuad, R, D> for SwingProbe {
+    fn open(&mut self, log: &mut ProbeLog<'_>) -> Result<(), SimError> {
+        let n = hitch_sim::log::schema::NUM;
+        self.ch = Some(log.channel("/rod", "hitch_tests.Rod", &[("t", n), ("swing_deg", n), ("tension_N", n)])?);
+        Ok(())
+    }
+    fn step(&mut self, c: &ProbeContext<'_, RodQuad, R, D>, log: Option<&mut ProbeLog<'_>>) -> Result<(), SimError> {
+        if !c.control_tick && log.is_none() {
+            return Ok(());
+        }
+        let swing = c.x.1.angle_to(&S2::down());
+        let (_, _, tension) = c.plant.split(c.t, c.x, c.u, c.env);
+        if c.control_tick {
+            self.samples.push((c.t, swing, tension));
+        }
+        if let (Some(l), Some(ch)) = (log, self.ch) {
+            l.write(ch, c.t, &serde_json::json!({"t": c.t, "swing_deg": swing.to_degrees(), "tension_N": tension}))?;
+            let (p_l, _) = c.plant.load(c.x);
+            let rod = Entity::new("rod", c.t)
+                .line(&[c.x.0.body.p_w, p_l], 0.01, Color::TAUT)
+                .sphere(&p_l, 0.04, Color::LOAD)
+                .arrow(&c.x.0.body.p_w, &(c.x.1.vec() * (0.05 * tension)), 0.01, Color::FORCE);
+            l.scene(c.t, vec![rod.into_json()])?;
+        }
+        Ok(())
+    }
+    fn limit(&mut self, t: f64, _plant: &RodQuad, x: &RodState) -> Option<String> {
+        let swing = x.1.angle_to(&S2::down());
+        (self.max_swing > 0.0 && swing > self.max_swing)
+            .then(|| format!("rod swing {:.1} deg > {:.1} deg at t = {t:.3} s", swing.to_degrees(), self.max_swing.to_degrees()))
+    }
+    fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
+        let max = self.samples.iter().map(|s| s.1).fold(0.0, f64::max);
+        m.insert("max_swing_deg", max.to_degrees());
+        m.insert("final_swing_deg", self.samples.last().map_or(f64::NAN, |s| s.1.to_degrees()));
+        let late: Vec<f64> = self.samples.iter().filter(|s| s.0 >= 2.0).map(|s| s.2).collect();
+        m.insert("mean_tension_after_2s_N", late.iter().sum::<f64>() / late.len() as f64);
     }
 }
 
