@@ -4,17 +4,17 @@
 //! the existing controller stacks; `tests/ui/` holds the compile-fail cases.
 
 use hitch_core::manifold::Manifold;
-use hitch_core::{ParamError, S2};
-use hitch_dynamics::multirotor::MultirotorTangent;
-use hitch_sim::SimError;
-use hitch_sim::log::scene::{Color, Entity};
-use hitch_sim::metrics::Metrics;
-use hitch_sim::probe::{Probe, ProbeContext, ProbeLog};
 use hitch_core::{
     Actuation, Controller, Diagnostics, Environment, Fault, FlatReference, Plant, Provides, RigidBodyState,
     RotorLayout, Sampled, Sensor, SensorContext, SensorOf, Signal, ThrustTorqueCmd,
 };
+use hitch_core::{ParamError, S2};
+use hitch_dynamics::multirotor::MultirotorTangent;
 use hitch_dynamics::{Multirotor, MultirotorState};
+use hitch_sim::SimError;
+use hitch_sim::log::scene::{Color, Entity};
+use hitch_sim::metrics::Metrics;
+use hitch_sim::probe::{Probe, ProbeContext, ProbeLog};
 use nalgebra::{Matrix3, SVector, Vector3};
 
 /// A quadrotor carrying a rigidly attached point mass `m_p` at `r_p` (body frame, from the
@@ -295,7 +295,13 @@ impl RodQuad {
             + g * (m_q * b.p_w.z + self.m_l * p_l.z)
             - f_ext.dot(&b.p_w)
     }
-    fn split(&self, t: f64, x: &RodState, u: &Actuation, env: &Environment) -> (MultirotorTangent, Vector3<f64>, f64) {
+    fn split(
+        &self,
+        t: f64,
+        x: &RodState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> (MultirotorTangent, Vector3<f64>, f64) {
         let d = self.quad.derivative(t, &x.0, u, env);
         let a_f = Vector3::new(d[3], d[4], d[5]);
         let (a_q, dw, tension) = self.accelerations(x, &a_f, env.gravity);
@@ -360,10 +366,15 @@ impl SwingProbe {
 impl<R, D> Probe<RodQuad, R, D> for SwingProbe {
     fn open(&mut self, log: &mut ProbeLog<'_>) -> Result<(), SimError> {
         let n = hitch_sim::log::schema::NUM;
-        self.ch = Some(log.channel("/rod", "hitch_tests.Rod", &[("t", n), ("swing_deg", n), ("tension_N", n)])?);
+        self.ch =
+            Some(log.channel("/rod", "hitch_tests.Rod", &[("t", n), ("swing_deg", n), ("tension_N", n)])?);
         Ok(())
     }
-    fn step(&mut self, c: &ProbeContext<'_, RodQuad, R, D>, log: Option<&mut ProbeLog<'_>>) -> Result<(), SimError> {
+    fn step(
+        &mut self,
+        c: &ProbeContext<'_, RodQuad, R, D>,
+        log: Option<&mut ProbeLog<'_>>,
+    ) -> Result<(), SimError> {
         if !c.control_tick && log.is_none() {
             return Ok(());
         }
@@ -373,7 +384,11 @@ impl<R, D> Probe<RodQuad, R, D> for SwingProbe {
             self.samples.push((c.t, swing, tension));
         }
         if let (Some(l), Some(ch)) = (log, self.ch) {
-            l.write(ch, c.t, &serde_json::json!({"t": c.t, "swing_deg": swing.to_degrees(), "tension_N": tension}))?;
+            l.write(
+                ch,
+                c.t,
+                &serde_json::json!({"t": c.t, "swing_deg": swing.to_degrees(), "tension_N": tension}),
+            )?;
             let (p_l, _) = c.plant.load(c.x);
             let rod = Entity::new("rod", c.t)
                 .line(&[c.x.0.body.p_w, p_l], 0.01, Color::TAUT)
@@ -385,8 +400,13 @@ impl<R, D> Probe<RodQuad, R, D> for SwingProbe {
     }
     fn limit(&mut self, t: f64, _plant: &RodQuad, x: &RodState) -> Option<String> {
         let swing = x.1.angle_to(&S2::down());
-        (self.max_swing > 0.0 && swing > self.max_swing)
-            .then(|| format!("rod swing {:.1} deg > {:.1} deg at t = {t:.3} s", swing.to_degrees(), self.max_swing.to_degrees()))
+        (self.max_swing > 0.0 && swing > self.max_swing).then(|| {
+            format!(
+                "rod swing {:.1} deg > {:.1} deg at t = {t:.3} s",
+                swing.to_degrees(),
+                self.max_swing.to_degrees()
+            )
+        })
     }
     fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
         let max = self.samples.iter().map(|s| s.1).fold(0.0, f64::max);

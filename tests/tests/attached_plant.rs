@@ -90,7 +90,10 @@ fn rk4_keeps_fourth_order_on_the_composite_state() {
     // halving of the step.
     let rq = plant();
     let env = Environment::default();
-    let u = Actuation::ThrustTorque(ThrustTorqueCmd { thrust: 12.0, torque_b: Vector3::new(0.001, -0.002, 0.0005) });
+    let u = Actuation::ThrustTorque(ThrustTorqueCmd {
+        thrust: 12.0,
+        torque_b: Vector3::new(0.001, -0.002, 0.0005),
+    });
     let x0 = swinging_start(&rq);
     let fine = run(&rq, &x0, &u, &env, 0.02 / 64.0, 2.0);
     let err = |h: f64| {

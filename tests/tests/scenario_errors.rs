@@ -134,3 +134,18 @@ fn a_missing_file_is_an_io_error_naming_the_path() {
     let e = Scenario::load(std::path::Path::new("/nonexistent/dir/s.toml")).unwrap_err().to_string();
     assert_mentions(&e, &["/nonexistent/dir/s.toml"]);
 }
+
+#[test]
+fn a_vehicle_that_cannot_lift_itself_is_rejected_with_its_thrust_to_weight() {
+    let text = "name = \"heavy\"\nduration = 1.0\n[vehicle]\npreset = \"generic_1kg\"\nmass = 500.0\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n";
+    let e = hitch_sim::scenario::Scenario::from_toml(text).unwrap_err().to_string();
+    assert!(e.contains("vehicle.thrust_to_weight") && e.contains("cannot lift"), "{e}");
+}
+
+#[test]
+fn a_duration_no_one_means_is_rejected_with_its_step_count() {
+    let text = "name = \"long\"\nduration = 1e300\n[vehicle]\npreset = \"generic_1kg\"\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n";
+    let sc = hitch_sim::scenario::Scenario::from_toml(text).unwrap();
+    let e = sc.run(hitch_sim::scenario::RunOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("duration") && e.contains("physics steps") && e.contains("max_steps"), "{e}");
+}

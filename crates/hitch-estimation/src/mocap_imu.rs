@@ -8,11 +8,19 @@
 //!   attitude by `q ← q exp(k log(q⁻¹ q_m))` — a complementary filter with gain `k ∈ (0, 1]`.
 //! - Body rate: the latest gyro sample.
 //!
-//! Not modelled (left to the error-state EKF): IMU biases, mocap latency compensation, and
-//! cross-covariance between attitude and translation.
+//! - Position aiding from GNSS too ([`Measurement::Gnss`], its own noise), and measurements that
+//!   arrive late: the innovation is taken against the estimate moved back to the capture time
+//!   along the estimated velocity, `p̂ − v̂ (t − t_c)` (exact for constant velocity).
+//! - Covariance ([`Estimator::covariance`]): the shared `[p, v]` block per axis, and the attitude
+//!   error variance of the complementary filter, propagated as `σ² ← σ² + σ_g² Δt` with the gyro
+//!   noise and `σ² ← (1 − k)² σ² + k² σ_m²` at each mocap correction — the exact linearised
+//!   covariance of what this filter does, so NEES checks it honestly.
+//!
+//! Not modelled (left to the error-state EKF): IMU biases and the cross-covariance between
+//! attitude and translation.
 
 use hitch_core::so3;
-use hitch_core::{Estimator, GRAVITY, ImuSample, Measurement, RigidBodyState};
+use hitch_core::{ErrorCovariance, Estimator, GRAVITY, ImuSample, Measurement, RigidBodyState};
 use nalgebra::{Matrix2, UnitQuaternion, Vector2, Vector3};
 
 /// Tuning of [`MocapImuFilter`].
@@ -27,11 +35,25 @@ pub struct MocapImuParams {
     pub attitude_gain: f64,
     /// Gravity (m/s²).
     pub gravity: f64,
+    /// GNSS position standard deviation per axis (m).
+    pub gnss_position_std: f64,
+    /// Gyro white-noise density (rad/s/√Hz), for the attitude variance.
+    pub gyro_noise_density: f64,
+    /// Motion-capture attitude standard deviation per axis (rad), for the attitude variance.
+    pub mocap_attitude_std: f64,
 }
 
 impl Default for MocapImuParams {
     fn default() -> Self {
-        Self { accel_noise_density: 0.05, mocap_position_std: 1e-3, attitude_gain: 0.05, gravity: GRAVITY }
+        Self {
+            accel_noise_density: 0.05,
+            mocap_position_std: 1e-3,
+            attitude_gain: 0.05,
+            gravity: GRAVITY,
+            gnss_position_std: 0.02,
+            gyro_noise_density: 7e-5,
+            mocap_attitude_std: 5e-4,
+        }
     }
 }
 
@@ -45,6 +67,8 @@ pub struct MocapImuFilter {
     w: Vector3<f64>,
     /// Shared per-axis covariance of `[p, v]`.
     cov: Matrix2<f64>,
+    /// Attitude error variance per axis (rad²).
+    att_var: f64,
     t: Option<f64>,
     initialised: bool,
 }
@@ -59,6 +83,7 @@ impl MocapImuFilter {
             q: UnitQuaternion::identity(),
             w: Vector3::zeros(),
             cov: Matrix2::new(1.0, 0.0, 0.0, 1.0),
+            att_var: 0.1,
             t: None,
             initialised: false,
         }
@@ -72,8 +97,25 @@ impl MocapImuFilter {
         f.q = x.q_wb;
         f.w = x.w_b;
         f.cov = Matrix2::new(1e-6, 0.0, 0.0, 1e-6);
+        f.att_var = 1e-6;
         f.initialised = true;
         f
+    }
+
+    /// Kalman update of `[p, v]` with a position `z` of standard deviation `std` captured at
+    /// `t_c` (compared with the estimate moved back to `t_c`).
+    fn position_update(&mut self, z: &Vector3<f64>, std: f64, t_c: f64) {
+        let r = std.powi(2).max(1e-12);
+        let age = self.t.map_or(0.0, |t| (t - t_c).max(0.0));
+        let predicted = if age > 0.0 { self.p - self.v * age } else { self.p };
+        let s = self.cov[(0, 0)] + r;
+        let k = Vector2::new(self.cov[(0, 0)] / s, self.cov[(1, 0)] / s);
+        let innov = z - predicted;
+        self.p += innov * k[0];
+        self.v += innov * k[1];
+        // Joseph form for the shared covariance: (I − K H) P (I − K H)ᵀ + K R Kᵀ.
+        let ikh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
+        self.cov = ikh * self.cov * ikh.transpose() + (k * k.transpose()) * r;
     }
 
     /// Position/velocity standard deviations per axis (m, m/s).
@@ -105,28 +147,44 @@ impl Estimator for MocapImuFilter {
         // Discrete white-acceleration process noise (continuous intensity s).
         let qd = Matrix2::new(s * dt.powi(3) / 3.0, s * dt * dt / 2.0, s * dt * dt / 2.0, s * dt);
         self.cov = f * self.cov * f.transpose() + qd;
+        self.att_var += self.params.gyro_noise_density.powi(2) * dt;
     }
 
     fn correct(&mut self, y: &Measurement) {
-        let Measurement::Mocap(m) = y else { return };
-        if !self.initialised {
-            self.p = m.p_w;
-            self.q = m.q_wb;
-            self.cov = Matrix2::new(self.params.mocap_position_std.powi(2), 0.0, 0.0, 1.0);
-            self.initialised = true;
-            return;
+        match y {
+            Measurement::Mocap(m) => {
+                if !self.initialised {
+                    self.p = m.p_w;
+                    self.q = m.q_wb;
+                    self.cov = Matrix2::new(self.params.mocap_position_std.powi(2), 0.0, 0.0, 1.0);
+                    self.att_var = self.params.mocap_attitude_std.powi(2);
+                    self.initialised = true;
+                    return;
+                }
+                self.position_update(&m.p_w, self.params.mocap_position_std, m.t);
+                let k = self.params.attitude_gain;
+                let e = so3::log(&(self.q.inverse() * m.q_wb));
+                self.q = so3::compose(&self.q, &(e * k));
+                self.att_var =
+                    (1.0 - k).powi(2) * self.att_var + k * k * self.params.mocap_attitude_std.powi(2);
+            }
+            Measurement::Gnss(g) if self.initialised => {
+                self.position_update(&g.p_w, self.params.gnss_position_std, g.t);
+            }
+            _ => {}
         }
-        let r = self.params.mocap_position_std.powi(2).max(1e-12);
-        let s = self.cov[(0, 0)] + r;
-        let k = Vector2::new(self.cov[(0, 0)] / s, self.cov[(1, 0)] / s);
-        let innov = m.p_w - self.p;
-        self.p += innov * k[0];
-        self.v += innov * k[1];
-        // Joseph form for the shared covariance: (I − K H) P (I − K H)ᵀ + K R Kᵀ.
-        let ikh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
-        self.cov = ikh * self.cov * ikh.transpose() + (k * k.transpose()) * r;
-        let e = so3::log(&(self.q.inverse() * m.q_wb));
-        self.q = so3::compose(&self.q, &(e * self.params.attitude_gain));
+    }
+
+    fn covariance(&self) -> Option<ErrorCovariance> {
+        let mut p = ErrorCovariance::zeros();
+        for i in 0..3 {
+            p[(i, i)] = self.cov[(0, 0)];
+            p[(i, i + 3)] = self.cov[(0, 1)];
+            p[(i + 3, i)] = self.cov[(1, 0)];
+            p[(i + 3, i + 3)] = self.cov[(1, 1)];
+            p[(i + 6, i + 6)] = self.att_var;
+        }
+        Some(p)
     }
 
     fn estimate(&self) -> RigidBodyState {

@@ -5,7 +5,7 @@
 //! plant-specific signals, and disturbances, and runs them at their own rates:
 //!
 //! - [`harness`]: the multi-rate fixed-step loop, divergence detection, interruption;
-//! - [`reference`]: what the controller follows — any trajectory, or a source with state that
+//! - [`mod@reference`]: what the controller follows — any trajectory, or a source with state that
 //!   replans in the loop from the estimate;
 //! - [`aux`]: the plant-signal sensors a controller needs, each at its own rate, with sample ages;
 //! - [`probe`]: plant-specific metrics, log channels, scene entities and divergence limits;

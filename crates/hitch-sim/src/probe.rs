@@ -6,7 +6,7 @@
 //! command and the controller's diagnostics). It may
 //!
 //! - keep its own metrics and add them at the end ([`Probe::finish`]): swing angle of a load,
-//!   link force, tether-coordinate errors — or what a case tracks ([`crate::track`]);
+//!   link force, tether-coordinate errors, whatever a case tracks;
 //! - register its own MCAP channels (JSON with JSON schemas) and write to them on log ticks,
 //!   and add entities to the 3-D scene ([`ProbeLog`], [`crate::log::scene`]);
 //! - stop the run as diverged with its own limits ([`Probe::limit`]).

@@ -179,7 +179,7 @@ impl VehicleSpec {
         if let Some(d) = self.rotor_drag {
             p.rotor_drag = v3(d);
         }
-        p.validate().map_err(at("vehicle"))?;
+        p.validate_flyable(hitch_core::GRAVITY).map_err(at("vehicle"))?;
         Ok(p)
     }
 }
@@ -195,9 +195,9 @@ pub struct ControllerSpec {
     /// SE(3) gain preset: `"auto"` (by vehicle), `"crazyflie_100hz"`, `"rotorpy_crazyflie"`,
     /// `"medium_quad"`.
     pub gains: String,
-    /// SE(3) position gains (1/s²), overriding the preset.
+    /// Position gains (1/s²), overriding the preset (SE(3), and the cascade's position PD).
     pub kp: Option<[f64; 3]>,
-    /// SE(3) velocity gains (1/s).
+    /// Velocity gains (1/s) (SE(3), and the cascade's position PD).
     pub kv: Option<[f64; 3]>,
     /// SE(3) attitude gains (1/s²).
     pub kr: Option<[f64; 3]>,
@@ -829,7 +829,7 @@ pub struct LimitsSpec {
     pub max_speed: f64,
     /// Largest tilt (deg).
     pub max_tilt_deg: f64,
-    /// Ground height (m); `nan` or absent: no ground.
+    /// Ground height (m); absent: no ground.
     pub ground_z: Option<f64>,
     /// Largest distance from the reference (m).
     pub max_pos_err: f64,
