@@ -4,7 +4,7 @@
 
 use hitch_control::prelude::*;
 use hitch_core::integrate::rk4_step;
-use hitch_core::{Actuation, Environment, GRAVITY, Manifold, S2, ThrustTorqueCmd, Wrench};
+use hitch_core::{Actuation, Environment, GRAVITY, Plant, S2, ThrustTorqueCmd, Wrench};
 use hitch_dynamics::{Multirotor, params};
 use hitch_sim::harness::{SimConfig, Simulation};
 use hitch_tests::{RodQuad, RodState, SwingProbe};
@@ -30,30 +30,9 @@ fn run(rq: &RodQuad, x0: &RodState, u: &Actuation, env: &Environment, h: f64, t_
     let n = (t_end / h).round() as usize;
     let mut x = *x0;
     for i in 0..n {
-        x = rk4_step(i as f64 * h, &x, h, |t, s| rq.derivative_of(t, s, u, env));
+        x = rk4_step(i as f64 * h, &x, h, |t, s| rq.derivative(t, s, u, env));
     }
     x
-}
-
-trait Derivative {
-    fn derivative_of(
-        &self,
-        t: f64,
-        x: &RodState,
-        u: &Actuation,
-        env: &Environment,
-    ) -> <RodState as Manifold>::Tangent;
-}
-impl Derivative for RodQuad {
-    fn derivative_of(
-        &self,
-        t: f64,
-        x: &RodState,
-        u: &Actuation,
-        env: &Environment,
-    ) -> <RodState as Manifold>::Tangent {
-        hitch_core::Plant::derivative(self, t, x, u, env)
-    }
 }
 
 #[test]
