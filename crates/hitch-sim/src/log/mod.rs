@@ -244,8 +244,14 @@ impl McapLog {
                     &[
                         ("t", NUM),
                         ("values", NUM_MAP),
-                        ("faults", r#"{"type":"array"}"#),
-                        ("commands", r#"{"type":"array"}"#),
+                        (
+                            "faults",
+                            r#"{"type":"array","items":{"type":"object","properties":{"kind":{"type":"string"},"detail":{"type":"string"}}}}"#,
+                        ),
+                        (
+                            "commands",
+                            r#"{"type":"array","items":{"type":"object","properties":{"t":{"type":"number"},"level":{"type":"string"}}}}"#,
+                        ),
                     ],
                 ),
                 "/controller",
