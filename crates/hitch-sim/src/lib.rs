@@ -50,6 +50,7 @@ pub mod metrics;
 pub mod probe;
 pub mod reference;
 pub mod rng;
+#[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod sensors;
 pub mod timing;

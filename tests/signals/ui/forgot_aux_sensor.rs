@@ -3,8 +3,7 @@
 use hitch_control::prelude::*;
 use hitch_dynamics::{Multirotor, params};
 use hitch_sim::harness::Simulation;
-use hitch_tests::{ElasticLineQuad, LineForceFeedforward};
-use hitch_trajectory::Hover;
+use hitch_signal_tests::{ElasticLineQuad, Hold, LineForceFeedforward};
 use nalgebra::Vector3;
 
 fn main() {
@@ -14,5 +13,5 @@ fn main() {
     let alloc = Allocator::new(*quad.layout(), 0.0, p.max_rotor_thrust()).unwrap();
     let plant = ElasticLineQuad { quad, anchor: Vector3::zeros(), k: 20.0, l0: 1.0 };
     let ff = LineForceFeedforward::new(Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc), 1.0);
-    let _sim = Simulation::builder(plant, ff, Hover { p: Vector3::zeros(), yaw: 0.0 }).build();
+    let _sim = Simulation::builder(plant, ff, Hold { p: Vector3::zeros(), yaw: 0.0 }).build();
 }

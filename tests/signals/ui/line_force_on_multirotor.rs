@@ -1,10 +1,9 @@
-// A controller that needs the line force, flown on a plant that has no line: `build` must not
-// compile, and the error must name the controller, the signal and the plant.
+// A controller that needs the line force, with a load cell, on a plant that has no line:
+// this must not compile, and the error must say which plant lacks which signal.
 use hitch_control::prelude::*;
 use hitch_dynamics::{Multirotor, params};
 use hitch_sim::harness::Simulation;
-use hitch_tests::LineForceFeedforward;
-use hitch_trajectory::Hover;
+use hitch_signal_tests::{Hold, LineForceFeedforward, LoadCell};
 use nalgebra::Vector3;
 
 fn main() {
@@ -13,5 +12,5 @@ fn main() {
     let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
     let alloc = Allocator::new(*quad.layout(), 0.0, p.max_rotor_thrust()).unwrap();
     let ff = LineForceFeedforward::new(Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc), 1.0);
-    let _sim = Simulation::builder(quad, ff, Hover { p: Vector3::zeros(), yaw: 0.0 }).build();
+    let _sim = Simulation::builder(quad, ff, Hold { p: Vector3::zeros(), yaw: 0.0 }).aux(LoadCell::default());
 }
