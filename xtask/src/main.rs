@@ -62,7 +62,7 @@ fn fmt_ns(ns: f64) -> String {
 
 fn bench(args: &[String]) -> Result<bool, String> {
     let mut c = cargo();
-    c.args(["bench", "-p", "hitch-tests", "--bench", "hitch", "--"]);
+    c.args(["bench", "-p", "hitch-tests", "--features", "bench", "--bench", "hitch", "--"]);
     // `cargo xtask bench -- plant` and `cargo xtask bench plant` both filter by name.
     c.args(args.iter().skip_while(|a| *a == "--"));
     let st = c.status().map_err(|e| format!("cannot run cargo: {e}"))?;

@@ -9,6 +9,9 @@
 //!   replans in the loop from the estimate;
 //! - [`aux`]: the plant-signal sensors a controller needs, each at its own rate, with sample ages;
 //! - [`probe`]: plant-specific metrics, log channels, scene entities and divergence limits;
+//! - [`tracking`]: what a case scores — vehicle position by default, or any [`tracking::Tracked`]
+//!   output (a load's position, tether coordinates, a force) against the controller's own
+//!   reference type;
 //! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
 //!   capture (noise, latency), GNSS, compass, [`sensors::TruthSignal`] for any plant signal;
 //! - [`feedback`]: truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
@@ -54,6 +57,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sensors;
 pub mod timing;
+pub mod tracking;
 
 pub use harness::{RunResult, SimConfig, Simulation, Termination};
 

@@ -4,22 +4,18 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// Position-error samples of a run, recorded at the control rate.
+/// A time series of one error (norm or component) with its summary statistics.
 #[derive(Debug, Clone, Default)]
-pub struct TrackingRecorder {
+pub struct ErrorSeries {
     t: Vec<f64>,
     err: Vec<f64>,
-    v: Vec<Vector3<f64>>,
-    p: Vec<Vector3<f64>>,
 }
 
-impl TrackingRecorder {
-    /// Record one sample: time, true position, reference position, true velocity.
-    pub fn record(&mut self, t: f64, p: &Vector3<f64>, p_ref: &Vector3<f64>, v: &Vector3<f64>) {
+impl ErrorSeries {
+    /// Append the error `e` at time `t` (times increasing).
+    pub fn push(&mut self, t: f64, e: f64) {
         self.t.push(t);
-        self.err.push((p - p_ref).norm());
-        self.v.push(*v);
-        self.p.push(*p);
+        self.err.push(e);
     }
 
     /// Recorded times (s).
@@ -27,21 +23,9 @@ impl TrackingRecorder {
         &self.t
     }
 
-    /// Recorded true positions (m).
-    pub fn positions(&self) -> &[Vector3<f64>] {
-        &self.p
-    }
-
-    /// Time after `t_from` from which the distance to `target` stays below `band` (s, measured
-    /// from `t_from`); `None` if it never settles.
-    pub fn settling_time_to(&self, target: &Vector3<f64>, t_from: f64, band: f64) -> Option<f64> {
-        let idx: Vec<usize> = (0..self.t.len()).filter(|&i| self.t[i] >= t_from - 1e-12).collect();
-        let last_out = idx.iter().rposition(|&i| (self.p[i] - target).norm() > band);
-        match last_out {
-            None => idx.first().map(|&i| self.t[i] - t_from),
-            Some(j) if j + 1 < idx.len() => Some(self.t[idx[j + 1]] - t_from),
-            Some(_) => None,
-        }
+    /// Recorded errors.
+    pub fn values(&self) -> &[f64] {
+        &self.err
     }
 
     /// Number of samples.
@@ -54,7 +38,7 @@ impl TrackingRecorder {
         self.t.is_empty()
     }
 
-    /// RMS of the error over samples with `t >= t_from` (m); NaN without samples.
+    /// RMS of the error over samples with `t >= t_from`; NaN without samples.
     pub fn rms_after(&self, t_from: f64) -> f64 {
         let (mut s, mut n) = (0.0, 0usize);
         for (t, e) in self.t.iter().zip(&self.err) {
@@ -66,29 +50,107 @@ impl TrackingRecorder {
         if n == 0 { f64::NAN } else { (s / n as f64).sqrt() }
     }
 
-    /// Largest error over samples with `t >= t_from` (m).
+    /// Largest absolute error over samples with `t >= t_from`; NaN without samples.
     pub fn max_after(&self, t_from: f64) -> f64 {
         self.t
             .iter()
             .zip(&self.err)
             .filter(|(t, _)| **t >= t_from - 1e-12)
-            .map(|(_, e)| *e)
+            .map(|(_, e)| e.abs())
             .fold(f64::NAN, f64::max)
     }
 
-    /// The `q`-th percentile (0–100, nearest rank) of the error (m).
+    /// The `q`-th percentile (0–100, nearest rank) of the absolute error.
     pub fn percentile(&self, q: f64) -> f64 {
-        percentile(&self.err, q)
+        let abs: Vec<f64> = self.err.iter().map(|e| e.abs()).collect();
+        percentile(&abs, q)
     }
 
-    /// First time after which the error stays below `band` (s); `None` if it never settles.
+    /// First time after which the absolute error stays below `band` (s); `None` if it never
+    /// settles.
     pub fn settling_time(&self, band: f64) -> Option<f64> {
-        let last_out = self.err.iter().rposition(|e| *e > band);
+        let last_out = self.err.iter().rposition(|e| e.abs() > band);
         match last_out {
             None => self.t.first().copied(),
             Some(i) if i + 1 < self.t.len() => Some(self.t[i + 1]),
             Some(_) => None,
         }
+    }
+}
+
+/// Position-error samples of a run, recorded at the control rate, with the flown positions and
+/// velocities.
+#[derive(Debug, Clone, Default)]
+pub struct TrackingRecorder {
+    err: ErrorSeries,
+    v: Vec<Vector3<f64>>,
+    p: Vec<Vector3<f64>>,
+}
+
+impl TrackingRecorder {
+    /// Record one sample: time, true position, reference position, true velocity.
+    pub fn record(&mut self, t: f64, p: &Vector3<f64>, p_ref: &Vector3<f64>, v: &Vector3<f64>) {
+        self.err.push(t, (p - p_ref).norm());
+        self.v.push(*v);
+        self.p.push(*p);
+    }
+
+    /// The position-error norm series (m).
+    pub fn errors(&self) -> &ErrorSeries {
+        &self.err
+    }
+
+    /// Recorded times (s).
+    pub fn times(&self) -> &[f64] {
+        self.err.times()
+    }
+
+    /// Recorded true positions (m).
+    pub fn positions(&self) -> &[Vector3<f64>] {
+        &self.p
+    }
+
+    /// Time after `t_from` from which the distance to `target` stays below `band` (s, measured
+    /// from `t_from`); `None` if it never settles.
+    pub fn settling_time_to(&self, target: &Vector3<f64>, t_from: f64, band: f64) -> Option<f64> {
+        let t = self.err.times();
+        let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= t_from - 1e-12).collect();
+        let last_out = idx.iter().rposition(|&i| (self.p[i] - target).norm() > band);
+        match last_out {
+            None => idx.first().map(|&i| t[i] - t_from),
+            Some(j) if j + 1 < idx.len() => Some(t[idx[j + 1]] - t_from),
+            Some(_) => None,
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.err.len()
+    }
+
+    /// True when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.err.is_empty()
+    }
+
+    /// RMS of the error over samples with `t >= t_from` (m); NaN without samples.
+    pub fn rms_after(&self, t_from: f64) -> f64 {
+        self.err.rms_after(t_from)
+    }
+
+    /// Largest error over samples with `t >= t_from` (m).
+    pub fn max_after(&self, t_from: f64) -> f64 {
+        self.err.max_after(t_from)
+    }
+
+    /// The `q`-th percentile (0–100, nearest rank) of the error (m).
+    pub fn percentile(&self, q: f64) -> f64 {
+        self.err.percentile(q)
+    }
+
+    /// First time after which the error stays below `band` (s); `None` if it never settles.
+    pub fn settling_time(&self, band: f64) -> Option<f64> {
+        self.err.settling_time(band)
     }
 
     /// Largest speed (m/s).
@@ -98,9 +160,8 @@ impl TrackingRecorder {
 
     /// Largest acceleration (m/s²), from differences of consecutive velocity samples.
     pub fn max_accel(&self) -> f64 {
-        (1..self.t.len())
-            .map(|i| (self.v[i] - self.v[i - 1]).norm() / (self.t[i] - self.t[i - 1]))
-            .fold(0.0, f64::max)
+        let t = self.err.times();
+        (1..t.len()).map(|i| (self.v[i] - self.v[i - 1]).norm() / (t[i] - t[i - 1])).fold(0.0, f64::max)
     }
 
     /// The standard metric set every case reports: `rms_pos_err_m`, `rms_pos_err_after_2s_m`,
