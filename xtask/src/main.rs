@@ -1,7 +1,9 @@
-//! `cargo xtask validate [--quick] [--case ID]` and `cargo xtask bench`.
+//! `cargo xtask validate [--quick] [--case ID] [--json] [--accept]` and `cargo xtask bench`.
 //!
 //! Thin on purpose: it only orchestrates `cargo`. `validate` builds and runs `hitch validate`
-//! (release, or the dev profile with `--quick`), which writes `target/validation/`. `bench` runs
+//! (release, or the dev profile with `--quick`), which writes `target/validation/` and compares
+//! every metric with `crates/hitch-validation/baseline.json`; `--accept` makes this run's metrics
+//! the new baseline. `bench` runs
 //! the criterion benchmarks of `hitch-tests` and prints one table from criterion's estimates.
 
 use std::path::{Path, PathBuf};
@@ -25,6 +27,9 @@ fn validate(args: &[String]) -> Result<bool, String> {
         c.arg("--release");
     }
     c.args(["--", "validate", "--out"]).arg(root().join("target/validation"));
+    // Compare with the committed baseline file (not the copy built into the binary), so that
+    // `--accept` writes where `git diff` shows it.
+    c.arg("--baseline").arg(root().join("crates/hitch-validation/baseline.json"));
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -35,6 +40,9 @@ fn validate(args: &[String]) -> Result<bool, String> {
             }
             "--json" => {
                 c.arg("--json");
+            }
+            "--accept" => {
+                c.arg("--accept");
             }
             other => return Err(format!("unknown option `{other}` for validate")),
         }
@@ -101,7 +109,7 @@ fn main() -> ExitCode {
         Some("validate") => validate(&args[1..]),
         Some("bench") => bench(&args[1..]),
         _ => Err(
-            "usage: cargo xtask validate [--quick] [--case ID] [--json] | cargo xtask bench [criterion args]"
+            "usage: cargo xtask validate [--quick] [--case ID] [--json] [--accept] | cargo xtask bench [criterion args]"
                 .into(),
         ),
     };

@@ -1,10 +1,19 @@
 //! `hitch`: run a scenario, list the shipped scenarios and validation cases, run the suite.
 //!
 //! ```text
-//! hitch run <scenario.toml | shipped-name> [--out FILE.mcap] [--seed N]
+//! hitch run <scenario.toml | shipped-name> [--out FILE.mcap] [--seed N] [--no-log]
 //! hitch list
-//! hitch validate [--case ID] [--json] [--out DIR]
+//! hitch validate [--case ID] [--json] [--out DIR] [--baseline FILE [--accept]]
 //! ```
+//!
+//! Exit status (for scripts and batch systems):
+//!
+//! | status | `hitch run` | `hitch validate` |
+//! |---|---|---|
+//! | 0 | the run completed | every case passes and no metric regressed |
+//! | 1 | the run diverged | a criterion failed, or a metric worsened against the baseline |
+//! | 2 | bad input (the message names the field) or an i/o error | likewise |
+//! | 130 | interrupted (Ctrl-C); the log is still complete | — |
 
 use clap::{Parser, Subcommand};
 use hitch_sim::scenario::{RunOptions, Scenario};
@@ -25,7 +34,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run one scenario: a TOML file, or the name of a shipped scenario.
+    /// Run one scenario: a TOML file, or the name of a shipped scenario. Exit status 0 when
+    /// the run completed, 1 when it diverged, 2 on bad input, 130 when interrupted.
     Run {
         /// Scenario file or shipped name (see `hitch list`).
         scenario: String,
@@ -41,7 +51,8 @@ enum Cmd {
     },
     /// List shipped scenarios and validation cases.
     List,
-    /// Run the validation suite.
+    /// Run the validation suite. Exit status 0 when every case passes and no metric regressed
+    /// against the baseline, 1 otherwise, 2 on an error.
     Validate {
         /// Run only this case.
         #[arg(long)]
@@ -52,7 +63,21 @@ enum Cmd {
         /// Output folder for summary.json, report.md, figures and logs.
         #[arg(long, default_value = "target/validation")]
         out: PathBuf,
+        /// Compare with this baseline file (default: the baseline built into `hitch`).
+        #[arg(long)]
+        baseline: Option<PathBuf>,
+        /// Write this run's metrics into the `--baseline` file as the new baseline (for the
+        /// cases run; others are kept).
+        #[arg(long, requires = "baseline")]
+        accept: bool,
     },
+}
+
+/// How a command ended, as an exit status.
+enum Outcome {
+    Ok,
+    Failed,
+    Interrupted,
 }
 
 fn progress_bar(len: u64, msg: &str) -> ProgressBar {
@@ -68,7 +93,7 @@ fn progress_bar(len: u64, msg: &str) -> ProgressBar {
     pb
 }
 
-fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) -> Result<(), String> {
+fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) -> Result<Outcome, String> {
     let sc = match shipped(scenario) {
         Some(text) if !std::path::Path::new(scenario).exists() => Scenario::from_toml(text),
         _ => Scenario::load(std::path::Path::new(scenario)),
@@ -98,7 +123,7 @@ fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) ->
         .map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     println!("scenario {} — {}", sc.file.name, res.termination.kind());
-    if let hitch_sim::Termination::Diverged { t, reason } = res.termination {
+    if let hitch_sim::Termination::Diverged { t, reason } = &res.termination {
         println!("  diverged at t = {t:.3} s: {reason}");
     }
     for (k, v) in &res.metrics.0 {
@@ -112,7 +137,11 @@ fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) ->
     if let Some(o) = out {
         println!("  log: {}", o.display());
     }
-    Ok(())
+    Ok(match res.termination {
+        hitch_sim::Termination::Completed => Outcome::Ok,
+        hitch_sim::Termination::Diverged { .. } => Outcome::Failed,
+        hitch_sim::Termination::Interrupted { .. } => Outcome::Interrupted,
+    })
 }
 
 fn list() {
@@ -122,21 +151,36 @@ fn list() {
         println!("  {name:<18} {desc}");
     }
     println!("\nvalidation cases (hitch validate --case <id>):");
-    for c in hitch_validation::CASES {
+    for c in hitch_validation::cases() {
         println!("  {:<30} {}", c.id, c.title);
     }
 }
 
-fn validate(case: Option<String>, json: bool, out: PathBuf) -> Result<bool, String> {
-    let n = case.as_ref().map(|_| 1).unwrap_or(hitch_validation::CASES.len()) as u64;
+fn validate(
+    case: Option<String>,
+    json: bool,
+    out: PathBuf,
+    baseline_path: Option<PathBuf>,
+    accept: bool,
+) -> Result<Outcome, String> {
+    let baseline = match &baseline_path {
+        Some(p) if p.exists() => hitch_validation::baseline::Baseline::load(p),
+        Some(_) if accept => Ok(Default::default()),
+        Some(p) => {
+            Err(hitch_validation::ValidationError::Io(format!("baseline {}: no such file", p.display())))
+        }
+        None => hitch_validation::baseline::Baseline::embedded(),
+    }
+    .map_err(|e| e.to_string())?;
+    let n = case.as_ref().map(|_| 1).unwrap_or(hitch_validation::cases().len()) as u64;
     let pb = progress_bar(n, "validate");
-    let results =
-        hitch_validation::run_all_with(&out, case.as_deref(), |_| pb.inc(1)).map_err(|e| e.to_string())?;
+    let run = hitch_validation::run_all_with(&out, case.as_deref(), &baseline, |_| pb.inc(1))
+        .map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&hitch_validation::report::summary_json(&results))
+            serde_json::to_string_pretty(&hitch_validation::report::summary_json(&run))
                 .map_err(|e| e.to_string())?
         );
     } else {
@@ -144,9 +188,9 @@ fn validate(case: Option<String>, json: bool, out: PathBuf) -> Result<bool, Stri
             "{:<30} {:<28} {:>10} {:>4} {:>10}  {:<5} source",
             "case", "metric", "ours", "op", "criterion", "pass"
         );
-        for r in &results {
+        for r in &run.results {
             for c in &r.criteria {
-                let v = r.metrics.get(c.metric).unwrap_or(f64::NAN);
+                let v = r.metrics.get(&c.metric).unwrap_or(f64::NAN);
                 println!(
                     "{:<30} {:<28} {:>10.5} {:>4} {:>10}  {:<5} {}",
                     r.id,
@@ -159,27 +203,52 @@ fn validate(case: Option<String>, json: bool, out: PathBuf) -> Result<bool, Stri
                 );
             }
         }
+        let moved = hitch_validation::report::baseline_lines(&run.comparisons);
+        let total = run.comparisons.len();
+        println!(
+            "
+against the baseline: {} of {total} metrics within tolerance",
+            total - moved.len()
+        );
+        for l in &moved {
+            println!("  {l}");
+        }
         println!("\nwrote {}/summary.json, report.md, <case>.svg and <case>.mcap", out.display());
     }
-    Ok(results.iter().all(|r| r.pass))
+    if accept && let Some(p) = &baseline_path {
+        let mut b = baseline;
+        b.accept(&run.results);
+        b.write(p).map_err(|e| e.to_string())?;
+        println!("accepted this run's metrics as the baseline in {}", p.display());
+        return Ok(if run.results.iter().all(|r| r.pass) { Outcome::Ok } else { Outcome::Failed });
+    }
+    if run.regressed() {
+        eprintln!(
+            "some metrics moved beyond their tolerance against the baseline; if the change is intended, \
+             accept it with `cargo xtask validate --accept`"
+        );
+    } else if run.comparisons.iter().any(|c| c.status == hitch_validation::baseline::Status::Improved) {
+        eprintln!(
+            "some metrics improved beyond their tolerance: accept them with `cargo xtask validate --accept`"
+        );
+    }
+    Ok(if run.pass() { Outcome::Ok } else { Outcome::Failed })
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Run { scenario, out, seed, no_log } => run(&scenario, out, seed, no_log).map(|_| true),
+        Cmd::Run { scenario, out, seed, no_log } => run(&scenario, out, seed, no_log),
         Cmd::List => {
             list();
-            Ok(true)
+            Ok(Outcome::Ok)
         }
-        Cmd::Validate { case, json, out } => validate(case, json, out),
+        Cmd::Validate { case, json, out, baseline, accept } => validate(case, json, out, baseline, accept),
     };
     match r {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => {
-            eprintln!("validation failed");
-            ExitCode::from(1)
-        }
+        Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::Failed) => ExitCode::from(1),
+        Ok(Outcome::Interrupted) => ExitCode::from(130),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)

@@ -39,7 +39,7 @@ use hitch_trajectory::{
     initial_durations, refine_durations,
 };
 use nalgebra::Vector3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -54,7 +54,7 @@ fn at(section: &str) -> impl Fn(ParamError) -> SimError + '_ {
 }
 
 /// A whole scenario file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
     /// Name (used for default log file names).
@@ -95,7 +95,7 @@ pub struct ScenarioFile {
 }
 
 /// `[rates]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RatesSpec {
     /// Physics step (s).
@@ -115,7 +115,7 @@ impl Default for RatesSpec {
 }
 
 /// `[vehicle]`: a preset with optional overrides.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleSpec {
     /// `crazyflie`, `generic_1kg` or `f450`.
@@ -185,7 +185,7 @@ impl VehicleSpec {
 }
 
 /// `[controller]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSpec {
     /// `"se3"` (geometric SE(3) → allocation) or `"cascade"` (position PD → inversion →
@@ -241,7 +241,7 @@ impl Default for ControllerSpec {
 }
 
 /// `[estimator]` and its sensors.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorSpec {
     /// `"truth"` (ideal state) or `"mocap_imu"` ([`MocapImuFilter`] fed by IMU + mocap).
@@ -267,7 +267,7 @@ impl Default for EstimatorSpec {
 }
 
 /// `[estimator.imu]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImuSpec {
     /// Sample period (s).
@@ -299,7 +299,7 @@ impl Default for ImuSpec {
 }
 
 /// `[estimator.mocap]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MocapSpec {
     /// Sample period (s).
@@ -338,7 +338,7 @@ impl Default for MocapSpec {
 /// `planned_max_accel_mps2` and `max_constraint_violation`.
 ///
 /// A flat table (rather than a tagged enum) so that every error names its field.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceSpec {
     /// Kind of reference.
@@ -700,7 +700,7 @@ impl ReferenceSpec {
 }
 
 /// `[initial]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialSpec {
     /// Start exactly on the reference: position, velocity, and the attitude and body rate the
@@ -721,7 +721,7 @@ impl Default for InitialSpec {
 }
 
 /// `[wind]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WindSpec {
     /// Steady wind (m/s), world frame.
@@ -732,7 +732,7 @@ pub struct WindSpec {
 }
 
 /// `[wind.dryden]`: explicit intensities and scales, or MIL-HDBK-1797 low-altitude values.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DrydenSpec {
     /// Intensities (m/s); with `length`.
@@ -750,7 +750,7 @@ pub struct DrydenSpec {
 /// `[[forces]]`: an external force on the centre of mass, world frame. `type` is `constant`
 /// (`force`), `step` (`t0`, `force`), `pulse` (`t0`, `duration`, `force`) or `sine`
 /// (`amplitude`, `frequency`, optional `phase_deg`).
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForceSpec {
     /// Kind of profile.
@@ -822,7 +822,7 @@ impl ForceSpec {
 }
 
 /// `[limits]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LimitsSpec {
     /// Largest speed (m/s).

@@ -14,12 +14,12 @@
 //! only on the observations and the reference, the whole chain is computed before the flight.
 
 use crate::ValidationError;
+use crate::case::{CaseOutput, CaseRun};
 use hitch_control::prelude::*;
 use hitch_core::{FlatReference, Trajectory};
 use hitch_dynamics::{Multirotor, params};
+use hitch_sim::SimError;
 use hitch_sim::harness::{SimConfig, Simulation};
-use hitch_sim::metrics::Metrics;
-use hitch_sim::{RunResult, SimError};
 use hitch_trajectory::{
     Hover, InterceptOptions, InterceptTrajectory, MotionModel, VehicleStart, fit_target, plan_intercept,
 };
@@ -55,8 +55,9 @@ impl Trajectory for Chain {
     }
 }
 
-/// Run the case; returns the run and its metrics.
-pub fn run(mcap: &Path) -> Result<(RunResult, Metrics), ValidationError> {
+/// Run the case, logging to `mcap`: the flight, its metrics and the case's details (noise, seed,
+/// planner bounds, meeting time, replans).
+pub fn run(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let err = |e: String| ValidationError::Sim {
         case: "trajectory.intercept".into(),
         source: SimError::Scenario(e),
@@ -145,5 +146,11 @@ pub fn run(mcap: &Path) -> Result<(RunResult, Metrics), ValidationError> {
     let vel_bound = 3.0 * 3f64.sqrt() * sigma_v + 0.1;
     m.insert("meet_pos_err_over_budget", m.get("meet_pos_err_m").unwrap_or(f64::NAN) / pos_bound);
     m.insert("meet_vel_err_over_budget", m.get("meet_vel_err_mps").unwrap_or(f64::NAN) / vel_bound);
-    Ok((run, m))
+    let details = serde_json::json!({
+        "seed": 42, "observation_noise_m": noise, "observation_rate_hz": 2.0, "t_plan_s": t_plan,
+        "v_max_mps": opts.v_max, "a_max_mps2": opts.a_max, "meet_time_s": t_meet, "replans": replans,
+        "predicted_pos_std_per_axis_m": sigma_p, "predicted_vel_std_per_axis_mps": sigma_v,
+    });
+    let metrics = m;
+    Ok(CaseOutput { metrics, runs: vec![CaseRun { label: "flight".into(), result: run }], details })
 }

@@ -1,27 +1,38 @@
 //! # hitch-validation
 //!
-//! The validation suite: each case is a shipped scenario plus metrics plus pass criteria, and
-//! every criterion states the source of its number (a paper's figure, a peer library's result on
-//! the same case, or a hitch requirement, said as such). Running the suite writes, under an
-//! output folder (`target/validation/` from `cargo xtask validate`):
+//! The validation suite: each case runs a shipped scenario or code of its own (one run or
+//! several: a Monte Carlo, a controller flown several ways), reports metrics, and has pass
+//! criteria, each stating the source of its number (a paper's figure, a peer library's result on
+//! the same case, or a hitch requirement, said as such). Every metric is also compared with a
+//! committed baseline ([`baseline`]), so a change that makes a result worse fails even where the
+//! criterion is far away. Case ids are made at run time ([`suite::cases`]). Running the suite
+//! writes, under an output folder (`target/validation/` from `cargo xtask validate`):
 //!
-//! - `summary.json`: `{"cases":[{"id", "pass", "metrics", "criteria":[{"metric","op","value","source"}]}]}`;
+//! - `summary.json`: `{"cases":[{"id", "pass", "termination", "metrics", "criteria":[{"metric",
+//!   "op","value","source"}], "tolerance", "details", "runs", …}], "baseline": [...]}`;
 //! - `report.md`: a table of case, criterion, source, our value, pass;
 //! - `<case-id>.svg`: position against reference per axis and the error norm over time;
 //! - `<case-id>.mcap`: the run's log (Foxglove, official MCAP readers).
 //!
 //! ```no_run
-//! let results = hitch_validation::run_all(std::path::Path::new("target/validation"), None).unwrap();
-//! assert!(results.iter().all(|r| r.pass));
+//! let run = hitch_validation::run_all(std::path::Path::new("target/validation"), None).unwrap();
+//! assert!(run.results.iter().all(|r| r.pass)); // criteria
+//! assert!(!run.regressed()); // no metric worse than the committed baseline
 //! ```
 
-pub mod cases;
+pub mod baseline;
+pub mod case;
 pub mod intercept;
 pub mod plot;
 pub mod report;
 pub mod scenarios;
+pub mod suite;
 
-pub use cases::{CASES, Case, CaseKind, CaseResult, Criterion, Op, run_all, run_all_with, run_case};
+pub use case::{
+    Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, SuiteRun, Tolerance, run_all,
+    run_all_with, run_case,
+};
+pub use suite::cases;
 
 /// Errors of the suite.
 #[derive(Debug, thiserror::Error)]
