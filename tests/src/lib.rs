@@ -1,7 +1,8 @@
 //! Code a hitch *user* would write, kept outside the hitch crates on purpose: plants written
-//! against the traits of `hitch-core` (no change to `hitch-dynamics`), a plant-specific signal
-//! with a sensor and a controller that needs it. The integration tests in `tests/` fly them with
-//! the existing controller stacks; `tests/ui/` holds the compile-fail cases.
+//! against the traits of `hitch-core` (no change to `hitch-dynamics`) and a probe. The
+//! integration tests in `tests/` fly them with the existing controller stacks. The line-force
+//! signal, its sensor and the controller that needs it live in `hitch-signal-tests`
+//! (`tests/signals/`, with the compile-fail cases) and are re-exported here.
 
 use hitch_core::manifold::Manifold;
 use hitch_core::{Actuation, Environment, Plant, RigidBodyState, RotorLayout, ThrustTorqueCmd};

@@ -149,3 +149,47 @@ fn a_duration_no_one_means_is_rejected_with_its_step_count() {
     let e = sc.run(hitch_sim::scenario::RunOptions::default()).unwrap_err().to_string();
     assert!(e.contains("duration") && e.contains("physics steps") && e.contains("max_steps"), "{e}");
 }
+
+const AIDED: &str = "\n[estimator]\ntype = \"mocap_imu\"\n[estimator.mocap]\nperiod = 0.02\n[estimator.gnss]\nperiod = 0.1\nlatency = 0.1\ndropout = 0.1\n[estimator.gnss.receiver]\nhorizontal_std = 0.02\n";
+
+#[test]
+fn sensor_sections_are_the_sensors_own_parameters_checked_by_name() {
+    // A typo in a sensor section is an unknown field with its line, not a silent default.
+    let e =
+        err(&format!("{GOOD}\n[estimator]\ntype = \"mocap_imu\"\n[estimator.mocap]\npositon_std = 0.002\n"));
+    assert_mentions(&e, &["positon_std", "line", "position_std"]);
+    assert_mentions(
+        &err(&format!("{GOOD}\n[estimator]\ntype = \"mocap_imu\"\n[estimator.mocap]\nlatency = -0.1\n")),
+        &["estimator.mocap.latency", "-0.1"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}{}", AIDED.replace("dropout = 0.1", "dropout = 1.5"))),
+        &["estimator.gnss.dropout", "1.5"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}{}", AIDED.replace("horizontal_std = 0.02", "horizontal_std = -1.0"))),
+        &["estimator.gnss.receiver.horizontal_std", "-1"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}{}", AIDED.replace("period = 0.1", "period = 0.0005"))),
+        &["estimator.gnss.period", "0.0005"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[plant]\nkind = \"blimp\"\n")),
+        &["plant.kind", "blimp", "multirotor"],
+    );
+}
+
+#[test]
+fn a_scenario_with_an_rtk_gnss_aiding_the_mocap_filter_flies() {
+    let s = Scenario::from_toml(&format!("{GOOD}{AIDED}")).unwrap();
+    assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.horizontal_std, 0.02);
+    // Unset receiver fields take the RTK defaults.
+    assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.vertical_std, 0.02);
+    let out = s.run(hitch_sim::scenario::RunOptions::default()).unwrap();
+    assert_eq!(out.termination, hitch_sim::Termination::Completed);
+    // Hovering on 1 mm mocap at 50 Hz and 2 cm GNSS at 10 Hz, 100 ms late, 10 % lost: measured
+    // 0.5 mm RMS over 10 s (`hitch run`), the mocap-only hover 0.4 mm; 1.5 mm is 3x that.
+    let rms = out.metrics.get("rms_pos_err_m").unwrap();
+    assert!(rms < 1.5e-3, "{rms}");
+}

@@ -61,8 +61,10 @@ impl<P: Plant> ReferenceSource<P> for ReplanFromEstimate {
 fn filter_feedback(x0: &RigidBodyState) -> Feedback {
     let imu_params =
         ImuParams { gyro_bias_random_walk: 0.0, accel_bias_random_walk: 0.0, ..ImuParams::consumer_mems() };
-    let imu = Imu::new(imu_params, 0.005).unwrap();
-    let mocap = Mocap::new(MocapParams { position_std: 2e-3, attitude_std: 1e-3, latency: 0.0 }).unwrap();
+    let imu = Imu::new(imu_params).unwrap();
+    let mocap =
+        Mocap::new(MocapParams { period: 0.02, position_std: 2e-3, attitude_std: 1e-3, latency: 0.0 })
+            .unwrap();
     let gnss =
         Gnss { horizontal_std: 0.02, vertical_std: 0.02, velocity_std: None, lever_arm_b: Vector3::zeros() };
     // Mocap at 50 Hz arriving 20 ms late, RTK-GNSS at 10 Hz arriving 100 ms late, 10 % lost.
@@ -76,7 +78,7 @@ fn filter_feedback(x0: &RigidBodyState) -> Feedback {
         mocap_attitude_std: 1e-3,
         ..MocapImuParams::default()
     };
-    Aided::new(MocapImuFilter::with_initial(params, x0), imu, 0.005, aiding)
+    Aided::new(MocapImuFilter::with_initial(params, x0), imu, aiding)
 }
 
 fn stack()

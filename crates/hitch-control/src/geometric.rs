@@ -34,6 +34,19 @@ pub struct Se3Gains {
 }
 
 impl Se3Gains {
+    /// Names of the presets [`Se3Gains::preset`] knows.
+    pub const PRESETS: &'static [&'static str] = &["crazyflie_100hz", "rotorpy_crazyflie", "medium_quad"];
+
+    /// A preset by name (one of [`Se3Gains::PRESETS`]).
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "crazyflie_100hz" => Some(Self::crazyflie_100hz()),
+            "rotorpy_crazyflie" => Some(Self::rotorpy_crazyflie()),
+            "medium_quad" => Some(Self::medium_quad()),
+            _ => None,
+        }
+    }
+
     /// RotorPy's SE3 gains for the Crazyflie (Folk et al., 2023, `se3_control.py`):
     /// `k_p = [6.5, 6.5, 15]`, `k_v = [4, 4, 9]`, `k_R = 544`, `k_w = 46.64`.
     ///

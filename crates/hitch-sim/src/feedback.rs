@@ -77,8 +77,10 @@ pub struct Estimated<E> {
 }
 
 impl<E: Estimator> Estimated<E> {
-    /// IMU every `imu_period` s, mocap every `mocap_period` s.
-    pub fn new(estimator: E, imu: Imu, imu_period: f64, mocap: Mocap, mocap_period: f64) -> Self {
+    /// The IMU and the mocap, each at its own period ([`crate::sensors::ImuParams::period`],
+    /// [`crate::sensors::MocapParams::period`]).
+    pub fn new(estimator: E, imu: Imu, mocap: Mocap) -> Self {
+        let (imu_period, mocap_period) = (imu.period(), mocap.period());
         Self { estimator, imu, imu_period, mocap, mocap_period, imu_every: 1, mocap_every: 1 }
     }
 }
@@ -243,8 +245,9 @@ pub struct Aided<E, A> {
 }
 
 impl<E: Estimator, A> Aided<E, A> {
-    /// IMU every `imu_period` s, plus the aiding sensors.
-    pub fn new(estimator: E, imu: Imu, imu_period: f64, aiding: A) -> Self {
+    /// The IMU at its period ([`crate::sensors::ImuParams::period`]), plus the aiding sensors.
+    pub fn new(estimator: E, imu: Imu, aiding: A) -> Self {
+        let imu_period = imu.period();
         Self { estimator, imu, imu_period, imu_every: 1, aiding }
     }
 }

@@ -2,7 +2,7 @@
 //! capability mechanism. Every noise draw comes from the RNG the harness hands in (each sensor's
 //! own stream, see [`crate::rng`]).
 
-use hitch_core::error::{check_non_negative, check_vec3};
+use hitch_core::error::{check_non_negative, check_positive, check_vec3};
 use hitch_core::so3;
 use hitch_core::{
     GnssSample, HeadingSample, ImuSample, MocapSample, ParamError, Plant, Provides, RigidBodyState, Sensor,
@@ -11,6 +11,7 @@ use hitch_core::{
 use nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::marker::PhantomData;
 
@@ -51,9 +52,15 @@ impl<S: Signal, P: Provides<S>> SensorOf<P> for TruthSignal<S> {
     type Signal = S;
 }
 
-/// IMU noise parameters (continuous-time densities, as on a datasheet / Kalibr config).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// IMU noise parameters (continuous-time densities, as on a datasheet / Kalibr config) and the
+/// sample period (Kalibr's `update_rate`, inverted). Read from a scenario file's
+/// `[estimator.imu]` as they are (`lever_arm` for `lever_arm_b`); missing fields take
+/// [`ImuParams::consumer_mems`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default = "ImuParams::consumer_mems")]
 pub struct ImuParams {
+    /// Sample period (s).
+    pub period: f64,
     /// Gyro white-noise density (rad/s/√Hz).
     pub gyro_noise_density: f64,
     /// Gyro bias random walk (rad/s²/√Hz).
@@ -63,14 +70,17 @@ pub struct ImuParams {
     /// Accelerometer bias random walk (m/s³/√Hz).
     pub accel_bias_random_walk: f64,
     /// IMU position in the body frame relative to the centre of mass (m).
+    #[serde(rename = "lever_arm", with = "crate::serde_units::vec3")]
     pub lever_arm_b: Vector3<f64>,
 }
 
 impl ImuParams {
     /// A consumer MEMS IMU (ICM-20602 class: gyro 0.004 °/s/√Hz ≈ 7e-5 rad/s/√Hz, accel 100
-    /// µg/√Hz ≈ 1e-3 m/s²/√Hz; bias random walks as in typical Kalibr configurations).
+    /// µg/√Hz ≈ 1e-3 m/s²/√Hz; bias random walks as in typical Kalibr configurations),
+    /// sampled at 200 Hz.
     pub fn consumer_mems() -> Self {
         Self {
+            period: 0.005,
             gyro_noise_density: 7.0e-5,
             gyro_bias_random_walk: 4.0e-6,
             accel_noise_density: 1.0e-3,
@@ -81,15 +91,16 @@ impl ImuParams {
 
     /// Validate the fields.
     pub fn validate(&self) -> Result<(), ParamError> {
+        check_positive("period", self.period)?;
         check_non_negative("gyro_noise_density", self.gyro_noise_density)?;
         check_non_negative("gyro_bias_random_walk", self.gyro_bias_random_walk)?;
         check_non_negative("accel_noise_density", self.accel_noise_density)?;
         check_non_negative("accel_bias_random_walk", self.accel_bias_random_walk)?;
-        check_vec3("lever_arm_b", &self.lever_arm_b, false)
+        check_vec3("lever_arm", &self.lever_arm_b, false)
     }
 }
 
-/// An IMU sampled every `period` seconds: white noise `σ_d = σ_c/√Δt`, biases that random-walk
+/// An IMU sampled every `params.period` seconds: white noise `σ_d = σ_c/√Δt`, biases that random-walk
 /// with `σ_b √Δt` per sample, and the lever-arm terms `ẇ × r + w × (w × r)` of the specific
 /// force (with `ẇ` from the difference of consecutive rate samples).
 #[derive(Debug, Clone)]
@@ -102,11 +113,15 @@ pub struct Imu {
 }
 
 impl Imu {
-    /// An IMU sampled every `period` seconds, biases starting at zero.
-    pub fn new(params: ImuParams, period: f64) -> Result<Self, ParamError> {
+    /// An IMU sampled every `params.period` seconds, biases starting at zero.
+    pub fn new(params: ImuParams) -> Result<Self, ParamError> {
         params.validate()?;
-        hitch_core::error::check_positive("period", period)?;
+        let period = params.period;
         Ok(Self { params, period, gyro_bias: Vector3::zeros(), accel_bias: Vector3::zeros(), last_w: None })
+    }
+    /// Sample period (s).
+    pub fn period(&self) -> f64 {
+        self.period
     }
     /// The current true gyro bias (rad/s), for estimator tests.
     pub fn gyro_bias(&self) -> Vector3<f64> {
@@ -133,9 +148,13 @@ impl<P: Plant> Sensor<P> for Imu {
     }
 }
 
-/// Motion-capture noise and latency.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Motion-capture rate, noise and latency. Read from a scenario file's `[estimator.mocap]` as
+/// they are; missing fields take [`MocapParams::optical`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default = "MocapParams::optical")]
 pub struct MocapParams {
+    /// Sample period (s).
+    pub period: f64,
     /// Position noise standard deviation per axis (m).
     pub position_std: f64,
     /// Attitude noise standard deviation per axis of the rotation vector (rad).
@@ -145,12 +164,13 @@ pub struct MocapParams {
 }
 
 impl MocapParams {
-    /// A typical optical system (Vicon/OptiTrack class): 1 mm, 0.5 mrad, no latency.
+    /// A typical optical system (Vicon/OptiTrack class): 100 Hz, 1 mm, 0.5 mrad, no latency.
     pub fn optical() -> Self {
-        Self { position_std: 1e-3, attitude_std: 5e-4, latency: 0.0 }
+        Self { period: 0.01, position_std: 1e-3, attitude_std: 5e-4, latency: 0.0 }
     }
     /// Validate the fields.
     pub fn validate(&self) -> Result<(), ParamError> {
+        check_positive("period", self.period)?;
         check_non_negative("position_std", self.position_std)?;
         check_non_negative("attitude_std", self.attitude_std)?;
         check_non_negative("latency", self.latency)?;
@@ -170,6 +190,10 @@ impl Mocap {
     pub fn new(params: MocapParams) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self { params, queue: VecDeque::new() })
+    }
+    /// Sample period (s).
+    pub fn period(&self) -> f64 {
+        self.params.period
     }
 }
 
@@ -196,8 +220,10 @@ impl<P: Plant> Sensor<P> for Mocap {
 
 /// GNSS (e.g. RTK) position and velocity in the local ENU frame, with white noise per axis:
 /// the antenna at `lever_arm_b` from the centre of mass. Latency and dropout are the
-/// [`crate::feedback::Scheduled`] wrapper's.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// [`crate::feedback::Scheduled`] wrapper's. Read from a scenario file as it is (`lever_arm` for
+/// `lever_arm_b`); missing fields take [`Gnss::rtk`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default = "Gnss::rtk")]
 pub struct Gnss {
     /// Horizontal position noise, 1σ per axis (m); RTK fixed: ~0.01–0.02 m.
     pub horizontal_std: f64,
@@ -206,6 +232,7 @@ pub struct Gnss {
     /// Velocity noise, 1σ per axis (m/s); `None`: no velocity output.
     pub velocity_std: Option<f64>,
     /// Antenna position in the body frame (m).
+    #[serde(rename = "lever_arm", with = "crate::serde_units::vec3")]
     pub lever_arm_b: Vector3<f64>,
 }
 
@@ -227,7 +254,7 @@ impl Gnss {
         if let Some(v) = self.velocity_std {
             check_non_negative("velocity_std", v)?;
         }
-        check_vec3("lever_arm_b", &self.lever_arm_b, false)
+        check_vec3("lever_arm", &self.lever_arm_b, false)
     }
 }
 
@@ -277,7 +304,8 @@ mod tests {
         p.gyro_bias_random_walk = 0.0;
         p.accel_bias_random_walk = 0.0;
         let dt = 0.005;
-        let mut imu = Imu::new(p, dt).unwrap();
+        p.period = dt;
+        let mut imu = Imu::new(p).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let n = 20_000;
         let (mut s2g, mut s2a) = (0.0, 0.0);
@@ -298,7 +326,9 @@ mod tests {
     fn mocap_latency_delays_delivery() {
         let quad = Multirotor::new(params::generic_1kg()).unwrap();
         let mut x = quad.hover_state(Vector3::zeros());
-        let mut m = Mocap::new(MocapParams { position_std: 0.0, attitude_std: 0.0, latency: 0.02 }).unwrap();
+        let mut m =
+            Mocap::new(MocapParams { period: 0.01, position_std: 0.0, attitude_std: 0.0, latency: 0.02 })
+                .unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let u = Actuation::default();
         let env = Environment::default();

@@ -58,3 +58,5 @@ pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
 pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};
 pub use primitives::{Circle, FigureEight, Hover, SmoothStep};
 pub use timealloc::{RefinedTimes, TimeRefinement, initial_durations, refine_durations};
+#[cfg(feature = "constrained")]
+pub use timealloc::{Stretched, solve_stretching};

@@ -202,3 +202,43 @@ mod tests {
         assert!(out.problem.durations.iter().sum::<f64>() <= total + 1e-9);
     }
 }
+
+/// A constrained plan whose segment times had to be stretched to be feasible.
+#[cfg(feature = "constrained")]
+#[derive(Debug, Clone)]
+pub struct Stretched {
+    /// The problem as solved (durations stretched).
+    pub problem: crate::constrained::ConstrainedProblem,
+    /// Its solution.
+    pub solution: crate::constrained::ConstrainedSolution,
+    /// The factor the durations were multiplied by (1 when the first try was feasible).
+    pub stretch: f64,
+}
+
+/// Solve the constrained problem on `problem`'s waypoints within `limits`, multiplying every
+/// segment time by `factor` (> 1) after each infeasible try while the stretch so far is below
+/// `max_stretch`. For segment times from [`initial_durations`], which ignore the smoothness the
+/// polynomial needs and so can be slightly too short for the bounds to hold.
+#[cfg(feature = "constrained")]
+pub fn solve_stretching(
+    problem: &WaypointProblem,
+    limits: crate::constrained::Limits,
+    factor: f64,
+    max_stretch: f64,
+) -> Result<Stretched, crate::constrained::ConstrainedError> {
+    use crate::constrained::{ConstrainedError, ConstrainedProblem};
+    if !(factor > 1.0 && factor.is_finite()) {
+        return Err(ParamError::new("factor", factor, "a finite number > 1").into());
+    }
+    let mut stretch = 1.0;
+    loop {
+        let mut p = problem.clone();
+        p.durations.iter_mut().for_each(|t| *t *= stretch);
+        let cp = ConstrainedProblem::new(p, limits);
+        match cp.solve() {
+            Ok(solution) => return Ok(Stretched { problem: cp, solution, stretch }),
+            Err(ConstrainedError::Infeasible { .. }) if stretch < max_stretch => stretch *= factor,
+            Err(e) => return Err(e),
+        }
+    }
+}

@@ -1,15 +1,22 @@
 //! Divergence limits and the reasons a run is stopped.
 
+use hitch_core::ParamError;
 use hitch_core::RigidBodyState;
+use hitch_core::error::{check_finite, check_positive, check_range};
 use hitch_core::so3::tilt;
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
-/// Limits beyond which a run is declared diverged and stopped.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Limits beyond which a run is declared diverged and stopped. Read from a scenario file's
+/// `[limits]` as they are, with the tilt in degrees (`max_tilt_deg`); missing fields take the
+/// defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct DivergenceLimits {
     /// Largest speed (m/s).
     pub max_speed: f64,
-    /// Largest tilt of the body z axis from vertical (rad).
+    /// Largest tilt of the body z axis from vertical (rad; `max_tilt_deg` in files).
+    #[serde(rename = "max_tilt_deg", with = "crate::serde_units::degrees")]
     pub max_tilt: f64,
     /// Ground height (m): going below it is an impact. `None`: no ground.
     pub ground_z: Option<f64>,
@@ -76,6 +83,17 @@ impl std::fmt::Display for DivergenceReason {
 }
 
 impl DivergenceLimits {
+    /// Validate the fields (names as in a scenario file's `[limits]`).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_positive("max_speed", self.max_speed)?;
+        check_range("max_tilt_deg", self.max_tilt.to_degrees(), 1.0, 180.0)?;
+        check_positive("max_pos_err", self.max_pos_err)?;
+        if let Some(g) = self.ground_z {
+            check_finite("ground_z", g)?;
+        }
+        Ok(())
+    }
+
     /// Check a state against the limits; `p_ref` is the reference position, when there is one.
     pub fn check(
         &self,

@@ -1,0 +1,350 @@
+//! Scenario files: one TOML file describes a run (plant, vehicle, controller stack, estimator and
+//! sensors, disturbances, reference, initial state, rates, duration, seed, limits).
+//!
+//! Loading is strict: an unknown key, a wrong type or a missing field is an error from the
+//! parser (with line and column), and every value is then checked against its valid range;
+//! that error names the field (dotted path), the value and the range. Angles may be given in
+//! degrees with `*_deg` fields. A minimal file:
+//!
+//! ```toml
+//! name = "hover"
+//! duration = 5.0
+//! [vehicle]
+//! preset = "generic_1kg"
+//! [reference]
+//! type = "hover"
+//! position = [0.0, 0.0, 1.0]
+//! ```
+//!
+//! Everything else has a default: the multirotor plant, RK4 at 1 kHz, control at 100 Hz, log
+//! at 50 Hz, the SE(3) controller with gains for the preset, truth feedback, no disturbances,
+//! seed 0, [`DivergenceLimits::default`].
+//!
+//! One module per section: [`plant`] (the plant kinds, registered in one place), [`vehicle`],
+//! [`controller`], [`estimator`] (with the aiding sensors), [`mod@reference`], [`disturbances`].
+//! Where a section's fields are those of a parameter struct, the struct itself is read
+//! ([`crate::sensors::ImuParams`], [`crate::sensors::MocapParams`], [`crate::sensors::Gnss`],
+//! [`DivergenceLimits`]) and validated by its own `validate`. Plant signals for aux sensors are
+//! not in scenario files yet: the multirotor has none; the attached plants add theirs with
+//! their kinds.
+
+pub mod controller;
+pub mod disturbances;
+pub mod estimator;
+mod fields;
+pub mod plant;
+pub mod reference;
+pub mod vehicle;
+
+pub use controller::ControllerSpec;
+pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
+pub use estimator::{EstimatorSpec, GnssSpec};
+pub use plant::{PLANT_KINDS, PlantSpec};
+pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
+pub use vehicle::VehicleSpec;
+
+use crate::SimError;
+use crate::disturbance::Disturbances;
+use crate::feedback::Feedback;
+use crate::harness::{
+    DivergenceLimits, Integrator, Rk4, RunResult, SemiImplicitEuler, SimConfig, Simulation,
+};
+use fields::{at, v3};
+use hitch_core::error::{check_finite, check_non_negative, check_positive, check_range, check_vec3};
+use hitch_core::flatness::flat_attitude;
+use hitch_core::{Controller, FlatReference, ParamError, RigidBodyState, Trajectory};
+use hitch_dynamics::{Multirotor, MultirotorParams};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Name (used for default log file names).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Duration (s).
+    pub duration: f64,
+    /// RNG seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// Rates and integrator.
+    #[serde(default)]
+    pub rates: RatesSpec,
+    /// The plant kind.
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// The vehicle.
+    pub vehicle: VehicleSpec,
+    /// The controller stack.
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    /// The estimator and its sensors.
+    #[serde(default)]
+    pub estimator: EstimatorSpec,
+    /// The reference.
+    pub reference: ReferenceSpec,
+    /// Initial state.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// Wind.
+    #[serde(default)]
+    pub wind: Option<WindSpec>,
+    /// External force profiles.
+    #[serde(default)]
+    pub forces: Vec<ForceSpec>,
+    /// Divergence limits.
+    #[serde(default)]
+    pub limits: DivergenceLimits,
+}
+
+/// `[rates]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RatesSpec {
+    /// Physics step (s).
+    pub physics_dt: f64,
+    /// Controller period (s).
+    pub control_period: f64,
+    /// Log period (s); 0 disables state sampling in the log.
+    pub log_period: f64,
+    /// `"rk4"` or `"semi_implicit_euler"`.
+    pub integrator: String,
+}
+
+impl Default for RatesSpec {
+    fn default() -> Self {
+        Self { physics_dt: 0.001, control_period: 0.01, log_period: 0.02, integrator: "rk4".into() }
+    }
+}
+
+/// `[initial]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// Start exactly on the reference: position, velocity, and the attitude and body rate the
+    /// flatness map gives for it.
+    pub start_on_reference: bool,
+    /// Position (m); default: the reference position at t = 0.
+    pub position: Option<[f64; 3]>,
+    /// Velocity (m/s).
+    pub velocity: [f64; 3],
+    /// Heading (deg).
+    pub yaw_deg: f64,
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        Self { start_on_reference: false, position: None, velocity: [0.0; 3], yaw_deg: 0.0 }
+    }
+}
+
+/// A loaded, validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The file as parsed.
+    pub file: ScenarioFile,
+    /// The plant parameters.
+    pub params: MultirotorParams,
+    /// The reference.
+    pub reference: AnyReference,
+    /// Harness configuration.
+    pub config: SimConfig,
+    /// Disturbances.
+    pub disturbances: Disturbances,
+    /// Initial rigid-body state.
+    pub initial: RigidBodyState,
+}
+
+/// Options of one run.
+#[derive(Default)]
+pub struct RunOptions {
+    /// Write an MCAP log here.
+    pub out: Option<PathBuf>,
+    /// Override the scenario's seed.
+    pub seed: Option<u64>,
+    /// Keep a trace for plots, sampled at this period (s).
+    pub trace_period: Option<f64>,
+    /// Stop cleanly when set.
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Progress callback (fraction done).
+    pub progress: Option<Box<dyn FnMut(f64)>>,
+}
+
+impl Scenario {
+    /// Read and validate a scenario file.
+    pub fn load(path: &Path) -> Result<Self, SimError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
+        Self::from_toml(&text).map_err(|e| match e {
+            SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),
+            other => other,
+        })
+    }
+
+    /// Parse and validate scenario text.
+    pub fn from_toml(text: &str) -> Result<Self, SimError> {
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| SimError::Scenario(e.to_string()))?;
+        Self::from_file(file)
+    }
+
+    /// Validate a parsed file.
+    pub fn from_file(file: ScenarioFile) -> Result<Self, SimError> {
+        check_positive("duration", file.duration)?;
+        let r = &file.rates;
+        check_positive("rates.physics_dt", r.physics_dt)?;
+        check_range("rates.physics_dt", r.physics_dt, 1e-6, 0.1)?;
+        check_positive("rates.control_period", r.control_period)?;
+        check_non_negative("rates.log_period", r.log_period)?;
+        if r.integrator != "rk4" && r.integrator != "semi_implicit_euler" {
+            return Err(ParamError::new(
+                "rates.integrator",
+                format!("{:?}", r.integrator),
+                "\"rk4\" or \"semi_implicit_euler\"",
+            )
+            .into());
+        }
+        file.plant.validate()?;
+        let params = file.vehicle.params()?;
+        if file.vehicle.actuation != "rotors" && file.vehicle.actuation != "ideal" {
+            return Err(ParamError::new(
+                "vehicle.actuation",
+                format!("{:?}", file.vehicle.actuation),
+                "\"rotors\" or \"ideal\"",
+            )
+            .into());
+        }
+        file.controller.validate()?;
+        file.estimator.validate()?;
+        let reference = file.reference.build()?;
+        file.limits.validate().map_err(at("limits"))?;
+        let disturbances = disturbances::build(&file)?;
+        let config = SimConfig {
+            dt: r.physics_dt,
+            duration: file.duration,
+            control_period: r.control_period,
+            log_period: if r.log_period > 0.0 { Some(r.log_period) } else { None },
+            trace_period: None,
+            seed: file.seed,
+            limits: file.limits,
+            ..SimConfig::default()
+        };
+        // Check every period against the physics step now, so a bad file fails on load.
+        crate::harness::steps_per_period("rates.control_period", config.control_period, config.dt)?;
+        if let Some(p) = config.log_period {
+            crate::harness::steps_per_period("rates.log_period", p, config.dt)?;
+        }
+        for (name, p) in file.estimator.periods() {
+            crate::harness::steps_per_period(name, p, config.dt)?;
+        }
+        let initial = initial_state(&file.initial, &reference)?;
+        if let Some(g) = config.limits.ground_z
+            && initial.p_w.z < g
+        {
+            return Err(ParamError::new(
+                "initial.position[2]",
+                initial.p_w.z,
+                format!(">= limits.ground_z ({g})"),
+            )
+            .into());
+        }
+        Ok(Self { file, params, reference, config, disturbances, initial })
+    }
+
+    pub(super) fn with_integrator<C, F>(
+        &self,
+        quad: Multirotor,
+        x0: hitch_dynamics::MultirotorState,
+        ctrl: C,
+        fb: F,
+        opts: RunOptions,
+    ) -> Result<RunResult, SimError>
+    where
+        C: Controller<Reference = FlatReference, Aux = ()>,
+        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+        F: Feedback<Multirotor>,
+    {
+        if self.file.rates.integrator == "semi_implicit_euler" {
+            self.finish::<C, F, SemiImplicitEuler>(quad, x0, ctrl, fb, opts)
+        } else {
+            self.finish::<C, F, Rk4>(quad, x0, ctrl, fb, opts)
+        }
+    }
+
+    fn finish<C, F, I>(
+        &self,
+        quad: Multirotor,
+        x0: hitch_dynamics::MultirotorState,
+        ctrl: C,
+        fb: F,
+        opts: RunOptions,
+    ) -> Result<RunResult, SimError>
+    where
+        C: Controller<Reference = FlatReference, Aux = ()>,
+        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+        F: Feedback<Multirotor>,
+        I: Integrator<hitch_dynamics::MultirotorState>,
+    {
+        let mut cfg = self.config;
+        if let Some(s) = opts.seed {
+            cfg.seed = s;
+        }
+        cfg.trace_period = opts.trace_period;
+        if opts.out.is_none() {
+            cfg.log_period = None;
+        }
+        let arm = self.params.arm_length;
+        let mut b = Simulation::builder(quad, ctrl, self.reference.clone())
+            .feedback(fb)
+            .integrator::<I>()
+            .disturbances(self.disturbances.clone())
+            .config(cfg);
+        if let Some(out) = opts.out {
+            b = b.log_to(out, arm);
+        }
+        if let Some(f) = opts.interrupt {
+            b = b.interrupt(f);
+        }
+        if let Some(p) = opts.progress {
+            b = b.progress(p);
+        }
+        let mut out = b.build()?.run(x0)?;
+        if let AnyReference::Waypoints(plan) = &self.reference {
+            for (k, v) in &plan.metrics.0 {
+                out.metrics.insert(k, *v);
+            }
+        }
+        if let AnyReference::Step(s) = &self.reference {
+            // Step-response metrics against the step's end point, from the step's onset.
+            let p = out.recorder.positions();
+            let overshoot = crate::metrics::step_overshoot(p, &s.from, &s.to);
+            out.metrics.insert("overshoot_pct", 100.0 * overshoot);
+            let band = 0.05 * (s.to - s.from).norm().max(1e-9);
+            let ts = out.recorder.settling_time_to(&s.to, s.t0, band).unwrap_or(f64::NAN);
+            out.metrics.insert("settling_time_5pct_s", ts);
+        }
+        Ok(out)
+    }
+}
+
+fn initial_state(i: &InitialSpec, r: &AnyReference) -> Result<RigidBodyState, SimError> {
+    let r0 = r.eval(0.0);
+    if i.start_on_reference {
+        let fa = flat_attitude(&r0, hitch_core::GRAVITY)
+            .map_err(|e| SimError::Scenario(format!("initial.start_on_reference: {e}")))?;
+        return Ok(RigidBodyState { p_w: r0.p, v_w: r0.v, q_wb: fa.q_wb, w_b: fa.w_b });
+    }
+    let p = i.position.map(v3).unwrap_or(r0.p);
+    check_vec3("initial.position", &p, false)?;
+    check_vec3("initial.velocity", &v3(i.velocity), false)?;
+    check_finite("initial.yaw_deg", i.yaw_deg)?;
+    let mut x = RigidBodyState::at_rest(p);
+    x.v_w = v3(i.velocity);
+    x.q_wb = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, i.yaw_deg.to_radians());
+    Ok(x)
+}

@@ -1,0 +1,94 @@
+//! `[plant]`: which plant a scenario flies, and the one place a new plant registers.
+//!
+//! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`. A new
+//! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run`] that builds the plant
+//! and its controller stack from the file and hands them to the shared harness wiring
+//! (feedback, integrator, log: `Scenario::with_feedback`), adding its own sections to
+//! [`super::ScenarioFile`] as it needs.
+
+use super::Scenario;
+use super::fields::{at, v3};
+use crate::{RunResult, SimError};
+use hitch_control::prelude::*;
+use hitch_core::ParamError;
+use hitch_dynamics::Multirotor;
+use serde::{Deserialize, Serialize};
+
+/// Every plant kind a scenario file can name.
+pub const PLANT_KINDS: &[&str] = &["multirotor"];
+
+/// `[plant]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSpec {
+    /// One of [`PLANT_KINDS`].
+    pub kind: String,
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        Self { kind: "multirotor".into() }
+    }
+}
+
+impl PlantSpec {
+    /// Check the kind.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if PLANT_KINDS.contains(&self.kind.as_str()) {
+            Ok(())
+        } else {
+            Err(ParamError::new("plant.kind", format!("{:?}", self.kind), format!("one of {PLANT_KINDS:?}"))
+                .into())
+        }
+    }
+}
+
+impl Scenario {
+    /// Run the scenario.
+    pub fn run(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
+        match self.file.plant.kind.as_str() {
+            "multirotor" => self.run_multirotor(opts),
+            other => {
+                Err(ParamError::new("plant.kind", format!("{other:?}"), format!("one of {PLANT_KINDS:?}"))
+                    .into())
+            }
+        }
+    }
+
+    /// The multirotor with the controller stack of `[controller]`: SE(3), or the cascade
+    /// (position PD → acceleration inversion → attitude → rate), then the allocation unless
+    /// `vehicle.actuation = "ideal"`.
+    fn run_multirotor(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
+        let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
+        let x0 = quad.state_with_rotors_at_hover(self.initial);
+        let model = self.model()?;
+        let c = &self.file.controller;
+        let alloc =
+            Allocator::new(*quad.layout(), self.params.min_rotor_thrust(), self.params.max_rotor_thrust())
+                .map_err(at("vehicle"))?;
+        let ideal = self.file.vehicle.actuation == "ideal";
+        match c.kind.as_str() {
+            "se3" => {
+                let mut se3 = Se3Controller::new(model, self.se3_gains()?);
+                se3.rate_feedforward = c.rate_feedforward;
+                if ideal {
+                    self.with_feedback(quad, x0, se3, opts)
+                } else {
+                    self.with_feedback(quad, x0, se3.then(alloc), opts)
+                }
+            }
+            _ => {
+                let g = self.se3_gains()?;
+                let cascade = PositionPd { kp: g.kp, kv: g.kv }
+                    .then(AccelerationInversion { model, max_tilt: c.max_tilt_deg.to_radians() })
+                    .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
+                    .then(RateController { model, k: v3(c.rate_gain) });
+                if ideal {
+                    self.with_feedback(quad, x0, cascade, opts)
+                } else {
+                    self.with_feedback(quad, x0, cascade.then(alloc), opts)
+                }
+            }
+        }
+    }
+}
