@@ -1,10 +1,13 @@
-//! `cargo xtask validate [--quick] [--case ID] [--json] [--accept]` and `cargo xtask bench`.
+//! `cargo xtask validate [--quick] [--case ID] [--json] [--accept]`, `cargo xtask bench` and
+//! `cargo xtask compare rotorpy [--repeats N]`.
 //!
 //! Thin on purpose: it only orchestrates `cargo`. `validate` builds and runs `hitch validate`
 //! (release, or the dev profile with `--quick`), which writes `target/validation/` and compares
 //! every metric with `crates/hitch-validation/baseline.json`; `--accept` makes this run's metrics
 //! the new baseline. `bench` runs
 //! the criterion benchmarks of `hitch-tests` and prints one table from criterion's estimates.
+//! `compare rotorpy` runs RotorPy's Crazyflie circle in RotorPy (`xtask/compare_rotorpy.py`,
+//! needs Python with `rotorpy`) and in hitch, and prints both side by side.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -103,13 +106,113 @@ fn bench(args: &[String]) -> Result<bool, String> {
     Ok(true)
 }
 
+/// `hitch run <scenario> --no-log --json`, `repeats` times: the best loop wall time (s) and the
+/// metrics of the first run.
+fn hitch_runs(bin: &Path, scenario: &str, repeats: usize) -> Result<(f64, serde_json::Value), String> {
+    let mut best = f64::INFINITY;
+    let mut first = serde_json::Value::Null;
+    for _ in 0..repeats {
+        let out = Command::new(bin)
+            .args(["run", scenario, "--no-log", "--json"])
+            .output()
+            .map_err(|e| format!("cannot run {}: {e}", bin.display()))?;
+        if !out.status.success() {
+            return Err(format!("hitch run {scenario} failed: {}", String::from_utf8_lossy(&out.stderr)));
+        }
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .map_err(|e| format!("hitch run {scenario}: bad JSON: {e}"))?;
+        best = best.min(v["wall_time_s"].as_f64().unwrap_or(f64::INFINITY));
+        if first.is_null() {
+            first = v["metrics"].clone();
+        }
+    }
+    Ok((best, first))
+}
+
+/// `cargo xtask compare rotorpy [--repeats N]`: RotorPy's Crazyflie circle in RotorPy and in
+/// hitch, side by side (loop wall time, best of N; speed ratio; tracking error).
+fn compare(args: &[String]) -> Result<bool, String> {
+    if args.first().map(String::as_str) != Some("rotorpy") {
+        return Err("usage: cargo xtask compare rotorpy [--repeats N]".into());
+    }
+    let mut repeats = 5usize;
+    let mut it = args[1..].iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--repeats" => {
+                let n = it.next().ok_or("--repeats needs a number")?;
+                repeats = n.parse().map_err(|_| format!("--repeats: `{n}` is not a whole number"))?;
+                repeats = repeats.max(1);
+            }
+            other => return Err(format!("unknown option `{other}` for compare rotorpy")),
+        }
+    }
+    let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let install = format!(
+        "RotorPy is needed for this comparison: install it for `{python}` with `{python} -m pip install rotorpy` \
+         (or in a virtual environment: `python3 -m venv .venv && .venv/bin/pip install rotorpy`, then \
+         `PYTHON=.venv/bin/python cargo xtask compare rotorpy`)"
+    );
+    let script = root().join("xtask/compare_rotorpy.py");
+    eprintln!("running RotorPy's circle {} times ({python})…", repeats.min(3));
+    let out = match Command::new(&python).arg(&script).arg(repeats.min(3).to_string()).output() {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("cannot run `{python}`: {e}\n{install}");
+            return Ok(false);
+        }
+    };
+    if !out.status.success() {
+        eprintln!("{}\n{install}", String::from_utf8_lossy(&out.stdout).trim());
+        eprintln!("{}", String::from_utf8_lossy(&out.stderr).trim());
+        return Ok(false);
+    }
+    let rp: serde_json::Value =
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("RotorPy side: bad JSON: {e}"))?;
+    eprintln!("building hitch (release)…");
+    let st = cargo()
+        .args(["build", "--quiet", "--release", "-p", "hitch-cli", "--bin", "hitch"])
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !st.success() {
+        return Ok(false);
+    }
+    let bin = root().join("target/release/hitch");
+    let (t_as, m_as) = hitch_runs(&bin, "circle_crazyflie_rotorpy", repeats)?;
+    let (t_full, m_full) = hitch_runs(&bin, "circle_crazyflie", repeats)?;
+    let t_rp = rp["wall_best_s"].as_f64().unwrap_or(f64::NAN);
+    let rms = |m: &serde_json::Value| m["rms_pos_err_after_2s_m"].as_f64().unwrap_or(f64::NAN);
+    let (e_rp, e_as, e_full) = (rms(&rp), rms(&m_as), rms(&m_full));
+    let version = rp["rotorpy_version"].as_str().unwrap_or("?");
+    println!(
+        "RotorPy's Crazyflie circle: 1.5 m radius, 6 s period, started on the reference, control at 100 Hz, 10 s, no wind"
+    );
+    println!("loop wall time: best of {} (RotorPy) and {repeats} (hitch) runs\n", repeats.min(3));
+    println!("| | RotorPy {version} | hitch, as RotorPy | hitch, full SE(3) |\n|---|---|---|---|");
+    println!(
+        "| configuration | SE3Control, RK45 (scipy) | same gains, no drag comp., no rate ff, g = 9.81, RK4 1 kHz | same gains + drag comp. + rate ff, RK4 1 kHz |"
+    );
+    println!("| loop wall time | {:.3} s | {:.3} ms | {:.3} ms |", t_rp, t_as * 1e3, t_full * 1e3);
+    println!("| speed-up over RotorPy | 1× | {:.0}× | {:.0}× |", t_rp / t_as, t_rp / t_full);
+    println!(
+        "| position error RMS after 2 s | {:.3} cm | {:.3} cm ({:+.2} %) | {:.3} cm ({:+.1} %) |",
+        e_rp * 100.0,
+        e_as * 100.0,
+        100.0 * (e_as / e_rp - 1.0),
+        e_full * 100.0,
+        100.0 * (e_full / e_rp - 1.0)
+    );
+    Ok(true)
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let r = match args.first().map(String::as_str) {
         Some("validate") => validate(&args[1..]),
         Some("bench") => bench(&args[1..]),
+        Some("compare") => compare(&args[1..]),
         _ => Err(
-            "usage: cargo xtask validate [--quick] [--case ID] [--json] [--accept] | cargo xtask bench [criterion args]"
+            "usage: cargo xtask validate [--quick] [--case ID] [--json] [--accept] | cargo xtask bench [criterion args] | cargo xtask compare rotorpy [--repeats N]"
                 .into(),
         ),
     };

@@ -48,6 +48,9 @@ enum Cmd {
         /// Do not write a log.
         #[arg(long)]
         no_log: bool,
+        /// Print the result as JSON (termination, metrics, loop wall time, steps).
+        #[arg(long)]
+        json: bool,
     },
     /// List shipped scenarios and validation cases.
     List,
@@ -73,6 +76,12 @@ enum Cmd {
     },
 }
 
+/// A number in at most about 10 characters (`0.014742`, not `0.014742000000000002`).
+fn short(v: f64) -> String {
+    let s = v.to_string();
+    if s.len() <= 10 { s } else { format!("{v:.6}") }
+}
+
 /// How a command ended, as an exit status.
 enum Outcome {
     Ok,
@@ -93,7 +102,13 @@ fn progress_bar(len: u64, msg: &str) -> ProgressBar {
     pb
 }
 
-fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) -> Result<Outcome, String> {
+fn run(
+    scenario: &str,
+    out: Option<PathBuf>,
+    seed: Option<u64>,
+    no_log: bool,
+    json: bool,
+) -> Result<Outcome, String> {
     let sc = match shipped(scenario) {
         Some(text) if !std::path::Path::new(scenario).exists() => Scenario::from_toml(text),
         _ => Scenario::load(std::path::Path::new(scenario)),
@@ -122,20 +137,34 @@ fn run(scenario: &str, out: Option<PathBuf>, seed: Option<u64>, no_log: bool) ->
         })
         .map_err(|e| e.to_string())?;
     pb.finish_and_clear();
-    println!("scenario {} — {}", sc.file.name, res.termination.kind());
-    if let hitch_sim::Termination::Diverged { t, reason } = &res.termination {
-        println!("  diverged at t = {t:.3} s: {reason}");
-    }
-    for (k, v) in &res.metrics.0 {
-        println!("  {k:<28} {v:.6}");
-    }
-    println!(
-        "  simulation loop wall time     {:.3} ms ({} steps)",
-        res.wall_time.as_secs_f64() * 1e3,
-        res.steps
-    );
-    if let Some(o) = out {
-        println!("  log: {}", o.display());
+    if json {
+        let metrics: serde_json::Map<String, serde_json::Value> = res
+            .metrics
+            .0
+            .iter()
+            .map(|(k, v)| (k.clone(), if v.is_finite() { (*v).into() } else { serde_json::Value::Null }))
+            .collect();
+        let v = serde_json::json!({
+            "scenario": sc.file.name, "termination": res.termination.kind(), "metrics": metrics,
+            "wall_time_s": res.wall_time.as_secs_f64(), "steps": res.steps, "log": out,
+        });
+        println!("{v}");
+    } else {
+        println!("scenario {} — {}", sc.file.name, res.termination.kind());
+        if let hitch_sim::Termination::Diverged { t, reason } = &res.termination {
+            println!("  diverged at t = {t:.3} s: {reason}");
+        }
+        for (k, v) in &res.metrics.0 {
+            println!("  {k:<28} {v:.6}");
+        }
+        println!(
+            "  simulation loop wall time     {:.3} ms ({} steps)",
+            res.wall_time.as_secs_f64() * 1e3,
+            res.steps
+        );
+        if let Some(o) = &out {
+            println!("  log: {}", o.display());
+        }
     }
     Ok(match res.termination {
         hitch_sim::Termination::Completed => Outcome::Ok,
@@ -197,7 +226,7 @@ fn validate(
                     c.metric,
                     v,
                     c.op.symbol(),
-                    c.value,
+                    short(c.value),
                     if c.holds(v) && r.termination == "completed" { "yes" } else { "NO" },
                     c.source
                 );
@@ -238,7 +267,7 @@ against the baseline: {} of {total} metrics within tolerance",
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Run { scenario, out, seed, no_log } => run(&scenario, out, seed, no_log),
+        Cmd::Run { scenario, out, seed, no_log, json } => run(&scenario, out, seed, no_log, json),
         Cmd::List => {
             list();
             Ok(Outcome::Ok)

@@ -47,27 +47,29 @@ impl Se3Gains {
         }
     }
 
-    /// RotorPy's SE3 gains for the Crazyflie (Folk et al., 2023, `se3_control.py`):
-    /// `k_p = [6.5, 6.5, 15]`, `k_v = [4, 4, 9]`, `k_R = 544`, `k_w = 46.64`.
+    /// RotorPy 3.0.0's SE(3) gains for the Crazyflie: `k_p = [6.5, 6.5, 15]`, `k_v = [4, 4, 9]`
+    /// (`SE3Control.__init__` in `rotorpy/controllers/quadrotor_control.py`), `k_R = 310`,
+    /// `k_w = 57` (`kp_att`, `kd_att` in `rotorpy/vehicles/crazyflie_params.py`).
     ///
     /// With the Crazyflie's 72 ms motor time constant and the controller sampled at 100 Hz
-    /// (zero-order hold), this attitude loop is unstable: the linearised single-axis loop
-    /// `θ̈ = u`, `τ_m u̇ = u_cmd − u`, `u_cmd = −k_R θ − k_w θ̇` sampled at 10 ms has a closed-loop
-    /// spectral radius of 1.0069 (hitch's plant diverges after ~6 s on `circle_crazyflie`). Use
-    /// [`Se3Gains::crazyflie_100hz`] at that rate; these gains suit a controller run at ≥ 200 Hz
-    /// (spectral radius 0.9995 at 5 ms).
+    /// (zero-order hold), the linearised single-axis attitude loop `θ̈ = u`, `τ_m u̇ = u_cmd − u`,
+    /// `u_cmd = −k_R θ − k_w θ̇` has a closed-loop spectral radius of 0.9796: stable. (A stiffer,
+    /// less damped pair such as `k_R = 544`, `k_w = 46.64` gives 1.0069 at 10 ms: unstable at
+    /// 100 Hz, stable at 200 Hz with 0.9995.) Flown as RotorPy flies them (no drag compensation,
+    /// no body-rate feedforward, g = 9.81), hitch and RotorPy agree on RotorPy's circle within
+    /// 1 % (validation case `core.circle_crazyflie_rotorpy`).
     pub fn rotorpy_crazyflie() -> Self {
         Self {
             kp: Vector3::new(6.5, 6.5, 15.0),
             kv: Vector3::new(4.0, 4.0, 9.0),
-            kr: Vector3::repeat(544.0),
-            kw: Vector3::repeat(46.64),
+            kr: Vector3::repeat(310.0),
+            kw: Vector3::repeat(57.0),
         }
     }
 
-    /// Crazyflie gains for a 100 Hz controller: RotorPy's position gains, attitude gains
-    /// `k_R = 150`, `k_w = 22` chosen on the sampled loop described at
-    /// [`Se3Gains::rotorpy_crazyflie`] (spectral radius 0.9786 at 10 ms, ω_n ≈ 12 rad/s).
+    /// Softer Crazyflie attitude gains for a 100 Hz controller: RotorPy's position gains, `k_R =
+    /// 150`, `k_w = 22` (spectral radius 0.9786 at 10 ms on the sampled loop described at
+    /// [`Se3Gains::rotorpy_crazyflie`], ω_n ≈ 12 rad/s).
     pub fn crazyflie_100hz() -> Self {
         Self { kr: Vector3::repeat(150.0), kw: Vector3::repeat(22.0), ..Self::rotorpy_crazyflie() }
     }

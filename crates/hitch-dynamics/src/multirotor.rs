@@ -124,9 +124,14 @@ impl Multirotor {
         self.state_with_rotors_at_hover(RigidBodyState::at_rest(p_w))
     }
 
-    /// The given rigid-body state with the rotors spinning at hover speed.
+    /// The given rigid-body state with the rotors spinning at hover speed (standard gravity).
     pub fn state_with_rotors_at_hover(&self, body: RigidBodyState) -> MultirotorState {
-        let w = self.params.hover_rotor_speed(hitch_core::GRAVITY);
+        self.state_with_rotors_at_hover_under(body, hitch_core::GRAVITY)
+    }
+
+    /// The given rigid-body state with the rotors spinning at hover speed under gravity `g`.
+    pub fn state_with_rotors_at_hover_under(&self, body: RigidBodyState, g: f64) -> MultirotorState {
+        let w = self.params.hover_rotor_speed(g);
         let mut rotor_speeds = [0.0; MAX_ROTORS];
         rotor_speeds[..self.layout.len()]
             .fill(w.clamp(self.params.rotor_speed_min, self.params.rotor_speed_max));

@@ -6,6 +6,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("hover_wind", include_str!("../scenarios/hover_wind.toml")),
     ("circle", include_str!("../scenarios/circle.toml")),
     ("circle_crazyflie", include_str!("../scenarios/circle_crazyflie.toml")),
+    ("circle_crazyflie_rotorpy", include_str!("../scenarios/circle_crazyflie_rotorpy.toml")),
     ("figure8", include_str!("../scenarios/figure8.toml")),
     ("step_cascade", include_str!("../scenarios/step_cascade.toml")),
     ("waypoints", include_str!("../scenarios/waypoints.toml")),

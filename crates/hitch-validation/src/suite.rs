@@ -16,6 +16,13 @@ pub const HOVER_SEEDS: [u64; 8] = [1, 2, 3, 4, 5, 6, 7, 8];
 /// (`max_pos_err_m`), at most 13 % for every metric.
 const HOVER_SPREAD: f64 = 0.13;
 
+/// RotorPy 3.0.0's position-error RMS after 2 s on its Crazyflie circle, run here with
+/// `xtask/compare_rotorpy.py` (`cargo xtask compare rotorpy`): 0.014037 m.
+pub const ROTORPY_CIRCLE_RMS: f64 = 0.01404;
+
+const ROTORPY_PARITY: &str =
+    "parity: within 5 % of RotorPy 3.0.0 on the same case, 0.01404 m (xtask/compare_rotorpy.py, run here)";
+
 /// Every case of the suite, in report order.
 pub fn cases() -> Vec<Case> {
     let hover_req_rms =
@@ -39,13 +46,22 @@ pub fn cases() -> Vec<Case> {
         )),
         hover_seeds(hover_req_rms, hover_req_max),
         Case::scenario(
+            "core.circle_crazyflie_rotorpy",
+            "RotorPy 3.0's Crazyflie circle (1.5 m, 6 s, started on the reference, 100 Hz), hitch configured as RotorPy's SE3Control: a parity case",
+            "circle_crazyflie_rotorpy",
+            vec![
+                Criterion::ge("rms_pos_err_after_2s_m", 0.95 * ROTORPY_CIRCLE_RMS, ROTORPY_PARITY),
+                Criterion::le("rms_pos_err_after_2s_m", 1.05 * ROTORPY_CIRCLE_RMS, ROTORPY_PARITY),
+            ],
+        ),
+        Case::scenario(
             "core.circle_crazyflie",
-            "Crazyflie on a 1.5 m / 6 s circle, SE(3) at 100 Hz, started on the reference (RotorPy 3.0's example case)",
+            "The same circle flown by hitch's full SE(3) on RotorPy's gains (rotor-drag compensation, body-rate feedforward)",
             "circle_crazyflie",
             vec![Criterion::le(
                 "rms_pos_err_after_2s_m",
-                0.014,
-                "RotorPy 3.0 SE3 on the same case: 0.014 m (issue #2)",
+                ROTORPY_CIRCLE_RMS,
+                "no worse than RotorPy 3.0.0 on the same case: 0.01404 m (xtask/compare_rotorpy.py, run here)",
             )],
         ),
         Case::scenario(

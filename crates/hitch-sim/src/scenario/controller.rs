@@ -99,12 +99,13 @@ impl Scenario {
     pub fn model(&self) -> Result<VehicleModel, SimError> {
         let c = &self.file.controller;
         let m = c.model_mass.unwrap_or(self.params.mass);
-        let model = VehicleModel::new(m, self.params.inertia.diagonal()).map_err(at("controller"))?;
+        let mut model = VehicleModel::new(m, self.params.inertia.diagonal()).map_err(at("controller"))?;
+        model.gravity = self.gravity;
         if !c.drag_compensation {
             return Ok(model);
         }
         let p = &self.params;
-        let d = p.rotor_drag * (p.rotors as f64 * p.hover_rotor_speed(hitch_core::GRAVITY) / m);
+        let d = p.rotor_drag * (p.rotors as f64 * p.hover_rotor_speed(self.gravity) / m);
         model.with_drag(d).map_err(at("controller"))
     }
 
@@ -113,7 +114,7 @@ impl Scenario {
     pub fn se3_gains(&self) -> Result<Se3Gains, SimError> {
         let c = &self.file.controller;
         let name = match c.gains.as_str() {
-            "auto" if self.file.vehicle.preset == "crazyflie" => "crazyflie_100hz",
+            "auto" if self.file.vehicle.preset == "crazyflie" => "rotorpy_crazyflie",
             "auto" => "medium_quad",
             other => other,
         };

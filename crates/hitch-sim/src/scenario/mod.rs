@@ -73,6 +73,10 @@ pub struct ScenarioFile {
     /// RNG seed.
     #[serde(default)]
     pub seed: u64,
+    /// Gravity (m/s²) for the plant, the controller's model and the start on the reference;
+    /// default standard gravity, 9.80665 (RotorPy uses 9.81).
+    #[serde(default)]
+    pub gravity: Option<f64>,
     /// Rates and integrator.
     #[serde(default)]
     pub rates: RatesSpec,
@@ -159,6 +163,8 @@ pub struct Scenario {
     pub disturbances: Disturbances,
     /// Initial rigid-body state.
     pub initial: RigidBodyState,
+    /// Gravity (m/s²).
+    pub gravity: f64,
 }
 
 /// Options of one run.
@@ -196,6 +202,8 @@ impl Scenario {
     /// Validate a parsed file.
     pub fn from_file(file: ScenarioFile) -> Result<Self, SimError> {
         check_positive("duration", file.duration)?;
+        let gravity = file.gravity.unwrap_or(hitch_core::GRAVITY);
+        check_range("gravity", gravity, 0.1, 100.0)?;
         let r = &file.rates;
         check_positive("rates.physics_dt", r.physics_dt)?;
         check_range("rates.physics_dt", r.physics_dt, 1e-6, 0.1)?;
@@ -210,7 +218,7 @@ impl Scenario {
             .into());
         }
         file.plant.validate()?;
-        let params = file.vehicle.params()?;
+        let params = file.vehicle.params(gravity)?;
         if file.vehicle.actuation != "rotors" && file.vehicle.actuation != "ideal" {
             return Err(ParamError::new(
                 "vehicle.actuation",
@@ -223,7 +231,8 @@ impl Scenario {
         file.estimator.validate()?;
         let reference = file.reference.build()?;
         file.limits.validate().map_err(at("limits"))?;
-        let disturbances = disturbances::build(&file)?;
+        let mut disturbances = disturbances::build(&file)?;
+        disturbances.gravity = file.gravity;
         let config = SimConfig {
             dt: r.physics_dt,
             duration: file.duration,
@@ -242,7 +251,7 @@ impl Scenario {
         for (name, p) in file.estimator.periods() {
             crate::harness::steps_per_period(name, p, config.dt)?;
         }
-        let initial = initial_state(&file.initial, &reference)?;
+        let initial = initial_state(&file.initial, &reference, gravity)?;
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
         {
@@ -253,7 +262,7 @@ impl Scenario {
             )
             .into());
         }
-        Ok(Self { file, params, reference, config, disturbances, initial })
+        Ok(Self { file, params, reference, config, disturbances, initial, gravity })
     }
 
     pub(super) fn with_integrator<C, F>(
@@ -332,10 +341,10 @@ impl Scenario {
     }
 }
 
-fn initial_state(i: &InitialSpec, r: &AnyReference) -> Result<RigidBodyState, SimError> {
+fn initial_state(i: &InitialSpec, r: &AnyReference, gravity: f64) -> Result<RigidBodyState, SimError> {
     let r0 = r.eval(0.0);
     if i.start_on_reference {
-        let fa = flat_attitude(&r0, hitch_core::GRAVITY)
+        let fa = flat_attitude(&r0, gravity)
             .map_err(|e| SimError::Scenario(format!("initial.start_on_reference: {e}")))?;
         return Ok(RigidBodyState { p_w: r0.p, v_w: r0.v, q_wb: fa.q_wb, w_b: fa.w_b });
     }

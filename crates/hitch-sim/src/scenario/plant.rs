@@ -60,7 +60,7 @@ impl Scenario {
     /// `vehicle.actuation = "ideal"`.
     fn run_multirotor(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
         let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
-        let x0 = quad.state_with_rotors_at_hover(self.initial);
+        let x0 = quad.state_with_rotors_at_hover_under(self.initial, self.gravity);
         let model = self.model()?;
         let c = &self.file.controller;
         let alloc =

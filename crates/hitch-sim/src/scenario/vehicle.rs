@@ -46,8 +46,9 @@ fn default_actuation() -> String {
 }
 
 impl VehicleSpec {
-    /// The plant parameters: preset, then overrides; validated.
-    pub fn params(&self) -> Result<MultirotorParams, SimError> {
+    /// The plant parameters: preset, then overrides; validated, and able to lift themselves
+    /// under gravity `g`.
+    pub fn params(&self, g: f64) -> Result<MultirotorParams, SimError> {
         let mut p = params::by_name(&self.preset).ok_or_else(|| {
             SimError::Param(ParamError::new(
                 "vehicle.preset",
@@ -71,7 +72,7 @@ impl VehicleSpec {
         if let Some(d) = self.rotor_drag {
             p.rotor_drag = v3(d);
         }
-        p.validate_flyable(hitch_core::GRAVITY).map_err(at("vehicle"))?;
+        p.validate_flyable(g).map_err(at("vehicle"))?;
         Ok(p)
     }
 }
