@@ -1,20 +1,29 @@
 """Open every MCAP file given on the command line with the official Python reader (`pip install
-mcap`) and check that the topics the README documents are there and every message is JSON."""
+mcap mcap-protobuf-support`), check that the topics the README documents are there, and decode
+every message: JSON channels with `json`, Foxglove's protobuf channels with the official
+protobuf decoder against the schema embedded in the file."""
 import json
 import sys
 
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
-DOCUMENTED = ["/tf", "/pose", "/reference/pose", "/scene", "/state", "/reference", "/command",
+DOCUMENTED = ["/tf", "/reference/pose", "/scene", "/state", "/reference", "/command",
               "/environment", "/metrics", "/events"]
 
 ok = True
+proto = DecoderFactory()
 for path in sys.argv[1:]:
     counts = {}
     with open(path, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, decoder_factories=[proto])
         for schema, channel, message in reader.iter_messages():
-            json.loads(message.data)
+            if channel.message_encoding == "json":
+                json.loads(message.data)
+            else:
+                decoder = proto.decoder_for(channel.message_encoding, schema)
+                assert decoder is not None, f"{path}: no decoder for {channel.topic}"
+                decoder(message.data)
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
         summary = reader.get_summary()
     missing = [t for t in DOCUMENTED if t not in counts]

@@ -251,7 +251,7 @@ impl<R, D> Probe<RodQuad, R, D> for SwingProbe {
                 .line(&[c.x.0.body.p_w, p_l], 0.01, Color::TAUT)
                 .sphere(&p_l, 0.04, Color::LOAD)
                 .arrow(&c.x.0.body.p_w, &(c.x.1.vec() * (0.05 * tension)), 0.01, Color::FORCE);
-            l.scene(c.t, vec![rod.into_json()])?;
+            l.scene(c.t, vec![rod])?;
         }
         Ok(())
     }

@@ -118,17 +118,25 @@ fn se3_flies_the_rod_quad_with_a_probe_logging_the_swing_and_the_scene() {
     assert!(m.get("max_swing_deg").unwrap() < 80.0);
     // The log holds the probe's channel and the rod in the scene.
     let bytes = std::fs::read(&path).unwrap();
-    let (mut rod_msgs, mut rod_scene) = (0, 0);
+    let (mut rod_msgs, mut rod_scene, mut scenes) = (0, 0, 0);
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
         match msg.channel.topic.as_str() {
             "/rod" => rod_msgs += 1,
-            "/scene" if std::str::from_utf8(&msg.data).unwrap().contains("\"id\":\"rod\"") => rod_scene += 1,
+            "/scene" => {
+                use foxglove::Decode;
+                let u = foxglove::messages::SceneUpdate::decode(&msg.data[..]).unwrap();
+                scenes += 1;
+                if u.entities.iter().any(|e| e.id == "rod" && e.lines.len() == 1 && e.spheres.len() == 1) {
+                    rod_scene += 1;
+                }
+            }
             _ => {}
         }
     }
     assert_eq!(rod_msgs, 400, "one /rod message per 20 ms log tick over 8 s");
-    assert_eq!(rod_scene, 400);
+    // The rod is in every /scene message (10 Hz: t = 0, 0.1, …, 8.0).
+    assert_eq!((rod_scene, scenes), (81, 81));
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -14,7 +14,27 @@ fn tmp(name: &str) -> PathBuf {
     d.join(name)
 }
 
-/// Topic → message count, read with the `mcap` crate's reader (summary and all messages).
+/// Decode one message by its channel's encoding and schema: JSON, or the Foxglove protobuf type
+/// the schema names.
+fn decode(m: &mcap::Message<'_>) {
+    use foxglove::Decode;
+    use foxglove::messages as fg;
+    let schema = m.channel.schema.as_ref().expect("every channel has a schema");
+    let data = &m.data[..];
+    match (m.channel.message_encoding.as_str(), schema.name.as_str()) {
+        ("json", _) => {
+            assert_eq!(schema.encoding, "jsonschema");
+            serde_json::from_slice::<serde_json::Value>(data).expect("a JSON message");
+        }
+        ("protobuf", "foxglove.FrameTransform") => drop(fg::FrameTransform::decode(data).unwrap()),
+        ("protobuf", "foxglove.PoseInFrame") => drop(fg::PoseInFrame::decode(data).unwrap()),
+        ("protobuf", "foxglove.SceneUpdate") => drop(fg::SceneUpdate::decode(data).unwrap()),
+        other => panic!("unexpected channel {} {other:?}", m.channel.topic),
+    }
+}
+
+/// Topic → message count, read with the `mcap` crate's reader (summary and all messages, each
+/// decoded).
 fn topics(path: &Path) -> BTreeMap<String, usize> {
     let bytes = std::fs::read(path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().expect("file has a summary section");
@@ -22,7 +42,7 @@ fn topics(path: &Path) -> BTreeMap<String, usize> {
     let mut out = BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        serde_json::from_slice::<serde_json::Value>(&m.data).expect("every message is JSON");
+        decode(&m);
         *out.entry(m.channel.topic.clone()).or_insert(0) += 1;
     }
     out
@@ -30,7 +50,6 @@ fn topics(path: &Path) -> BTreeMap<String, usize> {
 
 const DOCUMENTED: &[&str] = &[
     "/tf",
-    "/pose",
     "/reference/pose",
     "/scene",
     "/state",
@@ -135,4 +154,73 @@ fn same_seed_same_run_bit_for_bit() {
     assert_eq!(key(&a), key(&b));
     assert_eq!(a.metrics, b.metrics);
     assert_ne!(key(&a), key(&c));
+}
+
+/// Every `"type": "array"` in a JSON schema says what its items are (viewers need it: Lichtblick
+/// rejected a whole topic over arrays without `items`).
+fn arrays_have_items(v: &serde_json::Value, path: &str) {
+    match v {
+        serde_json::Value::Object(o) => {
+            if o.get("type").and_then(|t| t.as_str()) == Some("array") {
+                assert!(o.contains_key("items"), "array without items at {path}");
+            }
+            for (k, x) in o {
+                arrays_have_items(x, &format!("{path}/{k}"));
+            }
+        }
+        serde_json::Value::Array(a) => {
+            a.iter().enumerate().for_each(|(i, x)| arrays_have_items(x, &format!("{path}/{i}")))
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn every_schema_is_complete_and_estimate_is_declared_only_with_an_estimator() {
+    let path = tmp("circle_schemas.mcap");
+    scenario("circle_crazyflie").run(RunOptions { out: Some(path.clone()), ..Default::default() }).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut foxglove_types = Vec::new();
+    for s in summary.schemas.values() {
+        match s.encoding.as_str() {
+            "jsonschema" => {
+                let v: serde_json::Value = serde_json::from_slice(&s.data).expect("a JSON schema");
+                assert_eq!(v["type"], "object", "{}", s.name);
+                arrays_have_items(&v, &s.name);
+            }
+            // The Foxglove SDK's own protobuf definitions (a FileDescriptorSet), not a subset.
+            "protobuf" => {
+                assert!(s.name.starts_with("foxglove."), "{}", s.name);
+                assert!(s.data.len() > 200, "{} schema of {} bytes", s.name, s.data.len());
+                foxglove_types.push(s.name.clone());
+            }
+            other => panic!("schema encoding {other}"),
+        }
+    }
+    foxglove_types.sort();
+    assert_eq!(foxglove_types, ["foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.SceneUpdate"]);
+    let t = topics(&path);
+    assert!(!summary.channels.values().any(|c| c.topic == "/estimate"), "truth feedback: no /estimate");
+    // Every /scene message is complete (a viewer that seeks shows only the latest one): the
+    // vehicle, locked to its /tf frame, and the reference path; at 10 Hz over 10 s plus the end.
+    let mut scenes = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/scene" {
+            use foxglove::Decode;
+            let u = foxglove::messages::SceneUpdate::decode(&m.data[..]).unwrap();
+            let v = u.entities.iter().find(|e| e.id == "vehicle").expect("the vehicle");
+            assert!(v.frame_locked && v.frame_id == "base_link");
+            assert_eq!((v.cubes.len(), v.lines.len(), v.arrows.len()), (1, 1, 1));
+            let p = u.entities.iter().find(|e| e.id == "reference_path").expect("the path");
+            assert_eq!(p.lines[0].points.len(), hitch_sim::log::PATH_POINTS);
+            scenes += 1;
+        }
+    }
+    assert_eq!(scenes, t["/scene"]);
+    assert_eq!(scenes, 101);
+    // Log times start at the documented epoch (2000-01-01), not at 1970.
+    let first = mcap::MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+    assert_eq!(first.log_time, hitch_sim::log::LOG_EPOCH_NS);
 }

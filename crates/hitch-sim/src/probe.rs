@@ -21,7 +21,6 @@ use hitch_core::{
     Actuation, Diagnostics, Environment, ErrorCovariance, Plant, RigidBodyState, VehicleCommand,
 };
 use serde::Serialize;
-use serde_json::Value;
 
 /// What a probe sees at one physics step (before the plant advances over `[t, t + dt]`).
 #[derive(Debug)]
@@ -86,7 +85,7 @@ impl<'a> ProbeLog<'a> {
     }
 
     /// Add entities (built with [`crate::log::scene::Entity`]) to the 3-D scene at time `t`.
-    pub fn scene(&mut self, t: f64, entities: Vec<Value>) -> Result<(), SimError> {
+    pub fn scene(&mut self, t: f64, entities: Vec<crate::log::scene::Entity>) -> Result<(), SimError> {
         self.log.scene_entities(t, entities)
     }
 }

@@ -44,7 +44,7 @@ where
         let mut rng_dist = Stream::Disturbances.rng(cfg.seed);
         let mut rng_ref = Stream::Reference.rng(cfg.seed);
         let mut log = match &self.common.log_path {
-            Some(p) => Some(McapLog::create(p, self.common.vehicle_size)?),
+            Some(p) => Some(McapLog::create(p, self.common.vehicle_size, self.feedback.is_estimate())?),
             None => None,
         };
         self.controller.reset();
@@ -158,6 +158,8 @@ where
             };
             match (log_tick, log.as_mut()) {
                 (true, Some(l)) => {
+                    // Probes first, so their scene entities are in this tick's scene.
+                    self.probes.step(&pc, Some(&mut ProbeLog::new(l)))?;
                     let sf = self.plant.specific_force_b(t, &x, &u, &env).z;
                     let est = if self.feedback.is_estimate() { Some(&x_hat) } else { None };
                     l.log_step(&LogSample {
@@ -172,7 +174,6 @@ where
                     if !(diag.values.is_empty() && diag.commands.is_empty() && diag.faults.is_empty()) {
                         l.controller(t, &diag)?;
                     }
-                    self.probes.step(&pc, Some(&mut ProbeLog::new(l)))?;
                 }
                 _ => self.probes.step(&pc, None)?,
             }

@@ -1,15 +1,16 @@
 //! MCAP logs that Foxglove and the official MCAP readers open.
 //!
-//! Topics (all JSON-encoded; Foxglove's well-known schemas where one fits):
+//! Topics. The 3-D view uses Foxglove's own message types, protobuf-encoded through the
+//! Foxglove SDK (`foxglove` crate), so every such channel carries Foxglove's complete schema;
+//! hitch's own signals are JSON with JSON schemas (plot them with `/state.p_w[0]`):
 //!
 //! | topic | schema | content |
 //! |---|---|---|
-//! | `/tf` | `foxglove.FrameTransform` | `world` → `base_link` (true pose) |
-//! | `/pose` | `foxglove.PoseInFrame` | true vehicle pose in `world` |
-//! | `/reference/pose` | `foxglove.PoseInFrame` | reference position and the flatness attitude |
-//! | `/scene` | `foxglove.SceneUpdate` | 3-D view: vehicle body and arms, thrust arrow, reference path |
+//! | `/tf` | `foxglove.FrameTransform` (protobuf) | `world` → `base_link` (true pose) |
+//! | `/reference/pose` | `foxglove.PoseInFrame` (protobuf) | reference position and the flatness attitude |
+//! | `/scene` | `foxglove.SceneUpdate` (protobuf) | 3-D view every [`SCENE_PERIOD`]: vehicle body, arms and thrust arrow (locked to `base_link`, so it moves at the `/tf` rate), the planned reference path, probes' entities |
 //! | `/state` | `hitch.RigidBodyState` | true `p_w, v_w, q_wb, w_b`, roll/pitch/yaw |
-//! | `/estimate` | `hitch.RigidBodyState` | the controller's state estimate (when an estimator runs) |
+//! | `/estimate` | `hitch.RigidBodyState` | the controller's state estimate (only when an estimator runs) |
 //! | `/reference` | `hitch.FlatReference` | position to snap, yaw and derivatives |
 //! | `/command` | `hitch.VehicleCommand` | the stack's output command |
 //! | `/environment` | `hitch.Environment` | wind and external wrench |
@@ -19,6 +20,12 @@
 //!
 //! Probes ([`crate::probe`]) add channels of their own and entities to `/scene`.
 //!
+//! Every `/scene` message is complete (vehicle, path and the latest entity of every id): a viewer
+//! that seeks shows only the latest message of a topic, and still sees the whole scene.
+//!
+//! Log and message times are the simulation time after [`LOG_EPOCH_NS`] (2000-01-01 UTC), so
+//! viewers show a plausible date and the same run writes the same bytes.
+//!
 //! The writer finishes the file (summary and footer) when dropped, so a run that diverges,
 //! returns an error or unwinds from a panic still leaves a valid file; Ctrl-C is turned into a
 //! clean stop by the harness's interrupt flag.
@@ -27,10 +34,13 @@ pub mod scene;
 pub mod schema;
 
 use crate::SimError;
+use foxglove::Encode;
+use foxglove::messages as fg;
 use hitch_core::flatness::flat_attitude;
 use hitch_core::{Environment, FlatReference, RigidBodyState, VehicleCommand};
 use mcap::records::MessageHeader;
 use nalgebra::{UnitQuaternion, Vector3};
+use scene::{Color, pose, quat, stamp, vec3};
 use schema::*;
 use serde::Serialize;
 use serde_json::{Value, json};
@@ -39,15 +49,25 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+/// Where log time starts: 2000-01-01T00:00:00Z, in nanoseconds since the Unix epoch.
+pub const LOG_EPOCH_NS: u64 = 946_684_800_000_000_000;
+
+/// Period of the `/scene` messages (s): 10 Hz. The vehicle is drawn locked to its `/tf` frame,
+/// so it moves at the log rate between scene messages.
+pub const SCENE_PERIOD: f64 = 0.1;
+
+/// Most points of the reference path drawn in the scene (it is re-sent with every `/scene`
+/// message).
+pub const PATH_POINTS: usize = 150;
+
 /// Channel ids of a run log.
 #[derive(Debug, Clone, Copy)]
 struct Channels {
     tf: u16,
-    pose: u16,
     ref_pose: u16,
     scene: u16,
     state: u16,
-    estimate: u16,
+    estimate: Option<u16>,
     reference: u16,
     command: u16,
     environment: u16,
@@ -81,6 +101,11 @@ pub struct McapLog {
     ch: Channels,
     seq: u32,
     vehicle_size: f64,
+    buf: Vec<u8>,
+    path: Option<fg::SceneEntity>,
+    /// The latest entity of each id from probes.
+    pending: Vec<fg::SceneEntity>,
+    next_scene: f64,
 }
 
 impl std::fmt::Debug for McapLog {
@@ -89,23 +114,9 @@ impl std::fmt::Debug for McapLog {
     }
 }
 
-fn stamp(t: f64) -> Value {
-    let ns = (t.max(0.0) * 1e9).round() as u64;
-    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
-}
-fn v3(v: &Vector3<f64>) -> Value {
-    json!({"x": v.x, "y": v.y, "z": v.z})
-}
-fn q4(q: &UnitQuaternion<f64>) -> Value {
-    json!({"x": q.i, "y": q.j, "z": q.k, "w": q.w})
-}
 fn arr3(v: &Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
-fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
-    json!({"r": r, "g": g, "b": b, "a": a})
-}
-
 /// JSON form of a rigid-body state (`/state`, `/estimate`).
 #[derive(Serialize)]
 struct StateMsg {
@@ -153,8 +164,8 @@ fn command_json(t: f64, c: &VehicleCommand) -> Value {
 
 impl McapLog {
     /// Create the file and register the schemas and channels. `vehicle_size` (m) scales the 3-D
-    /// view (the arm length is a good value).
-    pub fn create(path: &Path, vehicle_size: f64) -> Result<Self, SimError> {
+    /// view (the arm length is a good value); `estimate`: declare `/estimate` (an estimator runs).
+    pub fn create(path: &Path, vehicle_size: f64, estimate: bool) -> Result<Self, SimError> {
         let file = File::create(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
         // zstd chunks with the `zstd` feature, uncompressed otherwise (see the manifest).
         #[cfg(feature = "zstd")]
@@ -163,11 +174,6 @@ impl McapLog {
         let compression = None;
         let opts = mcap::WriteOptions::new().compression(compression).profile("").library("hitch");
         let mut w = opts.create(BufWriter::new(file)).map_err(mcap_err)?;
-        let none = BTreeMap::new();
-        let mut add = |schema_name: &str, schema: &str, topic: &str| -> Result<u16, SimError> {
-            let sid = w.add_schema(schema_name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
-            w.add_channel(sid, topic, "json", &none).map_err(mcap_err)
-        };
         let state_schema = schema_object(
             "hitch.RigidBodyState",
             &[
@@ -179,15 +185,18 @@ impl McapLog {
                 ("roll_pitch_yaw_deg", ARR3),
             ],
         );
-        let pif = schema_pose_in_frame();
         let ch = Channels {
-            tf: add("foxglove.FrameTransform", &schema_frame_transform(), "/tf")?,
-            pose: add("foxglove.PoseInFrame", &pif, "/pose")?,
-            ref_pose: add("foxglove.PoseInFrame", &pif, "/reference/pose")?,
-            scene: add("foxglove.SceneUpdate", &schema_scene_update(), "/scene")?,
-            state: add("hitch.RigidBodyState", &state_schema, "/state")?,
-            estimate: add("hitch.RigidBodyState", &state_schema, "/estimate")?,
-            reference: add(
+            tf: proto_channel::<fg::FrameTransform>(&mut w, "/tf")?,
+            ref_pose: proto_channel::<fg::PoseInFrame>(&mut w, "/reference/pose")?,
+            scene: proto_channel::<fg::SceneUpdate>(&mut w, "/scene")?,
+            state: json_channel(&mut w, "hitch.RigidBodyState", &state_schema, "/state")?,
+            estimate: if estimate {
+                Some(json_channel(&mut w, "hitch.RigidBodyState", &state_schema, "/estimate")?)
+            } else {
+                None
+            },
+            reference: json_channel(
+                &mut w,
                 "hitch.FlatReference",
                 &schema_object(
                     "hitch.FlatReference",
@@ -205,12 +214,14 @@ impl McapLog {
                 ),
                 "/reference",
             )?,
-            command: add(
+            command: json_channel(
+                &mut w,
                 "hitch.VehicleCommand",
                 &schema_object("hitch.VehicleCommand", &[("t", NUM), ("level", STR)]),
                 "/command",
             )?,
-            environment: add(
+            environment: json_channel(
+                &mut w,
                 "hitch.Environment",
                 &schema_object(
                     "hitch.Environment",
@@ -224,12 +235,14 @@ impl McapLog {
                 ),
                 "/environment",
             )?,
-            metrics: add(
+            metrics: json_channel(
+                &mut w,
                 "hitch.Metrics",
                 r#"{"title":"hitch.Metrics","type":"object","additionalProperties":{"type":"number"}}"#,
                 "/metrics",
             )?,
-            events: add(
+            events: json_channel(
+                &mut w,
                 "hitch.Event",
                 &schema_object(
                     "hitch.Event",
@@ -237,7 +250,8 @@ impl McapLog {
                 ),
                 "/events",
             )?,
-            controller: add(
+            controller: json_channel(
+                &mut w,
                 "hitch.ControllerDiagnostics",
                 &schema_object(
                     "hitch.ControllerDiagnostics",
@@ -257,20 +271,36 @@ impl McapLog {
                 "/controller",
             )?,
         };
-        Ok(Self { w, ch, seq: 0, vehicle_size })
+        Ok(Self {
+            w,
+            ch,
+            seq: 0,
+            vehicle_size,
+            buf: Vec::with_capacity(1024),
+            path: None,
+            pending: Vec::new(),
+            next_scene: 0.0,
+        })
     }
 
-    fn write(&mut self, channel: u16, t: f64, data: &[u8]) -> Result<(), SimError> {
-        let ns = (t.max(0.0) * 1e9).round() as u64;
+    fn write_buf(&mut self, channel: u16, t: f64) -> Result<(), SimError> {
+        let ns = LOG_EPOCH_NS + (t.max(0.0) * 1e9).round() as u64;
         self.seq += 1;
         let header =
             MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
-        self.w.write_to_known_channel(&header, data).map_err(mcap_err)
+        self.w.write_to_known_channel(&header, &self.buf).map_err(mcap_err)
+    }
+
+    fn write_proto<M: Encode>(&mut self, channel: u16, t: f64, msg: &M) -> Result<(), SimError> {
+        self.buf.clear();
+        msg.encode(&mut self.buf).map_err(|e| SimError::Log(e.to_string()))?;
+        self.write_buf(channel, t)
     }
 
     fn write_json<T: Serialize>(&mut self, channel: u16, t: f64, msg: &T) -> Result<(), SimError> {
-        let bytes = serde_json::to_vec(msg).map_err(|e| SimError::Log(e.to_string()))?;
-        self.write(channel, t, &bytes)
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg).map_err(|e| SimError::Log(e.to_string()))?;
+        self.write_buf(channel, t)
     }
 
     /// Register a JSON channel on `topic` whose schema is an object titled `title` with the
@@ -291,9 +321,18 @@ impl McapLog {
         self.write_json(channel, t, msg)
     }
 
-    /// Write scene entities (see [`scene::Entity`]) on `/scene`.
-    pub fn scene_entities(&mut self, t: f64, entities: Vec<Value>) -> Result<(), SimError> {
-        self.write_json(self.ch.scene, t, &json!({"deletions": [], "entities": entities}))
+    /// Add scene entities (see [`scene::Entity`]) to the `/scene` messages from the next one on;
+    /// an entity replaces an earlier one of the same id (the latest of each id is in every
+    /// message).
+    pub fn scene_entities(&mut self, _t: f64, entities: Vec<scene::Entity>) -> Result<(), SimError> {
+        for e in entities {
+            let e = e.into_entity(LOG_EPOCH_NS);
+            match self.pending.iter_mut().find(|p| p.id == e.id) {
+                Some(p) => *p = e,
+                None => self.pending.push(e),
+            }
+        }
+        Ok(())
     }
 
     /// Log the controller's diagnostics on `/controller`.
@@ -316,66 +355,116 @@ impl McapLog {
     /// Log one sample of the run (every log period).
     pub fn log_step(&mut self, s: &LogSample<'_>) -> Result<(), SimError> {
         let LogSample { t, x, estimate, reference: r, command: cmd, env, thrust_acc } = *s;
-        let ts = stamp(t);
-        let tf = json!({"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "base_link", "translation": v3(&x.p_w), "rotation": q4(&x.q_wb)});
-        self.write_json(self.ch.tf, t, &tf)?;
-        let pose = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&x.p_w), "orientation": q4(&x.q_wb)}});
-        self.write_json(self.ch.pose, t, &pose)?;
+        let ts = Some(stamp(LOG_EPOCH_NS, t));
+        let tf = fg::FrameTransform {
+            timestamp: ts,
+            parent_frame_id: "world".into(),
+            child_frame_id: "base_link".into(),
+            translation: Some(vec3(&x.p_w)),
+            rotation: Some(quat(&x.q_wb)),
+        };
+        self.write_proto(self.ch.tf, t, &tf)?;
         if let Some(r) = r {
             let q_ref = flat_attitude(r, env.gravity)
                 .map(|f| f.q_wb)
                 .unwrap_or_else(|_| UnitQuaternion::from_euler_angles(0.0, 0.0, r.yaw));
-            let rp = json!({"timestamp": ts, "frame_id": "world", "pose": {"position": v3(&r.p), "orientation": q4(&q_ref)}});
-            self.write_json(self.ch.ref_pose, t, &rp)?;
+            let rp = fg::PoseInFrame { timestamp: ts, frame_id: "world".into(), pose: pose(&r.p, &q_ref) };
+            self.write_proto(self.ch.ref_pose, t, &rp)?;
         }
-        self.write_json(self.ch.scene, t, &self.vehicle_scene(t, x, thrust_acc))?;
+        if t >= self.next_scene - 1e-9 {
+            self.next_scene = t + SCENE_PERIOD;
+            let mut entities = Vec::with_capacity(2 + self.pending.len());
+            entities.push(self.vehicle_entity(t, thrust_acc));
+            entities.extend(self.path.iter().cloned());
+            entities.extend(self.pending.iter().cloned());
+            self.write_proto(self.ch.scene, t, &fg::SceneUpdate { deletions: vec![], entities })?;
+        }
         self.write_json(self.ch.state, t, &StateMsg::new(t, x))?;
-        if let Some(e) = estimate {
-            self.write_json(self.ch.estimate, t, &StateMsg::new(t, e))?;
+        if let (Some(e), Some(ch)) = (estimate, self.ch.estimate) {
+            self.write_json(ch, t, &StateMsg::new(t, e))?;
         }
         if let Some(r) = r {
-            let rj = json!({"t": t, "p": arr3(&r.p), "v": arr3(&r.v), "a": arr3(&r.a), "j": arr3(&r.j), "s": arr3(&r.s), "yaw": r.yaw, "yaw_rate": r.yaw_rate, "yaw_acc": r.yaw_acc});
+            let rj = RefMsg {
+                t,
+                p: arr3(&r.p),
+                v: arr3(&r.v),
+                a: arr3(&r.a),
+                j: arr3(&r.j),
+                s: arr3(&r.s),
+                yaw: r.yaw,
+                yaw_rate: r.yaw_rate,
+                yaw_acc: r.yaw_acc,
+            };
             self.write_json(self.ch.reference, t, &rj)?;
         }
         if let Some(c) = cmd {
             self.write_json(self.ch.command, t, &command_json(t, c))?;
         }
-        let ej = json!({"t": t, "wind_w": arr3(&env.wind_w), "ext_force_w": arr3(&env.ext.force), "ext_torque_b": arr3(&env.ext.torque), "gravity": env.gravity});
+        let ej = EnvMsg {
+            t,
+            wind_w: arr3(&env.wind_w),
+            ext_force_w: arr3(&env.ext.force),
+            ext_torque_b: arr3(&env.ext.torque),
+            gravity: env.gravity,
+        };
         self.write_json(self.ch.environment, t, &ej)
     }
 
-    fn vehicle_scene(&self, t: f64, x: &RigidBodyState, thrust_acc: f64) -> Value {
+    /// The vehicle in the 3-D view: body, arms and thrust arrow, in `base_link` and locked to it.
+    fn vehicle_entity(&self, t: f64, thrust_acc: f64) -> fg::SceneEntity {
         let s = self.vehicle_size;
-        let pose = json!({"position": v3(&x.p_w), "orientation": q4(&x.q_wb)});
-        let zero = json!({"sec": 0, "nsec": 0});
+        let body = pose(&Vector3::zeros(), &UnitQuaternion::identity());
         let d = s * std::f64::consts::FRAC_1_SQRT_2;
-        let arms: Vec<Value> = [(d, d), (-d, -d), (d, -d), (-d, d)]
+        let arms: Vec<fg::Point3> = [(d, d), (-d, -d), (d, -d), (-d, d)]
             .iter()
-            .map(|(a, b)| json!({"x": a, "y": b, "z": 0.0}))
+            .map(|(a, b)| fg::Point3 { x: *a, y: *b, z: 0.0 })
             .collect();
         // Thrust arrow along +z_b: rotate the x-pointing arrow by −90° about y.
-        let up = x.q_wb * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2);
-        json!({"deletions": [], "entities": [{
-            "timestamp": stamp(t), "frame_id": "world", "id": "vehicle", "lifetime": zero, "frame_locked": false,
-            "metadata": [],
-            "cubes": [{"pose": pose, "size": {"x": 0.6 * s, "y": 0.6 * s, "z": 0.25 * s}, "color": color(0.2, 0.4, 0.9, 1.0)}],
-            "lines": [{"type": 2, "pose": pose, "thickness": 0.08 * s, "scale_invariant": false, "points": arms, "color": color(0.1, 0.1, 0.1, 1.0), "colors": [], "indices": []}],
-            "arrows": [{"pose": {"position": v3(&x.p_w), "orientation": q4(&up)}, "shaft_length": s * (0.2 + 0.05 * thrust_acc.max(0.0)), "shaft_diameter": 0.05 * s, "head_length": 0.15 * s, "head_diameter": 0.12 * s, "color": color(0.9, 0.3, 0.1, 1.0)}],
-            "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []
-        }]})
+        let up = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2);
+        fg::SceneEntity {
+            timestamp: Some(stamp(LOG_EPOCH_NS, t)),
+            frame_id: "base_link".into(),
+            frame_locked: true,
+            id: "vehicle".into(),
+            cubes: vec![fg::CubePrimitive {
+                pose: body,
+                size: Some(fg::Vector3 { x: 0.6 * s, y: 0.6 * s, z: 0.25 * s }),
+                color: Color(0.2, 0.4, 0.9, 1.0).fg(),
+            }],
+            lines: vec![fg::LinePrimitive {
+                r#type: fg::line_primitive::Type::LineList as i32,
+                pose: body,
+                thickness: 0.08 * s,
+                scale_invariant: false,
+                points: arms,
+                color: Color(0.1, 0.1, 0.1, 1.0).fg(),
+                colors: vec![],
+                indices: vec![],
+            }],
+            arrows: vec![fg::ArrowPrimitive {
+                pose: pose(&Vector3::zeros(), &up),
+                shaft_length: s * (0.2 + 0.05 * thrust_acc.max(0.0)),
+                shaft_diameter: 0.05 * s,
+                head_length: 0.15 * s,
+                head_diameter: 0.12 * s,
+                color: Color(0.9, 0.3, 0.1, 1.0).fg(),
+            }],
+            ..Default::default()
+        }
     }
 
-    /// Log the reference path once (a line strip that stays for the whole run).
+    /// Set the planned reference path drawn with every `/scene` message (at most
+    /// [`PATH_POINTS`] of `points`, evenly picked, the last one kept).
     pub fn log_path(&mut self, t: f64, points: &[Vector3<f64>]) -> Result<(), SimError> {
-        let zero = json!({"sec": 0, "nsec": 0});
-        let pts: Vec<Value> = points.iter().map(v3).collect();
-        let id = json!({"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}});
-        let msg = json!({"deletions": [], "entities": [{
-            "timestamp": stamp(t), "frame_id": "world", "id": "reference_path", "lifetime": zero, "frame_locked": false, "metadata": [],
-            "lines": [{"type": 0, "pose": id, "thickness": 2.0, "scale_invariant": true, "points": pts, "color": color(0.1, 0.8, 0.2, 1.0), "colors": [], "indices": []}],
-            "cubes": [], "arrows": [], "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []
-        }]});
-        self.write_json(self.ch.scene, t, &msg)
+        let n = points.len();
+        let picked: Vec<Vector3<f64>> = if n <= PATH_POINTS {
+            points.to_vec()
+        } else {
+            (0..PATH_POINTS).map(|i| points[i * (n - 1) / (PATH_POINTS - 1)]).collect()
+        };
+        let path = scene::Entity::new("reference_path", t).line(&picked, 0.02, Color(0.1, 0.8, 0.2, 1.0));
+        self.path = Some(path.into_entity(LOG_EPOCH_NS));
+        Ok(())
     }
 
     /// Log an event.
@@ -412,6 +501,49 @@ impl McapLog {
         self.w.finish().map_err(mcap_err)?;
         Ok(())
     }
+}
+
+/// Register a JSON channel with its JSON schema.
+fn json_channel(
+    w: &mut mcap::Writer<BufWriter<File>>,
+    schema_name: &str,
+    schema: &str,
+    topic: &str,
+) -> Result<u16, SimError> {
+    let sid = w.add_schema(schema_name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
+    w.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)
+}
+
+/// Register a channel of a Foxglove SDK message type with its protobuf schema.
+fn proto_channel<M: Encode>(w: &mut mcap::Writer<BufWriter<File>>, topic: &str) -> Result<u16, SimError> {
+    let schema =
+        M::get_schema().ok_or_else(|| SimError::Log(format!("{topic}: message type without a schema")))?;
+    let sid = w.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err)?;
+    w.add_channel(sid, topic, &M::get_message_encoding(), &BTreeMap::new()).map_err(mcap_err)
+}
+
+/// JSON form of a flat reference (`/reference`).
+#[derive(Serialize)]
+struct RefMsg {
+    t: f64,
+    p: [f64; 3],
+    v: [f64; 3],
+    a: [f64; 3],
+    j: [f64; 3],
+    s: [f64; 3],
+    yaw: f64,
+    yaw_rate: f64,
+    yaw_acc: f64,
+}
+
+/// JSON form of the environment (`/environment`).
+#[derive(Serialize)]
+struct EnvMsg {
+    t: f64,
+    wind_w: [f64; 3],
+    ext_force_w: [f64; 3],
+    ext_torque_b: [f64; 3],
+    gravity: f64,
 }
 
 fn mcap_err(e: mcap::McapError) -> SimError {
