@@ -58,7 +58,7 @@ pub const SCENE_PERIOD: f64 = 0.1;
 
 /// Most points of the reference path drawn in the scene (it is re-sent with every `/scene`
 /// message).
-pub const PATH_POINTS: usize = 150;
+pub const PATH_POINTS: usize = 100;
 
 /// Channel ids of a run log.
 #[derive(Debug, Clone, Copy)]
@@ -142,24 +142,74 @@ impl StateMsg {
     }
 }
 
-fn command_json(t: f64, c: &VehicleCommand) -> Value {
-    match c {
-        VehicleCommand::Acceleration(a) => {
-            json!({"t": t, "level": c.level(), "a_w": arr3(&a.a_w), "yaw": a.yaw, "yaw_rate": a.yaw_rate})
+/// JSON form of a command (`/command`, and each entry of `/controller.commands`): the level and
+/// the fields of that level.
+#[derive(Serialize, Default)]
+struct CommandMsg<'a> {
+    t: f64,
+    level: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    a_w: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    yaw: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    yaw_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    q_wb_xyzw: Option<[f64; 4]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    thrust: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    w_ff_b: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    w_b: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    torque_b: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rotor_thrusts: Option<&'a [f64]>,
+}
+
+impl<'a> CommandMsg<'a> {
+    fn new(t: f64, c: &'a VehicleCommand) -> Self {
+        let m = Self { t, level: c.level(), ..Default::default() };
+        match c {
+            VehicleCommand::Acceleration(a) => {
+                Self { a_w: Some(arr3(&a.a_w)), yaw: Some(a.yaw), yaw_rate: Some(a.yaw_rate), ..m }
+            }
+            VehicleCommand::AttitudeThrust(a) => Self {
+                q_wb_xyzw: Some([a.q_wb.i, a.q_wb.j, a.q_wb.k, a.q_wb.w]),
+                thrust: Some(a.thrust),
+                w_ff_b: Some(arr3(&a.w_ff_b)),
+                ..m
+            },
+            VehicleCommand::RatesThrust(a) => Self { w_b: Some(arr3(&a.w_b)), thrust: Some(a.thrust), ..m },
+            VehicleCommand::ThrustTorque(a) => {
+                Self { thrust: Some(a.thrust), torque_b: Some(arr3(&a.torque_b)), ..m }
+            }
+            VehicleCommand::RotorThrusts(f) => Self { rotor_thrusts: Some(f.as_slice()), ..m },
+            #[allow(unreachable_patterns)]
+            _ => m,
         }
-        VehicleCommand::AttitudeThrust(a) => {
-            json!({"t": t, "level": c.level(), "q_wb_xyzw": [a.q_wb.i, a.q_wb.j, a.q_wb.k, a.q_wb.w], "thrust": a.thrust, "w_ff_b": arr3(&a.w_ff_b)})
-        }
-        VehicleCommand::RatesThrust(a) => {
-            json!({"t": t, "level": c.level(), "w_b": arr3(&a.w_b), "thrust": a.thrust})
-        }
-        VehicleCommand::ThrustTorque(a) => {
-            json!({"t": t, "level": c.level(), "thrust": a.thrust, "torque_b": arr3(&a.torque_b)})
-        }
-        VehicleCommand::RotorThrusts(f) => json!({"t": t, "level": c.level(), "rotor_thrusts": f.as_slice()}),
-        #[allow(unreachable_patterns)]
-        _ => json!({"t": t, "level": c.level()}),
     }
+}
+
+/// A number, or `null` when not finite (JSON has no NaN).
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// JSON form of the controller's diagnostics (`/controller`).
+#[derive(Serialize)]
+struct ControllerMsg<'a> {
+    t: f64,
+    values: BTreeMap<&'a str, Option<f64>>,
+    faults: Vec<FaultMsg<'a>>,
+    commands: Vec<CommandMsg<'a>>,
+}
+
+#[derive(Serialize)]
+struct FaultMsg<'a> {
+    kind: &'a str,
+    detail: &'a str,
 }
 
 impl McapLog {
@@ -173,7 +223,7 @@ impl McapLog {
         #[cfg(not(feature = "zstd"))]
         let compression = None;
         let opts = mcap::WriteOptions::new().compression(compression).profile("").library("hitch");
-        let mut w = opts.create(BufWriter::new(file)).map_err(mcap_err)?;
+        let mut w = opts.create(BufWriter::with_capacity(1 << 20, file)).map_err(mcap_err)?;
         let state_schema = schema_object(
             "hitch.RigidBodyState",
             &[
@@ -337,19 +387,13 @@ impl McapLog {
 
     /// Log the controller's diagnostics on `/controller`.
     pub fn controller(&mut self, t: f64, d: &hitch_core::Diagnostics) -> Result<(), SimError> {
-        let values: serde_json::Map<String, Value> = d
-            .values
-            .iter()
-            .map(|(k, v)| (k.to_string(), if v.is_finite() { json!(v) } else { Value::Null }))
-            .collect();
-        let faults: Vec<Value> =
-            d.faults.iter().map(|f| json!({"kind": f.kind, "detail": f.detail})).collect();
-        let commands: Vec<Value> = d.commands.iter().map(|c| command_json(t, c)).collect();
-        self.write_json(
-            self.ch.controller,
+        let msg = ControllerMsg {
             t,
-            &json!({"t": t, "values": values, "faults": faults, "commands": commands}),
-        )
+            values: d.values.iter().map(|(k, v)| (*k, finite(*v))).collect(),
+            faults: d.faults.iter().map(|f| FaultMsg { kind: f.kind, detail: &f.detail }).collect(),
+            commands: d.commands.iter().map(|c| CommandMsg::new(t, c)).collect(),
+        };
+        self.write_json(self.ch.controller, t, &msg)
     }
 
     /// Log one sample of the run (every log period).
@@ -398,7 +442,7 @@ impl McapLog {
             self.write_json(self.ch.reference, t, &rj)?;
         }
         if let Some(c) = cmd {
-            self.write_json(self.ch.command, t, &command_json(t, c))?;
+            self.write_json(self.ch.command, t, &CommandMsg::new(t, c))?;
         }
         let ej = EnvMsg {
             t,
