@@ -4,6 +4,7 @@ Runs RotorPy's own Crazyflie case -- SE3Control with RotorPy's parameters on a 1
 with a 6 s period about (0, 0, 1) m, started on the reference, simulator at 100 Hz, no wind,
 10 s -- several times, and prints one JSON object: the best wall time of `Environment.run`,
 the position-error RMS after 2 s (state against the flat reference at each simulator step),
+the integration error (default RK45 tolerances against a fine integration of the same run),
 and the versions used. hitch's side is `hitch run circle_crazyflie_rotorpy`, the same case.
 
 Usage: python3 compare_rotorpy.py [repeats]
@@ -65,11 +66,11 @@ def start_state(traj):
     }
 
 
-def run_once():
+def run_once(integrator_kwargs=None):
     traj = ThreeDCircularTraj(
         center=CENTER, radius=np.array([RADIUS, RADIUS, 0.0]), freq=np.array([1 / PERIOD, 1 / PERIOD, 0.0])
     )
-    vehicle = Multirotor(quad_params, initial_state=start_state(traj))
+    vehicle = Multirotor(quad_params, initial_state=start_state(traj), integrator_kwargs=integrator_kwargs)
     env = Environment(
         vehicle=vehicle,
         controller=SE3Control(quad_params),
@@ -83,14 +84,23 @@ def run_once():
     t = np.asarray(res["time"])
     err = np.linalg.norm(np.asarray(res["state"]["x"]) - np.asarray(res["flat"]["x"]), axis=1)
     late = err[t >= 2.0 - 1e-9]
-    return wall, float(np.sqrt(np.mean(late**2))), float(err.max()), float(t[-1])
+    return wall, float(np.sqrt(np.mean(late**2))), float(err.max()), float(t[-1]), np.asarray(res["state"]["x"])
+
+
+def integration_error():
+    """Largest position difference (m) between RotorPy's default integration (scipy RK45 at its
+    default tolerances) and a fine one (rtol 1e-11, atol 1e-13), at the simulator's steps."""
+    default = run_once()[4]
+    fine = run_once({"rtol": 1e-11, "atol": 1e-13})[4]
+    n = min(len(default), len(fine))
+    return float(np.linalg.norm(default[:n] - fine[:n], axis=1).max())
 
 
 def main():
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 3
     runs = [run_once() for _ in range(repeats)]
     best = min(r[0] for r in runs)
-    _, rms, mx, t_end = runs[0]
+    _, rms, mx, t_end, _ = runs[0]
     print(
         json.dumps(
             {
@@ -100,6 +110,7 @@ def main():
                 "rms_pos_err_after_2s_m": rms,
                 "max_pos_err_m": mx,
                 "sim_time_s": t_end,
+                "integration_error_m": integration_error(),
                 "gains": {
                     "kp_pos": [6.5, 6.5, 15.0],
                     "kd_pos": [4.0, 4.0, 9.0],

@@ -180,6 +180,7 @@ fn compare(args: &[String]) -> Result<bool, String> {
     let bin = root().join("target/release/hitch");
     let (t_as, m_as) = hitch_runs(&bin, "circle_crazyflie_rotorpy", repeats)?;
     let (t_full, m_full) = hitch_runs(&bin, "circle_crazyflie", repeats)?;
+    let err_hitch = integration_error(&bin)?;
     let t_rp = rp["wall_best_s"].as_f64().unwrap_or(f64::NAN);
     let rms = |m: &serde_json::Value| m["rms_pos_err_after_2s_m"].as_f64().unwrap_or(f64::NAN);
     let (e_rp, e_as, e_full) = (rms(&rp), rms(&m_as), rms(&m_full));
@@ -190,7 +191,7 @@ fn compare(args: &[String]) -> Result<bool, String> {
     println!("loop wall time: best of {} (RotorPy) and {repeats} (hitch) runs\n", repeats.min(3));
     println!("| | RotorPy {version} | hitch, as RotorPy | hitch, full SE(3) |\n|---|---|---|---|");
     println!(
-        "| configuration | SE3Control, RK45 (scipy) | same gains, no drag comp., no rate ff, g = 9.81, RK4 1 kHz | same gains + drag comp. + rate ff, RK4 1 kHz |"
+        "| configuration | SE3Control, RK45 (scipy, default tolerances) | same gains, no drag comp., no rate ff, g = 9.81, RK4 at 2.5 ms | same gains + drag comp. + rate ff, RK4 at 1 ms |"
     );
     println!("| loop wall time | {:.3} s | {:.3} ms | {:.3} ms |", t_rp, t_as * 1e3, t_full * 1e3);
     println!("| speed-up over RotorPy | 1× | {:.0}× | {:.0}× |", t_rp / t_as, t_rp / t_full);
@@ -202,7 +203,55 @@ fn compare(args: &[String]) -> Result<bool, String> {
         e_full * 100.0,
         100.0 * (e_full / e_rp - 1.0)
     );
+    println!(
+        "| integration error (largest position difference to a fine run) | {:.2e} m (RK45 default tolerances vs rtol 1e-11) | {:.2e} m (RK4 2.5 ms vs 0.1 ms) | |",
+        rp["integration_error_m"].as_f64().unwrap_or(f64::NAN),
+        err_hitch
+    );
     Ok(true)
+}
+
+/// The true position of `hitch run <scenario> --trace` at every control update.
+/// (`dt`: override the scenario's physics step).
+fn trace(bin: &Path, scenario: &str, dt: Option<f64>) -> Result<Vec<[f64; 4]>, String> {
+    let tag = dt.map_or("own".to_string(), |d| d.to_string());
+    let file = std::env::temp_dir().join(format!("hitch_compare_{}_{tag}.csv", std::process::id()));
+    let mut c = Command::new(bin);
+    c.args(["run", scenario, "--no-log", "--json", "--trace"]).arg(&file);
+    if let Some(d) = dt {
+        c.args(["--dt", &d.to_string()]);
+    }
+    let st = c.output().map_err(|e| format!("cannot run {}: {e}", bin.display()))?;
+    if !st.status.success() {
+        return Err(format!(
+            "hitch run {scenario} (dt {tag}) failed: {}",
+            String::from_utf8_lossy(&st.stderr)
+        ));
+    }
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let _ = std::fs::remove_file(&file);
+    Ok(text
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let v: Vec<f64> = l.split(',').take(4).filter_map(|x| x.parse().ok()).collect();
+            (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
+        })
+        .collect())
+}
+
+/// Largest position difference (m) between hitch's timed configuration (the scenario's own RK4
+/// step) and a fine run (RK4 at 0.1 ms) of the RotorPy-configured circle, at the control updates.
+fn integration_error(bin: &Path) -> Result<f64, String> {
+    let (a, b) =
+        (trace(bin, "circle_crazyflie_rotorpy", None)?, trace(bin, "circle_crazyflie_rotorpy", Some(1e-4))?);
+    if a.len() != b.len() || a.is_empty() {
+        return Err(format!("traces of {} and {} samples", a.len(), b.len()));
+    }
+    Ok(a.iter()
+        .zip(&b)
+        .map(|(p, q)| ((p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2) + (p[3] - q[3]).powi(2)).sqrt())
+        .fold(0.0, f64::max))
 }
 
 fn main() -> ExitCode {

@@ -51,6 +51,12 @@ enum Cmd {
         /// Print the result as JSON (termination, metrics, loop wall time, steps).
         #[arg(long)]
         json: bool,
+        /// Override the physics step `rates.physics_dt` (s), e.g. for a fine reference run.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Write the true state at every control update as CSV (`t,x,y,z,vx,vy,vz,qx,qy,qz,qw`).
+        #[arg(long)]
+        trace: Option<PathBuf>,
     },
     /// List shipped scenarios and validation cases.
     List,
@@ -102,18 +108,28 @@ fn progress_bar(len: u64, msg: &str) -> ProgressBar {
     pb
 }
 
-fn run(
-    scenario: &str,
+/// The options of `hitch run` besides the scenario.
+struct RunArgs {
     out: Option<PathBuf>,
     seed: Option<u64>,
     no_log: bool,
     json: bool,
-) -> Result<Outcome, String> {
-    let sc = match shipped(scenario) {
+    dt: Option<f64>,
+    trace: Option<PathBuf>,
+}
+
+fn run(scenario: &str, args: RunArgs) -> Result<Outcome, String> {
+    let RunArgs { out, seed, no_log, json, dt, trace } = args;
+    let mut sc = match shipped(scenario) {
         Some(text) if !std::path::Path::new(scenario).exists() => Scenario::from_toml(text),
         _ => Scenario::load(std::path::Path::new(scenario)),
     }
     .map_err(|e| e.to_string())?;
+    if let Some(dt) = dt {
+        let mut file = sc.file.clone();
+        file.rates.physics_dt = dt;
+        sc = Scenario::from_file(file).map_err(|e| format!("--dt: {e}"))?;
+    }
     let out = if no_log {
         None
     } else {
@@ -133,9 +149,21 @@ fn run(
             seed,
             interrupt: Some(stop),
             progress: Some(Box::new(move |f| pb2.set_position((f * 100.0) as u64))),
+            trace_period: trace.as_ref().map(|_| sc.config.control_period),
             ..Default::default()
         })
         .map_err(|e| e.to_string())?;
+    if let Some(p) = &trace {
+        let mut csv = String::from("t,x,y,z,vx,vy,vz,qx,qy,qz,qw\n");
+        for r in &res.trace {
+            let (b, q) = (&r.x, r.x.q_wb);
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{}\n",
+                r.t, b.p_w.x, b.p_w.y, b.p_w.z, b.v_w.x, b.v_w.y, b.v_w.z, q.i, q.j, q.k, q.w
+            ));
+        }
+        std::fs::write(p, csv).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
     pb.finish_and_clear();
     if json {
         let metrics: serde_json::Map<String, serde_json::Value> = res
@@ -267,7 +295,9 @@ against the baseline: {} of {total} metrics within tolerance",
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Run { scenario, out, seed, no_log, json } => run(&scenario, out, seed, no_log, json),
+        Cmd::Run { scenario, out, seed, no_log, json, dt, trace } => {
+            run(&scenario, RunArgs { out, seed, no_log, json, dt, trace })
+        }
         Cmd::List => {
             list();
             Ok(Outcome::Ok)
