@@ -150,7 +150,6 @@ fn run(scenario: &str, args: RunArgs) -> Result<Outcome, String> {
             interrupt: Some(stop),
             progress: Some(Box::new(move |f| pb2.set_position((f * 100.0) as u64))),
             trace_period: trace.as_ref().map(|_| sc.config.control_period),
-            ..Default::default()
         })
         .map_err(|e| e.to_string())?;
     if let Some(p) = &trace {
