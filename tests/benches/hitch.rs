@@ -62,6 +62,29 @@ fn controllers(c: &mut Criterion) {
     c.bench_function("allocation_update", |b| {
         b.iter(|| alloc.update(1.3, black_box(&x), &(), black_box(&tt)))
     });
+    // The feedback-linearised translational model of the Freyja paper: state [p, v, ψ], input
+    // [a, ψ̇], with the open-source Freyja's default weights.
+    let mut a = nalgebra::DMatrix::zeros(7, 7);
+    let mut bm = nalgebra::DMatrix::zeros(7, 4);
+    for i in 0..3 {
+        a[(i, i + 3)] = 1.0;
+        bm[(i + 3, i)] = 1.0;
+    }
+    bm[(6, 3)] = 1.0;
+    let q = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
+        1.0, 1.0, 8.0, 0.01, 0.01, 0.1, 1.0,
+    ]));
+    let rr = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![0.8, 0.8, 0.8, 1.0]));
+    c.bench_function("lqr_7_states", |b| {
+        b.iter(|| hitch_control::riccati::lqr(black_box(&a), &bm, &q, &rr).unwrap())
+    });
+    // The same sampled at 20 ms (exact zero-order hold of the integrators).
+    let h = 0.02;
+    let ad = nalgebra::DMatrix::identity(7, 7) + &a * h;
+    let bd = &bm * h + &a * &bm * (h * h / 2.0);
+    c.bench_function("dlqr_7_states", |b| {
+        b.iter(|| hitch_control::riccati::dlqr(black_box(&ad), &bd, &q, &rr).unwrap())
+    });
 }
 
 /// A pseudo-random 3-D course of `n` waypoints (deterministic).

@@ -89,6 +89,8 @@ fn bench(args: &[String]) -> Result<bool, String> {
         ("control/attitude_update", "attitude controller update"),
         ("control/rate_update", "body-rate controller update"),
         ("control/allocation_update", "allocation update"),
+        ("control/lqr_7_states", "LQR, 7 states / 4 inputs (CARE: sign function + Newton–Kleinman)"),
+        ("control/dlqr_7_states", "discrete LQR, 7 states / 4 inputs (DARE: doubling + Newton)"),
         ("trajectory/minsnap_10_waypoints", "minimum snap, 10 waypoints"),
         ("trajectory/minsnap_100_waypoints", "minimum snap, 100 waypoints"),
         ("trajectory/minsnap_1500_waypoints", "minimum snap, 1500 waypoints"),

@@ -11,7 +11,9 @@
 //! - [`layers`]: position PD → acceleration; acceleration inversion → attitude + thrust;
 //!   geometric attitude → body rates; body-rate → thrust + torque;
 //! - [`allocation::Allocator`]: thrust + torque → rotor thrusts with saturation that keeps
-//!   thrust priority.
+//!   thrust priority;
+//! - [`riccati`] (feature `lqr`, on by default; the only part that needs faer): continuous and
+//!   discrete algebraic Riccati solvers with their residuals, and the LQR gains `lqr`, `dlqr`.
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -31,6 +33,8 @@ pub mod allocation;
 pub mod geometric;
 pub mod layers;
 pub mod model;
+#[cfg(feature = "lqr")]
+pub mod riccati;
 pub mod stack;
 
 /// The controllers and the composition trait in one import.
