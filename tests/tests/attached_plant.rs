@@ -137,7 +137,12 @@ fn se3_flies_the_rod_quad_with_a_probe_logging_the_swing_and_the_scene() {
     assert_eq!(rod_msgs, 400, "one /rod message per 20 ms log tick over 8 s");
     // The rod is in every /scene message (10 Hz: t = 0, 0.1, …, 8.0).
     assert_eq!((rod_scene, scenes), (81, 81));
-    let _ = std::fs::remove_dir_all(dir);
+    // HITCH_KEEP_LOGS=1 keeps the log to open in a viewer.
+    if std::env::var_os("HITCH_KEEP_LOGS").is_some() {
+        eprintln!("rod log kept: {}", path.display());
+    } else {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
 
 #[test]
