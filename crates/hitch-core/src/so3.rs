@@ -36,10 +36,14 @@ const SERIES_ANGLE: f64 = 0.02;
 pub fn exp(theta: &Vector3<f64>) -> UnitQuaternion<f64> {
     let a2 = theta.norm_squared();
     let (w, s) = if a2 < SERIES_ANGLE * SERIES_ANGLE {
-        // x = |θ|/2: cos x and sin(x)/(2x) by Taylor series to x⁶ (next terms ~ 1e-20).
+        // x = |θ|/2: cos x and sin(x)/(2x) by Taylor series to x⁶ (next terms ~ 1e-20), in
+        // Horner form with the reciprocals folded into constants: multiplications only (a chain
+        // of six divisions cost about a quarter of the closed-loop simulation).
+        const C: [f64; 3] = [1.0 / 2.0, 1.0 / 12.0, 1.0 / 30.0];
+        const S: [f64; 3] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0];
         let x2 = 0.25 * a2;
-        let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0));
-        let sinc = 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0));
+        let c = 1.0 - x2 * C[0] * (1.0 - x2 * C[1] * (1.0 - x2 * C[2]));
+        let sinc = 1.0 - x2 * S[0] * (1.0 - x2 * S[1] * (1.0 - x2 * S[2]));
         (c, 0.5 * sinc)
     } else {
         let a = a2.sqrt();
@@ -102,7 +106,7 @@ pub fn right_jacobian_inv_mul(theta: &Vector3<f64>, w: &Vector3<f64>) -> Vector3
     let ttw = theta.cross(&tw);
     let c = if a2 < SERIES_ANGLE * SERIES_ANGLE {
         // 1/a² − (1 + cos a)/(2a sin a) = 1/12 + a²/720 + a⁴/30240 + O(a⁶).
-        1.0 / 12.0 + a2 * (1.0 / 720.0 + a2 / 30240.0)
+        1.0 / 12.0 + a2 * (1.0 / 720.0 + a2 * (1.0 / 30240.0))
     } else {
         let a = a2.sqrt();
         let (sn, cs) = a.sin_cos();
