@@ -169,42 +169,96 @@ fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>)
     Ok(())
 }
 
-/// Solve `Ac^T X + X Ac = -M` by the Kronecker form (n² unknowns).
-fn lyapunov(ac: &Mat<f64>, m: &Mat<f64>) -> Option<Mat<f64>> {
-    let n = ac.nrows();
-    // vec(AᵀX + XA) = (I ⊗ Aᵀ + Aᵀ ⊗ I) vec(X), column-major vec.
-    let big = Mat::from_fn(n * n, n * n, |row, col| {
-        let (i, j) = (row % n, row / n);
-        let (k, l) = (col % n, col / n);
-        let mut v = 0.0;
-        if j == l {
-            v += ac[(k, i)];
-        }
-        if i == k {
-            v += ac[(l, j)];
-        }
-        v
-    });
-    let rhs = Mat::from_fn(n * n, 1, |row, _| -m[(row % n, row / n)]);
+/// Solve the linear matrix equation whose Kronecker form has the entry `op(i, j, k, l)` at
+/// row `(i, j)` and column `(k, l)` (column-major vec), with right-hand side `m`: `n²`
+/// unknowns, symmetrised result, `None` if not finite.
+fn kronecker_solve(
+    n: usize,
+    op: impl Fn(usize, usize, usize, usize) -> f64,
+    m: &Mat<f64>,
+) -> Option<Mat<f64>> {
+    let big = Mat::from_fn(n * n, n * n, |row, col| op(row % n, row / n, col % n, col / n));
+    let rhs = Mat::from_fn(n * n, 1, |row, _| m[(row % n, row / n)]);
     let x = big.full_piv_lu().solve(&rhs);
     let x = Mat::from_fn(n, n, |i, j| x[(i + j * n, 0)]);
     x.norm_l2().is_finite().then(|| sym(&x))
 }
 
-/// Solve `X = Ac^T X Ac + M` (Stein equation) by the Kronecker form.
+/// Solve the Lyapunov equation `Acᵀ X + X Ac = −M`: `vec(AᵀX + XA) = (I ⊗ Aᵀ + Aᵀ ⊗ I) vec X`.
+fn lyapunov(ac: &Mat<f64>, m: &Mat<f64>) -> Option<Mat<f64>> {
+    let op = |i, j, k, l| {
+        let a = if j == l { ac[(k, i)] } else { 0.0 };
+        let b = if i == k { ac[(l, j)] } else { 0.0 };
+        -(a + b)
+    };
+    kronecker_solve(ac.nrows(), op, m)
+}
+
+/// Solve the Stein equation `X = Acᵀ X Ac + M`: `(I − Aᵀ ⊗ Aᵀ) vec X = vec M`.
 fn stein(ac: &Mat<f64>, m: &Mat<f64>) -> Option<Mat<f64>> {
-    let n = ac.nrows();
-    // vec(AᵀXA) = (Aᵀ ⊗ Aᵀ) vec(X).
-    let big = Mat::from_fn(n * n, n * n, |row, col| {
-        let (i, j) = (row % n, row / n);
-        let (k, l) = (col % n, col / n);
-        let id = if row == col { 1.0 } else { 0.0 };
-        id - ac[(k, i)] * ac[(l, j)]
-    });
-    let rhs = Mat::from_fn(n * n, 1, |row, _| m[(row % n, row / n)]);
-    let x = big.full_piv_lu().solve(&rhs);
-    let x = Mat::from_fn(n, n, |i, j| x[(i + j * n, 0)]);
-    x.norm_l2().is_finite().then(|| sym(&x))
+    let op = |i, j, k, l| if (i, j) == (k, l) { 1.0 } else { 0.0 } - ac[(k, i)] * ac[(l, j)];
+    kronecker_solve(ac.nrows(), op, m)
+}
+
+/// Newton refinement shared by both equations: from `p`, each step takes the gain `gain(P)`,
+/// solves the closed-loop Lyapunov/Stein equation `step(A − BK, Q + KᵀRK)` and keeps the result
+/// while the residual falls (at most 10 steps). Returns `P`, its residual and the steps taken.
+#[allow(clippy::too_many_arguments)]
+fn refine(
+    mut p: Mat<f64>,
+    af: &Mat<f64>,
+    bf: &Mat<f64>,
+    qf: &Mat<f64>,
+    rf: &Mat<f64>,
+    gain: impl Fn(&Mat<f64>) -> Mat<f64>,
+    residual: impl Fn(&Mat<f64>) -> f64,
+    step: fn(&Mat<f64>, &Mat<f64>) -> Option<Mat<f64>>,
+) -> (Mat<f64>, f64, usize) {
+    let mut res = residual(&p);
+    let mut steps = 0;
+    while steps < 10 && res > 1e-15 {
+        let k = gain(&p);
+        let ac = af - bf * &k;
+        let m = qf + k.transpose() * rf * &k;
+        let Some(x) = step(&ac, &m) else { break };
+        let rx = residual(&x);
+        // Stop when a step no longer improves (NaN included).
+        if rx.is_nan() || rx >= res {
+            break;
+        }
+        p = x;
+        res = rx;
+        steps += 1;
+    }
+    (p, res, steps)
+}
+
+/// The solution with its gain and closed loop, or the reason it is not stabilising:
+/// `measure` is the largest real part (continuous) or modulus (discrete) of the eigenvalues,
+/// which must be below `bound`.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    p: Mat<f64>,
+    res: f64,
+    iterations: (usize, usize),
+    k: Mat<f64>,
+    af: &Mat<f64>,
+    bf: &Mat<f64>,
+    measure: (&str, fn(&c64) -> f64, f64),
+) -> Result<LqrGain, RiccatiError> {
+    let (what, of, bound) = measure;
+    let eig = eigenvalues(&(af - bf * &k))?;
+    let worst = eig.iter().map(of).fold(f64::NEG_INFINITY, f64::max);
+    if !(worst < bound && res.is_finite() && res <= 1e-6) {
+        return Err(RiccatiError::NoStabilizingSolution {
+            why: format!("the solution found does not stabilise A - BK ({what} {worst:e}, residual {res:e})"),
+        });
+    }
+    Ok(LqrGain {
+        k: to_na(k.as_ref()),
+        riccati: RiccatiSolution { p: to_na(p.as_ref()), residual: res, iterations },
+        closed_loop_eigenvalues: eig,
+    })
 }
 
 fn eigenvalues(m: &Mat<f64>) -> Result<Vec<c64>, RiccatiError> {
@@ -220,6 +274,16 @@ pub fn care(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<RiccatiSolution, RiccatiError> {
+    care_lqr(a, b, q, r).map(|g| g.riccati)
+}
+
+/// [`care`] with the gain `K = R⁻¹BᵀP` and the closed loop it checks.
+fn care_lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<LqrGain, RiccatiError> {
     check(a, b, q, r)?;
     let n = a.nrows();
     let (af, bf, qf, rf) = (to_faer(a), to_faer(b), to_faer(q), to_faer(r));
@@ -265,42 +329,18 @@ pub fn care(
     let rhs = Mat::from_fn(2 * n, n, |i, j| {
         if i < n { -(z[(i, j)] + if i == j { 1.0 } else { 0.0 }) } else { -z[(i, j)] }
     });
-    let mut p = sym(&lhs.qr().solve_lstsq(&rhs));
+    let p = sym(&lhs.qr().solve_lstsq(&rhs));
     let residual = |p: &Mat<f64>| {
         let atp = af.transpose() * p;
         let lin = &atp + atp.transpose();
         let res = &lin - p * &g * p + &qf;
         frob(&res) / frob(&qf).max(frob(&lin)).max(1e-300)
     };
-    let mut res = residual(&p);
-    let mut refine = 0;
     // Newton–Kleinman: K = R⁻¹BᵀP, (A − BK)ᵀX + X(A − BK) = −(Q + KᵀRK).
-    while refine < 10 && res > 1e-15 {
-        let k = &r_inv * bf.transpose() * &p;
-        let ac = &af - &bf * &k;
-        let m = &qf + k.transpose() * &rf * &k;
-        let Some(x) = lyapunov(&ac, &m) else { break };
-        let rx = residual(&x);
-        // Stop when a step no longer improves (NaN included).
-        if rx.is_nan() || rx >= res {
-            break;
-        }
-        p = x;
-        res = rx;
-        refine += 1;
-    }
-    let k = &r_inv * bf.transpose() * &p;
-    let ac = &af - &bf * &k;
-    let worst = eigenvalues(&ac)?.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
-    let stable = worst < 0.0;
-    if !stable || !res.is_finite() || res > 1e-6 {
-        return Err(RiccatiError::NoStabilizingSolution {
-            why: format!(
-                "the solution found does not stabilise A - BK (largest real part {worst:e}, residual {res:e})"
-            ),
-        });
-    }
-    Ok(RiccatiSolution { p: to_na(p.as_ref()), residual: res, iterations: (sign_iters, refine) })
+    let gain = |p: &Mat<f64>| &r_inv * bf.transpose() * p;
+    let (p, res, steps) = refine(p, &af, &bf, &qf, &rf, gain, residual, lyapunov);
+    let k = gain(&p);
+    finish(p, res, (sign_iters, steps), k, &af, &bf, ("largest real part", |l| l.re, 0.0))
 }
 
 /// The discrete-time algebraic Riccati equation; see the module docs.
@@ -310,6 +350,16 @@ pub fn dare(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<RiccatiSolution, RiccatiError> {
+    dare_lqr(a, b, q, r).map(|g| g.riccati)
+}
+
+/// [`dare`] with the gain `K = (R + BᵀPB)⁻¹BᵀPA` and the closed loop it checks.
+fn dare_lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<LqrGain, RiccatiError> {
     check(a, b, q, r)?;
     let n = a.nrows();
     let (af, bf, qf, rf) = (to_faer(a), to_faer(b), to_faer(q), to_faer(r));
@@ -320,8 +370,9 @@ pub fn dare(
     let mut iters = 0;
     loop {
         iters += 1;
-        let w = (&id + &gk * &hk).full_piv_lu();
-        let det = (&id + &gk * &hk).determinant();
+        let ighk = &id + &gk * &hk;
+        let det = ighk.determinant();
+        let w = ighk.full_piv_lu();
         if !(det.is_finite() && det != 0.0) {
             return Err(RiccatiError::NoStabilizingSolution {
                 why: "I + GH became singular in the doubling".into(),
@@ -356,34 +407,9 @@ pub fn dare(
         let res = af.transpose() * p * &af - af.transpose() * p * &bf * &k + &qf - p;
         frob(&res) / frob(&qf).max(frob(p)).max(1e-300)
     };
-    let mut p = hk;
-    let mut res = residual(&p);
-    let mut refine = 0;
-    while refine < 10 && res > 1e-15 {
-        let k = gain(&p);
-        let ac = &af - &bf * &k;
-        let m = &qf + k.transpose() * &rf * &k;
-        let Some(x) = stein(&ac, &m) else { break };
-        let rx = residual(&x);
-        // Stop when a step no longer improves (NaN included).
-        if rx.is_nan() || rx >= res {
-            break;
-        }
-        p = x;
-        res = rx;
-        refine += 1;
-    }
-    let ac = &af - &bf * gain(&p);
-    let worst = eigenvalues(&ac)?.iter().map(|l| l.norm()).fold(0.0, f64::max);
-    let stable = worst < 1.0;
-    if !stable || !res.is_finite() || res > 1e-6 {
-        return Err(RiccatiError::NoStabilizingSolution {
-            why: format!(
-                "the solution found does not stabilise A - BK (spectral radius {worst}, residual {res:e})"
-            ),
-        });
-    }
-    Ok(RiccatiSolution { p: to_na(p.as_ref()), residual: res, iterations: (iters, refine) })
+    let (p, res, steps) = refine(hk, &af, &bf, &qf, &rf, gain, residual, stein);
+    let k = gain(&p);
+    finish(p, res, (iters, steps), k, &af, &bf, ("spectral radius", |l| l.norm(), 1.0))
 }
 
 /// Continuous-time LQR: `K = R⁻¹BᵀP` with `P` from [`care`], and the eigenvalues of `A − BK`.
@@ -393,11 +419,7 @@ pub fn lqr(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<LqrGain, RiccatiError> {
-    let sol = care(a, b, q, r)?;
-    let (bf, rf, pf) = (to_faer(b), to_faer(r), to_faer(&sol.p));
-    let k = rf.full_piv_lu().solve(bf.transpose() * &pf);
-    let ac = to_faer(a) - &bf * &k;
-    Ok(LqrGain { k: to_na(k.as_ref()), closed_loop_eigenvalues: eigenvalues(&ac)?, riccati: sol })
+    care_lqr(a, b, q, r)
 }
 
 /// Discrete-time LQR for a controller at a fixed period: `K = (R + BᵀPB)⁻¹BᵀPA` with `P` from
@@ -408,12 +430,7 @@ pub fn dlqr(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<LqrGain, RiccatiError> {
-    let sol = dare(a, b, q, r)?;
-    let (af, bf, rf, pf) = (to_faer(a), to_faer(b), to_faer(r), to_faer(&sol.p));
-    let s = &rf + bf.transpose() * &pf * &bf;
-    let k = s.full_piv_lu().solve(bf.transpose() * &pf * &af);
-    let ac = &af - &bf * &k;
-    Ok(LqrGain { k: to_na(k.as_ref()), closed_loop_eigenvalues: eigenvalues(&ac)?, riccati: sol })
+    dare_lqr(a, b, q, r)
 }
 
 #[cfg(test)]

@@ -334,7 +334,7 @@ impl McapLog {
     }
 
     fn write_buf(&mut self, channel: u16, t: f64) -> Result<(), SimError> {
-        let ns = LOG_EPOCH_NS + (t.max(0.0) * 1e9).round() as u64;
+        let ns = scene::time_ns(LOG_EPOCH_NS, t);
         self.seq += 1;
         let header =
             MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };

@@ -57,9 +57,14 @@ pub(crate) fn pose(p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> Option<fg::Pose
     Some(fg::Pose { position: Some(vec3(p)), orientation: Some(quat(q)) })
 }
 
+/// `epoch_ns` plus `t` seconds (clamped at 0), in nanoseconds: log times and message stamps.
+pub(crate) fn time_ns(epoch_ns: u64, t: f64) -> u64 {
+    epoch_ns + (t.max(0.0) * 1e9).round() as u64
+}
+
 /// A Foxglove timestamp `epoch_ns + t` (t in seconds, clamped at 0).
 pub(crate) fn stamp(epoch_ns: u64, t: f64) -> fg::Timestamp {
-    let ns = epoch_ns + (t.max(0.0) * 1e9).round() as u64;
+    let ns = time_ns(epoch_ns, t);
     fg::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 
