@@ -13,7 +13,11 @@
 //! - [`allocation::Allocator`]: thrust + torque → rotor thrusts with saturation that keeps
 //!   thrust priority;
 //! - [`riccati`] (feature `lqr`, on by default; the only part that needs faer): continuous and
-//!   discrete algebraic Riccati solvers with their residuals, and the LQR gains `lqr`, `dlqr`.
+//!   discrete algebraic Riccati solvers with their residuals, and the LQR gains `lqr`, `dlqr`;
+//! - [`freyja::FreyjaController`] (feature `lqr`): Freyja's LQG translational controller (Kulkarni
+//!   et al., ICRA 2021) on the feedback-linearized model `[p, v, ψ]`, `u = u_fb + u_bc + u_ff`,
+//!   an acceleration command for [`layers::AccelerationInversion`]; its disturbance observer is
+//!   [`bias_observer::BiasObserver`].
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -30,6 +34,9 @@
 //! ```
 
 pub mod allocation;
+pub mod bias_observer;
+#[cfg(feature = "lqr")]
+pub mod freyja;
 pub mod geometric;
 pub mod layers;
 pub mod model;

@@ -1,8 +1,32 @@
 //! `[controller]`: the controller stack and its gains.
+//!
+//! `type = "freyja"` flies Freyja's LQG controller ([`FreyjaController`]) over the cascade's
+//! inversion, attitude, rate and allocation layers. Its fields (defaults: the open-source
+//! Freyja's):
+//!
+//! ```toml
+//! [controller]
+//! type = "freyja"
+//! model_mass = 1.3                 # the inversion's mass (model error when ≠ the vehicle's)
+//! q = [1.0, 1.0, 8.0, 0.01, 0.01, 0.1, 1.0]   # LQR state weights [p, v, ψ]
+//! r = [0.8, 0.8, 0.8, 1.0]                    # LQR input weights [a, ψ̇]
+//! lqr_design = "continuous"        # or "discrete" (for rates.control_period)
+//! bias_compensation = true
+//! bias_compensation_from = 30.0    # off before 30 s, on after (optional)
+//! feedforward = true
+//! [controller.observer]
+//! period = 0.02                    # a whole multiple of rates.control_period
+//! process_noise = [0.1, 0.2, 0.8]  # per-step covariance of p, v, b
+//! measurement_noise = [0.2, 0.3]   # covariance of p, v
+//! bias_limit = [2.0, 2.0, 3.0]     # m/s²
+//! ramp_time = 1.5                  # s
+//! ```
 
 use super::Scenario;
 use super::fields::{at, v3};
 use crate::SimError;
+use hitch_control::bias_observer::BiasObserverParams;
+use hitch_control::freyja::{FreyjaController, FreyjaParams, LqrDesign, Switch};
 use hitch_control::prelude::*;
 use hitch_core::ParamError;
 use hitch_core::error::{check_positive, check_range, check_vec3};
@@ -12,8 +36,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSpec {
-    /// `"se3"` (geometric SE(3) → allocation) or `"cascade"` (position PD → inversion →
-    /// attitude → rate → allocation).
+    /// `"se3"` (geometric SE(3) → allocation), `"cascade"` (position PD → inversion →
+    /// attitude → rate → allocation) or `"freyja"` (Freyja's LQG → inversion → attitude → rate
+    /// → allocation).
     #[serde(rename = "type")]
     pub kind: String,
     /// SE(3) gain preset: `"auto"` (by vehicle), `"crazyflie_100hz"`, `"rotorpy_crazyflie"`,
@@ -42,6 +67,50 @@ pub struct ControllerSpec {
     pub max_rate: [f64; 3],
     /// Cascade: largest commanded tilt (deg).
     pub max_tilt_deg: f64,
+    /// Freyja: LQR state weights `[p (3), v (3), ψ]`.
+    pub q: [f64; 7],
+    /// Freyja: LQR input weights `[a (3), ψ̇]`.
+    pub r: [f64; 4],
+    /// Freyja: `"continuous"` or `"discrete"` Riccati equation.
+    pub lqr_design: String,
+    /// Freyja: bias compensation on.
+    pub bias_compensation: bool,
+    /// Freyja: bias compensation off before this time (s) and on after it.
+    pub bias_compensation_from: Option<f64>,
+    /// Freyja: acceleration feedforward on.
+    pub feedforward: bool,
+    /// Freyja: the bias observer.
+    pub observer: ObserverSpec,
+}
+
+/// `[controller.observer]`: Freyja's bias observer ([`BiasObserverParams`]) and the fade-in of
+/// its compensation.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverSpec {
+    /// Observer period (s), a whole multiple of `rates.control_period`.
+    pub period: f64,
+    /// Per-step process-noise covariance of `[p, v, b]`.
+    pub process_noise: [f64; 3],
+    /// Measurement-noise covariance of `[p, v]`.
+    pub measurement_noise: [f64; 2],
+    /// Bias clamp per axis (m/s²).
+    pub bias_limit: [f64; 3],
+    /// Compensation fade-in time (s).
+    pub ramp_time: f64,
+}
+
+impl Default for ObserverSpec {
+    fn default() -> Self {
+        let p = BiasObserverParams::freyja();
+        Self {
+            period: p.period,
+            process_noise: p.process_noise,
+            measurement_noise: p.measurement_noise,
+            bias_limit: p.bias_limit.into(),
+            ramp_time: FreyjaParams::default().ramp_time,
+        }
+    }
 }
 
 impl Default for ControllerSpec {
@@ -60,6 +129,13 @@ impl Default for ControllerSpec {
             rate_gain: [25.0, 25.0, 12.0],
             max_rate: [6.0, 6.0, 3.0],
             max_tilt_deg: 35.0,
+            q: FreyjaParams::default().q,
+            r: FreyjaParams::default().r,
+            lqr_design: "continuous".into(),
+            bias_compensation: true,
+            bias_compensation_from: None,
+            feedforward: true,
+            observer: ObserverSpec::default(),
         }
     }
 }
@@ -68,11 +144,19 @@ impl ControllerSpec {
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
-        if c.kind != "se3" && c.kind != "cascade" {
+        if !["se3", "cascade", "freyja"].contains(&c.kind.as_str()) {
             return Err(ParamError::new(
                 "controller.type",
                 format!("{:?}", c.kind),
-                "\"se3\" or \"cascade\"",
+                "\"se3\", \"cascade\" or \"freyja\"",
+            )
+            .into());
+        }
+        if c.lqr_design != "continuous" && c.lqr_design != "discrete" {
+            return Err(ParamError::new(
+                "controller.lqr_design",
+                format!("{:?}", c.lqr_design),
+                "\"continuous\" or \"discrete\"",
             )
             .into());
         }
@@ -93,6 +177,53 @@ impl ControllerSpec {
 }
 
 impl Scenario {
+    /// Freyja's parameters from `[controller]` (its LQR weights, design, switches and observer);
+    /// `control_period` is the period a discrete design is made for.
+    pub fn freyja_params(&self) -> Result<FreyjaParams, SimError> {
+        let c = &self.file.controller;
+        let o = &c.observer;
+        let design = if c.lqr_design == "discrete" {
+            LqrDesign::Discrete { period: self.config.control_period }
+        } else {
+            LqrDesign::Continuous
+        };
+        let bias_compensation = match c.bias_compensation_from {
+            Some(t) if c.bias_compensation => Switch::on_from(t),
+            _ => Switch::constant(c.bias_compensation),
+        };
+        Ok(FreyjaParams {
+            q: c.q,
+            r: c.r,
+            design,
+            observer: BiasObserverParams {
+                period: o.period,
+                process_noise: o.process_noise,
+                measurement_noise: o.measurement_noise,
+                bias_limit: v3(o.bias_limit),
+                ..BiasObserverParams::freyja()
+            },
+            bias_compensation,
+            feedforward: Switch::constant(c.feedforward),
+            ramp_time: o.ramp_time,
+        })
+    }
+
+    /// Freyja's controller from `[controller]`; errors name the field (`controller.r[1]`).
+    pub fn freyja(&self) -> Result<FreyjaController, SimError> {
+        FreyjaController::new(self.freyja_params()?).map_err(|e| match e {
+            hitch_control::freyja::FreyjaError::Param(mut p) => {
+                // Name the fields as the file does.
+                p.field = match p.field.as_str() {
+                    "ramp_time" => "observer.ramp_time".into(),
+                    "bias_compensation[0]" => "bias_compensation_from".into(),
+                    _ => p.field,
+                };
+                SimError::Param(p.within("controller"))
+            }
+            other => SimError::Scenario(format!("controller: {other}")),
+        })
+    }
+
     /// The controller's vehicle model (plant mass unless `controller.model_mass` is set), with
     /// the rotor-drag compensation when `controller.drag_compensation` is on: the linear drag
     /// the vehicle's `rotor_drag` implies at hover, `n ω_hover k / m` per body axis.

@@ -251,6 +251,18 @@ impl Scenario {
         for (name, p) in file.estimator.periods() {
             crate::harness::steps_per_period(name, p, config.dt)?;
         }
+        if file.controller.kind == "freyja" {
+            let (op, cp) = (file.controller.observer.period, config.control_period);
+            let n = (op / cp).round();
+            if !(op.is_finite() && n >= 1.0 && (n * cp - op).abs() <= 1e-9 * op.max(cp)) {
+                return Err(ParamError::new(
+                    "controller.observer.period",
+                    op,
+                    format!("a whole multiple of rates.control_period ({cp} s)"),
+                )
+                .into());
+            }
+        }
         let initial = initial_state(&file.initial, &reference, gravity)?;
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
@@ -262,7 +274,12 @@ impl Scenario {
             )
             .into());
         }
-        Ok(Self { file, params, reference, config, disturbances, initial, gravity })
+        let scenario = Self { file, params, reference, config, disturbances, initial, gravity };
+        if scenario.file.controller.kind == "freyja" {
+            // Design the gain now, so a bad weight fails on load.
+            scenario.freyja()?;
+        }
+        Ok(scenario)
     }
 
     pub(super) fn with_integrator<C, F>(

@@ -55,8 +55,9 @@ impl Scenario {
         }
     }
 
-    /// The multirotor with the controller stack of `[controller]`: SE(3), or the cascade
-    /// (position PD → acceleration inversion → attitude → rate), then the allocation unless
+    /// The multirotor with the controller stack of `[controller]`: SE(3), the cascade
+    /// (position PD → acceleration inversion → attitude → rate), or Freyja's LQG over the same
+    /// inversion, attitude and rate layers; then the allocation unless
     /// `vehicle.actuation = "ideal"`.
     fn run_multirotor(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
         let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
@@ -75,6 +76,18 @@ impl Scenario {
                     self.with_feedback(quad, x0, se3, opts)
                 } else {
                     self.with_feedback(quad, x0, se3.then(alloc), opts)
+                }
+            }
+            "freyja" => {
+                let freyja = self
+                    .freyja()?
+                    .then(AccelerationInversion { model, max_tilt: c.max_tilt_deg.to_radians() })
+                    .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
+                    .then(RateController { model, k: v3(c.rate_gain) });
+                if ideal {
+                    self.with_feedback(quad, x0, freyja, opts)
+                } else {
+                    self.with_feedback(quad, x0, freyja.then(alloc), opts)
                 }
             }
             _ => {
