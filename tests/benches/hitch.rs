@@ -42,7 +42,7 @@ fn controllers(c: &mut Criterion) {
     c.bench_function("se3_update", |b| b.iter(|| se3.update(1.3, black_box(&x), &(), black_box(&r))));
     let mut pd = PositionPd { kp: Vector3::repeat(6.0), kv: Vector3::repeat(4.0) };
     c.bench_function("position_pd_update", |b| b.iter(|| pd.update(1.3, black_box(&x), &(), black_box(&r))));
-    let mut inv = AccelerationInversion { model, max_tilt: 0.6 };
+    let mut inv = AccelerationInversion::new(model, 0.6);
     let acc = AccelerationCmd { a_w: Vector3::new(1.0, 0.5, 0.2), yaw: 0.3, yaw_rate: 0.1 };
     c.bench_function("acceleration_inversion_update", |b| {
         b.iter(|| inv.update(1.3, black_box(&x), &(), black_box(&acc)))

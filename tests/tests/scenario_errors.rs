@@ -174,6 +174,44 @@ fn sensor_sections_are_the_sensors_own_parameters_checked_by_name() {
         &err(&format!("{GOOD}{}", AIDED.replace("period = 0.1", "period = 0.0005"))),
         &["estimator.gnss.period", "0.0005"],
     );
+    // The ESKF needs a GNSS receiver; a compass only works with it.
+    assert_mentions(&err(&format!("{GOOD}\n[estimator]\ntype = \"eskf\"\n")), &["estimator.gnss", "eskf"]);
+    assert_mentions(
+        &err(&format!("{GOOD}\n[estimator]\ntype = \"mocap_imu\"\n[estimator.compass]\nstd = 0.05\n")),
+        &["estimator.compass", "eskf"],
+    );
+    assert_mentions(
+        &err(&format!(
+            "{GOOD}\n[estimator]\ntype = \"eskf\"\n[estimator.gnss]\n[estimator.imu]\naccel_noise_density = -0.1\n"
+        )),
+        &["estimator.imu.accel_noise_density", "-0.1"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[estimator]\ntype = \"eskf\"\ngate_probability = 1.2\n[estimator.gnss]\n")),
+        &["estimator.gate_probability", "1.2"],
+    );
+    // Freyja: a non-positive-definite R, an observer period that is not a multiple of the
+    // control period, an unstabilisable design (no weight on the heading integrator).
+    assert_mentions(
+        &err(&format!("{GOOD}\n[controller]\ntype = \"freyja\"\nr = [0.8, 0.8, 0.0, 1.0]\n")),
+        &["controller.r[2]", "R ≻ 0"],
+    );
+    assert_mentions(
+        &err(&format!("{GOOD}\n[controller]\ntype = \"freyja\"\n[controller.observer]\nperiod = 0.015\n")),
+        &["controller.observer.period", "0.015", "rates.control_period"],
+    );
+    assert_mentions(
+        &err(&format!(
+            "{GOOD}\n[controller]\ntype = \"freyja\"\nq = [1.0, 1.0, 8.0, 0.01, 0.01, 0.1, 0.0]\n"
+        )),
+        &["controller", "no stabilising solution"],
+    );
+    assert_mentions(
+        &err(&format!(
+            "{GOOD}\n[controller]\ntype = \"freyja\"\n[controller.observer]\nmeasurement_noise = [0.2, -0.3]\n"
+        )),
+        &["controller.observer.measurement_noise[1]", "-0.3"],
+    );
     assert_mentions(
         &err(&format!("{GOOD}\n[plant]\nkind = \"blimp\"\n")),
         &["plant.kind", "blimp", "multirotor"],
@@ -184,8 +222,8 @@ fn sensor_sections_are_the_sensors_own_parameters_checked_by_name() {
 fn a_scenario_with_an_rtk_gnss_aiding_the_mocap_filter_flies() {
     let s = Scenario::from_toml(&format!("{GOOD}{AIDED}")).unwrap();
     assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.horizontal_std, 0.02);
-    // Unset receiver fields take the RTK defaults.
-    assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.vertical_std, 0.02);
+    // Unset receiver fields take the RTK defaults (the Freyja paper's 2 cm / 3 cm).
+    assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.vertical_std, 0.03);
     let out = s.run(hitch_sim::scenario::RunOptions::default()).unwrap();
     assert_eq!(out.termination, hitch_sim::Termination::Completed);
     // Hovering on 1 mm mocap at 50 Hz and 2 cm GNSS at 10 Hz, 100 ms late, 10 % lost: measured

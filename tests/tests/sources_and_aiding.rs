@@ -65,8 +65,13 @@ fn filter_feedback(x0: &RigidBodyState) -> Feedback {
     let mocap =
         Mocap::new(MocapParams { period: 0.02, position_std: 2e-3, attitude_std: 1e-3, latency: 0.0 })
             .unwrap();
-    let gnss =
-        Gnss { horizontal_std: 0.02, vertical_std: 0.02, velocity_std: None, lever_arm_b: Vector3::zeros() };
+    let gnss = Gnss {
+        horizontal_std: 0.02,
+        vertical_std: 0.02,
+        velocity_std: None,
+        report_accuracy: false,
+        ..Gnss::rtk()
+    };
     // Mocap at 50 Hz arriving 20 ms late, RTK-GNSS at 10 Hz arriving 100 ms late, 10 % lost.
     let aiding = (
         Scheduled::new(mocap, "mocap", 0.02, 0.02, 0.0).unwrap(),

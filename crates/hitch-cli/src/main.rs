@@ -254,7 +254,7 @@ fn validate(
                     v,
                     c.op.symbol(),
                     short(c.value),
-                    if c.holds(v) && r.termination == "completed" { "yes" } else { "NO" },
+                    c.verdict(v, r.termination == "completed"),
                     c.source
                 );
             }

@@ -23,9 +23,10 @@
 //!
 //! Both compensation and feedforward are switchable at run time ([`FreyjaController::
 //! set_bias_compensation`], [`FreyjaController::set_feedforward`]) and on a schedule
-//! ([`Switch`]): the hover-in-wind case switches compensation on mid-flight. The observer runs
-//! all the time (the estimate is there when compensation comes on; Freyja starts it only when
-//! compensation is requested), fed with the command actually sent.
+//! ([`Switch`]): the hover-in-wind case switches compensation on mid-flight. As in Freyja the
+//! observer starts when compensation comes on and forgets its biases when it goes off, so the
+//! convergence after activation is the paper's; `observer_always_on` keeps it running (its
+//! estimate is then ready at activation). It is fed the command actually sent.
 //!
 //! The output is an [`AccelerationCmd`] with the heading held at the current yaw and `ψ̇ = u₄`
 //! as the yaw-rate feedforward, which realises `ψ̇ = u₄` of the model through the attitude layer;
@@ -119,6 +120,10 @@ pub struct FreyjaParams {
     pub feedforward: Switch,
     /// Fade-in time of the bias compensation (s); Freyja: 1.5 s.
     pub ramp_time: f64,
+    /// Run the observer while compensation is off too (its estimate is then ready when
+    /// compensation comes on). Off by default, as in Freyja: the observer starts when
+    /// compensation is switched on and forgets its biases when it is switched off.
+    pub observer_always_on: bool,
 }
 
 impl Default for FreyjaParams {
@@ -133,6 +138,7 @@ impl Default for FreyjaParams {
             bias_compensation: Switch::constant(true),
             feedforward: Switch::constant(true),
             ramp_time: 1.5,
+            observer_always_on: false,
         }
     }
 }
@@ -297,6 +303,29 @@ impl FreyjaController {
         self.params.feedforward = Switch::constant(on);
     }
 
+    /// The observer at time `t`: the mean over the interval with the command that was applied,
+    /// the covariance and the measurement once per observer period; started at the first call.
+    fn step_observer(&mut self, t: f64, x: &RigidBodyState) {
+        let period = self.params.observer.period;
+        match self.last_t {
+            Some(t0) if self.observer.is_initialised() => {
+                self.observer.propagate_mean(t - t0, &self.last_u);
+                if t >= self.next_observer_t - 1e-9 {
+                    self.observer.update(&x.p_w, &x.v_w);
+                    self.next_observer_t += period;
+                    if self.next_observer_t <= t {
+                        // Updates slower than the observer period: one fusion per update.
+                        self.next_observer_t = t + period;
+                    }
+                }
+            }
+            _ => {
+                self.observer.initialise(&x.p_w, &x.v_w);
+                self.next_observer_t = t + period;
+            }
+        }
+    }
+
     /// The compensation's fade factor in the last update, in [0, 1].
     pub fn compensation_factor(&self) -> f64 {
         self.fade
@@ -309,24 +338,12 @@ impl Controller for FreyjaController {
     type Output = AccelerationCmd;
 
     fn update(&mut self, t: f64, x: &RigidBodyState, _: &(), r: &FlatReference) -> AccelerationCmd {
-        // The observer: mean over the interval with the command that was applied, the
-        // covariance and the measurement once per observer period.
-        match self.last_t {
-            None => {
-                self.observer.initialise(&x.p_w, &x.v_w);
-                self.next_observer_t = t + self.params.observer.period;
-            }
-            Some(t0) => {
-                self.observer.propagate_mean(t - t0, &self.last_u);
-                if t >= self.next_observer_t - 1e-9 {
-                    self.observer.update(&x.p_w, &x.v_w);
-                    self.next_observer_t += self.params.observer.period;
-                    if self.next_observer_t <= t {
-                        // Updates slower than the observer period: one fusion per update.
-                        self.next_observer_t = t + self.params.observer.period;
-                    }
-                }
-            }
+        let comp_on = self.params.bias_compensation.at(t);
+        if comp_on || self.params.observer_always_on {
+            self.step_observer(t, x);
+        } else if self.observer.is_initialised() {
+            // As Freyja: the observer stops and forgets its biases when compensation goes off.
+            self.observer.reset();
         }
         self.last_t = Some(t);
 
@@ -337,7 +354,6 @@ impl Controller for FreyjaController {
         e[6] = wrap(psi - r.yaw);
         self.u_fb = -(self.k * e);
 
-        let comp_on = self.params.bias_compensation.at(t);
         self.comp_since = match (comp_on, self.comp_since) {
             (true, None) => Some(t),
             (true, s) => s,
@@ -438,6 +454,7 @@ mod tests {
         let b = Vector3::new(0.6, -0.4, -0.8);
         let mut off = FreyjaController::new(FreyjaParams {
             bias_compensation: Switch::constant(false),
+            observer_always_on: true,
             ..Default::default()
         })
         .unwrap();
@@ -446,7 +463,7 @@ mod tests {
         let kp = Vector3::new(1.0 / 0.8f64, 1.0 / 0.8, 8.0 / 0.8).map(f64::sqrt);
         let e_off = x_off.p_w - Vector3::new(0.0, 0.0, 2.0);
         assert!((e_off - b.component_div(&kp)).norm() < 1e-6, "{e_off:?}");
-        // The observer still estimates it.
+        // The observer (kept running) still estimates it.
         assert!((off.observer().bias() - b).norm() < 1e-6);
         let mut on = FreyjaController::new(FreyjaParams::default()).unwrap();
         let x_on = fly(&mut on, b, 3000);
@@ -458,10 +475,22 @@ mod tests {
     #[test]
     fn switching_on_mid_flight_fades_in() {
         let p = FreyjaParams { bias_compensation: Switch::on_from(10.0), ..Default::default() };
-        let mut c = FreyjaController::new(p).unwrap();
+        let mut c = FreyjaController::new(p.clone()).unwrap();
+        let _ = fly(&mut c, Vector3::new(0.5, 0.0, 0.0), 1000);
+        // Before activation the observer is idle (as in Freyja).
+        assert!(!c.observer().is_initialised() && c.compensation_factor() == 0.0);
+        let mut c = FreyjaController::new(p.clone()).unwrap();
         let _ = fly(&mut c, Vector3::new(0.5, 0.0, 0.0), 1076);
         // 0.75 s after 10 s, half the 1.5 s ramp: smoothstep(0.5) = 0.5.
         assert!((c.compensation_factor() - 0.5).abs() < 1e-9, "{}", c.compensation_factor());
+        // Started at 10 s, the observer is within 10 % of the disturbance 2 s later (the
+        // paper: "converges to its steady value within 2 s of activation").
+        let mut c = FreyjaController::new(p.clone()).unwrap();
+        let _ = fly(&mut c, Vector3::new(0.5, 0.0, 0.0), 1201);
+        assert!((c.observer().bias().x - 0.5).abs() < 0.05, "{:?}", c.observer().bias());
+        // Kept running, it is converged at activation.
+        let mut c = FreyjaController::new(FreyjaParams { observer_always_on: true, ..p }).unwrap();
+        let _ = fly(&mut c, Vector3::new(0.5, 0.0, 0.0), 1001);
         let mut d = Diagnostics::default();
         c.diagnostics(&mut d);
         assert!((d.value("bias_x_mps2").unwrap() - 0.5).abs() < 1e-3);

@@ -34,6 +34,13 @@ impl Controller for PositionPd {
 /// Acceleration → attitude + thrust, by inverting `m a = R T e₃ − m g e₃` (Freyja §III-C, the
 /// inversion of its eq. (1), in ENU): `F = m (a + g e₃)`, `z_d = F/|F|`, heading from the yaw,
 /// thrust `F · R e₃` (the component the current attitude can produce).
+///
+/// Body-rate feedforward: the yaw rate about the world vertical, plus (when
+/// `rate_feedforward` is on, the default) the rate at which the commanded thrust direction
+/// turns, `ω = z_prev × z_d / Δt` between consecutive updates — what an autopilot's attitude
+/// loop feeds forward from its moving attitude target (ArduCopter's `ATC_RATE_FF_ENAB`, on by
+/// default). Without it the attitude loop lags the command by about `1/k` (0.125 s at
+/// `k = 8`), which on a circle at 2.6 rad/s and 10 m/s² turns into a ~3 m/s² acceleration error.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AccelerationInversion {
     /// The controller's vehicle model (mass, gravity).
@@ -41,13 +48,29 @@ pub struct AccelerationInversion {
     /// Largest tilt the inversion may command (rad); the horizontal part of `F` is scaled down
     /// to respect it, vertical thrust keeps priority.
     pub max_tilt: f64,
+    /// Feed the turning rate of the commanded thrust direction forward.
+    pub rate_feedforward: bool,
+    last: Option<(f64, Vector3<f64>)>,
+}
+
+impl AccelerationInversion {
+    /// The inversion with the controller's `model` and tilt limit `max_tilt` (rad), rate
+    /// feedforward on.
+    pub fn new(model: VehicleModel, max_tilt: f64) -> Self {
+        Self { model, max_tilt, rate_feedforward: true, last: None }
+    }
+    /// The same with the thrust-direction rate feedforward on or off.
+    pub fn with_rate_feedforward(mut self, on: bool) -> Self {
+        self.rate_feedforward = on;
+        self
+    }
 }
 
 impl Controller for AccelerationInversion {
     type Reference = AccelerationCmd;
     type Aux = ();
     type Output = AttitudeThrustCmd;
-    fn update(&mut self, _t: f64, x: &RigidBodyState, _: &(), r: &AccelerationCmd) -> AttitudeThrustCmd {
+    fn update(&mut self, t: f64, x: &RigidBodyState, _: &(), r: &AccelerationCmd) -> AttitudeThrustCmd {
         let m = &self.model;
         let mut f = (r.a_w + Vector3::new(0.0, 0.0, m.gravity)) * m.mass;
         f.z = f.z.max(1e-3 * m.mass * m.gravity);
@@ -61,9 +84,24 @@ impl Controller for AccelerationInversion {
         let rd = Se3Controller::desired_rotation(&f, r.yaw);
         let q_wb = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
         let thrust = f.dot(&(x.q_wb * Vector3::z())).max(0.0);
-        // Yaw-rate feedforward about the world vertical, expressed in the desired body frame.
-        let w_ff_b = q_wb.inverse_transform_vector(&Vector3::new(0.0, 0.0, r.yaw_rate));
+        // Yaw-rate feedforward about the world vertical, plus the thrust direction's turning
+        // rate, expressed in the desired body frame.
+        let z_d = rd.column(2).into_owned();
+        let mut w_w = Vector3::new(0.0, 0.0, r.yaw_rate);
+        if self.rate_feedforward {
+            if let Some((t0, z0)) = self.last
+                && t > t0
+            {
+                w_w += z0.cross(&z_d) / (t - t0);
+            }
+            self.last = Some((t, z_d));
+        }
+        let w_ff_b = q_wb.inverse_transform_vector(&w_w);
         AttitudeThrustCmd { q_wb, thrust, w_ff_b }
+    }
+
+    fn reset(&mut self) {
+        self.last = None;
     }
 }
 
@@ -120,7 +158,7 @@ mod tests {
 
     #[test]
     fn inversion_reproduces_the_commanded_acceleration() {
-        let mut inv = AccelerationInversion { model: model(), max_tilt: 1.0 };
+        let mut inv = AccelerationInversion::new(model(), 1.0);
         let a = Vector3::new(1.0, -0.5, 0.3);
         let cmd = AccelerationCmd { a_w: a, yaw: 0.4, yaw_rate: 0.0 };
         // With the vehicle already at the commanded attitude, R T e₃ / m − g e₃ = a.
@@ -137,7 +175,7 @@ mod tests {
 
     #[test]
     fn inversion_respects_max_tilt() {
-        let mut inv = AccelerationInversion { model: model(), max_tilt: 0.3 };
+        let mut inv = AccelerationInversion::new(model(), 0.3);
         let cmd = AccelerationCmd { a_w: Vector3::new(50.0, 0.0, 0.0), yaw: 0.0, yaw_rate: 0.0 };
         let out = inv.update(0.0, &RigidBodyState::default(), &(), &cmd);
         assert_relative_eq!(hitch_core::so3::tilt(&out.q_wb), 0.3, epsilon = 1e-12);

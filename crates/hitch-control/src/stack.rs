@@ -93,7 +93,7 @@ mod tests {
         let model = VehicleModel::new(1.0, Vector3::new(0.01, 0.01, 0.02)).unwrap();
         let alloc = Allocator::new(RotorLayout::x_quad(0.2, 0.016).unwrap(), 0.0, 10.0).unwrap();
         let mut stack = PositionPd { kp: Vector3::repeat(4.0), kv: Vector3::repeat(3.0) }
-            .then(AccelerationInversion { model, max_tilt: 0.6 })
+            .then(AccelerationInversion::new(model, 0.6))
             .then(AttitudeController { k: Vector3::repeat(8.0), max_rate: Vector3::repeat(6.0) })
             .then(RateController { model, k: Vector3::repeat(20.0) })
             .then(alloc);

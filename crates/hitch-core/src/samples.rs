@@ -33,6 +33,11 @@ pub struct GnssSample {
     pub p_w: Vector3<f64>,
     /// Velocity (m/s), world frame, when the receiver gives one.
     pub v_w: Option<Vector3<f64>>,
+    /// The receiver's reported 1σ accuracy of the position per world axis (m), as its
+    /// `hAcc`/`vAcc` (it changes with the fix type); `None`: the estimator's configured σ.
+    pub std_p_w: Option<Vector3<f64>>,
+    /// The receiver's reported 1σ velocity accuracy per axis (m/s); `None`: configured.
+    pub std_v: Option<f64>,
 }
 
 /// One heading (magnetometer / compass, or dual-antenna GNSS) measurement.

@@ -21,4 +21,6 @@
 //! assert!((f.estimate().p_w - Vector3::new(1.0, 0.0, 2.0)).norm() < 1e-3);
 //! ```
 
+pub mod chi2;
+pub mod eskf;
 pub mod mocap_imu;

@@ -9,7 +9,7 @@ use hitch_core::{
     SensorContext, SensorOf, Signal,
 };
 use nalgebra::Vector3;
-use rand::Rng;
+use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -218,10 +218,14 @@ impl<P: Plant> Sensor<P> for Mocap {
     }
 }
 
-/// GNSS (e.g. RTK) position and velocity in the local ENU frame, with white noise per axis:
-/// the antenna at `lever_arm_b` from the centre of mass. Latency and dropout are the
-/// [`crate::feedback::Scheduled`] wrapper's. Read from a scenario file as it is (`lever_arm` for
-/// `lever_arm_b`); missing fields take [`Gnss::rtk`].
+/// GNSS position and velocity in the local ENU frame, with white noise per axis: the antenna
+/// at `lever_arm_b` from the centre of mass. The fix type sets the accuracy ([`Gnss::rtk`],
+/// [`Gnss::standard`]); the receiver reports it with each fix (`std_p_w`, like u-blox's
+/// `hAcc`/`vAcc`) unless `report_accuracy` is off. Outliers (a jump of `outlier_magnitude` in a
+/// random direction, with probability `outlier_probability` per fix) and an outage window are
+/// modelled here; latency and random dropout are the [`crate::feedback::Scheduled`] wrapper's.
+/// Read from a scenario file as it is (`lever_arm` for `lever_arm_b`); missing fields take
+/// [`Gnss::rtk`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default = "Gnss::rtk")]
 pub struct Gnss {
@@ -234,18 +238,40 @@ pub struct Gnss {
     /// Antenna position in the body frame (m).
     #[serde(rename = "lever_arm", with = "crate::serde_units::vec3")]
     pub lever_arm_b: Vector3<f64>,
+    /// Report the accuracy with each fix (`GnssSample::std_p_w`, `std_v`).
+    pub report_accuracy: bool,
+    /// Probability that a fix is an outlier, in [0, 1).
+    pub outlier_probability: f64,
+    /// Size of an outlier's jump (m).
+    pub outlier_magnitude: f64,
+    /// No fix in `[start, end)` (s): an outage (a bridge, an urban canyon).
+    pub outage: Option<[f64; 2]>,
+    /// Outliers planted so far (not read from files).
+    #[serde(skip)]
+    pub outliers_planted: u64,
 }
 
 impl Gnss {
-    /// An RTK-fixed receiver (u-blox ZED-F9P class datasheet: 0.01 m + 1 ppm horizontal,
-    /// ~0.02 m vertical; 0.05 m/s velocity).
+    /// An RTK-fixed receiver as in the Freyja paper (Sec. IV, u-blox ZED-F9P: "about 2 cm
+    /// horizontal and 3 cm vertical"); velocity 0.05 m/s (the ZED-F9P datasheet's speed
+    /// accuracy).
     pub fn rtk() -> Self {
         Self {
-            horizontal_std: 0.01,
-            vertical_std: 0.02,
+            horizontal_std: 0.02,
+            vertical_std: 0.03,
             velocity_std: Some(0.05),
             lever_arm_b: Vector3::zeros(),
+            report_accuracy: true,
+            outlier_probability: 0.0,
+            outlier_magnitude: 10.0,
+            outage: None,
+            outliers_planted: 0,
         }
+    }
+    /// A standard (single-point, no corrections) fix: 1.5 m horizontal, 3 m vertical, 0.1 m/s
+    /// (typical u-blox M8/M9 CEP-class accuracy, stated as 1σ).
+    pub fn standard() -> Self {
+        Self { horizontal_std: 1.5, vertical_std: 3.0, velocity_std: Some(0.1), ..Self::rtk() }
     }
     /// Validate the fields.
     pub fn validate(&self) -> Result<(), ParamError> {
@@ -253,6 +279,23 @@ impl Gnss {
         check_non_negative("vertical_std", self.vertical_std)?;
         if let Some(v) = self.velocity_std {
             check_non_negative("velocity_std", v)?;
+        }
+        if !(0.0..1.0).contains(&self.outlier_probability) {
+            return Err(ParamError::new(
+                "outlier_probability",
+                self.outlier_probability,
+                "a probability in [0, 1)",
+            ));
+        }
+        check_non_negative("outlier_magnitude", self.outlier_magnitude)?;
+        if let Some([a, b]) = self.outage
+            && !(a.is_finite() && b.is_finite() && a <= b)
+        {
+            return Err(ParamError::new(
+                "outage",
+                format!("[{a}, {b}]"),
+                "[start, end] with start <= end (s)",
+            ));
         }
         check_vec3("lever_arm", &self.lever_arm_b, false)
     }
@@ -262,18 +305,38 @@ impl<P: Plant> Sensor<P> for Gnss {
     type Out = GnssSample;
     fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<GnssSample> {
         let b = c.plant.vehicle(c.x);
+        // Every draw happens on every fix, so the noise sequence does not depend on outliers
+        // or outages.
         let n = normal3(rng);
-        let p = b.p_w
-            + b.q_wb * self.lever_arm_b
-            + Vector3::new(n.x * self.horizontal_std, n.y * self.horizontal_std, n.z * self.vertical_std);
-        let v_w =
-            self.velocity_std.map(|s| b.v_w + b.q_wb * b.w_b.cross(&self.lever_arm_b) + normal3(rng) * s);
-        Some(GnssSample { t: c.t, p_w: p, v_w })
+        let nv = normal3(rng);
+        let outlier = rng.random::<f64>() < self.outlier_probability;
+        let dir = normal3(rng);
+        if let Some([a, e]) = self.outage
+            && c.t >= a
+            && c.t < e
+        {
+            return None;
+        }
+        let (h, v) = (self.horizontal_std, self.vertical_std);
+        let mut p = b.p_w + b.q_wb * self.lever_arm_b + Vector3::new(n.x * h, n.y * h, n.z * v);
+        if outlier && dir.norm() > 0.0 {
+            p += dir.normalize() * self.outlier_magnitude;
+            self.outliers_planted += 1;
+        }
+        let v_w = self.velocity_std.map(|s| b.v_w + b.q_wb * b.w_b.cross(&self.lever_arm_b) + nv * s);
+        let (std_p_w, std_v) = if self.report_accuracy {
+            (Some(Vector3::new(h, h, v)), self.velocity_std)
+        } else {
+            (None, None)
+        };
+        Some(GnssSample { t: c.t, p_w: p, v_w, std_p_w, std_v })
     }
 }
 
-/// A compass (magnetometer heading, or dual-antenna GNSS heading) with white noise.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A compass (magnetometer heading, or dual-antenna GNSS heading) with white noise. Read from
+/// a scenario file's `[estimator.compass]` with its schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Compass {
     /// Heading noise, 1σ (rad).
     pub std: f64,

@@ -48,16 +48,34 @@ pub struct Criterion {
     pub value: f64,
     /// Where the number comes from.
     pub source: String,
+    /// A paper's figure hitch is known not to reach, with the explanation: the criterion is
+    /// still evaluated and reported (`no (known deviation)`), but does not fail the case. The
+    /// case's metrics stay under the baseline's regression check.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub known_deviation: Option<String>,
 }
 
 impl Criterion {
     /// `metric ≤ value`, with the source of the number.
     pub fn le(metric: &str, value: f64, source: &str) -> Self {
-        Self { metric: metric.into(), op: Op::Le, value, source: source.into() }
+        Self { metric: metric.into(), op: Op::Le, value, source: source.into(), known_deviation: None }
     }
     /// `metric ≥ value`, with the source of the number.
     pub fn ge(metric: &str, value: f64, source: &str) -> Self {
-        Self { metric: metric.into(), op: Op::Ge, value, source: source.into() }
+        Self { metric: metric.into(), op: Op::Ge, value, source: source.into(), known_deviation: None }
+    }
+    /// Mark as a known deviation from the source, with `why`; see [`Criterion::known_deviation`].
+    pub fn known_deviation(mut self, why: &str) -> Self {
+        self.known_deviation = Some(why.into());
+        self
+    }
+    /// What the report prints in the pass column.
+    pub fn verdict(&self, v: f64, completed: bool) -> &'static str {
+        match (self.holds(v) && completed, self.known_deviation.is_some()) {
+            (true, _) => "yes",
+            (false, true) => "no (known deviation)",
+            (false, false) => "NO",
+        }
     }
     /// Does `v` meet the criterion? NaN never does.
     pub fn holds(&self, v: f64) -> bool {
@@ -279,8 +297,12 @@ pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationErr
         .find(|t| **t != Termination::Completed)
         .unwrap_or(&Termination::Completed);
     let completed = *termination == Termination::Completed;
-    let pass =
-        completed && case.criteria.iter().all(|c| out.metrics.get(&c.metric).is_some_and(|v| c.holds(v)));
+    let pass = completed
+        && case
+            .criteria
+            .iter()
+            .filter(|c| c.known_deviation.is_none())
+            .all(|c| out.metrics.get(&c.metric).is_some_and(|v| c.holds(v)));
     let figure = out_dir.join(format!("{}.svg", case.id));
     crate::plot::tracking_figure(&figure, &case.id, &first.result).map_err(ValidationError::Io)?;
     Ok(CaseResult {

@@ -26,7 +26,10 @@ pub fn summary_json(run: &SuiteRun) -> Value {
             let criteria: Vec<Value> = r
                 .criteria
                 .iter()
-                .map(|c| json!({"metric": c.metric, "op": c.op.symbol(), "value": c.value, "source": c.source}))
+                .map(|c| {
+                    json!({"metric": c.metric, "op": c.op.symbol(), "value": c.value, "source": c.source,
+                           "known_deviation": c.known_deviation})
+                })
                 .collect();
             let t = &r.tolerance;
             json!({
@@ -108,7 +111,11 @@ pub fn markdown(run: &SuiteRun) -> String {
                 c.value,
                 c.source,
                 v,
-                if c.holds(v) && r.termination == "completed" { "yes" } else { "**no**" }
+                match c.verdict(v, r.termination == "completed") {
+                    "NO" => "**no**".to_string(),
+                    "yes" => "yes".to_string(),
+                    _ => format!("no — known deviation: {}", c.known_deviation.as_deref().unwrap_or("")),
+                }
             );
         }
     }

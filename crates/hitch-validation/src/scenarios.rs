@@ -11,6 +11,8 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("step_cascade", include_str!("../scenarios/step_cascade.toml")),
     ("waypoints", include_str!("../scenarios/waypoints.toml")),
     ("minsnap_waypoints", include_str!("../scenarios/minsnap_waypoints.toml")),
+    ("freyja_hover_wind", include_str!("../scenarios/freyja_hover_wind.toml")),
+    ("freyja_circles", include_str!("../scenarios/freyja_circles.toml")),
 ];
 
 /// The text of a shipped scenario by name.

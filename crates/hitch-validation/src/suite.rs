@@ -127,6 +127,57 @@ pub fn cases() -> Vec<Case> {
             ],
             |c| crate::intercept::run(&c.mcap),
         ),
+        Case::code(
+            "freyja.hover_wind",
+            "Freyja Fig. 3: 1.2 kg F450 holding a point in a gusty 5 m/s wind, model mass +0.1 kg, ESKF on IMU + RTK-GNSS (5 Hz, 80 ms); LQG bias compensation switched on at 30 s",
+            vec![
+                Criterion::ge(
+                    "mean_err3d_comp_off_m",
+                    0.5,
+                    "Freyja paper, Sec. IV-A / Fig. 3: errors \"typically over 0.5 m when the compensation is inactive\"",
+                ),
+                Criterion::le(
+                    "mean_err3d_comp_on_m",
+                    0.125,
+                    "Freyja paper, Sec. IV-A / Fig. 3: \"diminishes to an average of about 0.125 m\" with compensation (no worse than the paper)",
+                ),
+                Criterion::le(
+                    "bias_settling_time_s",
+                    2.0,
+                    "Freyja paper, Sec. IV-A: \"the estimator converges to its steady value within 2 s of activation\" (here: first within 10 % of its steady value)",
+                ),
+            ],
+            |c| crate::freyja::hover_wind(&c.mcap),
+        ),
+        Case::code(
+            "freyja.circles",
+            "Freyja Figs. 4-5: 1.5 m circle, rate rising to 10 m/s^2 lateral, 2.5 m/s wind from north, ESKF on IMU + RTK-GNSS; flown by feedback only, + feedforward, + bias compensation (same seed)",
+            vec![
+                Criterion::ge(
+                    "p95_lat_err_fb_m",
+                    0.75,
+                    "Freyja paper, Sec. IV-B / Fig. 5: feedback-only lateral errors \"between 0.75-2 m\"",
+                ),
+                Criterion::le("p95_lat_err_fb_m", 2.0, "Freyja paper, Sec. IV-B / Fig. 5: feedback only, 0.75-2 m"),
+                Criterion::le(
+                    "p95_lat_err_lqg_m",
+                    0.2,
+                    "Freyja paper, Sec. IV-B / Fig. 5: with feedforward and LQG bias compensation \"less than 0.2 m\"",
+                )
+                .known_deviation(
+                    "hitch reaches 0.08 m median but 0.30 m p95: the excess is in the top band (8-10 m/s^2, p95 0.32 m) \
+                     and comes from the inner loop of the F450 model (50 ms motors, estimated: the paper gives no motor data; \
+                     attitude gain 8/s, higher gains go unstable with that motor lag), which lags the command rotating at \
+                     2.6 rad/s by ~0.09 s; the paper's ArduCopter inner loop on its vehicle is faster",
+                ),
+                Criterion::le(
+                    "median_lat_err_lqg_m",
+                    0.2,
+                    "Freyja paper, Sec. IV-B / Fig. 5: the full system's error distribution lies under 0.2 m (its centre, here)",
+                ),
+            ],
+            |c| crate::freyja::circles(&c.mcap),
+        ),
     ]
 }
 

@@ -131,6 +131,9 @@ pub struct RunResult {
     pub recorder: TrackingRecorder,
     /// Trace for plots (when a trace period is set).
     pub trace: Vec<TraceRow>,
+    /// The controller's named diagnostic values at the trace's times (when a trace period is
+    /// set): `(t, [(name, value)])`.
+    pub diagnostics: Vec<(f64, Vec<(&'static str, f64)>)>,
     /// Plant events with their times.
     pub events: Vec<(f64, PlantEvent)>,
     /// Controller faults as they appeared, with their times.

@@ -70,6 +70,7 @@ where
         let mut diag = Diagnostics::default();
         let mut recorder = TrackingRecorder::default();
         let mut trace = Vec::new();
+        let mut diag_trace = Vec::new();
         let mut events = Vec::new();
         let mut faults = Vec::new();
         let mut step_events = Vec::new();
@@ -140,6 +141,7 @@ where
             if trace_tick {
                 let p_ref = fr.map(|f| f.p).unwrap_or_else(|| Vector3::repeat(f64::NAN));
                 trace.push(TraceRow { t, x: body, x_hat, p_ref });
+                diag_trace.push((t, diag.values.clone()));
             }
             let pc = ProbeContext {
                 k,
@@ -238,6 +240,16 @@ where
             l.metrics(t_end, &metrics)?;
             l.finish()?;
         }
-        Ok(RunResult { termination, metrics, recorder, trace, events, faults, steps: k, wall_time })
+        Ok(RunResult {
+            termination,
+            metrics,
+            recorder,
+            trace,
+            diagnostics: diag_trace,
+            events,
+            faults,
+            steps: k,
+            wall_time,
+        })
     }
 }

@@ -20,6 +20,7 @@
 //! measurement_noise = [0.2, 0.3]   # covariance of p, v
 //! bias_limit = [2.0, 2.0, 3.0]     # m/s²
 //! ramp_time = 1.5                  # s
+//! always_on = false                # true: observe while compensation is off too
 //! ```
 
 use super::Scenario;
@@ -98,6 +99,8 @@ pub struct ObserverSpec {
     pub bias_limit: [f64; 3],
     /// Compensation fade-in time (s).
     pub ramp_time: f64,
+    /// Run the observer while compensation is off too (default off, as Freyja).
+    pub always_on: bool,
 }
 
 impl Default for ObserverSpec {
@@ -109,6 +112,7 @@ impl Default for ObserverSpec {
             measurement_noise: p.measurement_noise,
             bias_limit: p.bias_limit.into(),
             ramp_time: FreyjaParams::default().ramp_time,
+            always_on: false,
         }
     }
 }
@@ -205,6 +209,7 @@ impl Scenario {
             bias_compensation,
             feedforward: Switch::constant(c.feedforward),
             ramp_time: o.ramp_time,
+            observer_always_on: o.always_on,
         })
     }
 

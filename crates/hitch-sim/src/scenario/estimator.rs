@@ -22,15 +22,37 @@
 //! horizontal_std = 0.02
 //! vertical_std = 0.03
 //! ```
+//!
+//! `type = "eskf"` runs the error-state EKF ([`Eskf`]) on the IMU, the GNSS receiver of
+//! `[estimator.gnss]` (required; default RTK at 5 Hz as in the Freyja paper) and an optional
+//! `[estimator.compass]` (period, latency, `std` in rad). The filter is told the IMU's noise
+//! densities and the compass σ; the GNSS σ comes with each fix (the receiver reports it). Late
+//! fixes are fused at their capture time (`history` s are kept); `gate_probability` sets the
+//! chi-square innovation gate:
+//!
+//! ```toml
+//! [estimator]
+//! type = "eskf"
+//! gate_probability = 0.999
+//! [estimator.gnss]
+//! period = 0.2
+//! latency = 0.08
+//! [estimator.gnss.receiver]
+//! outlier_probability = 0.01
+//! [estimator.compass]
+//! period = 0.1
+//! std = 0.03
+//! ```
 
 use super::Scenario;
 use super::fields::at;
 use crate::SimError;
 use crate::feedback::{Aided, Estimated, Scheduled, Truth};
-use crate::sensors::{Gnss, Imu, ImuParams, Mocap, MocapParams};
+use crate::sensors::{Compass, Gnss, Imu, ImuParams, Mocap, MocapParams};
 use hitch_core::error::check_range;
 use hitch_core::{Controller, FlatReference, ParamError};
 use hitch_dynamics::{Multirotor, MultirotorState};
+use hitch_estimation::eskf::{Eskf, EskfParams};
 use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
 use serde::{Deserialize, Serialize};
 
@@ -38,7 +60,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorSpec {
-    /// `"truth"` (ideal state) or `"mocap_imu"` ([`MocapImuFilter`] fed by IMU + mocap).
+    /// `"truth"` (ideal state), `"mocap_imu"` ([`MocapImuFilter`] fed by IMU + mocap) or
+    /// `"eskf"` ([`Eskf`] fed by IMU + GNSS + optional compass).
     #[serde(rename = "type")]
     pub kind: String,
     /// IMU.
@@ -47,8 +70,33 @@ pub struct EstimatorSpec {
     pub mocap: MocapParams,
     /// Attitude complementary gain per mocap sample.
     pub attitude_gain: f64,
-    /// An RTK-GNSS receiver aiding the filter beside the mocap.
+    /// A GNSS receiver aiding the filter (beside the mocap for `mocap_imu`).
     pub gnss: Option<GnssSpec>,
+    /// A compass (`eskf`).
+    pub compass: Option<CompassSpec>,
+    /// `eskf`: probability of the chi-square innovation gate, in (0, 1).
+    pub gate_probability: f64,
+    /// `eskf`: history kept for late measurements (s).
+    pub history: f64,
+}
+
+/// `[estimator.compass]`: a heading sensor ([`Compass`]) on a schedule.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CompassSpec {
+    /// Sample period (s).
+    pub period: f64,
+    /// Delivery latency (s).
+    pub latency: f64,
+    /// Heading noise, 1σ (rad).
+    pub std: f64,
+}
+
+impl Default for CompassSpec {
+    /// 10 Hz, no latency, 0.05 rad (≈3°, a calibrated magnetometer away from iron).
+    fn default() -> Self {
+        Self { period: 0.1, latency: 0.0, std: 0.05 }
+    }
 }
 
 impl Default for EstimatorSpec {
@@ -59,6 +107,9 @@ impl Default for EstimatorSpec {
             mocap: MocapParams::optical(),
             attitude_gain: 0.05,
             gnss: None,
+            compass: None,
+            gate_probability: 0.999,
+            history: 0.5,
         }
     }
 }
@@ -79,31 +130,61 @@ pub struct GnssSpec {
 }
 
 impl Default for GnssSpec {
+    /// 5 Hz (the Freyja paper's RTK rate), no latency, no dropout, [`Gnss::rtk`].
     fn default() -> Self {
-        Self { period: 0.1, latency: 0.0, dropout: 0.0, receiver: Gnss::rtk() }
+        Self { period: 0.2, latency: 0.0, dropout: 0.0, receiver: Gnss::rtk() }
     }
 }
 
 impl EstimatorSpec {
     /// Check the fields (errors name them as in the file: `estimator.imu.period`).
     pub fn validate(&self) -> Result<(), SimError> {
-        if self.kind != "truth" && self.kind != "mocap_imu" {
+        if !["truth", "mocap_imu", "eskf"].contains(&self.kind.as_str()) {
             return Err(ParamError::new(
                 "estimator.type",
                 format!("{:?}", self.kind),
-                "\"truth\" or \"mocap_imu\"",
+                "\"truth\", \"mocap_imu\" or \"eskf\"",
             )
             .into());
+        }
+        if self.kind == "eskf" && self.gnss.is_none() {
+            return Err(ParamError::new(
+                "estimator.gnss",
+                "missing",
+                "a [estimator.gnss] section (type \"eskf\")",
+            )
+            .into());
+        }
+        if let Some(c) = &self.compass {
+            if self.kind != "eskf" {
+                return Err(ParamError::new("estimator.compass", "given", "only with type \"eskf\"").into());
+            }
+            hitch_core::error::check_positive("estimator.compass.std", c.std)?;
+            Scheduled::<Compass, ()>::new(
+                Compass { std: c.std },
+                "estimator.compass",
+                c.period,
+                c.latency,
+                0.0,
+            )?;
         }
         check_range("estimator.attitude_gain", self.attitude_gain, 1e-6, 1.0)?;
         self.imu.validate().map_err(at("estimator.imu"))?;
         self.mocap.validate().map_err(at("estimator.mocap"))?;
         if let Some(g) = &self.gnss {
-            if self.kind != "mocap_imu" {
-                return Err(ParamError::new("estimator.gnss", "given", "only with type \"mocap_imu\"").into());
+            if self.kind == "truth" {
+                return Err(ParamError::new(
+                    "estimator.gnss",
+                    "given",
+                    "only with type \"mocap_imu\" or \"eskf\"",
+                )
+                .into());
             }
             g.receiver.validate().map_err(at("estimator.gnss.receiver"))?;
             Scheduled::<Gnss, ()>::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
+        }
+        if self.kind == "eskf" {
+            self.eskf_params().validate().map_err(at("estimator"))?;
         }
         Ok(())
     }
@@ -111,14 +192,44 @@ impl EstimatorSpec {
     /// The periods of the sensors in use, named as in the file, to check against the physics step.
     pub fn periods(&self) -> Vec<(&'static str, f64)> {
         let mut v = Vec::new();
-        if self.kind == "mocap_imu" {
+        if self.kind != "truth" {
             v.push(("estimator.imu.period", self.imu.period));
-            v.push(("estimator.mocap.period", self.mocap.period));
+            if self.kind == "mocap_imu" {
+                v.push(("estimator.mocap.period", self.mocap.period));
+            }
             if let Some(g) = &self.gnss {
                 v.push(("estimator.gnss.period", g.period));
             }
+            if let Some(c) = &self.compass {
+                v.push(("estimator.compass.period", c.period));
+            }
         }
         v
+    }
+
+    /// The ESKF's tuning: the IMU's noise as configured, the receiver's σ (used when a fix
+    /// reports none), the compass σ, the gate and the history.
+    pub fn eskf_params(&self) -> EskfParams {
+        let mut p = EskfParams {
+            accel_noise_density: self.imu.accel_noise_density,
+            gyro_noise_density: self.imu.gyro_noise_density,
+            accel_bias_random_walk: self.imu.accel_bias_random_walk,
+            gyro_bias_random_walk: self.imu.gyro_bias_random_walk,
+            gate_probability: Some(self.gate_probability),
+            history: self.history,
+            ..EskfParams::default()
+        };
+        if let Some(g) = &self.gnss {
+            let r = &g.receiver;
+            p.gnss_horizontal_std = r.horizontal_std.max(1e-4);
+            p.gnss_vertical_std = r.vertical_std.max(1e-4);
+            p.gnss_velocity_std = r.velocity_std.unwrap_or(0.1).max(1e-4);
+            p.gnss_lever_arm_b = r.lever_arm_b;
+        }
+        if let Some(c) = &self.compass {
+            p.heading_std = c.std;
+        }
+        p
     }
 }
 
@@ -136,8 +247,27 @@ impl Scenario {
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
     {
         let e = &self.file.estimator;
-        if e.kind != "mocap_imu" {
+        if e.kind == "truth" {
             return self.with_integrator(quad, x0, ctrl, Truth::default(), opts);
+        }
+        if e.kind == "eskf" {
+            let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
+            let filter = Eskf::new(e.eskf_params(), &self.initial).map_err(at("estimator"))?;
+            let g = e.gnss.as_ref().expect("validated: eskf has a GNSS section");
+            let gnss = Scheduled::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
+            return match &e.compass {
+                None => self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, gnss), opts),
+                Some(c) => {
+                    let compass = Scheduled::new(
+                        Compass { std: c.std },
+                        "estimator.compass",
+                        c.period,
+                        c.latency,
+                        0.0,
+                    )?;
+                    self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, (gnss, compass)), opts)
+                }
+            };
         }
         let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
         let mocap = Mocap::new(e.mocap).map_err(at("estimator.mocap"))?;

@@ -38,7 +38,7 @@ pub mod vehicle;
 
 pub use controller::ControllerSpec;
 pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
-pub use estimator::{EstimatorSpec, GnssSpec};
+pub use estimator::{CompassSpec, EstimatorSpec, GnssSpec};
 pub use plant::{PLANT_KINDS, PlantSpec};
 pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
 pub use vehicle::VehicleSpec;

@@ -81,7 +81,7 @@ impl Scenario {
             "freyja" => {
                 let freyja = self
                     .freyja()?
-                    .then(AccelerationInversion { model, max_tilt: c.max_tilt_deg.to_radians() })
+                    .then(AccelerationInversion::new(model, c.max_tilt_deg.to_radians()))
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
                 if ideal {
@@ -93,7 +93,7 @@ impl Scenario {
             _ => {
                 let g = self.se3_gains()?;
                 let cascade = PositionPd { kp: g.kp, kv: g.kv }
-                    .then(AccelerationInversion { model, max_tilt: c.max_tilt_deg.to_radians() })
+                    .then(AccelerationInversion::new(model, c.max_tilt_deg.to_radians()))
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
                 if ideal {

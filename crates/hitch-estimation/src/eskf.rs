@@ -1,0 +1,896 @@
+//! Error-state extended Kalman filter for IMU + GNSS (RTK or standard) + motion capture +
+//! heading.
+//!
+//! Nominal state `x̂ = (p, v, q, b_a, b_g)`: position and velocity in the world frame (ENU),
+//! attitude body → world, accelerometer and gyroscope biases. Error state (15):
+//! `δx = [δp, δv, δθ, δb_a, δb_g]` with the truth `p = p̂ + δp`, `v = v̂ + δv`,
+//! `R = R̂ Exp(δθ)` (body-frame, "local" attitude error — the convention of
+//! [`hitch_core::estimate`]), `b = b̂ + δb` (Solà, *Quaternion kinematics for the error-state
+//! Kalman filter*, 2017, §5 and §7 for this local form).
+//!
+//! **Propagation**, per IMU sample, with the mean `f̃ = f̄ − b̂_a`, `ω̃ = ω̄ − b̂_g` of the
+//! previous and current samples held over the interval `h`:
+//! `a = R̂ f̃ − g e₃`, `p ← p + v h + a h²/2`, `v ← v + a h`, `R ← R Exp(ω̃ h)`. The transition
+//! of the error is the exact first-order Jacobian of that discrete map (checked against finite
+//! differences in a test):
+//!
+//! ```text
+//!        δp   δv    δθ             δb_a       δb_g
+//! δp  [  I    I h   −R[f̃]× h²/2   −R h²/2    0          ]
+//! δv  [  0    I     −R[f̃]× h      −R h       0          ]
+//! δθ  [  0    0     Exp(ω̃h)ᵀ      0          −J_r(ω̃h) h ]
+//! δb  [  0    0     0              I          0          ]   (both biases)
+//! ```
+//!
+//! with process noise `σ_a² h` (velocity), `σ_g² h` (attitude), `σ_ba² h`, `σ_bg² h` (the IMU's
+//! noise densities and bias random walks, as in a Kalibr configuration). `Φ P Φᵀ` is applied by
+//! 3 × 3 blocks (the transition's zero and identity blocks are never multiplied): a tenth of a
+//! dense 15 × 15 product.
+//!
+//! **Updates**, each `z = h(x) + n`, residual `r = z ⊖ h(x̂)`, Jacobian `H = ∂h/∂δx`:
+//! - GNSS position of the antenna at `l` (body): `h = p + R l`, `H = [I, 0, −R[l]×, 0, 0]`,
+//!   with the receiver's reported accuracy (or the configured σ when it reports none); GNSS
+//!   velocity `h = v + R (ω̃ × l)`, `H_v = [0, I, −R[ω̃ × l]×, 0, R[l]×]`;
+//! - motion-capture pose: position `H = [I, 0, 0, 0, 0]`, attitude `r = Log(R̂ᵀ R_m)`,
+//!   `H = [0, 0, I, 0, 0]`;
+//! - heading `ψ = atan2(R₁₀, R₀₀)`, residual wrapped to (−π, π],
+//!   `H_θ = [0, R₁₀R₀₂ − R₀₀R₁₂, R₀₀R₁₁ − R₁₀R₀₁] / (R₀₀² + R₁₀²)`.
+//!
+//! Each update is gated on the Mahalanobis distance `rᵀ S⁻¹ r` against the chi-square quantile
+//! of `gate_probability` for the measurement's dimension ([`crate::chi2`]); a rejected
+//! measurement is counted ([`EskfCounters`]) and marks the health degraded. The covariance
+//! update is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ` (exact for any gain, and positive
+//! semidefinite by construction), evaluated through the low rank of `KH`, then symmetrised;
+//! the error is injected into the nominal state and reset (the reset Jacobian's `δθ/2` term is
+//! second order and left out, as is usual).
+//!
+//! **Latency**: every propagation keeps a snapshot (time, nominal state, covariance, the IMU
+//! sample that ended it) for `history` seconds. A measurement taken at `t_m` earlier than the
+//! filter time is fused at `t_m` — the filter goes back to the last snapshot at or before
+//! `t_m`, propagates the fraction of the interval to `t_m`, fuses, and re-propagates with the
+//! stored IMU samples to the present. A measurement older than the history is dropped and
+//! counted.
+//!
+//! **Health**: `Failed` when the state or covariance is not finite or a variance is not
+//! positive; `Degraded` while the last GNSS measurement was rejected or no aiding measurement
+//! has been fused for `aiding_timeout` seconds; `Ok` otherwise.
+
+use crate::chi2;
+use hitch_core::so3::{self, hat};
+use hitch_core::{
+    ErrorCovariance, Estimator, GRAVITY, GnssSample, Health, ImuSample, Measurement, ParamError,
+    RigidBodyState,
+};
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use std::collections::VecDeque;
+use std::f64::consts::{PI, TAU};
+
+/// 15 × 15 error covariance.
+pub type Cov15 = SMatrix<f64, 15, 15>;
+
+/// Tuning of [`Eskf`]: the IMU's noise (as the sensor's datasheet or Kalibr configuration gives
+/// it), the aiding sensors' noise, the gate and the history kept for late measurements.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EskfParams {
+    /// Gravity (m/s²).
+    pub gravity: f64,
+    /// Accelerometer white-noise density (m/s²/√Hz).
+    pub accel_noise_density: f64,
+    /// Gyroscope white-noise density (rad/s/√Hz).
+    pub gyro_noise_density: f64,
+    /// Accelerometer bias random walk (m/s³/√Hz).
+    pub accel_bias_random_walk: f64,
+    /// Gyroscope bias random walk (rad/s²/√Hz).
+    pub gyro_bias_random_walk: f64,
+    /// GNSS horizontal σ (m) used when a fix reports no accuracy.
+    pub gnss_horizontal_std: f64,
+    /// GNSS vertical σ (m), likewise.
+    pub gnss_vertical_std: f64,
+    /// GNSS velocity σ (m/s), likewise.
+    pub gnss_velocity_std: f64,
+    /// GNSS antenna position in the body frame (m).
+    pub gnss_lever_arm_b: Vector3<f64>,
+    /// Motion-capture position σ (m).
+    pub mocap_position_std: f64,
+    /// Motion-capture attitude σ per axis (rad).
+    pub mocap_attitude_std: f64,
+    /// Heading σ (rad).
+    pub heading_std: f64,
+    /// Probability of the chi-square innovation gate, in (0, 1); `None`: no gate.
+    pub gate_probability: Option<f64>,
+    /// History kept for late measurements (s).
+    pub history: f64,
+    /// Aiding silence after which the health is degraded (s).
+    pub aiding_timeout: f64,
+    /// Initial σ of `[δp, δv, δθ, δb_a, δb_g]` (m, m/s, rad, m/s², rad/s).
+    pub initial_std: [f64; 5],
+}
+
+impl Default for EskfParams {
+    /// A consumer MEMS IMU (the `ImuParams::consumer_mems` densities of `hitch-sim`) and an
+    /// RTK-fixed receiver (2 cm / 3 cm, 0.05 m/s), gate at 99.9 %, 0.5 s of history.
+    fn default() -> Self {
+        Self {
+            gravity: GRAVITY,
+            accel_noise_density: 1.0e-3,
+            gyro_noise_density: 7.0e-5,
+            accel_bias_random_walk: 4.0e-5,
+            gyro_bias_random_walk: 4.0e-6,
+            gnss_horizontal_std: 0.02,
+            gnss_vertical_std: 0.03,
+            gnss_velocity_std: 0.05,
+            gnss_lever_arm_b: Vector3::zeros(),
+            mocap_position_std: 1e-3,
+            mocap_attitude_std: 5e-4,
+            heading_std: 0.05,
+            gate_probability: Some(0.999),
+            history: 0.5,
+            aiding_timeout: 1.0,
+            initial_std: [0.05, 0.05, 0.02, 0.05, 0.005],
+        }
+    }
+}
+
+impl EskfParams {
+    /// Check the fields; errors name them.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        use hitch_core::error::{check_non_negative, check_positive, check_vec3};
+        check_positive("gravity", self.gravity)?;
+        check_non_negative("accel_noise_density", self.accel_noise_density)?;
+        check_non_negative("gyro_noise_density", self.gyro_noise_density)?;
+        check_non_negative("accel_bias_random_walk", self.accel_bias_random_walk)?;
+        check_non_negative("gyro_bias_random_walk", self.gyro_bias_random_walk)?;
+        check_positive("gnss_horizontal_std", self.gnss_horizontal_std)?;
+        check_positive("gnss_vertical_std", self.gnss_vertical_std)?;
+        check_positive("gnss_velocity_std", self.gnss_velocity_std)?;
+        check_vec3("gnss_lever_arm", &self.gnss_lever_arm_b, false)?;
+        check_positive("mocap_position_std", self.mocap_position_std)?;
+        check_positive("mocap_attitude_std", self.mocap_attitude_std)?;
+        check_positive("heading_std", self.heading_std)?;
+        if let Some(p) = self.gate_probability
+            && !(p > 0.0 && p < 1.0)
+        {
+            return Err(ParamError::new("gate_probability", p, "a probability in (0, 1)"));
+        }
+        check_non_negative("history", self.history)?;
+        check_positive("aiding_timeout", self.aiding_timeout)?;
+        for (i, s) in self.initial_std.iter().enumerate() {
+            check_positive(&format!("initial_std[{i}]"), *s)?;
+        }
+        Ok(())
+    }
+}
+
+/// The nominal state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nominal {
+    /// Position (m), world.
+    pub p: Vector3<f64>,
+    /// Velocity (m/s), world.
+    pub v: Vector3<f64>,
+    /// Attitude, body → world.
+    pub q: UnitQuaternion<f64>,
+    /// Accelerometer bias (m/s²).
+    pub b_a: Vector3<f64>,
+    /// Gyroscope bias (rad/s).
+    pub b_g: Vector3<f64>,
+}
+
+impl Nominal {
+    /// `x ⊕ δx`.
+    pub fn plus(&self, d: &SVector<f64, 15>) -> Self {
+        let v3 = |i: usize| Vector3::new(d[i], d[i + 1], d[i + 2]);
+        Self {
+            p: self.p + v3(0),
+            v: self.v + v3(3),
+            q: so3::compose(&self.q, &v3(6)),
+            b_a: self.b_a + v3(9),
+            b_g: self.b_g + v3(12),
+        }
+    }
+    /// `y ⊖ x`: the error that takes `x` to `y`.
+    pub fn minus(y: &Self, x: &Self) -> SVector<f64, 15> {
+        let mut d = SVector::<f64, 15>::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&(y.p - x.p));
+        d.fixed_rows_mut::<3>(3).copy_from(&(y.v - x.v));
+        d.fixed_rows_mut::<3>(6).copy_from(&so3::log(&(x.q.inverse() * y.q)));
+        d.fixed_rows_mut::<3>(9).copy_from(&(y.b_a - x.b_a));
+        d.fixed_rows_mut::<3>(12).copy_from(&(y.b_g - x.b_g));
+        d
+    }
+}
+
+/// The discrete transition's non-trivial blocks for one interval; see the module docs.
+#[derive(Debug, Clone, Copy)]
+struct Transition {
+    h: f64,
+    /// `−R[f̃]× h`.
+    a: Matrix3<f64>,
+    /// `−R h`.
+    b: Matrix3<f64>,
+    /// `Exp(ω̃h)ᵀ`.
+    c: Matrix3<f64>,
+    /// `−J_r(ω̃h) h`.
+    d: Matrix3<f64>,
+}
+
+impl Transition {
+    /// `Φ X` for any 15-row `X`, by blocks.
+    fn rows(&self, x: &Cov15) -> Cov15 {
+        let mut m = *x;
+        let xv = x.fixed_rows::<3>(3);
+        let xt = x.fixed_rows::<3>(6);
+        let xba = x.fixed_rows::<3>(9);
+        let xbg = x.fixed_rows::<3>(12);
+        // Row v: X_v + A X_θ + B X_ba; row p: X_p + h X_v + (h/2)(A X_θ + B X_ba).
+        let corr = self.a * xt + self.b * xba;
+        let mv = xv + corr;
+        let mp = x.fixed_rows::<3>(0) + xv * self.h + corr * (0.5 * self.h);
+        let mt = self.c * xt + self.d * xbg;
+        m.fixed_rows_mut::<3>(0).copy_from(&mp);
+        m.fixed_rows_mut::<3>(3).copy_from(&mv);
+        m.fixed_rows_mut::<3>(6).copy_from(&mt);
+        m
+    }
+    /// `Φ P Φᵀ` (symmetric `P`): `Φ (Φ P)ᵀ`.
+    fn propagate(&self, p: &Cov15) -> Cov15 {
+        self.rows(&self.rows(p).transpose())
+    }
+    /// The dense matrix (tests, reports).
+    fn dense(&self) -> Cov15 {
+        self.rows(&Cov15::identity())
+    }
+}
+
+/// What the filter has done with its measurements.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EskfCounters {
+    /// IMU propagations.
+    pub propagations: u64,
+    /// GNSS fixes fused.
+    pub gnss_fused: u64,
+    /// GNSS fixes rejected by the gate.
+    pub gnss_rejected: u64,
+    /// Motion-capture poses fused.
+    pub mocap_fused: u64,
+    /// Motion-capture poses rejected by the gate.
+    pub mocap_rejected: u64,
+    /// Headings fused.
+    pub heading_fused: u64,
+    /// Headings rejected by the gate.
+    pub heading_rejected: u64,
+    /// Measurements older than the history (dropped).
+    pub too_old: u64,
+    /// Measurements fused at an earlier time and re-propagated.
+    pub late_fused: u64,
+}
+
+#[derive(Debug, Clone)]
+struct Snapshot {
+    t: f64,
+    x: Nominal,
+    p: Cov15,
+    /// The IMU sample at `t` (the end of the interval that led here).
+    imu: ImuSample,
+}
+
+/// The error-state EKF; see the module docs.
+#[derive(Debug, Clone)]
+pub struct Eskf {
+    params: EskfParams,
+    x: Nominal,
+    p: Cov15,
+    q_diag: [f64; 4],
+    last_imu: Option<ImuSample>,
+    history: VecDeque<Snapshot>,
+    counters: EskfCounters,
+    last_gnss_rejected: bool,
+    last_aiding_t: f64,
+    gates: [f64; 7],
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + PI).rem_euclid(TAU) - PI
+}
+
+impl Eskf {
+    /// A filter started at `x0` (biases zero) with the initial covariance of `params`; validated.
+    pub fn new(params: EskfParams, x0: &RigidBodyState) -> Result<Self, ParamError> {
+        params.validate()?;
+        let mut p = Cov15::zeros();
+        for (blk, s) in params.initial_std.iter().enumerate() {
+            for i in 0..3 {
+                p[(3 * blk + i, 3 * blk + i)] = s * s;
+            }
+        }
+        let mut gates = [f64::INFINITY; 7];
+        if let Some(pr) = params.gate_probability {
+            for (k, g) in gates.iter_mut().enumerate().skip(1) {
+                *g = chi2::quantile(pr, k as f64);
+            }
+        }
+        Ok(Self {
+            params,
+            x: Nominal { p: x0.p_w, v: x0.v_w, q: x0.q_wb, b_a: Vector3::zeros(), b_g: Vector3::zeros() },
+            p,
+            q_diag: [
+                params.accel_noise_density.powi(2),
+                params.gyro_noise_density.powi(2),
+                params.accel_bias_random_walk.powi(2),
+                params.gyro_bias_random_walk.powi(2),
+            ],
+            last_imu: None,
+            history: VecDeque::new(),
+            counters: EskfCounters::default(),
+            last_gnss_rejected: false,
+            last_aiding_t: f64::NEG_INFINITY,
+            gates,
+        })
+    }
+
+    /// The tuning.
+    pub fn params(&self) -> &EskfParams {
+        &self.params
+    }
+    /// The nominal state.
+    pub fn nominal(&self) -> &Nominal {
+        &self.x
+    }
+    /// The full 15 × 15 error covariance.
+    pub fn covariance15(&self) -> &Cov15 {
+        &self.p
+    }
+    /// The counters.
+    pub fn counters(&self) -> &EskfCounters {
+        &self.counters
+    }
+    /// The filter's time (the last IMU sample's), if it has one.
+    pub fn time(&self) -> Option<f64> {
+        self.last_imu.map(|s| s.t)
+    }
+
+    /// The transition over `h` with the bias-corrected mean specific force and rate.
+    fn transition(x: &Nominal, f: &Vector3<f64>, w: &Vector3<f64>, h: f64) -> Transition {
+        let r = x.q.to_rotation_matrix().into_inner();
+        let wh = w * h;
+        Transition {
+            h,
+            a: -(r * hat(f)) * h,
+            b: -r * h,
+            c: so3::exp_matrix(&wh).transpose(),
+            d: -so3::right_jacobian(&wh) * h,
+        }
+    }
+
+    /// The nominal map over `h` with the raw mean samples `f̄`, `ω̄`.
+    pub fn propagate_nominal(
+        x: &Nominal,
+        f_mean: &Vector3<f64>,
+        w_mean: &Vector3<f64>,
+        h: f64,
+        g: f64,
+    ) -> Nominal {
+        let f = f_mean - x.b_a;
+        let w = w_mean - x.b_g;
+        let a = x.q * f - Vector3::new(0.0, 0.0, g);
+        Nominal {
+            p: x.p + x.v * h + a * (0.5 * h * h),
+            v: x.v + a * h,
+            q: so3::compose(&x.q, &(w * h)),
+            b_a: x.b_a,
+            b_g: x.b_g,
+        }
+    }
+
+    /// The dense transition `Φ` of one interval (for tests and reports).
+    pub fn transition_matrix(x: &Nominal, f_mean: &Vector3<f64>, w_mean: &Vector3<f64>, h: f64) -> Cov15 {
+        Self::transition(x, &(f_mean - x.b_a), &(w_mean - x.b_g), h).dense()
+    }
+
+    /// One propagation of state and covariance from `a` to `b` (IMU samples), `b.t > a.t`.
+    fn step(&mut self, a: &ImuSample, b: &ImuSample) {
+        let h = b.t - a.t;
+        let f_mean = (a.accel_b + b.accel_b) * 0.5;
+        let w_mean = (a.gyro_b + b.gyro_b) * 0.5;
+        let tr = Self::transition(&self.x, &(f_mean - self.x.b_a), &(w_mean - self.x.b_g), h);
+        self.x = Self::propagate_nominal(&self.x, &f_mean, &w_mean, h, self.params.gravity);
+        let mut p = tr.propagate(&self.p);
+        for (blk, q) in [(1, self.q_diag[0]), (2, self.q_diag[1]), (3, self.q_diag[2]), (4, self.q_diag[3])] {
+            for i in 0..3 {
+                p[(3 * blk + i, 3 * blk + i)] += q * h;
+            }
+        }
+        self.p = p;
+        self.counters.propagations += 1;
+    }
+
+    fn push_history(&mut self, imu: ImuSample) {
+        if self.params.history <= 0.0 {
+            return;
+        }
+        self.history.push_back(Snapshot { t: imu.t, x: self.x, p: self.p, imu });
+        while let Some(f) = self.history.front() {
+            if f.t < imu.t - self.params.history - 1e-12 {
+                self.history.pop_front();
+            } else {
+                break;
+            }
+        }
+    }
+
+    /// The body rate the gyro reads now, bias removed.
+    fn rate(&self) -> Vector3<f64> {
+        self.last_imu.map_or(Vector3::zeros(), |s| s.gyro_b - self.x.b_g)
+    }
+
+    /// A gated Joseph-form update with residual `r`, Jacobian `h`, noise variances `rdiag`.
+    /// Returns false when gated out.
+    fn update<const M: usize>(
+        &mut self,
+        r: &SVector<f64, M>,
+        h: &SMatrix<f64, M, 15>,
+        rdiag: &SVector<f64, M>,
+    ) -> bool {
+        let ph: SMatrix<f64, 15, M> = self.p * h.transpose();
+        let mut s: SMatrix<f64, M, M> = h * ph;
+        for i in 0..M {
+            s[(i, i)] += rdiag[i];
+        }
+        let Some(chol) = s.cholesky() else { return false };
+        let d2 = r.dot(&chol.solve(r));
+        if d2.is_nan() || d2 > self.gates[M.min(6)] {
+            return false;
+        }
+        // K = P Hᵀ S⁻¹ (S symmetric: K = (S⁻¹ H P)ᵀ).
+        let k: SMatrix<f64, 15, M> = chol.solve(&ph.transpose()).transpose();
+        // Joseph: L P Lᵀ + K R Kᵀ with L = I − K H, through the low rank of K H:
+        // L P = P − K (H P); (L P) Lᵀ = L P − ((L P) Hᵀ) Kᵀ.
+        let lp = self.p - k * ph.transpose();
+        let lph: SMatrix<f64, 15, M> = lp * h.transpose();
+        let mut p = lp - lph * k.transpose();
+        let kr = SMatrix::<f64, 15, M>::from_fn(|i, j| k[(i, j)] * rdiag[j]);
+        p += kr * k.transpose();
+        self.p = (p + p.transpose()) * 0.5;
+        let dx = k * r;
+        self.x = self.x.plus(&SVector::<f64, 15>::from_iterator(dx.iter().copied()));
+        true
+    }
+
+    /// Residual and Jacobian of a GNSS fix against the current state: position (3) and, when
+    /// present, velocity (3).
+    fn gnss_update(&mut self, g: &GnssSample) -> bool {
+        let pr = &self.params;
+        let r_wb = self.x.q.to_rotation_matrix().into_inner();
+        let l = pr.gnss_lever_arm_b;
+        let sp = g.std_p_w.unwrap_or(Vector3::new(
+            pr.gnss_horizontal_std,
+            pr.gnss_horizontal_std,
+            pr.gnss_vertical_std,
+        ));
+        let mut hp = SMatrix::<f64, 3, 15>::zeros();
+        hp.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        hp.fixed_view_mut::<3, 3>(0, 6).copy_from(&(-(r_wb * hat(&l))));
+        let rp = g.p_w - (self.x.p + r_wb * l);
+        match g.v_w {
+            None => self.update(&rp, &hp, &sp.map(|s| s * s)),
+            Some(v) => {
+                let w = self.rate();
+                let wl = w.cross(&l);
+                let sv = g.std_v.unwrap_or(pr.gnss_velocity_std);
+                let mut h = SMatrix::<f64, 6, 15>::zeros();
+                h.fixed_view_mut::<3, 15>(0, 0).copy_from(&hp);
+                h.fixed_view_mut::<3, 3>(3, 3).copy_from(&Matrix3::identity());
+                h.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-(r_wb * hat(&wl))));
+                h.fixed_view_mut::<3, 3>(3, 12).copy_from(&(r_wb * hat(&l)));
+                let rv = v - (self.x.v + r_wb * wl);
+                let r = SVector::<f64, 6>::from_iterator(rp.iter().chain(rv.iter()).copied());
+                let s2 = sp.map(|s| s * s);
+                let rd = SVector::<f64, 6>::from_iterator(s2.iter().copied().chain([sv * sv; 3]));
+                self.update(&r, &h, &rd)
+            }
+        }
+    }
+
+    /// The heading Jacobian row `∂ψ/∂δθ` at attitude `q`.
+    pub fn heading_jacobian(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+        let r = q.to_rotation_matrix().into_inner();
+        let n = r[(0, 0)].powi(2) + r[(1, 0)].powi(2);
+        Vector3::new(
+            0.0,
+            (r[(1, 0)] * r[(0, 2)] - r[(0, 0)] * r[(1, 2)]) / n,
+            (r[(0, 0)] * r[(1, 1)] - r[(1, 0)] * r[(0, 1)]) / n,
+        )
+    }
+
+    /// Fuse `y` at the current state; returns whether it was accepted.
+    fn fuse(&mut self, y: &Measurement) -> bool {
+        let ok = match y {
+            Measurement::Gnss(g) => {
+                let ok = self.gnss_update(g);
+                self.last_gnss_rejected = !ok;
+                if ok {
+                    self.counters.gnss_fused += 1
+                } else {
+                    self.counters.gnss_rejected += 1
+                }
+                ok
+            }
+            Measurement::Mocap(m) => {
+                let mut h = SMatrix::<f64, 6, 15>::zeros();
+                h.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+                h.fixed_view_mut::<3, 3>(3, 6).copy_from(&Matrix3::identity());
+                let rp = m.p_w - self.x.p;
+                let rt = so3::log(&(self.x.q.inverse() * m.q_wb));
+                let r = SVector::<f64, 6>::from_iterator(rp.iter().chain(rt.iter()).copied());
+                let (sp, sa) =
+                    (self.params.mocap_position_std.powi(2), self.params.mocap_attitude_std.powi(2));
+                let rd = SVector::<f64, 6>::from_column_slice(&[sp, sp, sp, sa, sa, sa]);
+                let ok = self.update(&r, &h, &rd);
+                if ok {
+                    self.counters.mocap_fused += 1
+                } else {
+                    self.counters.mocap_rejected += 1
+                }
+                ok
+            }
+            Measurement::Heading(hd) => {
+                let r_wb = self.x.q.to_rotation_matrix().into_inner();
+                let psi = r_wb[(1, 0)].atan2(r_wb[(0, 0)]);
+                let mut h = SMatrix::<f64, 1, 15>::zeros();
+                h.fixed_view_mut::<1, 3>(0, 6).copy_from(&Self::heading_jacobian(&self.x.q).transpose());
+                let r = SVector::<f64, 1>::new(wrap(hd.yaw - psi));
+                let ok = self.update(&r, &h, &SVector::<f64, 1>::new(self.params.heading_std.powi(2)));
+                if ok {
+                    self.counters.heading_fused += 1
+                } else {
+                    self.counters.heading_rejected += 1
+                }
+                ok
+            }
+            _ => false,
+        };
+        if ok {
+            self.last_aiding_t = self.last_aiding_t.max(y.t());
+        }
+        ok
+    }
+
+    /// Go back to `t_m`, fuse `y` there and re-propagate to the present with the stored IMU
+    /// samples. False when `t_m` is older than the history.
+    fn fuse_late(&mut self, y: &Measurement, t_m: f64) -> bool {
+        let Some(i) = self.history.iter().rposition(|s| s.t <= t_m + 1e-12) else {
+            self.counters.too_old += 1;
+            return false;
+        };
+        let s = self.history[i].clone();
+        let later: Vec<ImuSample> = self.history.iter().skip(i + 1).map(|s| s.imu).collect();
+        self.history.truncate(i + 1);
+        self.x = s.x;
+        self.p = s.p;
+        let mut prev = s.imu;
+        // The part of the next interval up to t_m, with the sample interpolated linearly; the
+        // fused state at t_m becomes a snapshot of its own, so a later measurement in the same
+        // interval keeps this one's correction.
+        let mut partial = false;
+        if let Some(next) = later.first()
+            && t_m > s.t + 1e-12
+        {
+            let f = (t_m - s.t) / (next.t - s.t);
+            let mid = ImuSample {
+                t: t_m,
+                gyro_b: prev.gyro_b + (next.gyro_b - prev.gyro_b) * f,
+                accel_b: prev.accel_b + (next.accel_b - prev.accel_b) * f,
+            };
+            self.step(&prev, &mid);
+            prev = mid;
+            partial = true;
+        }
+        let ok = self.fuse(y);
+        if partial {
+            self.history.push_back(Snapshot { t: prev.t, x: self.x, p: self.p, imu: prev });
+        } else if let Some(b) = self.history.back_mut() {
+            b.x = self.x;
+            b.p = self.p;
+        }
+        for imu in later {
+            self.step(&prev, &imu);
+            self.push_history(imu);
+            prev = imu;
+        }
+        self.last_imu = Some(prev);
+        self.counters.late_fused += 1;
+        ok
+    }
+}
+
+impl Estimator for Eskf {
+    fn predict(&mut self, imu: &ImuSample) {
+        match self.last_imu {
+            Some(a) if imu.t > a.t => {
+                self.step(&a, imu);
+                self.last_imu = Some(*imu);
+                self.push_history(*imu);
+            }
+            Some(_) => {}
+            None => {
+                self.last_imu = Some(*imu);
+                self.push_history(*imu);
+            }
+        }
+    }
+
+    fn correct(&mut self, y: &Measurement) {
+        let t_m = y.t();
+        match self.time() {
+            Some(t) if t_m < t - 1e-9 => {
+                self.fuse_late(y, t_m);
+            }
+            _ => {
+                self.fuse(y);
+                if let Some(b) = self.history.back_mut() {
+                    b.x = self.x;
+                    b.p = self.p;
+                }
+            }
+        }
+    }
+
+    fn estimate(&self) -> RigidBodyState {
+        RigidBodyState { p_w: self.x.p, v_w: self.x.v, q_wb: self.x.q, w_b: self.rate() }
+    }
+
+    fn covariance(&self) -> Option<ErrorCovariance> {
+        Some(self.p.fixed_view::<9, 9>(0, 0).into_owned())
+    }
+
+    fn health(&self) -> Health {
+        let finite = self.x.p.iter().chain(self.x.v.iter()).all(|v| v.is_finite())
+            && self.p.iter().all(|v| v.is_finite());
+        if !finite || (0..15).any(|i| self.p[(i, i)] <= 0.0) {
+            return Health::Failed("state or covariance not finite, or a variance not positive".into());
+        }
+        if self.last_gnss_rejected {
+            return Health::Degraded("last GNSS fix rejected by the innovation gate".into());
+        }
+        if let Some(t) = self.time()
+            && t - self.last_aiding_t > self.params.aiding_timeout
+        {
+            return Health::Degraded(format!(
+                "no aiding measurement fused for {:.2} s",
+                t - self.last_aiding_t
+            ));
+        }
+        Health::Ok
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hitch_core::{HeadingSample, MocapSample};
+
+    fn moving_state() -> Nominal {
+        Nominal {
+            p: Vector3::new(1.0, -2.0, 3.0),
+            v: Vector3::new(0.5, 0.2, -0.1),
+            q: UnitQuaternion::from_euler_angles(0.2, -0.3, 1.1),
+            b_a: Vector3::new(0.02, -0.01, 0.03),
+            b_g: Vector3::new(0.001, 0.002, -0.003),
+        }
+    }
+
+    #[test]
+    fn transition_matches_finite_differences_of_the_nominal_map() {
+        let x = moving_state();
+        let (f, w, h) = (Vector3::new(0.3, -0.2, 9.9), Vector3::new(0.4, -0.7, 1.2), 0.01);
+        let g = GRAVITY;
+        let phi = Eskf::transition_matrix(&x, &f, &w, h);
+        let y0 = Eskf::propagate_nominal(&x, &f, &w, h, g);
+        let eps = 1e-6;
+        for j in 0..15 {
+            let mut d = SVector::<f64, 15>::zeros();
+            d[j] = eps;
+            let yp = Eskf::propagate_nominal(&x.plus(&d), &f, &w, h, g);
+            d[j] = -eps;
+            let ym = Eskf::propagate_nominal(&x.plus(&d), &f, &w, h, g);
+            let col = (Nominal::minus(&yp, &y0) - Nominal::minus(&ym, &y0)) / (2.0 * eps);
+            for i in 0..15 {
+                assert!((col[i] - phi[(i, j)]).abs() < 1e-8, "Φ[{i},{j}] {} vs fd {}", phi[(i, j)], col[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn blockwise_propagation_equals_the_dense_product() {
+        let x = moving_state();
+        let tr = Eskf::transition(&x, &Vector3::new(0.3, -0.2, 9.9), &Vector3::new(0.4, -0.7, 1.2), 0.01);
+        let a = Cov15::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01 + if i == j { 1.0 } else { 0.0 });
+        let p = a * a.transpose();
+        let phi = tr.dense();
+        let dense = phi * p * phi.transpose();
+        assert!((tr.propagate(&p) - dense).norm() < 1e-12 * dense.norm());
+    }
+
+    #[test]
+    fn measurement_jacobians_match_finite_differences() {
+        let x = moving_state();
+        let eps = 1e-6;
+        // Heading.
+        let hj = Eskf::heading_jacobian(&x.q);
+        let yaw = |q: &UnitQuaternion<f64>| {
+            let r = q.to_rotation_matrix().into_inner();
+            r[(1, 0)].atan2(r[(0, 0)])
+        };
+        for k in 0..3 {
+            let mut d = Vector3::zeros();
+            d[k] = eps;
+            let fd = (yaw(&so3::compose(&x.q, &d)) - yaw(&so3::compose(&x.q, &-d))) / (2.0 * eps);
+            assert!((fd - hj[k]).abs() < 1e-8, "heading {k}: {fd} vs {}", hj[k]);
+        }
+        // GNSS with a lever arm: h(x) = [p + R l, v + R (ω̃ × l)], ω̃ = ω_m − b_g.
+        let prm = EskfParams { gnss_lever_arm_b: Vector3::new(0.1, -0.05, 0.2), ..Default::default() };
+        let w_m = Vector3::new(0.3, -0.4, 0.8);
+        let h_of = |x: &Nominal| {
+            let l = prm.gnss_lever_arm_b;
+            let p = x.p + x.q * l;
+            let v = x.v + x.q * (w_m - x.b_g).cross(&l);
+            SVector::<f64, 6>::from_iterator(p.iter().chain(v.iter()).copied())
+        };
+        let mut f =
+            Eskf::new(prm, &RigidBodyState { p_w: x.p, v_w: x.v, q_wb: x.q, w_b: Vector3::zeros() }).unwrap();
+        f.x = x;
+        f.last_imu = Some(ImuSample { t: 0.0, gyro_b: w_m, accel_b: Vector3::zeros() });
+        // The Jacobian of the module docs, against central differences of h.
+        let r_wb = x.q.to_rotation_matrix().into_inner();
+        let l = prm.gnss_lever_arm_b;
+        let wl = (w_m - x.b_g).cross(&l);
+        let mut h = SMatrix::<f64, 6, 15>::zeros();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        h.fixed_view_mut::<3, 3>(0, 6).copy_from(&(-(r_wb * hat(&l))));
+        h.fixed_view_mut::<3, 3>(3, 3).copy_from(&Matrix3::identity());
+        h.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-(r_wb * hat(&wl))));
+        h.fixed_view_mut::<3, 3>(3, 12).copy_from(&(r_wb * hat(&l)));
+        for j in 0..15 {
+            let mut d = SVector::<f64, 15>::zeros();
+            d[j] = eps;
+            let col = (h_of(&x.plus(&d)) - h_of(&x.plus(&-d))) / (2.0 * eps);
+            for i in 0..6 {
+                assert!((col[i] - h[(i, j)]).abs() < 1e-8, "H[{i},{j}] {} vs fd {}", h[(i, j)], col[i]);
+            }
+        }
+        // And the filter's own update uses exactly this H: one noise-free fix at the predicted
+        // measurement leaves the state unchanged.
+        let z = h_of(&x);
+        let before = f.x;
+        assert!(f.gnss_update(&GnssSample {
+            t: 0.0,
+            p_w: Vector3::new(z[0], z[1], z[2]),
+            v_w: Some(Vector3::new(z[3], z[4], z[5])),
+            std_p_w: None,
+            std_v: None,
+        }));
+        assert!(Nominal::minus(&f.x, &before).norm() < 1e-12);
+    }
+
+    /// A static vehicle: IMU reads gravity (with the given biases), GNSS at 5 Hz.
+    fn static_run(f: &mut Eskf, seconds: f64, gnss: impl Fn(f64) -> Option<Vector3<f64>>) {
+        let n = (seconds / 0.005).round() as usize;
+        let t0 = f.time().unwrap_or(0.0);
+        for k in 0..=n {
+            let t = t0 + k as f64 * 0.005;
+            f.predict(&ImuSample { t, gyro_b: Vector3::zeros(), accel_b: Vector3::new(0.0, 0.0, GRAVITY) });
+            if k % 40 == 0
+                && let Some(p) = gnss(t)
+            {
+                f.correct(&Measurement::Gnss(GnssSample {
+                    t,
+                    p_w: p,
+                    v_w: Some(Vector3::zeros()),
+                    std_p_w: None,
+                    std_v: None,
+                }));
+            }
+        }
+    }
+
+    #[test]
+    fn gate_rejects_a_planted_outlier_and_counts_it() {
+        let x0 = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 2.0));
+        let mut f = Eskf::new(EskfParams::default(), &x0).unwrap();
+        static_run(&mut f, 5.0, |_| Some(x0.p_w));
+        let before = f.nominal().p;
+        f.correct(&Measurement::Gnss(GnssSample {
+            t: f.time().unwrap(),
+            p_w: x0.p_w + Vector3::new(10.0, 0.0, 0.0),
+            v_w: Some(Vector3::zeros()),
+            std_p_w: None,
+            std_v: None,
+        }));
+        assert_eq!(f.counters().gnss_rejected, 1);
+        assert_eq!(f.nominal().p, before);
+        assert!(matches!(f.health(), Health::Degraded(_)));
+        static_run(&mut f, 0.5, |_| Some(x0.p_w));
+        assert_eq!(f.health(), Health::Ok);
+        assert_eq!(f.counters().gnss_rejected, 1);
+    }
+
+    #[test]
+    fn a_late_fix_is_fused_at_its_capture_time() {
+        // Two filters see the same IMU data and the same fixes (5 Hz); one fuses each fix when
+        // it is taken, the other receives it 100 ms later. Fusing at the capture time and
+        // re-propagating with the stored IMU samples gives the same state and covariance.
+        let truth_p = |t: f64| Vector3::new(0.3 * t * t, -0.1 * t, 2.0);
+        let acc = Vector3::new(0.6, 0.0, GRAVITY);
+        let x0 = RigidBodyState::at_rest(truth_p(0.0));
+        let mut on_time = Eskf::new(EskfParams::default(), &x0).unwrap();
+        let mut late = on_time.clone();
+        let mut queue: VecDeque<(f64, Measurement)> = VecDeque::new();
+        let t_end = 3.0;
+        for k in 0..=600 {
+            let t = k as f64 * 0.005;
+            let imu = ImuSample { t, gyro_b: Vector3::new(0.0, 0.0, 0.02), accel_b: acc };
+            on_time.predict(&imu);
+            late.predict(&imu);
+            if k % 40 == 0 {
+                let m = Measurement::Gnss(GnssSample {
+                    t,
+                    p_w: truth_p(t) + Vector3::new(0.01, -0.02, 0.005) * (k as f64).sin(),
+                    v_w: Some(Vector3::new(0.6 * t, -0.1, 0.0)),
+                    std_p_w: None,
+                    std_v: None,
+                });
+                // Only the fixes the late filter will have received by the end.
+                if t + 0.1 <= t_end + 1e-12 {
+                    on_time.correct(&m);
+                }
+                queue.push_back((t + 0.1, m));
+            }
+            while queue.front().is_some_and(|(a, _)| *a <= t + 1e-12) {
+                let (_, m) = queue.pop_front().unwrap();
+                late.correct(&m);
+            }
+        }
+        assert_eq!(late.counters().late_fused, 15, "{:?}", late.counters());
+        assert_eq!(late.counters().gnss_fused, on_time.counters().gnss_fused);
+        let d = Nominal::minus(late.nominal(), on_time.nominal()).norm();
+        let dp = (late.covariance15() - on_time.covariance15()).norm() / on_time.covariance15().norm();
+        assert!(d < 1e-12 && dp < 1e-12, "state {d}, covariance {dp}");
+    }
+
+    #[test]
+    fn mocap_and_heading_updates_correct_attitude_and_biases() {
+        // Gyro bias 0.01 rad/s on z, accel bias 0.05 on x: mocap at 50 Hz estimates both.
+        let x0 = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
+        let mut f = Eskf::new(EskfParams::default(), &x0).unwrap();
+        let bg = Vector3::new(0.0, 0.0, 0.01);
+        let ba = Vector3::new(0.05, 0.0, 0.0);
+        for k in 0..=6000 {
+            let t = k as f64 * 0.005;
+            f.predict(&ImuSample { t, gyro_b: bg, accel_b: Vector3::new(0.0, 0.0, GRAVITY) + ba });
+            if k % 4 == 0 {
+                f.correct(&Measurement::Mocap(MocapSample { t, p_w: x0.p_w, q_wb: x0.q_wb }));
+            }
+            if k % 20 == 0 {
+                f.correct(&Measurement::Heading(HeadingSample { t, yaw: 0.0 }));
+            }
+        }
+        let n = f.nominal();
+        assert!((n.b_g - bg).norm() < 1e-3, "b_g {:?}", n.b_g);
+        assert!((n.b_a - ba).norm() < 5e-3, "b_a {:?}", n.b_a);
+        assert!(f.counters().heading_fused > 0 && f.counters().mocap_rejected == 0);
+        // Covariance symmetric and positive definite.
+        let p = f.covariance15();
+        assert!((p - p.transpose()).norm() == 0.0 && p.cholesky().is_some());
+    }
+
+    #[test]
+    fn bad_parameters_name_the_field() {
+        let p = EskfParams { accel_noise_density: -1.0, ..Default::default() };
+        let e = Eskf::new(p, &RigidBodyState::default()).unwrap_err().to_string();
+        assert!(e.contains("accel_noise_density") && e.contains("-1"), "{e}");
+        let p = EskfParams { gate_probability: Some(1.5), ..Default::default() };
+        assert!(
+            Eskf::new(p, &RigidBodyState::default()).unwrap_err().to_string().contains("gate_probability")
+        );
+    }
+}
