@@ -1,5 +1,6 @@
-//! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, and the
-//! closed-loop `circle_crazyflie` run with logging off and on.
+//! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, the LQR
+//! solves, Freyja's controller and observer, the ESKF's propagation and GNSS update, and the
+//! closed-loop `circle_crazyflie` (log off and on) and `freyja_hover_wind` runs.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hitch_control::prelude::*;
@@ -85,6 +86,61 @@ fn controllers(c: &mut Criterion) {
     c.bench_function("dlqr_7_states", |b| {
         b.iter(|| hitch_control::riccati::dlqr(black_box(&ad), &bd, &q, &rr).unwrap())
     });
+    // Freyja's LQG update (feedback, compensation, feedforward; the observer's mean every
+    // update and its covariance and fusion every other update at 100 Hz / 50 Hz).
+    let mut freyja = hitch_control::freyja::FreyjaController::new(Default::default()).unwrap();
+    let mut t = 0.0;
+    c.bench_function("freyja_update", |b| {
+        b.iter(|| {
+            t += 0.01;
+            freyja.update(t, black_box(&x), &(), black_box(&r))
+        })
+    });
+    let mut obs = hitch_control::bias_observer::BiasObserver::new(Default::default()).unwrap();
+    obs.initialise(&Vector3::zeros(), &Vector3::zeros());
+    let (p, v, u) =
+        (Vector3::new(0.1, 0.2, 0.3), Vector3::new(0.01, 0.0, -0.02), Vector3::new(0.1, 0.0, 0.2));
+    c.bench_function("bias_observer_step", |b| {
+        b.iter(|| {
+            obs.propagate_mean(0.02, black_box(&u));
+            obs.update(black_box(&p), black_box(&v));
+        })
+    });
+}
+
+fn estimation(c: &mut Criterion) {
+    use hitch_core::{Estimator, GnssSample, ImuSample, Measurement};
+    use hitch_estimation::eskf::{Eskf, EskfParams};
+    let x0 = hitch_core::RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 2.0));
+    let mut g = c.benchmark_group("estimation");
+    let mut f = Eskf::new(EskfParams { history: 0.0, ..Default::default() }, &x0).unwrap();
+    let mut t = 0.0;
+    let gyro = Vector3::new(0.01, -0.02, 0.03);
+    let accel = Vector3::new(0.1, 0.0, 9.81);
+    g.bench_function("eskf_propagate", |b| {
+        b.iter(|| {
+            t += 0.005;
+            f.predict(black_box(&ImuSample { t, gyro_b: gyro, accel_b: accel }))
+        })
+    });
+    // The position-and-velocity fix at the filter's time (no re-propagation); the filter is
+    // held near its steady state by a propagation between fixes.
+    let mut f = Eskf::new(EskfParams { history: 0.0, ..Default::default() }, &x0).unwrap();
+    let mut t = 0.0;
+    g.bench_function("eskf_gnss_update", |b| {
+        b.iter(|| {
+            t += 0.005;
+            f.predict(&ImuSample { t, gyro_b: Vector3::zeros(), accel_b: Vector3::new(0.0, 0.0, 9.80665) });
+            f.correct(black_box(&Measurement::Gnss(GnssSample {
+                t,
+                p_w: x0.p_w,
+                v_w: Some(Vector3::zeros()),
+                std_p_w: None,
+                std_v: None,
+            })))
+        })
+    });
+    g.finish();
 }
 
 /// A pseudo-random 3-D course of `n` waypoints (deterministic).
@@ -139,13 +195,17 @@ fn closed_loop(c: &mut Criterion) {
     g.bench_function("circle_crazyflie_10s_log_on", |b| {
         b.iter(|| sc.run(RunOptions { out: Some(out.clone()), ..Default::default() }).unwrap())
     });
+    // The full Freyja pipeline: 60 s hover in gusty wind, ESKF on IMU + RTK-GNSS + compass,
+    // LQG, inversion, attitude, rate, allocation, rotor plant at 1 kHz; log off.
+    let hw = Scenario::from_toml(hitch_validation::scenarios::shipped("freyja_hover_wind").unwrap()).unwrap();
+    g.bench_function("freyja_hover_wind_60s_log_off", |b| b.iter(|| hw.run(RunOptions::default()).unwrap()));
     g.finish();
 }
 
 #[allow(missing_docs)]
 mod groups {
     use super::*;
-    criterion_group!(benches, plant, controllers, closed_loop, trajectory);
+    criterion_group!(benches, plant, controllers, estimation, closed_loop, trajectory);
 }
 use groups::benches;
 criterion_main!(benches);
