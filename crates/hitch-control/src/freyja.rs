@@ -21,9 +21,9 @@
 //! - `u_ff = [I₃; 0] p̈_r` (eq. (11)): the reference acceleration. No yaw feedforward, as in the
 //!   paper.
 //!
-//! Both compensation and feedforward are switchable at run time ([`FreyjaController::set_bias_compensation`]
-//!, [`FreyjaController::set_feedforward`]) and on a schedule
-//! ([`Switch`]): the hover-in-wind case switches compensation on mid-flight. As in Freyja the
+//! Both compensation and feedforward are switchable at run time
+//! ([`FreyjaController::set_bias_compensation`], [`FreyjaController::set_feedforward`]) and on a
+//! schedule ([`Switch`]): the hover-in-wind case switches compensation on mid-flight. As in Freyja the
 //! observer starts when compensation comes on and forgets its biases when it goes off, so the
 //! convergence after activation is the paper's; `observer_always_on` keeps it running (its
 //! estimate is then ready at activation). It is fed the command actually sent.
