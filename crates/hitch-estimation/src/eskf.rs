@@ -456,35 +456,40 @@ impl Eskf {
         true
     }
 
-    /// Residual and Jacobian of a GNSS fix against the current state: position (3) and, when
-    /// present, velocity (3).
+    /// The GNSS measurement model at the current state: the predicted antenna position and
+    /// velocity `[p + R l, v + R (ω̃ × l)]` and their Jacobian `H` (6 × 15; the first three rows
+    /// are the position's); see the module docs.
+    pub fn gnss_model(&self) -> (SVector<f64, 6>, SMatrix<f64, 6, 15>) {
+        let r_wb = self.x.q.to_rotation_matrix().into_inner();
+        let l = self.params.gnss_lever_arm_b;
+        let wl = self.rate().cross(&l);
+        let mut h = SMatrix::<f64, 6, 15>::zeros();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        h.fixed_view_mut::<3, 3>(0, 6).copy_from(&(-(r_wb * hat(&l))));
+        h.fixed_view_mut::<3, 3>(3, 3).copy_from(&Matrix3::identity());
+        h.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-(r_wb * hat(&wl))));
+        h.fixed_view_mut::<3, 3>(3, 12).copy_from(&(r_wb * hat(&l)));
+        let (p, v) = (self.x.p + r_wb * l, self.x.v + r_wb * wl);
+        (SVector::<f64, 6>::from_iterator(p.iter().chain(v.iter()).copied()), h)
+    }
+
+    /// Gated update with a GNSS fix: position (3) and, when present, velocity (3).
     fn gnss_update(&mut self, g: &GnssSample) -> bool {
         let pr = &self.params;
-        let r_wb = self.x.q.to_rotation_matrix().into_inner();
-        let l = pr.gnss_lever_arm_b;
         let sp = g.std_p_w.unwrap_or(Vector3::new(
             pr.gnss_horizontal_std,
             pr.gnss_horizontal_std,
             pr.gnss_vertical_std,
         ));
-        let mut hp = SMatrix::<f64, 3, 15>::zeros();
-        hp.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
-        hp.fixed_view_mut::<3, 3>(0, 6).copy_from(&(-(r_wb * hat(&l))));
-        let rp = g.p_w - (self.x.p + r_wb * l);
+        let s2 = sp.map(|s| s * s);
+        let (z_hat, h) = self.gnss_model();
+        let rp: Vector3<f64> = g.p_w - z_hat.fixed_rows::<3>(0);
         match g.v_w {
-            None => self.update(&rp, &hp, &sp.map(|s| s * s)),
+            None => self.update(&rp, &h.fixed_rows::<3>(0).into_owned(), &s2),
             Some(v) => {
-                let w = self.rate();
-                let wl = w.cross(&l);
                 let sv = g.std_v.unwrap_or(pr.gnss_velocity_std);
-                let mut h = SMatrix::<f64, 6, 15>::zeros();
-                h.fixed_view_mut::<3, 15>(0, 0).copy_from(&hp);
-                h.fixed_view_mut::<3, 3>(3, 3).copy_from(&Matrix3::identity());
-                h.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-(r_wb * hat(&wl))));
-                h.fixed_view_mut::<3, 3>(3, 12).copy_from(&(r_wb * hat(&l)));
-                let rv = v - (self.x.v + r_wb * wl);
+                let rv: Vector3<f64> = v - z_hat.fixed_rows::<3>(3);
                 let r = SVector::<f64, 6>::from_iterator(rp.iter().chain(rv.iter()).copied());
-                let s2 = sp.map(|s| s * s);
                 let rd = SVector::<f64, 6>::from_iterator(s2.iter().copied().chain([sv * sv; 3]));
                 self.update(&r, &h, &rd)
             }
@@ -740,16 +745,10 @@ mod tests {
             Eskf::new(prm, &RigidBodyState { p_w: x.p, v_w: x.v, q_wb: x.q, w_b: Vector3::zeros() }).unwrap();
         f.x = x;
         f.last_imu = Some(ImuSample { t: 0.0, gyro_b: w_m, accel_b: Vector3::zeros() });
-        // The Jacobian of the module docs, against central differences of h.
-        let r_wb = x.q.to_rotation_matrix().into_inner();
-        let l = prm.gnss_lever_arm_b;
-        let wl = (w_m - x.b_g).cross(&l);
-        let mut h = SMatrix::<f64, 6, 15>::zeros();
-        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
-        h.fixed_view_mut::<3, 3>(0, 6).copy_from(&(-(r_wb * hat(&l))));
-        h.fixed_view_mut::<3, 3>(3, 3).copy_from(&Matrix3::identity());
-        h.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-(r_wb * hat(&wl))));
-        h.fixed_view_mut::<3, 3>(3, 12).copy_from(&(r_wb * hat(&l)));
+        // The filter's own model and Jacobian (what its update uses), against h and its
+        // central differences.
+        let (z_hat, h) = f.gnss_model();
+        assert!((z_hat - h_of(&x)).norm() < 1e-14);
         for j in 0..15 {
             let mut d = SVector::<f64, 15>::zeros();
             d[j] = eps;
@@ -758,18 +757,6 @@ mod tests {
                 assert!((col[i] - h[(i, j)]).abs() < 1e-8, "H[{i},{j}] {} vs fd {}", h[(i, j)], col[i]);
             }
         }
-        // And the filter's own update uses exactly this H: one noise-free fix at the predicted
-        // measurement leaves the state unchanged.
-        let z = h_of(&x);
-        let before = f.x;
-        assert!(f.gnss_update(&GnssSample {
-            t: 0.0,
-            p_w: Vector3::new(z[0], z[1], z[2]),
-            v_w: Some(Vector3::new(z[3], z[4], z[5])),
-            std_p_w: None,
-            std_v: None,
-        }));
-        assert!(Nominal::minus(&f.x, &before).norm() < 1e-12);
     }
 
     /// A static vehicle: IMU reads gravity (with the given biases), GNSS at 5 Hz.

@@ -92,6 +92,13 @@ pub struct CompassSpec {
     pub std: f64,
 }
 
+impl CompassSpec {
+    /// The compass on its schedule; validated.
+    pub fn scheduled(&self) -> Result<Scheduled<Compass, hitch_core::HeadingSample>, ParamError> {
+        Scheduled::new(Compass { std: self.std }, "estimator.compass", self.period, self.latency, 0.0)
+    }
+}
+
 impl Default for CompassSpec {
     /// 10 Hz, no latency, 0.05 rad (≈3°, a calibrated magnetometer away from iron).
     fn default() -> Self {
@@ -160,13 +167,7 @@ impl EstimatorSpec {
                 return Err(ParamError::new("estimator.compass", "given", "only with type \"eskf\"").into());
             }
             hitch_core::error::check_positive("estimator.compass.std", c.std)?;
-            Scheduled::<Compass, ()>::new(
-                Compass { std: c.std },
-                "estimator.compass",
-                c.period,
-                c.latency,
-                0.0,
-            )?;
+            c.scheduled()?;
         }
         check_range("estimator.attitude_gain", self.attitude_gain, 1e-6, 1.0)?;
         self.imu.validate().map_err(at("estimator.imu"))?;
@@ -258,13 +259,7 @@ impl Scenario {
             return match &e.compass {
                 None => self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, gnss), opts),
                 Some(c) => {
-                    let compass = Scheduled::new(
-                        Compass { std: c.std },
-                        "estimator.compass",
-                        c.period,
-                        c.latency,
-                        0.0,
-                    )?;
+                    let compass = c.scheduled()?;
                     self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, (gnss, compass)), opts)
                 }
             };
