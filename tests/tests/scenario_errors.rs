@@ -190,6 +190,29 @@ fn sensor_sections_are_the_sensors_own_parameters_checked_by_name() {
         &err(&format!("{GOOD}\n[estimator]\ntype = \"eskf\"\ngate_probability = 1.2\n[estimator.gnss]\n")),
         &["estimator.gate_probability", "1.2"],
     );
+    // The ESKF's prior and its drawn initial error; the IMU's turn-on biases; a planted outlier.
+    assert_mentions(
+        &err(&format!("{GOOD}\n[estimator]\ntype = \"mocap_imu\"\ninitial_error = true\n")),
+        &["estimator.initial_error", "eskf"],
+    );
+    assert_mentions(
+        &err(&format!(
+            "{GOOD}\n[estimator]\ntype = \"eskf\"\ninitial_std = [0.05, 0.05, 0.0, 0.05, 0.005]\n[estimator.gnss]\n"
+        )),
+        &["estimator.initial_std[2]", "0"],
+    );
+    assert_mentions(
+        &err(&format!(
+            "{GOOD}\n[estimator]\ntype = \"eskf\"\n[estimator.gnss]\n[estimator.imu]\ngyro_bias_std = -0.01\n"
+        )),
+        &["estimator.imu.gyro_bias_std", "-0.01"],
+    );
+    assert_mentions(
+        &err(&format!(
+            "{GOOD}\n[estimator]\ntype = \"eskf\"\n[estimator.gnss]\n[estimator.gnss.receiver]\noutlier_at = nan\n"
+        )),
+        &["estimator.gnss.receiver.outlier_at", "NaN"],
+    );
     // Freyja: a non-positive-definite R, an observer period that is not a multiple of the
     // control period, an unstabilisable design (no weight on the heading integrator).
     assert_mentions(

@@ -278,6 +278,11 @@ pub trait Estimator {
     fn health(&self) -> Health {
         Health::Ok
     }
+    /// Named values the estimator keeps about itself (measurements fused and rejected, ...),
+    /// appended to `out`. The harness records them beside the controller's diagnostics.
+    fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
+        let _ = out;
+    }
 }
 
 /// Covariance of a rigid-body estimate's error `[δp (3), δv (3), δθ (3)]`.

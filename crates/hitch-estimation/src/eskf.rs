@@ -8,18 +8,24 @@
 //! [`hitch_core::estimate`]), `b = b̂ + δb` (Solà, *Quaternion kinematics for the error-state
 //! Kalman filter*, 2017, §5 and §7 for this local form).
 //!
-//! **Propagation**, per IMU sample, with the mean `f̃ = f̄ − b̂_a`, `ω̃ = ω̄ − b̂_g` of the
-//! previous and current samples held over the interval `h`:
-//! `a = R̂ f̃ − g e₃`, `p ← p + v h + a h²/2`, `v ← v + a h`, `R ← R Exp(ω̃ h)`. The transition
-//! of the error is the exact first-order Jacobian of that discrete map (checked against finite
-//! differences in a test):
+//! **Propagation**, per IMU sample, from the previous sample (`f₀`, `ω₀`) to the current one
+//! (`f₁`, `ω₁`) over `h`, with `f̃ᵢ = fᵢ − b̂_a`, `ω̃ = (ω₀ + ω₁)/2 − b̂_g`, `E = Exp(ω̃h)`:
+//! `R' = R E`, the world-frame acceleration averaged over the interval's two ends
+//! `ā = ½(R f̃₀ + R' f̃₁) − g e₃`, `v' = v + ā h`, `p' = p + v h + ā h²/2`. Rotating each
+//! sample with the attitude it was taken at makes the map second-order accurate; holding the
+//! start attitude over the interval (as a first version did) errs by `½ (ω h) × f` per step,
+//! 0.025 m/s² at 1 rad/s and 200 Hz: enough to make the filter measurably overconfident in
+//! manoeuvres (the `estimation.ekf_consistency` case showed it). The transition of the error is
+//! the exact first-order Jacobian of that discrete map (checked against finite differences in
+//! a test), with `A = −(h/2) R([f̃₀]× + [E f̃₁]×)`, `B = −(h/2) R (I + E)`,
+//! `G = (h²/2) R E [f̃₁]× J_r(ω̃h)`:
 //!
 //! ```text
-//!        δp   δv    δθ             δb_a       δb_g
-//! δp  [  I    I h   −R[f̃]× h²/2   −R h²/2    0          ]
-//! δv  [  0    I     −R[f̃]× h      −R h       0          ]
-//! δθ  [  0    0     Exp(ω̃h)ᵀ      0          −J_r(ω̃h) h ]
-//! δb  [  0    0     0              I          0          ]   (both biases)
+//!        δp   δv    δθ        δb_a      δb_g
+//! δp  [  I    I h   A h/2     B h/2     G h/2       ]
+//! δv  [  0    I     A         B         G           ]
+//! δθ  [  0    0     Eᵀ        0         −J_r(ω̃h) h ]
+//! δb  [  0    0     0         I         0           ]   (both biases)
 //! ```
 //!
 //! with process noise `σ_a² h` (velocity), `σ_g² h` (attitude), `σ_ba² h`, `σ_bg² h` (the IMU's
@@ -204,13 +210,15 @@ impl Nominal {
 #[derive(Debug, Clone, Copy)]
 struct Transition {
     h: f64,
-    /// `−R[f̃]× h`.
+    /// `∂v'/∂δθ = −(h/2) R ([f̃₀]× + [E f̃₁]×)`.
     a: Matrix3<f64>,
-    /// `−R h`.
+    /// `∂v'/∂δb_a = −(h/2) R (I + E)`.
     b: Matrix3<f64>,
-    /// `Exp(ω̃h)ᵀ`.
+    /// `∂v'/∂δb_g = (h²/2) R E [f̃₁]× J_r(ω̃h)`.
+    g: Matrix3<f64>,
+    /// `∂θ'/∂δθ = Eᵀ`, `E = Exp(ω̃h)`.
     c: Matrix3<f64>,
-    /// `−J_r(ω̃h) h`.
+    /// `∂θ'/∂δb_g = −J_r(ω̃h) h`.
     d: Matrix3<f64>,
 }
 
@@ -222,8 +230,8 @@ impl Transition {
         let xt = x.fixed_rows::<3>(6);
         let xba = x.fixed_rows::<3>(9);
         let xbg = x.fixed_rows::<3>(12);
-        // Row v: X_v + A X_θ + B X_ba; row p: X_p + h X_v + (h/2)(A X_θ + B X_ba).
-        let corr = self.a * xt + self.b * xba;
+        // Row v: X_v + A X_θ + B X_ba + G X_bg; row p: X_p + h X_v + (h/2)(the same sum).
+        let corr = self.a * xt + self.b * xba + self.g * xbg;
         let mv = xv + corr;
         let mp = x.fixed_rows::<3>(0) + xv * self.h + corr * (0.5 * self.h);
         let mt = self.c * xt + self.d * xbg;
@@ -349,51 +357,49 @@ impl Eskf {
         self.last_imu.map(|s| s.t)
     }
 
-    /// The transition over `h` with the bias-corrected mean specific force and rate.
-    fn transition(x: &Nominal, f: &Vector3<f64>, w: &Vector3<f64>, h: f64) -> Transition {
+    /// The transition from IMU sample `s0` to `s1` at nominal state `x` (see the module docs).
+    fn transition(x: &Nominal, s0: &ImuSample, s1: &ImuSample) -> Transition {
+        let h = s1.t - s0.t;
         let r = x.q.to_rotation_matrix().into_inner();
+        let w = (s0.gyro_b + s1.gyro_b) * 0.5 - x.b_g;
         let wh = w * h;
+        let e = so3::exp_matrix(&wh);
+        let jr = so3::right_jacobian(&wh);
+        let f0 = s0.accel_b - x.b_a;
+        let f1 = s1.accel_b - x.b_a;
+        let re = r * e;
         Transition {
             h,
-            a: -(r * hat(f)) * h,
-            b: -r * h,
-            c: so3::exp_matrix(&wh).transpose(),
-            d: -so3::right_jacobian(&wh) * h,
+            a: -(r * (hat(&f0) + hat(&(e * f1)))) * (0.5 * h),
+            b: -(r + re) * (0.5 * h),
+            g: re * hat(&f1) * jr * (0.5 * h * h),
+            c: e.transpose(),
+            d: -jr * h,
         }
     }
 
-    /// The nominal map over `h` with the raw mean samples `f̄`, `ω̄`.
-    pub fn propagate_nominal(
-        x: &Nominal,
-        f_mean: &Vector3<f64>,
-        w_mean: &Vector3<f64>,
-        h: f64,
-        g: f64,
-    ) -> Nominal {
-        let f = f_mean - x.b_a;
-        let w = w_mean - x.b_g;
-        let a = x.q * f - Vector3::new(0.0, 0.0, g);
-        Nominal {
-            p: x.p + x.v * h + a * (0.5 * h * h),
-            v: x.v + a * h,
-            q: so3::compose(&x.q, &(w * h)),
-            b_a: x.b_a,
-            b_g: x.b_g,
-        }
+    /// The nominal map from IMU sample `s0` to `s1` (raw samples; the biases of `x` are
+    /// removed here): `R' = R Exp(ω̃h)` with the mean rate, the world-frame acceleration
+    /// averaged over the interval's ends `ā = ½(R f̃₀ + R' f̃₁) − g e₃`, `v' = v + ā h`,
+    /// `p' = p + v h + ā h²/2`.
+    pub fn propagate_nominal(x: &Nominal, s0: &ImuSample, s1: &ImuSample, g: f64) -> Nominal {
+        let h = s1.t - s0.t;
+        let w = (s0.gyro_b + s1.gyro_b) * 0.5 - x.b_g;
+        let q1 = so3::compose(&x.q, &(w * h));
+        let a = (x.q * (s0.accel_b - x.b_a) + q1 * (s1.accel_b - x.b_a)) * 0.5 - Vector3::new(0.0, 0.0, g);
+        Nominal { p: x.p + x.v * h + a * (0.5 * h * h), v: x.v + a * h, q: q1, b_a: x.b_a, b_g: x.b_g }
     }
 
-    /// The dense transition `Φ` of one interval (for tests and reports).
-    pub fn transition_matrix(x: &Nominal, f_mean: &Vector3<f64>, w_mean: &Vector3<f64>, h: f64) -> Cov15 {
-        Self::transition(x, &(f_mean - x.b_a), &(w_mean - x.b_g), h).dense()
+    /// The dense transition `Φ` from IMU sample `s0` to `s1` (for tests and reports).
+    pub fn transition_matrix(x: &Nominal, s0: &ImuSample, s1: &ImuSample) -> Cov15 {
+        Self::transition(x, s0, s1).dense()
     }
 
     /// One propagation of state and covariance from `a` to `b` (IMU samples), `b.t > a.t`.
     fn step(&mut self, a: &ImuSample, b: &ImuSample) {
         let h = b.t - a.t;
-        let f_mean = (a.accel_b + b.accel_b) * 0.5;
-        let w_mean = (a.gyro_b + b.gyro_b) * 0.5;
-        let tr = Self::transition(&self.x, &(f_mean - self.x.b_a), &(w_mean - self.x.b_g), h);
-        self.x = Self::propagate_nominal(&self.x, &f_mean, &w_mean, h, self.params.gravity);
+        let tr = Self::transition(&self.x, a, b);
+        self.x = Self::propagate_nominal(&self.x, a, b, self.params.gravity);
         let mut p = tr.propagate(&self.p);
         for (blk, q) in [(1, self.q_diag[0]), (2, self.q_diag[1]), (3, self.q_diag[2]), (4, self.q_diag[3])] {
             for i in 0..3 {
@@ -667,6 +673,27 @@ impl Estimator for Eskf {
         }
         Health::Ok
     }
+
+    /// The counters ([`EskfCounters`]) and the bias estimates, named `eskf_*`.
+    fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
+        let c = &self.counters;
+        out.extend([
+            ("eskf_gnss_fused", c.gnss_fused as f64),
+            ("eskf_gnss_rejected", c.gnss_rejected as f64),
+            ("eskf_mocap_fused", c.mocap_fused as f64),
+            ("eskf_mocap_rejected", c.mocap_rejected as f64),
+            ("eskf_heading_fused", c.heading_fused as f64),
+            ("eskf_heading_rejected", c.heading_rejected as f64),
+            ("eskf_too_old", c.too_old as f64),
+            ("eskf_late_fused", c.late_fused as f64),
+            ("eskf_accel_bias_x_mps2", self.x.b_a.x),
+            ("eskf_accel_bias_y_mps2", self.x.b_a.y),
+            ("eskf_accel_bias_z_mps2", self.x.b_a.z),
+            ("eskf_gyro_bias_x_radps", self.x.b_g.x),
+            ("eskf_gyro_bias_y_radps", self.x.b_g.y),
+            ("eskf_gyro_bias_z_radps", self.x.b_g.z),
+        ]);
+    }
 }
 
 #[cfg(test)]
@@ -684,20 +711,33 @@ mod tests {
         }
     }
 
+    /// Two IMU samples 10 ms apart of a vehicle turning and accelerating (the samples differ,
+    /// so every term of the interval's average is exercised).
+    fn two_samples() -> (ImuSample, ImuSample) {
+        let s0 =
+            ImuSample { t: 1.0, gyro_b: Vector3::new(0.4, -0.7, 1.2), accel_b: Vector3::new(0.3, -0.2, 9.9) };
+        let s1 = ImuSample {
+            t: 1.01,
+            gyro_b: Vector3::new(0.5, -0.6, 1.3),
+            accel_b: Vector3::new(0.8, 0.1, 10.4),
+        };
+        (s0, s1)
+    }
+
     #[test]
     fn transition_matches_finite_differences_of_the_nominal_map() {
         let x = moving_state();
-        let (f, w, h) = (Vector3::new(0.3, -0.2, 9.9), Vector3::new(0.4, -0.7, 1.2), 0.01);
+        let (s0, s1) = two_samples();
         let g = GRAVITY;
-        let phi = Eskf::transition_matrix(&x, &f, &w, h);
-        let y0 = Eskf::propagate_nominal(&x, &f, &w, h, g);
+        let phi = Eskf::transition_matrix(&x, &s0, &s1);
+        let y0 = Eskf::propagate_nominal(&x, &s0, &s1, g);
         let eps = 1e-6;
         for j in 0..15 {
             let mut d = SVector::<f64, 15>::zeros();
             d[j] = eps;
-            let yp = Eskf::propagate_nominal(&x.plus(&d), &f, &w, h, g);
+            let yp = Eskf::propagate_nominal(&x.plus(&d), &s0, &s1, g);
             d[j] = -eps;
-            let ym = Eskf::propagate_nominal(&x.plus(&d), &f, &w, h, g);
+            let ym = Eskf::propagate_nominal(&x.plus(&d), &s0, &s1, g);
             let col = (Nominal::minus(&yp, &y0) - Nominal::minus(&ym, &y0)) / (2.0 * eps);
             for i in 0..15 {
                 assert!((col[i] - phi[(i, j)]).abs() < 1e-8, "Φ[{i},{j}] {} vs fd {}", phi[(i, j)], col[i]);
@@ -708,7 +748,8 @@ mod tests {
     #[test]
     fn blockwise_propagation_equals_the_dense_product() {
         let x = moving_state();
-        let tr = Eskf::transition(&x, &Vector3::new(0.3, -0.2, 9.9), &Vector3::new(0.4, -0.7, 1.2), 0.01);
+        let (s0, s1) = two_samples();
+        let tr = Eskf::transition(&x, &s0, &s1);
         let a = Cov15::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01 + if i == j { 1.0 } else { 0.0 });
         let p = a * a.transpose();
         let phi = tr.dense();
@@ -799,6 +840,33 @@ mod tests {
         static_run(&mut f, 0.5, |_| Some(x0.p_w));
         assert_eq!(f.health(), Health::Ok);
         assert_eq!(f.counters().gnss_rejected, 1);
+    }
+
+    #[test]
+    fn dead_reckoning_of_a_turning_vehicle_matches_the_closed_form() {
+        // Yawing at ω with a constant body-frame specific force (a, 0, g): the world-frame
+        // acceleration a·(cos ωt, sin ωt, 0) integrates to v = (a/ω)(sin ωt, 1 − cos ωt, 0),
+        // p = (a/ω²)(1 − cos ωt, ωt − sin ωt, 0). Noise-free samples at 200 Hz for 2 s.
+        let (w, a, h) = (1.5, 2.0, 0.005);
+        let params = EskfParams { gate_probability: None, ..EskfParams::default() };
+        let mut f = Eskf::new(params, &RigidBodyState::at_rest(Vector3::zeros())).unwrap();
+        let sample = |k: u32| ImuSample {
+            t: k as f64 * h,
+            gyro_b: Vector3::new(0.0, 0.0, w),
+            accel_b: Vector3::new(a, 0.0, params.gravity),
+        };
+        for k in 0..=400 {
+            f.predict(&sample(k));
+        }
+        let t = 2.0;
+        let v = Vector3::new((w * t).sin(), 1.0 - (w * t).cos(), 0.0) * (a / w);
+        let p = Vector3::new(1.0 - (w * t).cos(), w * t - (w * t).sin(), 0.0) * (a / (w * w));
+        let x = f.nominal();
+        // Second order in h: the errors are O(h²) (1.2e-5 m/s and 2.0e-5 m here); holding the
+        // start-of-interval attitude would leave ½ ω h a t ≈ 1.5e-2 m/s in velocity.
+        assert!((x.v - v).norm() < 3e-5, "velocity error {:e}", (x.v - v).norm());
+        assert!((x.p - p).norm() < 4e-5, "position error {:e}", (x.p - p).norm());
+        assert!((x.q.angle() - w * t).abs() < 1e-12);
     }
 
     #[test]

@@ -45,6 +45,10 @@ pub trait Feedback<P: Plant> {
     fn health(&self) -> Health {
         Health::Ok
     }
+    /// The estimator's named values ([`Estimator::diagnostics`]).
+    fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
+        let _ = out;
+    }
 }
 
 /// The true rigid-body state (an ideal state sensor at the physics rate).
@@ -114,6 +118,9 @@ impl<P: Plant, E: Estimator> Feedback<P> for Estimated<E> {
     }
     fn health(&self) -> Health {
         self.estimator.health()
+    }
+    fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
+        self.estimator.diagnostics(out);
     }
 }
 
@@ -277,5 +284,8 @@ impl<P: Plant, E: Estimator, A: AidingSet<P>> Feedback<P> for Aided<E, A> {
     }
     fn health(&self) -> Health {
         self.estimator.health()
+    }
+    fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
+        self.estimator.diagnostics(out);
     }
 }

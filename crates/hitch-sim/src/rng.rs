@@ -20,6 +20,8 @@ pub enum Stream {
     Disturbances,
     /// A stateful reference source (a planner's observations).
     Reference,
+    /// The estimator's initial error, when drawn from its initial covariance.
+    Initial,
     /// The `i`-th auxiliary (plant-signal) sensor.
     Aux(u32),
     /// The `i`-th aiding sensor of [`crate::feedback::Aided`].
@@ -35,6 +37,7 @@ impl Stream {
             Self::Feedback => 0,
             Self::Disturbances => 1,
             Self::Reference => 2,
+            Self::Initial => 3,
             Self::Aux(i) => (1 << 32) | i as u64,
             Self::Aiding(i) => (2 << 32) | i as u64,
             Self::Probe(i) => (3 << 32) | i as u64,

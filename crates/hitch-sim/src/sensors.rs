@@ -72,6 +72,11 @@ pub struct ImuParams {
     /// IMU position in the body frame relative to the centre of mass (m).
     #[serde(rename = "lever_arm", with = "crate::serde_units::vec3")]
     pub lever_arm_b: Vector3<f64>,
+    /// Turn-on gyro bias, 1σ per axis (rad/s), drawn at the first sample; 0: calibrated at
+    /// start-up.
+    pub gyro_bias_std: f64,
+    /// Turn-on accelerometer bias, 1σ per axis (m/s²), drawn at the first sample.
+    pub accel_bias_std: f64,
 }
 
 impl ImuParams {
@@ -86,6 +91,8 @@ impl ImuParams {
             accel_noise_density: 1.0e-3,
             accel_bias_random_walk: 4.0e-5,
             lever_arm_b: Vector3::zeros(),
+            gyro_bias_std: 0.0,
+            accel_bias_std: 0.0,
         }
     }
 
@@ -96,6 +103,8 @@ impl ImuParams {
         check_non_negative("gyro_bias_random_walk", self.gyro_bias_random_walk)?;
         check_non_negative("accel_noise_density", self.accel_noise_density)?;
         check_non_negative("accel_bias_random_walk", self.accel_bias_random_walk)?;
+        check_non_negative("gyro_bias_std", self.gyro_bias_std)?;
+        check_non_negative("accel_bias_std", self.accel_bias_std)?;
         check_vec3("lever_arm", &self.lever_arm_b, false)
     }
 }
@@ -127,6 +136,10 @@ impl Imu {
     pub fn gyro_bias(&self) -> Vector3<f64> {
         self.gyro_bias
     }
+    /// The current true accelerometer bias (m/s²).
+    pub fn accel_bias(&self) -> Vector3<f64> {
+        self.accel_bias
+    }
 }
 
 impl<P: Plant> Sensor<P> for Imu {
@@ -136,6 +149,12 @@ impl<P: Plant> Sensor<P> for Imu {
         let dt = self.period;
         let body = c.plant.vehicle(c.x);
         let w = body.w_b;
+        if self.last_w.is_none() && (p.gyro_bias_std > 0.0 || p.accel_bias_std > 0.0) {
+            // Turn-on biases, drawn only when asked for so that the noise sequence of an IMU
+            // without them stays as it was.
+            self.gyro_bias += normal3(rng) * p.gyro_bias_std;
+            self.accel_bias += normal3(rng) * p.accel_bias_std;
+        }
         let dw = self.last_w.map(|w0| (w - w0) / dt).unwrap_or_else(Vector3::zeros);
         self.last_w = Some(w);
         let r = p.lever_arm_b;
@@ -246,6 +265,9 @@ pub struct Gnss {
     pub outlier_magnitude: f64,
     /// No fix in `[start, end)` (s): an outage (a bridge, an urban canyon).
     pub outage: Option<[f64; 2]>,
+    /// Plant one outlier: the first fix taken at or after this time (s) jumps by
+    /// `outlier_magnitude` in a random direction (then this is cleared).
+    pub outlier_at: Option<f64>,
     /// Outliers planted so far (not read from files).
     #[serde(skip)]
     pub outliers_planted: u64,
@@ -265,6 +287,7 @@ impl Gnss {
             outlier_probability: 0.0,
             outlier_magnitude: 10.0,
             outage: None,
+            outlier_at: None,
             outliers_planted: 0,
         }
     }
@@ -297,6 +320,9 @@ impl Gnss {
                 "[start, end] with start <= end (s)",
             ));
         }
+        if let Some(t) = self.outlier_at {
+            hitch_core::error::check_finite("outlier_at", t)?;
+        }
         check_vec3("lever_arm", &self.lever_arm_b, false)
     }
 }
@@ -309,13 +335,17 @@ impl<P: Plant> Sensor<P> for Gnss {
         // or outages.
         let n = normal3(rng);
         let nv = normal3(rng);
-        let outlier = rng.random::<f64>() < self.outlier_probability;
+        let mut outlier = rng.random::<f64>() < self.outlier_probability;
         let dir = normal3(rng);
         if let Some([a, e]) = self.outage
             && c.t >= a
             && c.t < e
         {
             return None;
+        }
+        if self.outlier_at.is_some_and(|t0| c.t >= t0) {
+            outlier = true;
+            self.outlier_at = None;
         }
         let (h, v) = (self.horizontal_std, self.vertical_std);
         let mut p = b.p_w + b.q_wb * self.lever_arm_b + Vector3::new(n.x * h, n.y * h, n.z * v);
@@ -383,6 +413,63 @@ mod tests {
         // Expected σ_c/√Δt; 20 000 samples give a ~0.5 % standard error on σ.
         assert!((sg / (7e-5 / dt.sqrt()) - 1.0).abs() < 0.03, "gyro σ {sg}");
         assert!((sa / (1e-3 / dt.sqrt()) - 1.0).abs() < 0.03, "accel σ {sa}");
+    }
+
+    #[test]
+    fn turn_on_biases_are_drawn_once_with_their_sigma() {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let x = quad.hover_state(Vector3::zeros());
+        let (u, env) = (Actuation::Rotors(quad.hover_thrusts()), Environment::default());
+        let p = ImuParams {
+            gyro_bias_random_walk: 0.0,
+            accel_bias_random_walk: 0.0,
+            gyro_bias_std: 0.005,
+            accel_bias_std: 0.05,
+            ..ImuParams::consumer_mems()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let n = 4000;
+        let (mut sg, mut sa) = (0.0, 0.0);
+        for _ in 0..n {
+            let mut imu = Imu::new(p).unwrap();
+            for k in 0..3 {
+                let c = SensorContext { t: k as f64 * p.period, plant: &quad, x: &x, u: &u, env: &env };
+                Sensor::<Multirotor>::sample(&mut imu, &c, &mut rng).unwrap();
+                if k == 0 {
+                    sg += imu.gyro_bias().norm_squared();
+                    sa += imu.accel_bias().norm_squared();
+                }
+            }
+            // Drawn at the first sample only: without a random walk the bias then stays.
+            let b0 = imu.gyro_bias();
+            let c = SensorContext { t: 1.0, plant: &quad, x: &x, u: &u, env: &env };
+            Sensor::<Multirotor>::sample(&mut imu, &c, &mut rng).unwrap();
+            assert_eq!(imu.gyro_bias(), b0);
+        }
+        // E|b|² = 3σ²; 4000 draws of 3 axes: 1.3 % standard error on σ.
+        let (sg, sa) = ((sg / (3.0 * n as f64)).sqrt(), (sa / (3.0 * n as f64)).sqrt());
+        assert!((sg / 0.005 - 1.0).abs() < 0.05, "gyro turn-on σ {sg}");
+        assert!((sa / 0.05 - 1.0).abs() < 0.05, "accel turn-on σ {sa}");
+    }
+
+    #[test]
+    fn a_planted_outlier_jumps_by_its_magnitude_once() {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let x = quad.hover_state(Vector3::new(1.0, 2.0, 3.0));
+        let (u, env) = (Actuation::default(), Environment::default());
+        let mut g = Gnss { horizontal_std: 0.0, vertical_std: 0.0, outlier_at: Some(0.45), ..Gnss::rtk() };
+        g.validate().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut jumps = Vec::new();
+        for k in 0..20 {
+            let c = SensorContext { t: k as f64 * 0.1, plant: &quad, x: &x, u: &u, env: &env };
+            let s = Sensor::<Multirotor>::sample(&mut g, &c, &mut rng).unwrap();
+            jumps.push((c.t, (s.p_w - x.body.p_w).norm()));
+        }
+        let big: Vec<_> = jumps.iter().filter(|(_, d)| *d > 1e-9).collect();
+        assert_eq!(big.len(), 1, "{jumps:?}");
+        assert!((big[0].0 - 0.5).abs() < 1e-12 && (big[0].1 - 10.0).abs() < 1e-9, "{big:?}");
+        assert_eq!(g.outliers_planted, 1);
     }
 
     #[test]

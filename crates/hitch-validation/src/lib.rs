@@ -22,6 +22,7 @@
 
 pub mod baseline;
 pub mod case;
+pub mod consistency;
 pub mod freyja;
 pub mod intercept;
 pub mod plot;

@@ -13,6 +13,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("minsnap_waypoints", include_str!("../scenarios/minsnap_waypoints.toml")),
     ("freyja_hover_wind", include_str!("../scenarios/freyja_hover_wind.toml")),
     ("freyja_circles", include_str!("../scenarios/freyja_circles.toml")),
+    ("ekf_consistency", include_str!("../scenarios/ekf_consistency.toml")),
 ];
 
 /// The text of a shipped scenario by name.

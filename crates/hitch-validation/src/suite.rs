@@ -165,7 +165,7 @@ pub fn cases() -> Vec<Case> {
                     "Freyja paper, Sec. IV-B / Fig. 5: with feedforward and LQG bias compensation \"less than 0.2 m\"",
                 )
                 .known_deviation(
-                    "hitch reaches 0.08 m median but 0.30 m p95: the excess is in the top band (8-10 m/s^2, p95 0.32 m) \
+                    "hitch reaches 0.08 m median but 0.27 m p95: the excess is in the top band (8-10 m/s^2, p95 0.28 m) \
                      and comes from the inner loop of the F450 model (50 ms motors, estimated: the paper gives no motor data; \
                      attitude gain 8/s, higher gains go unstable with that motor lag), which lags the command rotating at \
                      2.6 rad/s by ~0.09 s; the paper's ArduCopter inner loop on its vehicle is faster",
@@ -178,6 +178,52 @@ pub fn cases() -> Vec<Case> {
             ],
             |c| crate::freyja::circles(&c.mcap),
         ),
+        Case::code(
+            "estimation.ekf_consistency",
+            "Error-state EKF on IMU + RTK-GNSS (5 Hz, 80 ms) in a figure-eight, Monte Carlo over 50 seeds from the filter's prior: ANEES, a planted 10 m outlier, a 10 s GNSS outage",
+            ekf_consistency_criteria(),
+            |c| crate::consistency::ekf_consistency(&c.mcap),
+        ),
+    ]
+}
+
+/// The criteria of `estimation.ekf_consistency` ([`crate::consistency`]).
+fn ekf_consistency_criteria() -> Vec<Criterion> {
+    use crate::consistency::RUNS;
+    use hitch_estimation::chi2;
+    let n = RUNS as f64;
+    let (lo, hi) = (chi2::quantile(0.025, 9.0 * n) / n, chi2::quantile(0.975, 9.0 * n) / n);
+    let anees_src = format!(
+        "Bar-Shalom, Li & Kirubarajan 2001, Sec. 5.4.2: for {RUNS} runs of a consistent filter, {RUNS} ANEES is \
+         chi-square with 9 x {RUNS} dof, 95 % interval [{lo:.3}, {hi:.3}] (applied to the time mean, which varies less: conservative)"
+    );
+    vec![
+        Criterion::ge("anees", lo, &anees_src),
+        Criterion::le("anees", hi, &anees_src),
+        Criterion::ge(
+            "anees_in_bounds_pct",
+            90.0,
+            "Bar-Shalom et al. 2001, Sec. 5.4.2: a consistent filter's ANEES lies in its 95 % interval at about 95 % of \
+             the times; 90 % allows for the correlation of the samples (0.5 s apart) in time (hitch requirement)",
+        ),
+        Criterion::ge(
+            "outliers_rejected",
+            n,
+            "issue #8: the planted 10 m GNSS outlier is rejected by the chi-square gate, in every run",
+        ),
+        Criterion::ge(
+            "gnss_false_rejections_p_value",
+            0.01,
+            "the gate at probability 0.999 rejects 0.1 % of clean fixes when its innovation covariance is right: the \
+             count is Poisson, two-sided p >= 0.01 (hitch requirement)",
+        ),
+        Criterion::le(
+            "dropout_reconverge_time_s",
+            1.5,
+            "issue #8 asks for a stated time: every position axis back within 3 sigma of its pre-outage level within \
+             1.5 s (7 RTK fixes at 5 Hz) of a 10 s outage's end, in every run (hitch requirement; 1.1 s measured)",
+        ),
+        Criterion::le("runs_failed", 0.0, "every run completes with a positive-definite covariance"),
     ]
 }
 

@@ -118,6 +118,9 @@ pub struct TraceRow {
     pub x_hat: RigidBodyState,
     /// Reference position (m); NaN when the reference fixes no vehicle position.
     pub p_ref: Vector3<f64>,
+    /// The estimator's error covariance of `x_hat` ([`hitch_core::Estimator::covariance`]),
+    /// when it keeps one: with `x` and `x_hat`, what a consistency (NEES) analysis needs.
+    pub cov: Option<hitch_core::ErrorCovariance>,
 }
 
 /// What a run returns.
@@ -132,7 +135,8 @@ pub struct RunResult {
     /// Trace for plots (when a trace period is set).
     pub trace: Vec<TraceRow>,
     /// The controller's named diagnostic values at the trace's times (when a trace period is
-    /// set): `(t, [(name, value)])`.
+    /// set), followed by the estimator's ([`hitch_core::Estimator::diagnostics`]):
+    /// `(t, [(name, value)])`. The estimator's final values are also in `metrics`.
     pub diagnostics: Vec<(f64, Vec<(&'static str, f64)>)>,
     /// Plant events with their times.
     pub events: Vec<(f64, PlantEvent)>,

@@ -140,8 +140,11 @@ where
             let rr = r.as_ref().expect("set on the first step");
             if trace_tick {
                 let p_ref = fr.map(|f| f.p).unwrap_or_else(|| Vector3::repeat(f64::NAN));
-                trace.push(TraceRow { t, x: body, x_hat, p_ref });
-                diag_trace.push((t, diag.values.clone()));
+                let c = if self.feedback.is_estimate() { self.feedback.covariance() } else { None };
+                trace.push(TraceRow { t, x: body, x_hat, p_ref, cov: c });
+                let mut values = diag.values.clone();
+                self.feedback.diagnostics(&mut values);
+                diag_trace.push((t, values));
             }
             let pc = ProbeContext {
                 k,
@@ -175,6 +178,11 @@ where
                     })?;
                     if !(diag.values.is_empty() && diag.commands.is_empty() && diag.faults.is_empty()) {
                         l.controller(t, &diag)?;
+                    }
+                    if let Some(e) = est {
+                        let mut values = Vec::new();
+                        self.feedback.diagnostics(&mut values);
+                        l.estimator(t, &body, e, self.feedback.covariance().as_ref(), &values)?;
                     }
                 }
                 _ => self.probes.step(&pc, None)?,
@@ -215,6 +223,11 @@ where
         let t_end = k as f64 * dt;
         let mut metrics = recorder.summary();
         metrics.insert("sim_time_s", t_end);
+        let mut est_values = Vec::new();
+        self.feedback.diagnostics(&mut est_values);
+        for (name, v) in est_values {
+            metrics.insert(name, v);
+        }
         self.probes.finish(t_end, &mut metrics);
         if let Some(mut l) = log.take() {
             // Log the final state so the file ends where the run ended.

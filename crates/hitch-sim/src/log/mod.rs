@@ -11,6 +11,7 @@
 //! | `/scene` | `foxglove.SceneUpdate` (protobuf) | 3-D view every [`SCENE_PERIOD`]: vehicle body, arms and thrust arrow (locked to `base_link`, so it moves at the `/tf` rate), the planned reference path, probes' entities |
 //! | `/state` | `hitch.RigidBodyState` | true `p_w, v_w, q_wb, w_b`, roll/pitch/yaw |
 //! | `/estimate` | `hitch.RigidBodyState` | the controller's state estimate (only when an estimator runs) |
+//! | `/estimator` | `hitch.EstimatorStatus` | the estimator's σ of position, velocity and attitude error, the NEES of its estimate against the truth, and its named values (fused and rejected measurements, biases); only when an estimator runs |
 //! | `/reference` | `hitch.FlatReference` | position to snap, yaw and derivatives |
 //! | `/command` | `hitch.VehicleCommand` | the stack's output command |
 //! | `/environment` | `hitch.Environment` | wind and external wrench |
@@ -68,6 +69,7 @@ struct Channels {
     scene: u16,
     state: u16,
     estimate: Option<u16>,
+    estimator: Option<u16>,
     reference: u16,
     command: u16,
     environment: u16,
@@ -207,6 +209,16 @@ struct ControllerMsg<'a> {
 }
 
 #[derive(Serialize)]
+struct EstimatorMsg<'a> {
+    t: f64,
+    std_p_w: Option<[Option<f64>; 3]>,
+    std_v_w: Option<[Option<f64>; 3]>,
+    std_att_b: Option<[Option<f64>; 3]>,
+    nees: Option<f64>,
+    values: BTreeMap<&'a str, Option<f64>>,
+}
+
+#[derive(Serialize)]
 struct FaultMsg<'a> {
     kind: &'a str,
     detail: &'a str,
@@ -242,6 +254,22 @@ impl McapLog {
             state: json_channel(&mut w, "hitch.RigidBodyState", &state_schema, "/state")?,
             estimate: if estimate {
                 Some(json_channel(&mut w, "hitch.RigidBodyState", &state_schema, "/estimate")?)
+            } else {
+                None
+            },
+            estimator: if estimate {
+                let schema = schema_object(
+                    "hitch.EstimatorStatus",
+                    &[
+                        ("t", NUM),
+                        ("std_p_w", ARR3),
+                        ("std_v_w", ARR3),
+                        ("std_att_b", ARR3),
+                        ("nees", NUM),
+                        ("values", NUM_MAP),
+                    ],
+                );
+                Some(json_channel(&mut w, "hitch.EstimatorStatus", &schema, "/estimator")?)
             } else {
                 None
             },
@@ -394,6 +422,30 @@ impl McapLog {
             commands: d.commands.iter().map(|c| CommandMsg::new(t, c)).collect(),
         };
         self.write_json(self.ch.controller, t, &msg)
+    }
+
+    /// Log the estimator's status on `/estimator` (when the log was created with an estimate):
+    /// the σ of its error covariance per axis, the NEES of `estimate` against `truth`, and
+    /// its named values.
+    pub fn estimator(
+        &mut self,
+        t: f64,
+        truth: &RigidBodyState,
+        estimate: &RigidBodyState,
+        cov: Option<&hitch_core::ErrorCovariance>,
+        values: &[(&str, f64)],
+    ) -> Result<(), SimError> {
+        let Some(ch) = self.ch.estimator else { return Ok(()) };
+        let std = |i: usize| cov.map(|c| [0, 1, 2].map(|k| finite(c[(i + k, i + k)].max(0.0).sqrt())));
+        let msg = EstimatorMsg {
+            t,
+            std_p_w: std(0),
+            std_v_w: std(3),
+            std_att_b: std(6),
+            nees: cov.and_then(|c| hitch_core::estimate::nees(truth, estimate, c)).and_then(finite),
+            values: values.iter().map(|(k, v)| (*k, finite(*v))).collect(),
+        };
+        self.write_json(ch, t, &msg)
     }
 
     /// Log one sample of the run (every log period).

@@ -28,7 +28,8 @@
 //! `[estimator.compass]` (period, latency, `std` in rad). The filter is told the IMU's noise
 //! densities and the compass σ; the GNSS σ comes with each fix (the receiver reports it). Late
 //! fixes are fused at their capture time (`history` s are kept); `gate_probability` sets the
-//! chi-square innovation gate:
+//! chi-square innovation gate; `initial_std` the initial covariance, and `initial_error = true`
+//! starts the filter off the truth by an error drawn from it (for Monte Carlo consistency):
 //!
 //! ```toml
 //! [estimator]
@@ -78,6 +79,15 @@ pub struct EstimatorSpec {
     pub gate_probability: f64,
     /// `eskf`: history kept for late measurements (s).
     pub history: f64,
+    /// `eskf`: initial σ of `[δp, δv, δθ, δb_a, δb_g]` (m, m/s, rad, m/s², rad/s); default
+    /// [`EskfParams::default`]'s.
+    pub initial_std: Option<[f64; 5]>,
+    /// `eskf`: start the filter off the true state by an error drawn from its initial
+    /// covariance (position, velocity, attitude; the biases start at zero, so their error is
+    /// the IMU's turn-on bias, `imu.gyro_bias_std`, `imu.accel_bias_std`), from its own random
+    /// stream. What a Monte Carlo consistency check needs: the truth then follows the filter's
+    /// prior. Default false: the filter starts on the truth.
+    pub initial_error: bool,
 }
 
 /// `[estimator.compass]`: a heading sensor ([`Compass`]) on a schedule.
@@ -117,6 +127,8 @@ impl Default for EstimatorSpec {
             compass: None,
             gate_probability: 0.999,
             history: 0.5,
+            initial_std: None,
+            initial_error: false,
         }
     }
 }
@@ -186,6 +198,9 @@ impl EstimatorSpec {
         }
         if self.kind == "eskf" {
             self.eskf_params().validate().map_err(at("estimator"))?;
+        } else if self.initial_std.is_some() || self.initial_error {
+            let field = if self.initial_error { "estimator.initial_error" } else { "estimator.initial_std" };
+            return Err(ParamError::new(field, "given", "only with type \"eskf\"").into());
         }
         Ok(())
     }
@@ -230,7 +245,38 @@ impl EstimatorSpec {
         if let Some(c) = &self.compass {
             p.heading_std = c.std;
         }
+        if let Some(s) = self.initial_std {
+            p.initial_std = s;
+        }
         p
+    }
+
+    /// The state the ESKF starts from: `truth`, or with [`EstimatorSpec::initial_error`] the
+    /// truth offset by `[δp, δv, δθ]` drawn from the initial covariance on the
+    /// [`crate::rng::Stream::Initial`] stream of `seed` (`p̂ = p − δp`, `R̂ = R Exp(−δθ)`: the
+    /// error convention of [`hitch_core::estimate::state_error`]).
+    pub fn initial_estimate(
+        &self,
+        truth: &hitch_core::RigidBodyState,
+        seed: u64,
+    ) -> hitch_core::RigidBodyState {
+        if !self.initial_error {
+            return *truth;
+        }
+        use rand_distr::{Distribution, StandardNormal};
+        let s = self.eskf_params().initial_std;
+        let mut rng = crate::rng::Stream::Initial.rng(seed);
+        let mut draw = |sigma: f64| {
+            let n: nalgebra::Vector3<f64> =
+                nalgebra::Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng));
+            n * sigma
+        };
+        let (dp, dv, dth) = (draw(s[0]), draw(s[1]), draw(s[2]));
+        let mut x = *truth;
+        x.p_w -= dp;
+        x.v_w -= dv;
+        x.q_wb = truth.q_wb * nalgebra::UnitQuaternion::from_scaled_axis(-dth);
+        x
     }
 }
 
@@ -253,7 +299,9 @@ impl Scenario {
         }
         if e.kind == "eskf" {
             let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
-            let filter = Eskf::new(e.eskf_params(), &self.initial).map_err(at("estimator"))?;
+            let seed = opts.seed.unwrap_or(self.config.seed);
+            let filter = Eskf::new(e.eskf_params(), &e.initial_estimate(&self.initial, seed))
+                .map_err(at("estimator"))?;
             let g = e.gnss.as_ref().expect("validated: eskf has a GNSS section");
             let gnss = Scheduled::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
             return match &e.compass {
@@ -291,5 +339,45 @@ impl Scenario {
                 self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, aiding), opts)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hitch_core::RigidBodyState;
+    use hitch_core::estimate::state_error;
+    use nalgebra::{UnitQuaternion, Vector3};
+
+    #[test]
+    fn the_drawn_initial_error_follows_the_prior_and_the_error_convention() {
+        let spec = EstimatorSpec {
+            kind: "eskf".into(),
+            gnss: Some(GnssSpec::default()),
+            initial_std: Some([0.1, 0.2, 0.03, 0.05, 0.005]),
+            initial_error: true,
+            ..Default::default()
+        };
+        spec.validate().unwrap();
+        let mut truth = RigidBodyState::at_rest(Vector3::new(1.0, -2.0, 3.0));
+        truth.q_wb = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.7);
+        // Reproducible per seed, different across seeds.
+        assert_eq!(spec.initial_estimate(&truth, 4), spec.initial_estimate(&truth, 4));
+        assert_ne!(spec.initial_estimate(&truth, 4), spec.initial_estimate(&truth, 5));
+        // The error `state_error(truth, estimate)` has the prior's σ per block.
+        let n = 3000;
+        let mut s2 = [0.0; 3];
+        for seed in 0..n {
+            let e = state_error(&truth, &spec.initial_estimate(&truth, seed));
+            for (b, acc) in s2.iter_mut().enumerate() {
+                *acc += e.fixed_rows::<3>(3 * b).norm_squared() / (3 * n) as f64;
+            }
+        }
+        for (b, want) in [0.1, 0.2, 0.03].iter().enumerate() {
+            assert!((s2[b].sqrt() / want - 1.0).abs() < 0.05, "block {b}: σ {} vs {want}", s2[b].sqrt());
+        }
+        // Without `initial_error` the filter starts on the truth.
+        let on = EstimatorSpec { initial_error: false, ..spec };
+        assert_eq!(on.initial_estimate(&truth, 4), truth);
     }
 }
