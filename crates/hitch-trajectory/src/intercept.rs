@@ -25,7 +25,17 @@ pub enum MotionModel {
     ConstantAcceleration,
 }
 
-/// A predicted target motion (a polynomial in time) with its uncertainty.
+impl MotionModel {
+    /// Number of parameters per axis: 2 (`p₀, v`) or 3 (`p₀, v, a`).
+    pub fn parameters(self) -> usize {
+        match self {
+            Self::ConstantVelocity => 2,
+            Self::ConstantAcceleration => 3,
+        }
+    }
+}
+
+/// A predicted target motion (a polynomial in time per axis) with its uncertainty.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetPrediction {
     /// Reference time of the parameters (s): the mean observation time.
@@ -34,32 +44,40 @@ pub struct TargetPrediction {
     pub p: Vector3<f64>,
     /// Velocity (m/s).
     pub v: Vector3<f64>,
-    /// Acceleration (m/s², zero for constant velocity).
+    /// Acceleration (m/s², zero on a constant-velocity axis).
     pub a: Vector3<f64>,
-    /// Per-axis parameter covariance (shared by the axes: isotropic noise), over `[p, v(, a)]`.
-    pub covariance: DMatrix<f64>,
+    /// Parameter covariance of each axis, over `[p, v]` or `[p, v, a]` (its model's).
+    pub covariance: [DMatrix<f64>; 3],
+}
+
+/// Regressor of a parameter vector of length `k` at `dt` after the reference time, for the
+/// position (`d = 0`) or the velocity (`d = 1`).
+fn regressor(k: usize, dt: f64, d: usize) -> DVector<f64> {
+    DVector::from_fn(k, |c, _| match (d, c) {
+        (0, 0) => 1.0,
+        (0, 1) => dt,
+        (0, _) => 0.5 * dt * dt,
+        (_, 0) => 0.0,
+        (_, 1) => 1.0,
+        _ => dt,
+    })
 }
 
 impl TargetPrediction {
     /// Predicted position standard deviation per axis at time `t` (m).
-    pub fn position_std(&self, t: f64) -> f64 {
-        let dt = t - self.t_ref;
-        let phi =
-            DVector::from_fn(
-                self.covariance.nrows(),
-                |k, _| if k == 2 { 0.5 * dt * dt } else { dt.powi(k as i32) },
-            );
-        (phi.transpose() * &self.covariance * &phi)[0].max(0.0).sqrt()
+    pub fn position_std(&self, t: f64) -> Vector3<f64> {
+        self.std_of(t, 0)
     }
     /// Predicted velocity standard deviation per axis at time `t` (m/s).
-    pub fn velocity_std(&self, t: f64) -> f64 {
-        let dt = t - self.t_ref;
-        let phi = DVector::from_fn(self.covariance.nrows(), |k, _| match k {
-            0 => 0.0,
-            1 => 1.0,
-            _ => dt,
-        });
-        (phi.transpose() * &self.covariance * &phi)[0].max(0.0).sqrt()
+    pub fn velocity_std(&self, t: f64) -> Vector3<f64> {
+        self.std_of(t, 1)
+    }
+    fn std_of(&self, t: f64, d: usize) -> Vector3<f64> {
+        Vector3::from_fn(|i, _| {
+            let c = &self.covariance[i];
+            let phi = regressor(c.nrows(), t - self.t_ref, d);
+            (phi.transpose() * c * &phi)[0].max(0.0).sqrt()
+        })
     }
 }
 
@@ -79,57 +97,103 @@ impl Trajectory for TargetPrediction {
     }
 }
 
-/// Least-squares fit of `model` to observations `(t, p)`. `noise_std` (m), when given, is the
-/// known observation noise for the covariance; otherwise it is estimated from the residuals.
+/// One observation of the target: its position at `t` with a per-axis noise σ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetObservation {
+    /// Time (s).
+    pub t: f64,
+    /// Observed position (m).
+    pub p: Vector3<f64>,
+    /// Noise, 1σ per axis (m), > 0.
+    pub std: Vector3<f64>,
+}
+
+/// Least-squares fit of `model` to observations `(t, p)` on every axis. `noise_std` (m), when
+/// given, is the known observation noise for the covariance; otherwise it is estimated from the
+/// residuals (pooled over the axes).
 pub fn fit_target(
     obs: &[(f64, Vector3<f64>)],
     model: MotionModel,
     noise_std: Option<f64>,
 ) -> Result<TargetPrediction, ParamError> {
-    let k = match model {
-        MotionModel::ConstantVelocity => 2,
-        MotionModel::ConstantAcceleration => 3,
+    let weighted: Vec<_> =
+        obs.iter().map(|(t, p)| TargetObservation { t: *t, p: *p, std: Vector3::repeat(1.0) }).collect();
+    let mut fit = fit_target_weighted(&weighted, [model; 3])?;
+    let k = model.parameters();
+    let sigma2 = match noise_std {
+        Some(s) => s * s,
+        None if obs.len() > k => {
+            let mut ss = 0.0;
+            for (t, p) in obs {
+                ss += (fit.eval(*t).p - p).norm_squared();
+            }
+            ss / (3 * (obs.len() - k)) as f64
+        }
+        None => 0.0,
     };
-    if obs.len() < k {
+    // With unit weights the covariance is (AᵀA)⁻¹; scale it by the noise variance.
+    for c in &mut fit.covariance {
+        *c *= sigma2;
+    }
+    Ok(fit)
+}
+
+/// Weighted least-squares fit with a motion model per axis (e.g. constant velocity in the
+/// horizontal plane and constant acceleration vertically, for a target on a sagging cable):
+/// each observation weighs `1/σ²` on each axis, and the parameter covariance of each axis is
+/// `(Aᵀ W A)⁻¹` — the estimate and covariance of a Kalman filter on the same model without
+/// process noise, so a precise sensor close to the target (2 cm) outweighs a metre-level GNSS.
+pub fn fit_target_weighted(
+    obs: &[TargetObservation],
+    models: [MotionModel; 3],
+) -> Result<TargetPrediction, ParamError> {
+    let kmax = models.iter().map(|m| m.parameters()).max().unwrap_or(2);
+    if obs.len() < kmax {
         return Err(ParamError::new(
             "observations",
             obs.len(),
-            format!("at least {k} for this motion model"),
+            format!("at least {kmax} for these motion models"),
         ));
     }
-    for (i, (t, p)) in obs.iter().enumerate() {
-        hitch_core::error::check_finite(&format!("observations[{i}].t"), *t)?;
-        hitch_core::error::check_vec3(&format!("observations[{i}].p"), p, false)?;
+    for (i, o) in obs.iter().enumerate() {
+        hitch_core::error::check_finite(&format!("observations[{i}].t"), o.t)?;
+        hitch_core::error::check_vec3(&format!("observations[{i}].p"), &o.p, false)?;
+        for a in 0..3 {
+            hitch_core::error::check_positive(&format!("observations[{i}].std[{a}]"), o.std[a])?;
+        }
     }
-    let t_ref = obs.iter().map(|o| o.0).sum::<f64>() / obs.len() as f64;
-    let a = DMatrix::from_fn(obs.len(), k, |r, c| {
-        let dt = obs[r].0 - t_ref;
-        if c == 2 { 0.5 * dt * dt } else { dt.powi(c as i32) }
-    });
-    let ata = a.transpose() * &a;
-    let ata_inv = ata.clone().try_inverse().filter(|m| m.iter().all(|v| v.is_finite())).ok_or_else(|| {
-        ParamError::new(
-            "observations",
-            "too few distinct times",
-            format!("at least {k} distinct observation times"),
-        )
-    })?;
+    let t_ref = obs.iter().map(|o| o.t).sum::<f64>() / obs.len() as f64;
     let mut params = [Vector3::zeros(); 3];
-    let mut ss = 0.0;
+    let mut covariance: [DMatrix<f64>; 3] = Default::default();
     for axis in 0..3 {
-        let y = DVector::from_fn(obs.len(), |r, _| obs[r].1[axis]);
-        let x = &ata_inv * (a.transpose() * &y);
+        let k = models[axis].parameters();
+        let mut info = DMatrix::zeros(k, k);
+        let mut rhs = DVector::zeros(k);
+        for o in obs {
+            let phi = regressor(k, o.t - t_ref, 0);
+            let w = 1.0 / (o.std[axis] * o.std[axis]);
+            info += &phi * phi.transpose() * w;
+            rhs += &phi * (o.p[axis] * w);
+        }
+        // The information matrix is symmetric positive definite when the times are distinct
+        // enough: Cholesky (better conditioned than an explicit inverse when a precise sensor
+        // and a metre-level one mix).
+        let chol =
+            info.cholesky().filter(|c| c.l_dirty().iter().all(|v| v.is_finite())).ok_or_else(|| {
+                ParamError::new(
+                    "observations",
+                    "too few distinct times",
+                    format!("at least {k} distinct observation times"),
+                )
+            })?;
+        let x = chol.solve(&rhs);
+        let inv = chol.inverse();
         for (c, p) in params.iter_mut().enumerate().take(k) {
             p[axis] = x[c];
         }
-        ss += (&y - &a * &x).norm_squared();
+        covariance[axis] = inv;
     }
-    let sigma2 = match noise_std {
-        Some(s) => s * s,
-        None if obs.len() > k => ss / (3 * (obs.len() - k)) as f64,
-        None => 0.0,
-    };
-    Ok(TargetPrediction { t_ref, p: params[0], v: params[1], a: params[2], covariance: ata_inv * sigma2 })
+    Ok(TargetPrediction { t_ref, p: params[0], v: params[1], a: params[2], covariance })
 }
 
 /// The vehicle's state when planning.
@@ -296,14 +360,58 @@ mod tests {
         for t in [0.0, 5.0, 10.0] {
             assert!((f.eval(t).p - truth(t)).norm() < 1e-9);
         }
-        assert!(f.position_std(5.0) < 1e-6, "exact data: zero residual variance");
+        assert!(f.position_std(5.0).norm() < 1e-6, "exact data: zero residual variance");
         // Known noise: the extrapolation variance grows away from the data, as σ² φᵀ(AᵀA)⁻¹φ.
         let g = fit_target(&obs, MotionModel::ConstantVelocity, Some(0.1)).unwrap();
-        assert!(g.position_std(g.t_ref) < g.position_std(g.t_ref + 5.0));
-        assert!((g.position_std(g.t_ref) - 0.1 / 8f64.sqrt()).abs() < 1e-12);
+        assert!(g.position_std(g.t_ref).x < g.position_std(g.t_ref + 5.0).x);
+        assert!((g.position_std(g.t_ref) - Vector3::repeat(0.1 / 8f64.sqrt())).norm() < 1e-12);
         assert!(fit_target(&obs[..1], MotionModel::ConstantVelocity, None).is_err());
         let same_time = vec![(1.0, Vector3::zeros()), (1.0, Vector3::x())];
         assert!(fit_target(&same_time, MotionModel::ConstantVelocity, None).is_err());
+    }
+
+    #[test]
+    fn weighted_fit_with_a_model_per_axis() {
+        // A trolley on a sagging cable: constant ground velocity, parabolic height.
+        let truth = |t: f64| Vector3::new(-30.0 + 2.0 * t, 10.0 + 0.1 * t, 10.0 - 0.8 * t + 0.04 * t * t);
+        let models =
+            [MotionModel::ConstantVelocity, MotionModel::ConstantVelocity, MotionModel::ConstantAcceleration];
+        let mut obs: Vec<_> = (0..10)
+            .map(|k| TargetObservation { t: k as f64, p: truth(k as f64), std: Vector3::new(1.5, 1.5, 3.0) })
+            .collect();
+        // Exact data: exact fit, per-axis covariance sizes follow the models.
+        let f = fit_target_weighted(&obs, models).unwrap();
+        assert!((f.eval(25.0).p - truth(25.0)).norm() < 1e-9);
+        assert_eq!(f.covariance.map(|c| c.nrows()), [2, 2, 3]);
+        // Noisy data: the estimate zeroes the weighted cost's gradient, Σ w φ (y − φᵀx) = 0,
+        // and adding a precise observation shrinks the uncertainty where it is taken.
+        for (k, o) in obs.iter_mut().enumerate() {
+            o.p += Vector3::new(0.7, -1.1, 2.3) * ((k as f64 * 1.7).sin());
+        }
+        obs.push(TargetObservation { t: 12.0, p: truth(12.0), std: Vector3::repeat(0.02) });
+        let g = fit_target_weighted(&obs, models).unwrap();
+        for (axis, model) in models.iter().enumerate() {
+            let k = model.parameters();
+            let x = DVector::from_fn(k, |c, _| [g.p[axis], g.v[axis], g.a[axis]][c]);
+            let (mut grad, mut scale) = (DVector::zeros(k), 0.0);
+            for o in &obs {
+                let phi = regressor(k, o.t - g.t_ref, 0);
+                let w = 1.0 / (o.std[axis] * o.std[axis]);
+                grad += &phi * ((o.p[axis] - phi.dot(&x)) * w);
+                scale += phi.norm() * o.p[axis].abs() * w;
+            }
+            assert!(grad.norm() < 1e-11 * scale, "axis {axis}: gradient {grad} (scale {scale})");
+        }
+        let before = fit_target_weighted(&obs[..10], models).unwrap();
+        assert!(g.position_std(12.0).x < 0.03 && before.position_std(12.0).x > 0.5);
+        // Scaling every σ by c scales the covariance by c².
+        let scaled: Vec<_> = obs.iter().map(|o| TargetObservation { std: o.std * 3.0, ..*o }).collect();
+        let h = fit_target_weighted(&scaled, models).unwrap();
+        assert!((&h.covariance[2] - &g.covariance[2] * 9.0).norm() < 1e-9 * h.covariance[2].norm());
+        // Bad σ: named.
+        obs[0].std.y = 0.0;
+        let e = fit_target_weighted(&obs, models).unwrap_err().to_string();
+        assert!(e.contains("observations[0].std[1]"), "{e}");
     }
 
     #[test]
@@ -313,7 +421,7 @@ mod tests {
             p: Vector3::new(6.0, -3.0, 1.5),
             v: Vector3::new(0.5, 0.8, 0.0),
             a: Vector3::zeros(),
-            covariance: DMatrix::zeros(2, 2),
+            covariance: [DMatrix::zeros(2, 2), DMatrix::zeros(2, 2), DMatrix::zeros(2, 2)],
         };
         let start = VehicleStart {
             t: 2.0,

@@ -51,8 +51,8 @@ pub use constrained::{
 };
 pub use flatness::{FlatInputs, FlatnessError, flat_inputs};
 pub use intercept::{
-    InterceptError, InterceptOptions, InterceptTrajectory, MotionModel, TargetPrediction, VehicleStart,
-    fit_target, plan_intercept,
+    InterceptError, InterceptOptions, InterceptTrajectory, MotionModel, TargetObservation, TargetPrediction,
+    VehicleStart, fit_target, fit_target_weighted, plan_intercept,
 };
 pub use minsnap::{EndCondition, MinDerivSolution, WaypointProblem};
 pub use polynomial::{PiecewisePolynomial, PiecewisePolynomial1};

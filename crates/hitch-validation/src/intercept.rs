@@ -83,7 +83,7 @@ pub fn run(mcap: &Path) -> Result<CaseOutput, ValidationError> {
         let pred =
             fit_target(&obs, MotionModel::ConstantVelocity, Some(noise)).map_err(|e| err(e.to_string()))?;
         let plan = plan_intercept(&start, &pred, &opts).map_err(|e| err(e.to_string()))?;
-        sigma = (pred.position_std(plan.t_meet), pred.velocity_std(plan.t_meet));
+        sigma = (pred.position_std(plan.t_meet).x, pred.velocity_std(plan.t_meet).x);
         peaks = (peaks.0.max(plan.peaks.0), peaks.1.max(plan.peaks.1));
         let t_next = start.t + 0.5;
         let stop = plan.t_meet - t_next < 1.0;

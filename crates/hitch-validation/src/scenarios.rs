@@ -14,6 +14,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("freyja_hover_wind", include_str!("../scenarios/freyja_hover_wind.toml")),
     ("freyja_circles", include_str!("../scenarios/freyja_circles.toml")),
     ("ekf_consistency", include_str!("../scenarios/ekf_consistency.toml")),
+    ("freyja_docking", include_str!("../scenarios/freyja_docking.toml")),
 ];
 
 /// The text of a shipped scenario by name.

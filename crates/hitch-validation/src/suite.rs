@@ -179,6 +179,35 @@ pub fn cases() -> Vec<Case> {
             |c| crate::freyja::circles(&c.mcap),
         ),
         Case::code(
+            "freyja.docking",
+            "Freyja Figs. 6-7: meet a target on a zipline (2.5 m/s, 5 m sag) known from 5 Hz single-point GNSS fixes (1.5 m / 3 m, 30 % lost) and, within 3 m, a 10 Hz relative sensor; intercept planned and replanned in the loop, flown by Freyja's LQG on the ESKF; 10 seeds",
+            vec![
+                Criterion::le(
+                    "worst_plan_to_dock_time_s",
+                    8.0,
+                    "Freyja paper, abstract and Sec. IV-C / Fig. 7: \"planning and interception occurring in under 8 s\" (every seed)",
+                ),
+                Criterion::le(
+                    "worst_dock_pos_err_m",
+                    0.1,
+                    "hitch requirement: within 10 cm of the target at the meeting, every seed (a docking mechanism's capture radius; the paper gives no figure; 7.4 cm measured)",
+                ),
+                Criterion::le(
+                    "worst_dock_vel_err_mps",
+                    0.2,
+                    "hitch requirement: relative speed at the meeting under 0.2 m/s, every seed (13 cm/s measured)",
+                ),
+                Criterion::le(
+                    "worst_dock_ref_err_m",
+                    0.04,
+                    "hitch requirement: the final plan meets the true target within 2 sigma of the vehicle's own RTK estimate (2 cm), every seed (2.9 cm measured; GNSS alone: up to 2 m)",
+                ),
+                Criterion::le("worst_planned_max_speed_mps", 5.0 + 1e-6, "the planner's speed bound, 5 m/s"),
+                Criterion::le("worst_planned_max_accel_mps2", 4.0 + 1e-6, "the planner's acceleration bound, 4 m/s^2"),
+            ],
+            |c| crate::docking::run(&c.mcap),
+        ),
+        Case::code(
             "estimation.ekf_consistency",
             "Error-state EKF on IMU + RTK-GNSS (5 Hz, 80 ms) in a figure-eight, Monte Carlo over 50 seeds from the filter's prior: ANEES, a planted 10 m outlier, a 10 s GNSS outage",
             ekf_consistency_criteria(),

@@ -282,20 +282,25 @@ impl EstimatorSpec {
 
 impl Scenario {
     /// Build the feedback the file asks for and go on to the integrator.
-    pub(super) fn with_feedback<C>(
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn with_feedback<C, R, Q>(
         &self,
         quad: Multirotor,
         x0: MultirotorState,
         ctrl: C,
+        reference: R,
+        probe: Q,
         opts: super::RunOptions,
     ) -> Result<crate::RunResult, SimError>
     where
         C: Controller<Reference = FlatReference, Aux = ()>,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference>,
+        Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
     {
         let e = &self.file.estimator;
         if e.kind == "truth" {
-            return self.with_integrator(quad, x0, ctrl, Truth::default(), opts);
+            return self.with_integrator(quad, x0, ctrl, Truth::default(), reference, probe, opts);
         }
         if e.kind == "eskf" {
             let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
@@ -305,10 +310,26 @@ impl Scenario {
             let g = e.gnss.as_ref().expect("validated: eskf has a GNSS section");
             let gnss = Scheduled::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
             return match &e.compass {
-                None => self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, gnss), opts),
+                None => self.with_integrator(
+                    quad,
+                    x0,
+                    ctrl,
+                    Aided::new(filter, imu, gnss),
+                    reference,
+                    probe,
+                    opts,
+                ),
                 Some(c) => {
                     let compass = c.scheduled()?;
-                    self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, (gnss, compass)), opts)
+                    self.with_integrator(
+                        quad,
+                        x0,
+                        ctrl,
+                        Aided::new(filter, imu, (gnss, compass)),
+                        reference,
+                        probe,
+                        opts,
+                    )
                 }
             };
         }
@@ -322,7 +343,15 @@ impl Scenario {
         match &e.gnss {
             None => {
                 let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.with_integrator(quad, x0, ctrl, Estimated::new(filter, imu, mocap), opts)
+                self.with_integrator(
+                    quad,
+                    x0,
+                    ctrl,
+                    Estimated::new(filter, imu, mocap),
+                    reference,
+                    probe,
+                    opts,
+                )
             }
             Some(g) => {
                 // Each aiding sensor on its own stream; the mocap keeps its own latency queue.
@@ -336,7 +365,7 @@ impl Scenario {
                     Scheduled::new(*r, "estimator.gnss", g.period, g.latency, g.dropout)?,
                 );
                 let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, aiding), opts)
+                self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, aiding), reference, probe, opts)
             }
         }
     }

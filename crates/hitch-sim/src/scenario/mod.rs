@@ -282,38 +282,48 @@ impl Scenario {
         Ok(scenario)
     }
 
-    pub(super) fn with_integrator<C, F>(
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn with_integrator<C, F, R, Q>(
         &self,
         quad: Multirotor,
         x0: hitch_dynamics::MultirotorState,
         ctrl: C,
         fb: F,
+        reference: R,
+        probe: Q,
         opts: RunOptions,
     ) -> Result<RunResult, SimError>
     where
         C: Controller<Reference = FlatReference, Aux = ()>,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
         F: Feedback<Multirotor>,
+        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference>,
+        Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
     {
         if self.file.rates.integrator == "semi_implicit_euler" {
-            self.finish::<C, F, SemiImplicitEuler>(quad, x0, ctrl, fb, opts)
+            self.finish::<C, F, R, Q, SemiImplicitEuler>(quad, x0, ctrl, fb, reference, probe, opts)
         } else {
-            self.finish::<C, F, Rk4>(quad, x0, ctrl, fb, opts)
+            self.finish::<C, F, R, Q, Rk4>(quad, x0, ctrl, fb, reference, probe, opts)
         }
     }
 
-    fn finish<C, F, I>(
+    #[allow(clippy::too_many_arguments)]
+    fn finish<C, F, R, Q, I>(
         &self,
         quad: Multirotor,
         x0: hitch_dynamics::MultirotorState,
         ctrl: C,
         fb: F,
+        reference: R,
+        probe: Q,
         opts: RunOptions,
     ) -> Result<RunResult, SimError>
     where
         C: Controller<Reference = FlatReference, Aux = ()>,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
         F: Feedback<Multirotor>,
+        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference>,
+        Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
         I: Integrator<hitch_dynamics::MultirotorState>,
     {
         let mut cfg = self.config;
@@ -325,9 +335,10 @@ impl Scenario {
             cfg.log_period = None;
         }
         let arm = self.params.arm_length;
-        let mut b = Simulation::builder(quad, ctrl, self.reference.clone())
+        let mut b = Simulation::builder(quad, ctrl, reference)
             .feedback(fb)
             .integrator::<I>()
+            .probe(probe)
             .disturbances(self.disturbances.clone())
             .config(cfg);
         if let Some(out) = opts.out {

@@ -8,9 +8,11 @@
 
 use super::Scenario;
 use super::fields::{at, v3};
+use crate::probe::Probe;
+use crate::reference::ReferenceSource;
 use crate::{RunResult, SimError};
 use hitch_control::prelude::*;
-use hitch_core::ParamError;
+use hitch_core::{FlatReference, ParamError};
 use hitch_dynamics::Multirotor;
 use serde::{Deserialize, Serialize};
 
@@ -46,8 +48,25 @@ impl PlantSpec {
 impl Scenario {
     /// Run the scenario.
     pub fn run(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
+        self.run_with(self.reference.clone(), (), opts)
+    }
+
+    /// Run the scenario with `reference` in place of the file's `[reference]` (which still sets
+    /// the initial state) and with a probe: a reference source with state, such as a planner
+    /// that observes a target from the vehicle and replans in the loop ([`crate::reference`]),
+    /// and a probe that scores it and draws it in the log ([`crate::probe`]; `()` for none).
+    pub fn run_with<R, Q>(
+        &self,
+        reference: R,
+        probe: Q,
+        opts: super::RunOptions,
+    ) -> Result<RunResult, SimError>
+    where
+        R: ReferenceSource<Multirotor, Output = FlatReference>,
+        Q: Probe<Multirotor, FlatReference, ()>,
+    {
         match self.file.plant.kind.as_str() {
-            "multirotor" => self.run_multirotor(opts),
+            "multirotor" => self.run_multirotor(reference, probe, opts),
             other => {
                 Err(ParamError::new("plant.kind", format!("{other:?}"), format!("one of {PLANT_KINDS:?}"))
                     .into())
@@ -59,7 +78,16 @@ impl Scenario {
     /// (position PD → acceleration inversion → attitude → rate), or Freyja's LQG over the same
     /// inversion, attitude and rate layers; then the allocation unless
     /// `vehicle.actuation = "ideal"`.
-    fn run_multirotor(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
+    fn run_multirotor<R, Q>(
+        &self,
+        reference: R,
+        probe: Q,
+        opts: super::RunOptions,
+    ) -> Result<RunResult, SimError>
+    where
+        R: ReferenceSource<Multirotor, Output = FlatReference>,
+        Q: Probe<Multirotor, FlatReference, ()>,
+    {
         let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
         let x0 = quad.state_with_rotors_at_hover_under(self.initial, self.gravity);
         let model = self.model()?;
@@ -73,9 +101,9 @@ impl Scenario {
                 let mut se3 = Se3Controller::new(model, self.se3_gains()?);
                 se3.rate_feedforward = c.rate_feedforward;
                 if ideal {
-                    self.with_feedback(quad, x0, se3, opts)
+                    self.with_feedback(quad, x0, se3, reference, probe, opts)
                 } else {
-                    self.with_feedback(quad, x0, se3.then(alloc), opts)
+                    self.with_feedback(quad, x0, se3.then(alloc), reference, probe, opts)
                 }
             }
             "freyja" => {
@@ -85,9 +113,9 @@ impl Scenario {
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
                 if ideal {
-                    self.with_feedback(quad, x0, freyja, opts)
+                    self.with_feedback(quad, x0, freyja, reference, probe, opts)
                 } else {
-                    self.with_feedback(quad, x0, freyja.then(alloc), opts)
+                    self.with_feedback(quad, x0, freyja.then(alloc), reference, probe, opts)
                 }
             }
             _ => {
@@ -97,9 +125,9 @@ impl Scenario {
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
                 if ideal {
-                    self.with_feedback(quad, x0, cascade, opts)
+                    self.with_feedback(quad, x0, cascade, reference, probe, opts)
                 } else {
-                    self.with_feedback(quad, x0, cascade.then(alloc), opts)
+                    self.with_feedback(quad, x0, cascade.then(alloc), reference, probe, opts)
                 }
             }
         }
