@@ -123,14 +123,30 @@ fn estimation(c: &mut Criterion) {
             f.predict(black_box(&ImuSample { t, gyro_b: gyro, accel_b: accel }))
         })
     });
-    // The position-and-velocity fix at the filter's time (no re-propagation); the filter is
-    // held near its steady state by a propagation between fixes.
+    // The position-and-velocity fix at the filter's time (no re-propagation), on a copy of a
+    // filter propagated for 1 s (the copy is made outside the timing).
+    let mut f = Eskf::new(EskfParams { history: 0.0, ..Default::default() }, &x0).unwrap();
+    let level = Vector3::new(0.0, 0.0, 9.80665);
+    for k in 0..=200 {
+        f.predict(&ImuSample { t: k as f64 * 0.005, gyro_b: Vector3::zeros(), accel_b: level });
+    }
+    let fix = Measurement::Gnss(GnssSample {
+        t: 1.0,
+        p_w: x0.p_w + Vector3::new(0.01, -0.02, 0.01),
+        v_w: Some(Vector3::new(0.01, 0.0, -0.01)),
+        std_p_w: None,
+        std_v: None,
+    });
+    g.bench_function("eskf_gnss_update", |b| {
+        b.iter_batched_ref(|| f.clone(), |f| f.correct(black_box(&fix)), criterion::BatchSize::SmallInput)
+    });
+    // One IMU propagation and one fix, as at every GNSS period in flight.
     let mut f = Eskf::new(EskfParams { history: 0.0, ..Default::default() }, &x0).unwrap();
     let mut t = 0.0;
-    g.bench_function("eskf_gnss_update", |b| {
+    g.bench_function("eskf_propagate_and_gnss_update", |b| {
         b.iter(|| {
             t += 0.005;
-            f.predict(&ImuSample { t, gyro_b: Vector3::zeros(), accel_b: Vector3::new(0.0, 0.0, 9.80665) });
+            f.predict(&ImuSample { t, gyro_b: Vector3::zeros(), accel_b: level });
             f.correct(black_box(&Measurement::Gnss(GnssSample {
                 t,
                 p_w: x0.p_w,

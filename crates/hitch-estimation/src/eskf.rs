@@ -30,8 +30,8 @@
 //!
 //! with process noise `σ_a² h` (velocity), `σ_g² h` (attitude), `σ_ba² h`, `σ_bg² h` (the IMU's
 //! noise densities and bias random walks, as in a Kalibr configuration). `Φ P Φᵀ` is applied by
-//! 3 × 3 blocks (the transition's zero and identity blocks are never multiplied): a tenth of a
-//! dense 15 × 15 product.
+//! 3 × 3 blocks in place (the transition's zero and identity blocks are never multiplied, the
+//! unchanged bias block never touched): about 1100 multiply-adds, a sixth of a dense product.
 //!
 //! **Updates**, each `z = h(x) + n`, residual `r = z ⊖ h(x̂)`, Jacobian `H = ∂h/∂δx`:
 //! - GNSS position of the antenna at `l` (body): `h = p + R l`, `H = [I, 0, −R[l]×, 0, 0]`,
@@ -45,8 +45,12 @@
 //! Each update is gated on the Mahalanobis distance `rᵀ S⁻¹ r` against the chi-square quantile
 //! of `gate_probability` for the measurement's dimension ([`crate::chi2`]); a rejected
 //! measurement is counted ([`EskfCounters`]) and marks the health degraded. The covariance
-//! update is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ` (exact for any gain, and positive
-//! semidefinite by construction), evaluated through the low rank of `KH`, then symmetrised;
+//! update is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ`, expanded to `P − K (PHᵀ)ᵀ − W Kᵀ` with
+//! `W = PHᵀ − K S`: exact for any gain, so an error `δK` in the gain enters the covariance only
+//! as `δK S δKᵀ` (second order, as with the factored form; the "standard" `(I − KH) P` takes it
+//! to first order), and evaluated on the upper triangle then mirrored, so it is symmetric by
+//! construction. It costs a third of the factored product; unlike that product it is not
+//! positive semidefinite by construction in floating point, which the health check watches;
 //! the error is injected into the nominal state and reset (the reset Jacobian's `δθ/2` term is
 //! second order and left out, as is usual).
 //!
@@ -240,9 +244,43 @@ impl Transition {
         m.fixed_rows_mut::<3>(6).copy_from(&mt);
         m
     }
-    /// `Φ P Φᵀ` (symmetric `P`): `Φ (Φ P)ᵀ`.
-    fn propagate(&self, p: &Cov15) -> Cov15 {
-        self.rows(&self.rows(p).transpose())
+    /// The `p, v, θ` rows of `Φ x` for one 15-vector `x` (a column of `P`): the only rows `Φ`
+    /// changes.
+    #[inline(always)]
+    fn apply(&self, x: &[f64]) -> [Vector3<f64>; 3] {
+        let v3 = |i: usize| Vector3::new(x[i], x[i + 1], x[i + 2]);
+        let (xp, xv, xt, xba, xbg) = (v3(0), v3(3), v3(6), v3(9), v3(12));
+        let corr = self.a * xt + self.b * xba + self.g * xbg;
+        [xp + xv * self.h + corr * (0.5 * self.h), xv + corr, self.c * xt + self.d * xbg]
+    }
+
+    /// `Φ P Φᵀ` for a symmetric `P`, in place. `Φ` changes only the rows (and, on the right,
+    /// the columns) of `p, v, θ`: first `M`, the `p, v, θ` rows of `Φ P` (9 × 15), column by
+    /// column; its bias columns are the new `(p, v, θ) × (b_a, b_g)` block; then the 9 × 9
+    /// block `M Φᵀ = (Φ Mᵀ)ᵀ`, again column by column (the rows of `M`); the bias block is
+    /// unchanged. 24 applications of the 3 × 3 blocks, about 1100 multiply-adds.
+    fn propagate(&self, p: &mut Cov15) {
+        let mut m = [[0.0; 9]; 15];
+        for (j, col) in p.as_slice().chunks_exact(15).enumerate() {
+            let r = self.apply(col);
+            for b in 0..3 {
+                m[j][3 * b..3 * b + 3].copy_from_slice(r[b].as_slice());
+            }
+        }
+        let ps = p.as_mut_slice();
+        for i in 0..9 {
+            let row: [f64; 15] = std::array::from_fn(|j| m[j][i]);
+            let r = self.apply(&row);
+            for b in 0..3 {
+                ps[15 * i + 3 * b..15 * i + 3 * b + 3].copy_from_slice(r[b].as_slice());
+            }
+        }
+        for (j, mj) in m.iter().enumerate().skip(9) {
+            ps[15 * j..15 * j + 9].copy_from_slice(mj);
+            for (i, v) in mj.iter().enumerate() {
+                ps[15 * i + j] = *v;
+            }
+        }
     }
     /// The dense matrix (tests, reports).
     fn dense(&self) -> Cov15 {
@@ -400,13 +438,12 @@ impl Eskf {
         let h = b.t - a.t;
         let tr = Self::transition(&self.x, a, b);
         self.x = Self::propagate_nominal(&self.x, a, b, self.params.gravity);
-        let mut p = tr.propagate(&self.p);
+        tr.propagate(&mut self.p);
         for (blk, q) in [(1, self.q_diag[0]), (2, self.q_diag[1]), (3, self.q_diag[2]), (4, self.q_diag[3])] {
             for i in 0..3 {
-                p[(3 * blk + i, 3 * blk + i)] += q * h;
+                self.p[(3 * blk + i, 3 * blk + i)] += q * h;
             }
         }
-        self.p = p;
         self.counters.propagations += 1;
     }
 
@@ -431,34 +468,119 @@ impl Eskf {
 
     /// A gated Joseph-form update with residual `r`, Jacobian `h`, noise variances `rdiag`.
     /// Returns false when gated out.
+    ///
+    /// `H` is used by its non-zero 3-column blocks only (a GNSS fix without lever arm touches
+    /// `p` and `v`, a heading `θ`). The covariance is Joseph's
+    /// `(I − KH) P (I − KH)ᵀ + K R Kᵀ`, expanded to `P − K (PHᵀ)ᵀ − W Kᵀ` with
+    /// `W = PHᵀ − K S` — the same expression, exact for any gain (`W` is the term the optimal
+    /// gain zeroes, kept so that errors in `K` do not enter the covariance to first order) —
+    /// evaluated on the upper triangle and mirrored, so the result is symmetric by construction.
     fn update<const M: usize>(
         &mut self,
         r: &SVector<f64, M>,
         h: &SMatrix<f64, M, 15>,
         rdiag: &SVector<f64, M>,
     ) -> bool {
-        let ph: SMatrix<f64, 15, M> = self.p * h.transpose();
-        let mut s: SMatrix<f64, M, M> = h * ph;
-        for i in 0..M {
-            s[(i, i)] += rdiag[i];
+        // Plain column arrays (`x[c][i]`: row i of column c) for the 15 × M products; P is
+        // column-major, so its column j is `p[15 j .. 15 j + 15]`.
+        let p: &[f64] = self.p.as_slice();
+        let col = |j: usize| -> &[f64] { &p[15 * j..15 * j + 15] };
+        // P Hᵀ and H P Hᵀ, by the 3-column blocks of H: zero (skipped), three rows of the
+        // identity with the other rows zero (copies), or general.
+        let mut ph = [[0.0; 15]; M];
+        let mut s = SMatrix::<f64, M, M>::from_diagonal(rdiag);
+        let mut kinds = [None; 5];
+        for (b, kind) in kinds.iter_mut().enumerate() {
+            let hb = h.fixed_columns::<3>(3 * b);
+            if hb.iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            let unit = (0..M.saturating_sub(2)).find(|&r0| {
+                (0..M).all(|row| {
+                    (0..3).all(|t| hb[(row, t)] == if row >= r0 && row - r0 == t { 1.0 } else { 0.0 })
+                })
+            });
+            *kind = Some(unit);
+            match unit {
+                Some(r0) => {
+                    for t in 0..3 {
+                        ph[r0 + t].copy_from_slice(col(3 * b + t));
+                    }
+                }
+                None => {
+                    for (c, phc) in ph.iter_mut().enumerate() {
+                        for t in 0..3 {
+                            let w = hb[(c, t)];
+                            if w != 0.0 {
+                                for (o, x) in phc.iter_mut().zip(col(3 * b + t)) {
+                                    *o += w * x;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (b, kind) in kinds.iter().enumerate() {
+            for c in 0..M {
+                match kind {
+                    None => {}
+                    Some(Some(r0)) => {
+                        for t in 0..3 {
+                            s[(r0 + t, c)] += ph[c][3 * b + t];
+                        }
+                    }
+                    Some(None) => {
+                        for a in 0..M {
+                            s[(a, c)] += (0..3).map(|t| h[(a, 3 * b + t)] * ph[c][3 * b + t]).sum::<f64>();
+                        }
+                    }
+                }
+            }
         }
         let Some(chol) = s.cholesky() else { return false };
-        let d2 = r.dot(&chol.solve(r));
+        // S⁻¹ once (M × M, from the factor): the gain is then products, with no divisions.
+        let s_inv = chol.inverse();
+        let d2 = r.dot(&(s_inv * r));
         if d2.is_nan() || d2 > self.gates[M.min(6)] {
             return false;
         }
-        // K = P Hᵀ S⁻¹ (S symmetric: K = (S⁻¹ H P)ᵀ).
-        let k: SMatrix<f64, 15, M> = chol.solve(&ph.transpose()).transpose();
-        // Joseph: L P Lᵀ + K R Kᵀ with L = I − K H, through the low rank of K H:
-        // L P = P − K (H P); (L P) Lᵀ = L P − ((L P) Hᵀ) Kᵀ.
-        let lp = self.p - k * ph.transpose();
-        let lph: SMatrix<f64, 15, M> = lp * h.transpose();
-        let mut p = lp - lph * k.transpose();
-        let kr = SMatrix::<f64, 15, M>::from_fn(|i, j| k[(i, j)] * rdiag[j]);
-        p += kr * k.transpose();
-        self.p = (p + p.transpose()) * 0.5;
-        let dx = k * r;
-        self.x = self.x.plus(&SVector::<f64, 15>::from_iterator(dx.iter().copied()));
+        // K = P Hᵀ S⁻¹ and W = P Hᵀ − K S (zero for the exact gain: the Joseph term).
+        let mut k = [[0.0; 15]; M];
+        for (c, kc) in k.iter_mut().enumerate() {
+            for (m, phm) in ph.iter().enumerate() {
+                let a = s_inv[(m, c)];
+                for (o, x) in kc.iter_mut().zip(phm) {
+                    *o += a * x;
+                }
+            }
+        }
+        let mut w = ph;
+        for (c, wc) in w.iter_mut().enumerate() {
+            for (m, km) in k.iter().enumerate() {
+                let a = s[(m, c)];
+                for (o, x) in wc.iter_mut().zip(km) {
+                    *o -= a * x;
+                }
+            }
+        }
+        // P − K (P Hᵀ)ᵀ − W Kᵀ on the upper triangle, column by column (contiguous axpys,
+        // which vectorise), then mirrored.
+        for (j, pc) in self.p.as_mut_slice().chunks_exact_mut(15).enumerate() {
+            for m in 0..M {
+                let (a, b) = (ph[m][j], k[m][j]);
+                for ((o, km), wm) in pc[..=j].iter_mut().zip(&k[m]).zip(&w[m]) {
+                    *o -= km * a + wm * b;
+                }
+            }
+        }
+        for j in 0..15 {
+            for i in 0..j {
+                self.p[(j, i)] = self.p[(i, j)];
+            }
+        }
+        let dx = SVector::<f64, 15>::from_fn(|i, _| (0..M).map(|m| k[m][i] * r[m]).sum());
+        self.x = self.x.plus(&dx);
         true
     }
 
@@ -754,7 +876,9 @@ mod tests {
         let p = a * a.transpose();
         let phi = tr.dense();
         let dense = phi * p * phi.transpose();
-        assert!((tr.propagate(&p) - dense).norm() < 1e-12 * dense.norm());
+        let mut q = p;
+        tr.propagate(&mut q);
+        assert!((q - dense).norm() < 1e-12 * dense.norm());
     }
 
     #[test]
@@ -840,6 +964,34 @@ mod tests {
         static_run(&mut f, 0.5, |_| Some(x0.p_w));
         assert_eq!(f.health(), Health::Ok);
         assert_eq!(f.counters().gnss_rejected, 1);
+    }
+
+    #[test]
+    fn the_update_equals_the_factored_joseph_form() {
+        // A dense SPD covariance and a GNSS model with a lever arm (H has p, v, θ and b_g blocks).
+        let prm = EskfParams {
+            gnss_lever_arm_b: Vector3::new(0.1, -0.05, 0.2),
+            gate_probability: None,
+            ..Default::default()
+        };
+        let mut f = Eskf::new(prm, &RigidBodyState::at_rest(Vector3::zeros())).unwrap();
+        f.x = moving_state();
+        f.last_imu =
+            Some(ImuSample { t: 0.0, gyro_b: Vector3::new(0.3, -0.4, 0.8), accel_b: Vector3::zeros() });
+        let a = Cov15::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01 + if i == j { 0.2 } else { 0.0 });
+        f.p = a * a.transpose();
+        let (_, h) = f.gnss_model();
+        let rdiag = SVector::<f64, 6>::from_column_slice(&[4e-4, 4e-4, 9e-4, 2.5e-3, 2.5e-3, 2.5e-3]);
+        let r = SVector::<f64, 6>::from_column_slice(&[0.01, -0.02, 0.03, 0.01, 0.0, -0.01]);
+        let p0 = f.p;
+        let rm = SMatrix::<f64, 6, 6>::from_diagonal(&rdiag);
+        let s = h * p0 * h.transpose() + rm;
+        let k = p0 * h.transpose() * s.try_inverse().unwrap();
+        let l = Cov15::identity() - k * h;
+        let joseph = l * p0 * l.transpose() + k * rm * k.transpose();
+        assert!(f.update(&r, &h, &rdiag));
+        assert!((f.p - joseph).norm() < 1e-12 * joseph.norm(), "{:e}", (f.p - joseph).norm());
+        assert_eq!(f.p, f.p.transpose());
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! `[plant]`: which plant a scenario flies, and the one place a new plant registers.
 //!
 //! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`. A new
-//! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run`] that builds the plant
+//! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run_with`] that builds the plant
 //! and its controller stack from the file and hands them to the shared harness wiring
 //! (feedback, integrator, log: `Scenario::with_feedback`), adding its own sections to
 //! [`super::ScenarioFile`] as it needs.
