@@ -347,7 +347,9 @@ impl Controller for FreyjaController {
         }
         self.last_t = Some(t);
 
-        let psi = x.yaw();
+        // The heading in the convention of the inversion's desired attitude (not the Euler
+        // yaw, which differs when tilted): the one the output holds.
+        let psi = hitch_core::so3::heading(&x.q_wb);
         let mut e = SVector::<f64, 7>::zeros();
         e.fixed_rows_mut::<3>(0).copy_from(&(x.p_w - r.p));
         e.fixed_rows_mut::<3>(3).copy_from(&(x.v_w - r.v));

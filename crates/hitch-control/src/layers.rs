@@ -35,12 +35,15 @@ impl Controller for PositionPd {
 /// inversion of its eq. (1), in ENU): `F = m (a + g e₃)`, `z_d = F/|F|`, heading from the yaw,
 /// thrust `F · R e₃` (the component the current attitude can produce).
 ///
-/// Body-rate feedforward: the yaw rate about the world vertical, plus (when
-/// `rate_feedforward` is on, the default) the rate at which the commanded thrust direction
-/// turns, `ω = z_prev × z_d / Δt` between consecutive updates — what an autopilot's attitude
+/// Body-rate feedforward: the yaw rate about the world vertical, or (when `rate_feedforward`
+/// is on, the default) the angular velocity of the desired attitude between consecutive
+/// updates, `ω = Log(R_prevᵀ R_d)/Δt` with `R_prev` built from the previous thrust direction
+/// and the heading one step back along the commanded yaw rate — what an autopilot's attitude
 /// loop feeds forward from its moving attitude target (ArduCopter's `ATC_RATE_FF_ENAB`, on by
 /// default). Without it the attitude loop lags the command by about `1/k` (0.125 s at
-/// `k = 8`), which on a circle at 2.6 rad/s and 10 m/s² turns into a ~3 m/s² acceleration error.
+/// `k = 8`), which on a circle at 2.6 rad/s and 10 m/s² turns into a ~3 m/s² acceleration
+/// error. The heading is that of [`Se3Controller::desired_rotation`]
+/// ([`hitch_core::so3::heading`] reads it back), not the Euler yaw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AccelerationInversion {
     /// The controller's vehicle model (mass, gravity).
@@ -84,19 +87,25 @@ impl Controller for AccelerationInversion {
         let rd = Se3Controller::desired_rotation(&f, r.yaw);
         let q_wb = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
         let thrust = f.dot(&(x.q_wb * Vector3::z())).max(0.0);
-        // Yaw-rate feedforward about the world vertical, plus the thrust direction's turning
-        // rate, expressed in the desired body frame.
+        // Body-rate feedforward: the angular velocity of the desired attitude, from the previous
+        // thrust direction and the heading one step back along the commanded yaw rate
+        // (`R_prev = D(z_prev, ψ − ψ̇ Δt)`, `ω = Log(R_prevᵀ R_d)/Δt`). It includes the body-z
+        // rate that holding the heading convention needs while the thrust direction turns (up
+        // to 1.6 rad/s on a 45° cone at 2.6 rad/s): fed back only through the heading error,
+        // it left the heading drifting by over 100° on Freyja's circles.
         let z_d = rd.column(2).into_owned();
-        let mut w_w = Vector3::new(0.0, 0.0, r.yaw_rate);
+        let mut w_ff_b = q_wb.inverse_transform_vector(&Vector3::new(0.0, 0.0, r.yaw_rate));
         if self.rate_feedforward {
             if let Some((t0, z0)) = self.last
                 && t > t0
             {
-                w_w += z0.cross(&z_d) / (t - t0);
+                let h = t - t0;
+                let r_prev = Se3Controller::desired_rotation(&z0, r.yaw - r.yaw_rate * h);
+                let step = Rotation3::from_matrix_unchecked(r_prev.transpose() * rd);
+                w_ff_b = step.scaled_axis() / h;
             }
             self.last = Some((t, z_d));
         }
-        let w_ff_b = q_wb.inverse_transform_vector(&w_w);
         AttitudeThrustCmd { q_wb, thrust, w_ff_b }
     }
 
@@ -151,6 +160,43 @@ impl Controller for RateController {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn rate_feedforward_is_the_desired_attitudes_angular_velocity_on_a_cone() {
+        // A circle's acceleration: the thrust direction turns about the vertical at Ω, tilted
+        // 45°, heading held at 0.3 rad and turning at 0.2 rad/s. The feedforward must be the
+        // body angular velocity of D(z(t), ψ(t)), here by a fine central difference.
+        let m = model();
+        let (omega, a, dt) = (2.6, m.gravity, 0.01);
+        let acc = |t: f64| Vector3::new((omega * t).cos(), (omega * t).sin(), 0.0) * a;
+        let (psi0, psi_dot) = (0.3, 0.2);
+        let cmd = |t: f64| AccelerationCmd { a_w: acc(t), yaw: psi0 + psi_dot * t, yaw_rate: psi_dot };
+        let x = RigidBodyState::at_rest(Vector3::zeros());
+        let d = |t: f64| {
+            let c = cmd(t);
+            Se3Controller::desired_rotation(&(c.a_w + Vector3::new(0.0, 0.0, m.gravity)), c.yaw)
+        };
+        let (mut worst_new, mut worst_minimal) = (0.0f64, 0.0f64);
+        for k in 0..8 {
+            let t1 = 1.0 + k as f64 * std::f64::consts::TAU / omega / 8.0;
+            let mut inv = AccelerationInversion::new(m, 1.2);
+            inv.update(t1 - dt, &x, &(), &cmd(t1 - dt));
+            let out = inv.update(t1, &x, &(), &cmd(t1));
+            // The feedforward is the mean rate over the last interval: its midpoint's, to O(Δt²).
+            let (tm, h) = (t1 - dt / 2.0, 1e-6);
+            let exact =
+                Rotation3::from_matrix_unchecked(d(tm - h).transpose() * d(tm + h)).scaled_axis() / (2.0 * h);
+            worst_new = worst_new.max((out.w_ff_b - exact).norm());
+            // The thrust direction's minimal turning rate plus the yaw rate about the vertical,
+            // as a first version fed forward: it misses the body-z rate the heading needs.
+            let (z0, z1) = (d(t1 - dt).column(2).into_owned(), d(t1).column(2).into_owned());
+            let minimal = d(t1).transpose() * (Vector3::new(0.0, 0.0, psi_dot) + z0.cross(&z1) / dt);
+            worst_minimal = worst_minimal.max((minimal - exact).norm());
+        }
+        // Measured: 2.3e-4 rad/s (the O(Δt²) of the midpoint), and 1.6 rad/s for the minimal.
+        assert!(worst_new < 1e-3, "feedforward vs exact: {worst_new}");
+        assert!(worst_minimal > 0.3, "the minimal rotation would err by {worst_minimal}");
+    }
 
     fn model() -> VehicleModel {
         VehicleModel::new(1.2, Vector3::new(0.01, 0.01, 0.02)).unwrap()

@@ -148,10 +148,46 @@ pub fn tilt(q_wb: &UnitQuaternion<f64>) -> f64 {
     z.z.clamp(-1.0, 1.0).acos()
 }
 
+/// Heading (rad) of an attitude in the convention of the geometric controllers' desired
+/// attitude (Lee et al. 2010; `Se3Controller::desired_rotation` in `hitch-control`): the
+/// heading `ψ` whose direction `(cos ψ, sin ψ, 0)`, projected onto the plane normal to the body
+/// z axis, is the body x axis. It equals the ZYX yaw in level flight and differs from it when
+/// tilted (by up to ~10° at 45° of tilt), so a controller that holds this heading must read
+/// it back with this function, not with the Euler yaw. Undefined when the body y axis is
+/// vertical; the Euler yaw is returned then.
+pub fn heading(q_wb: &UnitQuaternion<f64>) -> f64 {
+    // b1c ⟂ b2 and horizontal: b1c ∝ b2 × e_z = (b2_y, −b2_x, 0).
+    let b2 = q_wb * Vector3::y();
+    if b2.x.hypot(b2.y) < 1e-9 {
+        let x = q_wb * Vector3::x();
+        return x.y.atan2(x.x);
+    }
+    (-b2.x).atan2(b2.y)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn heading_inverts_the_projected_heading_construction() {
+        // The desired-attitude construction: b3 given, b2 = b3 × (cos ψ, sin ψ, 0) normalised,
+        // b1 = b2 × b3.
+        for (k, psi) in [-3.0f64, -1.2, 0.0, 0.4, 2.9].iter().enumerate() {
+            let b3 = Vector3::new(0.6 * (k as f64).sin(), -0.5 + 0.2 * k as f64, 0.8).normalize();
+            let b2 = b3.cross(&Vector3::new(psi.cos(), psi.sin(), 0.0)).normalize();
+            let r = Matrix3::from_columns(&[b2.cross(&b3), b2, b3]);
+            let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+            assert_relative_eq!(heading(&q), *psi, epsilon = 1e-12);
+        }
+        // Level: the Euler yaw. Tilted 45° about a diagonal: they differ.
+        let q = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7);
+        assert_relative_eq!(heading(&q), 0.7, epsilon = 1e-12);
+        let tilted = UnitQuaternion::from_scaled_axis(Vector3::new(1.0, 1.0, 0.0).normalize() * 0.785) * q;
+        let x = tilted * Vector3::x();
+        assert!((heading(&tilted) - x.y.atan2(x.x)).abs() > 0.05);
+    }
 
     fn samples() -> Vec<Vector3<f64>> {
         vec![

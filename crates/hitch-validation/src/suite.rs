@@ -163,13 +163,8 @@ pub fn cases() -> Vec<Case> {
                     "p95_lat_err_lqg_m",
                     0.2,
                     "Freyja paper, Sec. IV-B / Fig. 5: with feedforward and LQG bias compensation \"less than 0.2 m\"",
-                )
-                .known_deviation(
-                    "hitch reaches 0.08 m median but 0.27 m p95: the excess is in the top band (8-10 m/s^2, p95 0.28 m) \
-                     and comes from the inner loop of the F450 model (50 ms motors, estimated: the paper gives no motor data; \
-                     attitude gain 8/s, higher gains go unstable with that motor lag), which lags the command rotating at \
-                     2.6 rad/s by ~0.09 s; the paper's ArduCopter inner loop on its vehicle is faster",
                 ),
+
                 Criterion::le(
                     "median_lat_err_lqg_m",
                     0.2,
