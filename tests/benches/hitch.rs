@@ -123,8 +123,9 @@ fn estimation(c: &mut Criterion) {
             f.predict(black_box(&ImuSample { t, gyro_b: gyro, accel_b: accel }))
         })
     });
-    // The position-and-velocity fix at the filter's time (no re-propagation), on a copy of a
-    // filter propagated for 1 s (the copy is made outside the timing).
+    // The position-and-velocity fix at the filter's time (no re-propagation), fused again and
+    // again into a filter propagated for 1 s: the arithmetic does not depend on the values
+    // (copying a fresh filter per iteration would time its first-touch page faults instead).
     let mut f = Eskf::new(EskfParams { history: 0.0, ..Default::default() }, &x0).unwrap();
     let level = Vector3::new(0.0, 0.0, 9.80665);
     for k in 0..=200 {
@@ -137,9 +138,7 @@ fn estimation(c: &mut Criterion) {
         std_p_w: None,
         std_v: None,
     });
-    g.bench_function("eskf_gnss_update", |b| {
-        b.iter_batched_ref(|| f.clone(), |f| f.correct(black_box(&fix)), criterion::BatchSize::SmallInput)
-    });
+    g.bench_function("eskf_gnss_update", |b| b.iter(|| f.correct(black_box(&fix))));
     // One IMU propagation and one fix, as at every GNSS period in flight.
     let mut f = Eskf::new(EskfParams { history: 0.0, ..Default::default() }, &x0).unwrap();
     let mut t = 0.0;

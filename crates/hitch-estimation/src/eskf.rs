@@ -45,12 +45,13 @@
 //! Each update is gated on the Mahalanobis distance `rᵀ S⁻¹ r` against the chi-square quantile
 //! of `gate_probability` for the measurement's dimension ([`crate::chi2`]); a rejected
 //! measurement is counted ([`EskfCounters`]) and marks the health degraded. The covariance
-//! update is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ`, expanded to `P − K (PHᵀ)ᵀ − W Kᵀ` with
-//! `W = PHᵀ − K S`: exact for any gain, so an error `δK` in the gain enters the covariance only
-//! as `δK S δKᵀ` (second order, as with the factored form; the "standard" `(I − KH) P` takes it
-//! to first order), and evaluated on the upper triangle then mirrored, so it is symmetric by
-//! construction. It costs a third of the factored product; unlike that product it is not
-//! positive semidefinite by construction in floating point, which the health check watches;
+//! update is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ` for the gain actually used: with
+//! `U = PHᵀ` and `G` the computed `S⁻¹` (`K = U G`) it equals `P − U C Uᵀ`,
+//! `C = G + Gᵀ − G S Gᵀ`, formed in the measurement space (an error `E` in `G` leaves
+//! `C = S⁻¹ − E S Eᵀ`: second order, where the "standard" `(I − KH) P` takes it to first
+//! order); evaluated on the upper triangle and mirrored, so it is symmetric by construction.
+//! It costs a fifth of the factored product `L P Lᵀ`; unlike that product it is not positive
+//! semidefinite by construction in floating point, which the health check watches;
 //! the error is injected into the nominal state and reset (the reset Jacobian's `δθ/2` term is
 //! second order and left out, as is usual).
 //!
@@ -470,11 +471,10 @@ impl Eskf {
     /// Returns false when gated out.
     ///
     /// `H` is used by its non-zero 3-column blocks only (a GNSS fix without lever arm touches
-    /// `p` and `v`, a heading `θ`). The covariance is Joseph's
-    /// `(I − KH) P (I − KH)ᵀ + K R Kᵀ`, expanded to `P − K (PHᵀ)ᵀ − W Kᵀ` with
-    /// `W = PHᵀ − K S` — the same expression, exact for any gain (`W` is the term the optimal
-    /// gain zeroes, kept so that errors in `K` do not enter the covariance to first order) —
-    /// evaluated on the upper triangle and mirrored, so the result is symmetric by construction.
+    /// `p` and `v`, a heading `θ`). The covariance is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ`
+    /// for the gain actually used, `K = U G` (`U = PHᵀ`, `G` the computed `S⁻¹`), which is
+    /// `P − U C Uᵀ` with `C = G + Gᵀ − G S Gᵀ` formed in the measurement space; evaluated on
+    /// the upper triangle and mirrored, so the result is symmetric by construction.
     fn update<const M: usize>(
         &mut self,
         r: &SVector<f64, M>,
@@ -545,32 +545,27 @@ impl Eskf {
         if d2.is_nan() || d2 > self.gates[M.min(6)] {
             return false;
         }
-        // K = P Hᵀ S⁻¹ and W = P Hᵀ − K S (zero for the exact gain: the Joseph term).
-        let mut k = [[0.0; 15]; M];
-        for (c, kc) in k.iter_mut().enumerate() {
-            for (m, phm) in ph.iter().enumerate() {
-                let a = s_inv[(m, c)];
-                for (o, x) in kc.iter_mut().zip(phm) {
+        // The gain is K = U G with U = P Hᵀ, G = S⁻¹ as computed. Joseph's covariance for that
+        // gain, (I − KH) P (I − KH)ᵀ + K R Kᵀ = P − U C Uᵀ with C = G + Gᵀ − G S Gᵀ, formed in
+        // the measurement space (M × M); an error E in G leaves C = S⁻¹ − E S Eᵀ: second order.
+        let c = s_inv + s_inv.transpose() - s_inv * s * s_inv.transpose();
+        let c = (c + c.transpose()) * 0.5;
+        // V = U C, then P − V Uᵀ on the upper triangle, column by column (contiguous axpys,
+        // which vectorise), mirrored.
+        let mut v = [[0.0; 15]; M];
+        for (col, vc) in v.iter_mut().enumerate() {
+            for (m, um) in ph.iter().enumerate() {
+                let a = c[(m, col)];
+                for (o, x) in vc.iter_mut().zip(um) {
                     *o += a * x;
                 }
             }
         }
-        let mut w = ph;
-        for (c, wc) in w.iter_mut().enumerate() {
-            for (m, km) in k.iter().enumerate() {
-                let a = s[(m, c)];
-                for (o, x) in wc.iter_mut().zip(km) {
-                    *o -= a * x;
-                }
-            }
-        }
-        // P − K (P Hᵀ)ᵀ − W Kᵀ on the upper triangle, column by column (contiguous axpys,
-        // which vectorise), then mirrored.
         for (j, pc) in self.p.as_mut_slice().chunks_exact_mut(15).enumerate() {
             for m in 0..M {
-                let (a, b) = (ph[m][j], k[m][j]);
-                for ((o, km), wm) in pc[..=j].iter_mut().zip(&k[m]).zip(&w[m]) {
-                    *o -= km * a + wm * b;
+                let a = ph[m][j];
+                for (o, vm) in pc[..=j].iter_mut().zip(&v[m]) {
+                    *o -= vm * a;
                 }
             }
         }
@@ -579,7 +574,9 @@ impl Eskf {
                 self.p[(j, i)] = self.p[(i, j)];
             }
         }
-        let dx = SVector::<f64, 15>::from_fn(|i, _| (0..M).map(|m| k[m][i] * r[m]).sum());
+        // δx = K r = U (G r).
+        let gr = s_inv * r;
+        let dx = SVector::<f64, 15>::from_fn(|i, _| (0..M).map(|m| ph[m][i] * gr[m]).sum());
         self.x = self.x.plus(&dx);
         true
     }

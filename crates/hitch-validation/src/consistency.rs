@@ -260,6 +260,7 @@ pub fn ekf_consistency(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     m.insert("dropout_pos_std_end_m", sums.iter().map(|s| s.std_end).sum::<f64>() / n);
     let details = json!({
         "scenario": scenario_details(name, &scenario),
+        "lqr": crate::freyja::lqr_details(&scenario)?,
         "seeds": [SEED0, SEED0 + RUNS - 1],
         "sample_period_s": SAMPLE,
         "samples_per_run": k,
