@@ -336,6 +336,48 @@ pub struct Eskf {
     gates: [f64; 7],
 }
 
+/// Inverse of a symmetric positive-definite `M × M` matrix through its Cholesky factor
+/// `S = L Lᵀ`: `S⁻¹ = L⁻ᵀ L⁻¹`, with `M` square roots and `M` divisions; `None` when `S` is not
+/// positive definite (or not finite). For the small innovation covariances of the updates, a
+/// third of the time of the general factorisation and solve.
+// Triangular index arithmetic (rows i, columns j, inner k) reads as the textbook recurrences.
+#[allow(clippy::needless_range_loop)]
+fn spd_inverse<const M: usize>(s: &SMatrix<f64, M, M>) -> Option<SMatrix<f64, M, M>> {
+    let mut l = [[0.0; M]; M];
+    let mut inv_diag = [0.0; M];
+    for j in 0..M {
+        let mut d = s[(j, j)];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        l[j][j] = d.sqrt();
+        inv_diag[j] = 1.0 / l[j][j];
+        for i in j + 1..M {
+            let mut v = s[(i, j)];
+            for k in 0..j {
+                v -= l[i][k] * l[j][k];
+            }
+            l[i][j] = v * inv_diag[j];
+        }
+    }
+    // L⁻¹, lower triangular.
+    let mut li = [[0.0; M]; M];
+    for j in 0..M {
+        li[j][j] = inv_diag[j];
+        for i in j + 1..M {
+            let mut v = 0.0;
+            for k in j..i {
+                v -= l[i][k] * li[k][j];
+            }
+            li[i][j] = v * inv_diag[i];
+        }
+    }
+    Some(SMatrix::from_fn(|a, b| (a.max(b)..M).map(|k| li[k][a] * li[k][b]).sum()))
+}
+
 fn wrap(a: f64) -> f64 {
     (a + PI).rem_euclid(TAU) - PI
 }
@@ -538,9 +580,8 @@ impl Eskf {
                 }
             }
         }
-        let Some(chol) = s.cholesky() else { return false };
-        // S⁻¹ once (M × M, from the factor): the gain is then products, with no divisions.
-        let s_inv = chol.inverse();
+        // S⁻¹ once (M × M, through its Cholesky factor): the gain is then products.
+        let Some(s_inv) = spd_inverse(&s) else { return false };
         let d2 = r.dot(&(s_inv * r));
         if d2.is_nan() || d2 > self.gates[M.min(6)] {
             return false;
@@ -569,9 +610,10 @@ impl Eskf {
                 }
             }
         }
+        let pa: &mut [f64; 225] = self.p.as_mut_slice().try_into().expect("15 x 15");
         for j in 0..15 {
             for i in 0..j {
-                self.p[(j, i)] = self.p[(i, j)];
+                pa[15 * i + j] = pa[15 * j + i];
             }
         }
         // δx = K r = U (G r).
@@ -961,6 +1003,21 @@ mod tests {
         static_run(&mut f, 0.5, |_| Some(x0.p_w));
         assert_eq!(f.health(), Health::Ok);
         assert_eq!(f.counters().gnss_rejected, 1);
+    }
+
+    #[test]
+    fn spd_inverse_matches_the_general_inverse_and_rejects_indefinite() {
+        let a = SMatrix::<f64, 6, 6>::from_fn(|i, j| {
+            ((i * 5 + j * 2) % 7) as f64 * 0.1 + if i == j { 0.5 } else { 0.0 }
+        });
+        let s = a * a.transpose();
+        let inv = spd_inverse(&s).unwrap();
+        assert!((inv - s.try_inverse().unwrap()).norm() < 1e-10 * inv.norm());
+        assert!((inv * s - SMatrix::<f64, 6, 6>::identity()).norm() < 1e-10);
+        let mut bad = s;
+        bad[(3, 3)] = -1.0;
+        assert!(spd_inverse(&bad).is_none());
+        assert!(spd_inverse(&SMatrix::<f64, 1, 1>::new(f64::NAN)).is_none());
     }
 
     #[test]
