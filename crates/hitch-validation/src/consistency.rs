@@ -17,12 +17,15 @@
 //!   (`outlier_runs` the runs). The gate's false alarms on the other fixes,
 //!   `gnss_false_rejections`, against `gnss_false_rejections_expected`, (1 − gate probability)
 //!   times the clean fixes seen by the gate, with its two-sided 99 % Poisson interval
-//!   (`*_lo`, `*_hi`): a gate fed by the right innovation covariance lands inside.
+//!   (`*_lo`, `*_hi`) and the two-sided p-value of the count (`*_p_value`): a gate fed by the
+//!   right innovation covariance lands inside.
 //! - **Outage**: no fix in `[30, 40)` s. `dropout_reconverge_time_s` is the worst over runs of
-//!   the time after the outage until every position axis is back within 3σ of its pre-outage
-//!   level (σ averaged over `[25, 30)` s) and stays there for 2 s; `dropout_pos_err_end_m` the
-//!   mean 3-D error at the end of the outage and `dropout_pos_std_end_m` the filter's mean
-//!   3-D σ there (the filter knows how far it drifted when the two agree).
+//!   the time after the outage until every position axis is first back within 3σ of its
+//!   pre-outage level (σ averaged over `[25, 30)` s; sampled every 0.1 s), with its median;
+//!   `dropout_reconverge_full_time_s` the same for all nine error components;
+//!   `dropout_pos_err_end_m` the mean 3-D error at the end of the outage and
+//!   `dropout_pos_std_end_m` the filter's mean 3-D σ there (the filter knows how far it drifted
+//!   when the two agree).
 
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun, scenario_details};
