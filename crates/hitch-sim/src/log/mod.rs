@@ -31,6 +31,7 @@
 //! returns an error or unwinds from a panic still leaves a valid file; Ctrl-C is turned into a
 //! clean stop by the harness's interrupt flag.
 
+mod messages;
 pub mod scene;
 pub mod schema;
 
@@ -40,6 +41,7 @@ use foxglove::messages as fg;
 use hitch_core::flatness::flat_attitude;
 use hitch_core::{Environment, FlatReference, RigidBodyState, VehicleCommand};
 use mcap::records::MessageHeader;
+use messages::*;
 use nalgebra::{UnitQuaternion, Vector3};
 use scene::{Color, pose, quat, stamp, vec3};
 use schema::*;
@@ -114,114 +116,6 @@ impl std::fmt::Debug for McapLog {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("McapLog").field("messages", &self.seq).finish()
     }
-}
-
-fn arr3(v: &Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
-}
-/// JSON form of a rigid-body state (`/state`, `/estimate`).
-#[derive(Serialize)]
-struct StateMsg {
-    t: f64,
-    p_w: [f64; 3],
-    v_w: [f64; 3],
-    q_wb_xyzw: [f64; 4],
-    w_b: [f64; 3],
-    roll_pitch_yaw_deg: [f64; 3],
-}
-
-impl StateMsg {
-    fn new(t: f64, x: &RigidBodyState) -> Self {
-        let (r, p, y) = x.q_wb.euler_angles();
-        Self {
-            t,
-            p_w: arr3(&x.p_w),
-            v_w: arr3(&x.v_w),
-            q_wb_xyzw: [x.q_wb.i, x.q_wb.j, x.q_wb.k, x.q_wb.w],
-            w_b: arr3(&x.w_b),
-            roll_pitch_yaw_deg: [r.to_degrees(), p.to_degrees(), y.to_degrees()],
-        }
-    }
-}
-
-/// JSON form of a command (`/command`, and each entry of `/controller.commands`): the level and
-/// the fields of that level.
-#[derive(Serialize, Default)]
-struct CommandMsg<'a> {
-    t: f64,
-    level: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    a_w: Option<[f64; 3]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    yaw: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    yaw_rate: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    q_wb_xyzw: Option<[f64; 4]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    thrust: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    w_ff_b: Option<[f64; 3]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    w_b: Option<[f64; 3]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    torque_b: Option<[f64; 3]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    rotor_thrusts: Option<&'a [f64]>,
-}
-
-impl<'a> CommandMsg<'a> {
-    fn new(t: f64, c: &'a VehicleCommand) -> Self {
-        let m = Self { t, level: c.level(), ..Default::default() };
-        match c {
-            VehicleCommand::Acceleration(a) => {
-                Self { a_w: Some(arr3(&a.a_w)), yaw: Some(a.yaw), yaw_rate: Some(a.yaw_rate), ..m }
-            }
-            VehicleCommand::AttitudeThrust(a) => Self {
-                q_wb_xyzw: Some([a.q_wb.i, a.q_wb.j, a.q_wb.k, a.q_wb.w]),
-                thrust: Some(a.thrust),
-                w_ff_b: Some(arr3(&a.w_ff_b)),
-                ..m
-            },
-            VehicleCommand::RatesThrust(a) => Self { w_b: Some(arr3(&a.w_b)), thrust: Some(a.thrust), ..m },
-            VehicleCommand::ThrustTorque(a) => {
-                Self { thrust: Some(a.thrust), torque_b: Some(arr3(&a.torque_b)), ..m }
-            }
-            VehicleCommand::RotorThrusts(f) => Self { rotor_thrusts: Some(f.as_slice()), ..m },
-            #[allow(unreachable_patterns)]
-            _ => m,
-        }
-    }
-}
-
-/// A number, or `null` when not finite (JSON has no NaN).
-fn finite(v: f64) -> Option<f64> {
-    v.is_finite().then_some(v)
-}
-
-/// JSON form of the controller's diagnostics (`/controller`).
-#[derive(Serialize)]
-struct ControllerMsg<'a> {
-    t: f64,
-    values: BTreeMap<&'a str, Option<f64>>,
-    faults: Vec<FaultMsg<'a>>,
-    commands: Vec<CommandMsg<'a>>,
-}
-
-#[derive(Serialize)]
-struct EstimatorMsg<'a> {
-    t: f64,
-    std_p_w: Option<[Option<f64>; 3]>,
-    std_v_w: Option<[Option<f64>; 3]>,
-    std_att_b: Option<[Option<f64>; 3]>,
-    nees: Option<f64>,
-    values: BTreeMap<&'a str, Option<f64>>,
-}
-
-#[derive(Serialize)]
-struct FaultMsg<'a> {
-    kind: &'a str,
-    detail: &'a str,
 }
 
 impl McapLog {
@@ -616,30 +510,6 @@ fn proto_channel<M: Encode>(w: &mut mcap::Writer<BufWriter<File>>, topic: &str) 
         M::get_schema().ok_or_else(|| SimError::Log(format!("{topic}: message type without a schema")))?;
     let sid = w.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err)?;
     w.add_channel(sid, topic, &M::get_message_encoding(), &BTreeMap::new()).map_err(mcap_err)
-}
-
-/// JSON form of a flat reference (`/reference`).
-#[derive(Serialize)]
-struct RefMsg {
-    t: f64,
-    p: [f64; 3],
-    v: [f64; 3],
-    a: [f64; 3],
-    j: [f64; 3],
-    s: [f64; 3],
-    yaw: f64,
-    yaw_rate: f64,
-    yaw_acc: f64,
-}
-
-/// JSON form of the environment (`/environment`).
-#[derive(Serialize)]
-struct EnvMsg {
-    t: f64,
-    wind_w: [f64; 3],
-    ext_force_w: [f64; 3],
-    ext_torque_b: [f64; 3],
-    gravity: f64,
 }
 
 fn mcap_err(e: mcap::McapError) -> SimError {
