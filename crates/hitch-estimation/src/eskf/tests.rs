@@ -188,6 +188,46 @@ fn the_update_equals_the_factored_joseph_form() {
 }
 
 #[test]
+fn the_gnss_update_by_blocks_equals_the_dense_update() {
+    // The GNSS fusion hands the update H by its blocks; with a lever arm (p, v, θ, b_g blocks),
+    // with and without the velocity rows, it must give the dense update's result exactly.
+    for with_velocity in [true, false] {
+        let prm = EskfParams {
+            gnss_lever_arm_b: Vector3::new(0.1, -0.05, 0.2),
+            gate_probability: None,
+            ..Default::default()
+        };
+        let mut f = Eskf::new(prm, &RigidBodyState::at_rest(Vector3::zeros())).unwrap();
+        f.x = moving_state();
+        f.last_imu =
+            Some(ImuSample { t: 0.0, gyro_b: Vector3::new(0.3, -0.4, 0.8), accel_b: Vector3::zeros() });
+        let a = Cov15::from_fn(|i, j| ((i * 5 + j * 2) % 13) as f64 * 0.01 + if i == j { 0.3 } else { 0.0 });
+        f.p = a * a.transpose();
+        let mut dense = f.clone();
+        let (z, h) = f.gnss_model();
+        let r = SVector::<f64, 6>::from_column_slice(&[0.01, -0.02, 0.03, 0.01, 0.0, -0.01]);
+        let fix = GnssSample {
+            t: 0.0,
+            p_w: z.fixed_rows::<3>(0) + r.fixed_rows::<3>(0),
+            v_w: with_velocity.then(|| z.fixed_rows::<3>(3) + r.fixed_rows::<3>(3)),
+            std_p_w: Some(Vector3::new(0.02, 0.02, 0.03)),
+            std_v: Some(0.05),
+        };
+        assert!(f.fuse(&Measurement::Gnss(fix)));
+        if with_velocity {
+            let rdiag = SVector::<f64, 6>::from_column_slice(&[4e-4, 4e-4, 9e-4, 2.5e-3, 2.5e-3, 2.5e-3]);
+            assert!(dense.update(&r, &h, &rdiag));
+        } else {
+            let h3 = h.fixed_rows::<3>(0).into_owned();
+            let r3 = r.fixed_rows::<3>(0).into_owned();
+            assert!(dense.update(&r3, &h3, &Vector3::new(4e-4, 4e-4, 9e-4)));
+        }
+        assert!((f.p - dense.p).norm() < 1e-15 * dense.p.norm(), "{:e}", (f.p - dense.p).norm());
+        assert!((f.x.p - dense.x.p).norm() < 1e-15 && (f.x.b_g - dense.x.b_g).norm() < 1e-15);
+    }
+}
+
+#[test]
 fn dead_reckoning_of_a_turning_vehicle_matches_the_closed_form() {
     // Yawing at ω with a constant body-frame specific force (a, 0, g): the world-frame
     // acceleration a·(cos ωt, sin ωt, 0) integrates to v = (a/ω)(sin ωt, 1 − cos ωt, 0),

@@ -5,7 +5,7 @@
 use super::{Eskf, Snapshot, wrap};
 use hitch_core::so3::{self, hat};
 use hitch_core::{GnssSample, ImuSample, Measurement};
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
 
 /// Inverse of a symmetric positive-definite `M × M` matrix through its Cholesky factor
 /// `S = L Lᵀ`: `S⁻¹ = L⁻ᵀ L⁻¹`, with `M` square roots and `M` divisions; `None` when `S` is not
@@ -46,51 +46,104 @@ pub(super) fn spd_inverse<const M: usize>(s: &SMatrix<f64, M, M>) -> Option<SMat
             li[i][j] = v * inv_diag[i];
         }
     }
-    Some(SMatrix::from_fn(|a, b| (a.max(b)..M).map(|k| li[k][a] * li[k][b]).sum()))
+    // L⁻ᵀ L⁻¹ on the upper triangle, mirrored: exactly symmetric.
+    let mut g = SMatrix::<f64, M, M>::zeros();
+    for b in 0..M {
+        for a in 0..=b {
+            g[(a, b)] = (b..M).map(|k| li[k][a] * li[k][b]).sum();
+            g[(b, a)] = g[(a, b)];
+        }
+    }
+    Some(g)
+}
+
+/// One 3-column block of a measurement Jacobian `H` (`M` rows), by its structure, so the
+/// update does only the work the structure needs: zero (skipped), three rows of the identity
+/// starting at `Rows(r0)` with the other rows zero (copies), or general.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Block<const M: usize> {
+    Zero,
+    Rows(usize),
+    Dense(SMatrix<f64, M, 3>),
+}
+
+/// A measurement Jacobian `M × 15` as its five 3-column blocks (`δp, δv, δθ, δb_a, δb_g`).
+pub(super) type Blocks<const M: usize> = [Block<M>; 5];
+
+/// The blocks of a dense `H`, classified.
+#[cfg(test)]
+pub(super) fn blocks_of<const M: usize>(h: &SMatrix<f64, M, 15>) -> Blocks<M> {
+    std::array::from_fn(|b| {
+        let hb = h.fixed_columns::<3>(3 * b).into_owned();
+        if hb.iter().all(|v| *v == 0.0) {
+            return Block::Zero;
+        }
+        (0..M.saturating_sub(2)).find(|&r0| hb == rows_block::<M>(r0)).map_or(Block::Dense(hb), Block::Rows)
+    })
+}
+
+/// The `M × 3` block with the identity in rows `r0..r0 + 3`.
+fn rows_block<const M: usize>(r0: usize) -> SMatrix<f64, M, 3> {
+    SMatrix::from_fn(|row, t| if row >= r0 && row - r0 == t { 1.0 } else { 0.0 })
+}
+
+/// The dense `H` of its blocks.
+pub(super) fn dense_of<const M: usize>(blocks: &Blocks<M>) -> SMatrix<f64, M, 15> {
+    let mut h = SMatrix::<f64, M, 15>::zeros();
+    for (b, blk) in blocks.iter().enumerate() {
+        match blk {
+            Block::Zero => {}
+            Block::Rows(r0) => h.fixed_columns_mut::<3>(3 * b).copy_from(&rows_block::<M>(*r0)),
+            Block::Dense(m) => h.fixed_columns_mut::<3>(3 * b).copy_from(m),
+        }
+    }
+    h
 }
 
 impl Eskf {
-    /// A gated Joseph-form update with residual `r`, Jacobian `h`, noise variances `rdiag`.
-    /// Returns false when gated out.
-    ///
-    /// `H` is used by its non-zero 3-column blocks only (a GNSS fix without lever arm touches
-    /// `p` and `v`, a heading `θ`). The covariance is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ`
-    /// for the gain actually used, `K = U G` (`U = PHᵀ`, `G` the computed `S⁻¹`), which is
-    /// `P − U C Uᵀ` with `C = G + Gᵀ − G S Gᵀ` formed in the measurement space; evaluated on
-    /// the upper triangle and mirrored, so the result is symmetric by construction.
+    /// A gated Joseph-form update with residual `r`, dense Jacobian `h`, noise variances
+    /// `rdiag`: [`Self::update_blocks`] with `h`'s blocks classified. Returns false when gated
+    /// out.
+    #[cfg(test)]
     pub(super) fn update<const M: usize>(
         &mut self,
         r: &SVector<f64, M>,
         h: &SMatrix<f64, M, 15>,
         rdiag: &SVector<f64, M>,
     ) -> bool {
+        self.update_blocks(r, &blocks_of(h), rdiag)
+    }
+
+    /// A gated Joseph-form update with residual `r`, Jacobian `h` by its 3-column blocks,
+    /// noise variances `rdiag`. Returns false when gated out.
+    ///
+    /// `H` is used by its non-zero blocks only (a GNSS fix without lever arm touches `p` and
+    /// `v`, a heading `θ`). The covariance is Joseph's `(I − KH) P (I − KH)ᵀ + K R Kᵀ`
+    /// for the gain actually used, `K = U G` (`U = PHᵀ`, `G` the computed `S⁻¹`), which is
+    /// `P − U C Uᵀ` with `C = G + Gᵀ − G S Gᵀ` formed in the measurement space; evaluated on
+    /// the upper triangle and mirrored, so the result is symmetric by construction.
+    pub(super) fn update_blocks<const M: usize>(
+        &mut self,
+        r: &SVector<f64, M>,
+        h: &Blocks<M>,
+        rdiag: &SVector<f64, M>,
+    ) -> bool {
         // Plain column arrays (`x[c][i]`: row i of column c) for the 15 × M products; P is
         // column-major, so its column j is `p[15 j .. 15 j + 15]`.
         let p: &[f64] = self.p.as_slice();
         let col = |j: usize| -> &[f64] { &p[15 * j..15 * j + 15] };
-        // P Hᵀ and H P Hᵀ, by the 3-column blocks of H: zero (skipped), three rows of the
-        // identity with the other rows zero (copies), or general.
+        // P Hᵀ and H P Hᵀ, block by block.
         let mut ph = [[0.0; 15]; M];
         let mut s = SMatrix::<f64, M, M>::from_diagonal(rdiag);
-        let mut kinds = [None; 5];
-        for (b, kind) in kinds.iter_mut().enumerate() {
-            let hb = h.fixed_columns::<3>(3 * b);
-            if hb.iter().all(|v| *v == 0.0) {
-                continue;
-            }
-            let unit = (0..M.saturating_sub(2)).find(|&r0| {
-                (0..M).all(|row| {
-                    (0..3).all(|t| hb[(row, t)] == if row >= r0 && row - r0 == t { 1.0 } else { 0.0 })
-                })
-            });
-            *kind = Some(unit);
-            match unit {
-                Some(r0) => {
+        for (b, blk) in h.iter().enumerate() {
+            match blk {
+                Block::Zero => {}
+                Block::Rows(r0) => {
                     for t in 0..3 {
                         ph[r0 + t].copy_from_slice(col(3 * b + t));
                     }
                 }
-                None => {
+                Block::Dense(hb) => {
                     for (c, phc) in ph.iter_mut().enumerate() {
                         for t in 0..3 {
                             let w = hb[(c, t)];
@@ -104,18 +157,18 @@ impl Eskf {
                 }
             }
         }
-        for (b, kind) in kinds.iter().enumerate() {
+        for (b, blk) in h.iter().enumerate() {
             for c in 0..M {
-                match kind {
-                    None => {}
-                    Some(Some(r0)) => {
+                match blk {
+                    Block::Zero => {}
+                    Block::Rows(r0) => {
                         for t in 0..3 {
                             s[(r0 + t, c)] += ph[c][3 * b + t];
                         }
                     }
-                    Some(None) => {
+                    Block::Dense(hb) => {
                         for a in 0..M {
-                            s[(a, c)] += (0..3).map(|t| h[(a, 3 * b + t)] * ph[c][3 * b + t]).sum::<f64>();
+                            s[(a, c)] += (0..3).map(|t| hb[(a, t)] * ph[c][3 * b + t]).sum::<f64>();
                         }
                     }
                 }
@@ -130,8 +183,17 @@ impl Eskf {
         // The gain is K = U G with U = P Hᵀ, G = S⁻¹ as computed. Joseph's covariance for that
         // gain, (I − KH) P (I − KH)ᵀ + K R Kᵀ = P − U C Uᵀ with C = G + Gᵀ − G S Gᵀ, formed in
         // the measurement space (M × M); an error E in G leaves C = S⁻¹ − E S Eᵀ: second order.
-        let c = s_inv + s_inv.transpose() - s_inv * s * s_inv.transpose();
-        let c = (c + c.transpose()) * 0.5;
+        // `spd_inverse` returns an exactly symmetric G, so C = 2G − G (S G), on the upper
+        // triangle and mirrored.
+        let sg = s * s_inv;
+        let mut c = SMatrix::<f64, M, M>::zeros();
+        for b in 0..M {
+            for a in 0..=b {
+                let gsg: f64 = (0..M).map(|k| s_inv[(a, k)] * sg[(k, b)]).sum();
+                c[(a, b)] = 2.0 * s_inv[(a, b)] - gsg;
+                c[(b, a)] = c[(a, b)];
+            }
+        }
         // V = U C, then P − V Uᵀ on the upper triangle, column by column (contiguous axpys,
         // which vectorise), mirrored.
         let mut v = [[0.0; 15]; M];
@@ -168,17 +230,27 @@ impl Eskf {
     /// velocity `[p + R l, v + R (ω̃ × l)]` and their Jacobian `H` (6 × 15; the first three rows
     /// are the position's); see the module docs.
     pub fn gnss_model(&self) -> (SVector<f64, 6>, SMatrix<f64, 6, 15>) {
+        let (z, blocks) = self.gnss_blocks();
+        (z, dense_of(&blocks))
+    }
+
+    /// [`Self::gnss_model`] with `H` by its blocks (the lever-arm blocks are zero without a
+    /// lever arm).
+    fn gnss_blocks(&self) -> (SVector<f64, 6>, Blocks<6>) {
         let r_wb = self.x.q.to_rotation_matrix().into_inner();
         let l = self.params.gnss_lever_arm_b;
         let wl = self.rate().cross(&l);
-        let mut h = SMatrix::<f64, 6, 15>::zeros();
-        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
-        h.fixed_view_mut::<3, 3>(0, 6).copy_from(&(-(r_wb * hat(&l))));
-        h.fixed_view_mut::<3, 3>(3, 3).copy_from(&Matrix3::identity());
-        h.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-(r_wb * hat(&wl))));
-        h.fixed_view_mut::<3, 3>(3, 12).copy_from(&(r_wb * hat(&l)));
         let (p, v) = (self.x.p + r_wb * l, self.x.v + r_wb * wl);
-        (SVector::<f64, 6>::from_iterator(p.iter().chain(v.iter()).copied()), h)
+        let z = SVector::<f64, 6>::from_iterator(p.iter().chain(v.iter()).copied());
+        if l == Vector3::zeros() {
+            return (z, [Block::Rows(0), Block::Rows(3), Block::Zero, Block::Zero, Block::Zero]);
+        }
+        let mut h_theta = SMatrix::<f64, 6, 3>::zeros();
+        h_theta.fixed_rows_mut::<3>(0).copy_from(&(-(r_wb * hat(&l))));
+        h_theta.fixed_rows_mut::<3>(3).copy_from(&(-(r_wb * hat(&wl))));
+        let mut h_bg = SMatrix::<f64, 6, 3>::zeros();
+        h_bg.fixed_rows_mut::<3>(3).copy_from(&(r_wb * hat(&l)));
+        (z, [Block::Rows(0), Block::Rows(3), Block::Dense(h_theta), Block::Zero, Block::Dense(h_bg)])
     }
 
     /// Gated update with a GNSS fix: position (3) and, when present, velocity (3).
@@ -190,16 +262,26 @@ impl Eskf {
             pr.gnss_vertical_std,
         ));
         let s2 = sp.map(|s| s * s);
-        let (z_hat, h) = self.gnss_model();
+        let (z_hat, h) = self.gnss_blocks();
         let rp: Vector3<f64> = g.p_w - z_hat.fixed_rows::<3>(0);
         match g.v_w {
-            None => self.update(&rp, &h.fixed_rows::<3>(0).into_owned(), &s2),
+            None => {
+                // The position rows: the velocity block drops out.
+                let h3 = h.map(|b| match b {
+                    Block::Rows(0) => Block::Rows(0),
+                    Block::Dense(m) if m.fixed_rows::<3>(0).iter().any(|v| *v != 0.0) => {
+                        Block::Dense(m.fixed_rows::<3>(0).into_owned())
+                    }
+                    _ => Block::Zero,
+                });
+                self.update_blocks(&rp, &h3, &s2)
+            }
             Some(v) => {
                 let sv = g.std_v.unwrap_or(pr.gnss_velocity_std);
                 let rv: Vector3<f64> = v - z_hat.fixed_rows::<3>(3);
                 let r = SVector::<f64, 6>::from_iterator(rp.iter().chain(rv.iter()).copied());
                 let rd = SVector::<f64, 6>::from_iterator(s2.iter().copied().chain([sv * sv; 3]));
-                self.update(&r, &h, &rd)
+                self.update_blocks(&r, &h, &rd)
             }
         }
     }
@@ -229,16 +311,14 @@ impl Eskf {
                 ok
             }
             Measurement::Mocap(m) => {
-                let mut h = SMatrix::<f64, 6, 15>::zeros();
-                h.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
-                h.fixed_view_mut::<3, 3>(3, 6).copy_from(&Matrix3::identity());
+                let h = [Block::Rows(0), Block::Zero, Block::Rows(3), Block::Zero, Block::Zero];
                 let rp = m.p_w - self.x.p;
                 let rt = so3::log(&(self.x.q.inverse() * m.q_wb));
                 let r = SVector::<f64, 6>::from_iterator(rp.iter().chain(rt.iter()).copied());
                 let (sp, sa) =
                     (self.params.mocap_position_std.powi(2), self.params.mocap_attitude_std.powi(2));
                 let rd = SVector::<f64, 6>::from_column_slice(&[sp, sp, sp, sa, sa, sa]);
-                let ok = self.update(&r, &h, &rd);
+                let ok = self.update_blocks(&r, &h, &rd);
                 if ok {
                     self.counters.mocap_fused += 1
                 } else {
@@ -249,10 +329,10 @@ impl Eskf {
             Measurement::Heading(hd) => {
                 let r_wb = self.x.q.to_rotation_matrix().into_inner();
                 let psi = r_wb[(1, 0)].atan2(r_wb[(0, 0)]);
-                let mut h = SMatrix::<f64, 1, 15>::zeros();
-                h.fixed_view_mut::<1, 3>(0, 6).copy_from(&Self::heading_jacobian(&self.x.q).transpose());
+                let hb = Block::Dense(Self::heading_jacobian(&self.x.q).transpose());
+                let h = [Block::Zero, Block::Zero, hb, Block::Zero, Block::Zero];
                 let r = SVector::<f64, 1>::new(wrap(hd.yaw - psi));
-                let ok = self.update(&r, &h, &SVector::<f64, 1>::new(self.params.heading_std.powi(2)));
+                let ok = self.update_blocks(&r, &h, &SVector::<f64, 1>::new(self.params.heading_std.powi(2)));
                 if ok {
                     self.counters.heading_fused += 1
                 } else {
