@@ -41,6 +41,7 @@ pub mod estimate;
 pub mod flatness;
 pub mod frames;
 pub mod integrate;
+pub mod jet;
 pub mod manifold;
 pub mod reference;
 pub mod rotors;
@@ -49,6 +50,7 @@ pub mod samples;
 pub mod signals;
 pub mod so3;
 pub mod state;
+pub mod tether;
 pub mod traits;
 pub mod wrench;
 
