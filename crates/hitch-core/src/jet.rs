@@ -30,6 +30,9 @@
 //! assert!((d[2] - (2.0 * 2f64.cos() - 4.0 * 2f64.sin())).abs() < 1e-14); // cos x ẍ − sin x ẋ²
 //! ```
 
+// The recurrences index coefficients by order, as the textbook formulas do.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{Matrix3, Vector3};
 use std::ops::{Add, Mul, Neg, Sub};
 

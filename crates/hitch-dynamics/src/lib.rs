@@ -25,6 +25,7 @@
 
 pub mod multirotor;
 pub mod params;
+pub mod platform;
 
 pub use multirotor::{Multirotor, MultirotorState};
 pub use params::MultirotorParams;

@@ -1,0 +1,430 @@
+//! Platform motions for the tethered plant ([`crate::tether`]): exogenous poses with their
+//! derivatives to the 4th order ([`hitch_core::tether::PlatformMotion`]).
+//!
+//! - [`AtRest`]: a platform that does not move;
+//! - [`RectanglePatrol`]: a ground vehicle driving the perimeter of a rectangle at constant
+//!   speed, turning its corners with a heading profile that is C⁴ (the paper's patrol task,
+//!   Tognon & Franchi 2017, Sec. 5);
+//! - [`ShipDeck`]: a deck moving ahead at constant speed while it heaves, rolls and pitches
+//!   sinusoidally.
+//!
+//! Every derivative is analytic (through [`hitch_core::jet`]); the tests check them against
+//! finite differences of the pose. Users add their own by implementing the trait.
+//!
+//! ```
+//! use hitch_core::tether::PlatformMotion;
+//! use hitch_dynamics::platform::RectanglePatrol;
+//! let patrol = RectanglePatrol::paper();
+//! let s = patrol.state(10.0);
+//! assert!((s.p_w[1].norm() - patrol.speed).abs() < 1e-12); // constant speed
+//! ```
+
+use hitch_core::ParamError;
+use hitch_core::jet::{Jet, Jet1, Jet3, Jet33};
+use hitch_core::tether::{ORDER, PlatformMotion, PlatformState};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use std::f64::consts::FRAC_PI_2;
+
+/// A platform at rest at `p_w` with attitude `q_wc`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AtRest {
+    /// Position of the winch (m, world).
+    pub p_w: Vector3<f64>,
+    /// Attitude.
+    pub q_wc: UnitQuaternion<f64>,
+}
+
+impl Default for AtRest {
+    fn default() -> Self {
+        Self { p_w: Vector3::zeros(), q_wc: UnitQuaternion::identity() }
+    }
+}
+
+impl PlatformMotion for AtRest {
+    fn state(&self, _t: f64) -> PlatformState {
+        PlatformState::at_rest(self.p_w, self.q_wc)
+    }
+    fn name(&self) -> &'static str {
+        "at_rest"
+    }
+}
+
+/// The degree-9 smooth step `S(x) = 126x⁵ − 420x⁶ + 540x⁷ − 315x⁸ + 70x⁹` on `[0, 1]`: `S(0) = 0`,
+/// `S(1) = 1`, its first four derivatives zero at both ends (C⁴ when joined to constants).
+fn smooth_step9(x: &Jet1<ORDER>) -> Jet1<ORDER> {
+    // Horner in jets: x⁵ (126 + x (−420 + x (540 + x (−315 + 70 x)))).
+    let c = |v: f64| Jet::<f64, ORDER>::constant(v);
+    let mut p = c(70.0);
+    for a in [-315.0, 540.0, -420.0, 126.0] {
+        p = x.mul::<f64, f64>(&p) + c(a);
+    }
+    let x2 = x.mul::<f64, f64>(x);
+    let x5 = x2.mul::<f64, f64>(&x2).mul::<f64, f64>(x);
+    x5.mul::<f64, f64>(&p)
+}
+
+/// Gauss–Legendre nodes and weights on `[−1, 1]` (Newton on the Legendre polynomial).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|i| {
+            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            let mut dp = 1.0;
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let dx = p1 / dp;
+                x -= dx;
+                if dx.abs() < 1e-16 {
+                    break;
+                }
+            }
+            (x, 2.0 / ((1.0 - x * x) * dp * dp))
+        })
+        .collect()
+}
+
+/// A ground vehicle driving the perimeter of a rectangle (counter-clockwise seen from above)
+/// at constant speed, the platform frame's `x` axis along its heading, `z` up.
+///
+/// Each corner is a quarter turn over `corner_time` with heading
+/// `ψ(τ) = ψ_k + (π/2) S(τ / corner_time)` ([`smooth_step9`]): heading and therefore the
+/// velocity are C⁴, so the position is C⁵. A corner displaces the vehicle by `(D, D)` in the
+/// local frame of the edge, `D = v T_c ∫₀¹ cos(π/2 S(x)) dx`, so the straight parts are the
+/// rectangle's sides shortened by `2D` and the path stays inside the rectangle.
+#[derive(Debug, Clone)]
+pub struct RectanglePatrol {
+    /// The rectangle's first corner (m, world); the vehicle starts in the middle of the first
+    /// side, heading along `+x`.
+    pub corner: Vector3<f64>,
+    /// Side along `x` (m).
+    pub length_x: f64,
+    /// Side along `y` (m).
+    pub length_y: f64,
+    /// Speed (m/s).
+    pub speed: f64,
+    /// Duration of each quarter turn (s).
+    pub corner_time: f64,
+    /// The local displacement of one corner along each of its two edges, `D` (m).
+    corner_cut: f64,
+    // Quadrature nodes on [−1, 1].
+    nodes: Vec<(f64, f64)>,
+}
+
+impl RectanglePatrol {
+    /// A rectangle with corner `corner`, sides `length_x × length_y`, speed `speed` and quarter
+    /// turns of `corner_time`. Errors name the field when a length, the speed or the turn time
+    /// is not positive, or when the turns do not fit in the sides.
+    pub fn new(
+        corner: Vector3<f64>,
+        length_x: f64,
+        length_y: f64,
+        speed: f64,
+        corner_time: f64,
+    ) -> Result<Self, ParamError> {
+        for (name, v, unit) in [
+            ("length_x", length_x, "m"),
+            ("length_y", length_y, "m"),
+            ("speed", speed, "m/s"),
+            ("corner_time", corner_time, "s"),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ParamError::new(name, v, format!("a finite number > 0 ({unit})")));
+            }
+        }
+        let nodes = gauss_legendre(24);
+        let mut s = Self { corner, length_x, length_y, speed, corner_time, corner_cut: 0.0, nodes };
+        s.corner_cut = s.corner_integral(corner_time).x;
+        let shortest = length_x.min(length_y);
+        if 2.0 * s.corner_cut > shortest {
+            return Err(ParamError::new(
+                "corner_time",
+                corner_time,
+                format!(
+                    "at most the time whose turns fit the shorter side ({shortest} m): each turn takes {:.3} m of it at both ends",
+                    s.corner_cut
+                ),
+            ));
+        }
+        Ok(s)
+    }
+
+    /// The patrol of our validation cases: a 4 m × 2 m area (the extent of the paper's Fig. 5b,
+    /// read off the plot) at 0.25 m/s with 3 s quarter turns, starting at the world origin's
+    /// side: one lap in about 46 s, near the paper's 50 s task.
+    pub fn paper() -> Self {
+        Self::new(Vector3::new(-2.0, -1.0, 0.0), 4.0, 2.0, 0.25, 3.0).expect("valid constants")
+    }
+
+    /// The displacement `v ∫₀^τ (cos, sin)(π/2 S(s/T_c)) ds` after `τ` of a turn, in the local frame of
+    /// the turn's first edge.
+    fn corner_integral(&self, tau: f64) -> Vector3<f64> {
+        let h = 0.5 * tau;
+        let mut acc = Vector3::zeros();
+        for (x, w) in &self.nodes {
+            let s = h * (x + 1.0);
+            let psi = FRAC_PI_2 * smooth_step9(&Jet::constant(s / self.corner_time)).value();
+            acc += Vector3::new(psi.cos(), psi.sin(), 0.0) * *w;
+        }
+        acc * (h * self.speed)
+    }
+
+    /// Lengths of the straight parts of the four sides (m).
+    fn straights(&self) -> [f64; 4] {
+        let d = 2.0 * self.corner_cut;
+        [self.length_x - d, self.length_y - d, self.length_x - d, self.length_y - d]
+    }
+
+    /// Duration of one lap (s).
+    pub fn lap_time(&self) -> f64 {
+        self.straights().iter().sum::<f64>() / self.speed + 4.0 * self.corner_time
+    }
+}
+
+impl PlatformMotion for RectanglePatrol {
+    fn state(&self, t: f64) -> PlatformState {
+        let v = self.speed;
+        let straights = self.straights();
+        // Start in the middle of side 0 (along +x from the corner).
+        let t_lap = self.lap_time();
+        let mut tau = (t + 0.5 * straights[0] / v).rem_euclid(t_lap);
+        let mut p = self.corner + Vector3::new(self.corner_cut, 0.0, 0.0);
+        let mut psi0 = 0.0;
+        for (k, len) in straights.iter().enumerate() {
+            let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), psi0);
+            let t_straight = len / v;
+            if tau < t_straight {
+                // On the straight: heading constant.
+                let u = rz * Vector3::x();
+                let mut pw = [Vector3::zeros(); ORDER];
+                pw[0] = p + u * (v * tau);
+                pw[1] = u * v;
+                return PlatformState {
+                    p_w: pw,
+                    q_wc: UnitQuaternion::from_rotation_matrix(&rz),
+                    w_c: [Vector3::zeros(); ORDER - 1],
+                };
+            }
+            tau -= t_straight;
+            p += rz * Vector3::x() * *len;
+            if tau < self.corner_time || k == 3 {
+                let tau = tau.min(self.corner_time);
+                let x = Jet::from_derivatives([tau / self.corner_time, 1.0 / self.corner_time, 0.0, 0.0, 0.0]);
+                let psi = smooth_step9(&x).scale(FRAC_PI_2) + Jet::constant(psi0);
+                let (s, c) = psi.sin_cos();
+                let u = Jet3::from_components(&c, &s, &Jet::constant(0.0));
+                let du = u.derivatives();
+                let dpsi = psi.derivatives();
+                let mut pw = [Vector3::zeros(); ORDER];
+                pw[0] = p + rz * self.corner_integral(tau);
+                for k in 1..ORDER {
+                    pw[k] = du[k - 1] * v;
+                }
+                let w_c = std::array::from_fn(|k| Vector3::new(0.0, 0.0, dpsi[k + 1]));
+                return PlatformState {
+                    p_w: pw,
+                    q_wc: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dpsi[0]),
+                    w_c,
+                };
+            }
+            tau -= self.corner_time;
+            p += rz * Vector3::new(self.corner_cut, self.corner_cut, 0.0);
+            psi0 += FRAC_PI_2;
+        }
+        unreachable!("the lap covers every time")
+    }
+    fn name(&self) -> &'static str {
+        "rectangle_patrol"
+    }
+}
+
+/// A sinusoidal motion `A sin(2π t / T + φ)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Oscillation {
+    /// Amplitude (m or rad).
+    pub amplitude: f64,
+    /// Period (s).
+    pub period: f64,
+    /// Phase (rad).
+    pub phase: f64,
+}
+
+impl Oscillation {
+    /// The motion and its derivatives at `t`, as a jet.
+    fn jet(&self, t: f64) -> Jet1<ORDER> {
+        if self.amplitude == 0.0 {
+            return Jet::constant(0.0);
+        }
+        let w = 2.0 * std::f64::consts::PI / self.period;
+        let arg = w * t + self.phase;
+        let (s, c) = arg.sin_cos();
+        let a = self.amplitude;
+        Jet::from_derivatives([a * s, a * w * c, -a * w * w * s, -a * w.powi(3) * c, a * w.powi(4) * s])
+    }
+}
+
+/// A ship deck: moving ahead along heading `heading` at `speed`, heaving, rolling (about the
+/// deck's `x`, along the heading) and pitching (about its `y`): position `p₀ + U t e_ψ +
+/// h(t) e₃`, attitude `R_z(ψ) R_y(θ(t)) R_x(r(t))`. The angular velocity `ω_C = (R_Cᵀ Ṙ_C)^∨` and
+/// its derivatives come from the jet of `R_C`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShipDeck {
+    /// Position of the winch at `t = 0` (m, world).
+    pub p0: Vector3<f64>,
+    /// Heading of the ship (rad, from east, counter-clockwise).
+    pub heading: f64,
+    /// Forward speed (m/s).
+    pub speed: f64,
+    /// Heave (m).
+    pub heave: Oscillation,
+    /// Roll (rad).
+    pub roll: Oscillation,
+    /// Pitch (rad).
+    pub pitch: Oscillation,
+}
+
+impl ShipDeck {
+    /// A small vessel in a moderate sea, values chosen for our cases (no source: a typical
+    /// sea state 3–4 response of a 10–20 m craft): heave ±0.3 m with an 8 s period, roll ±5°
+    /// with 10 s, pitch ±2° with 6 s, at rest in the water (speed 0).
+    pub fn moderate_sea() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        Self {
+            p0: Vector3::zeros(),
+            heading: 0.0,
+            speed: 0.0,
+            heave: Oscillation { amplitude: 0.3, period: 8.0, phase: 0.0 },
+            roll: Oscillation { amplitude: 5.0 * deg, period: 10.0, phase: 0.5 },
+            pitch: Oscillation { amplitude: 2.0 * deg, period: 6.0, phase: 1.0 },
+        }
+    }
+
+    /// Check the periods (finite, > 0 where the amplitude is not zero) and the other fields.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (name, o) in [("heave", self.heave), ("roll", self.roll), ("pitch", self.pitch)] {
+            if !o.amplitude.is_finite() || !o.phase.is_finite() {
+                return Err(ParamError::new(name, o.amplitude, "a finite amplitude and phase"));
+            }
+            if o.amplitude != 0.0 && !(o.period.is_finite() && o.period > 0.0) {
+                return Err(ParamError::new(format!("{name}.period"), o.period, "a finite number > 0 (s)"));
+            }
+        }
+        if !(self.speed.is_finite() && self.heading.is_finite() && self.p0.iter().all(|v| v.is_finite())) {
+            return Err(ParamError::new("ship_deck", "a non-finite speed, heading or p0", "finite values"));
+        }
+        Ok(())
+    }
+}
+
+/// The jet of `R_x(a)` or `R_y(a)` from the jet of the angle.
+fn axis_rotation_jet(axis: usize, a: &Jet1<ORDER>) -> Jet33<ORDER> {
+    let (s, c) = a.sin_cos();
+    Jet(std::array::from_fn(|k| {
+        let (sk, ck, one) = (s.0[k], c.0[k], if k == 0 { 1.0 } else { 0.0 });
+        match axis {
+            0 => Matrix3::new(one, 0.0, 0.0, 0.0, ck, -sk, 0.0, sk, ck),
+            _ => Matrix3::new(ck, 0.0, sk, 0.0, one, 0.0, -sk, 0.0, ck),
+        }
+    }))
+}
+
+impl PlatformMotion for ShipDeck {
+    fn state(&self, t: f64) -> PlatformState {
+        let e = Vector3::new(self.heading.cos(), self.heading.sin(), 0.0);
+        let h = self.heave.jet(t).derivatives();
+        let mut p_w = [Vector3::zeros(); ORDER];
+        for k in 0..ORDER {
+            p_w[k] = Vector3::z() * h[k];
+        }
+        p_w[0] += self.p0 + e * (self.speed * t);
+        p_w[1] += e * self.speed;
+        let rz = Jet::constant(Rotation3::from_axis_angle(&Vector3::z_axis(), self.heading).into_inner());
+        let r = rz
+            .mul::<Matrix3<f64>, Matrix3<f64>>(&axis_rotation_jet(1, &self.pitch.jet(t)))
+            .mul::<Matrix3<f64>, Matrix3<f64>>(&axis_rotation_jet(0, &self.roll.jet(t)));
+        // ω_C = (Rᵀ Ṙ)^∨, valid to the 3rd derivative from R's 4th.
+        let w = r.transpose().mul::<Matrix3<f64>, Matrix3<f64>>(&r.dt());
+        let wd = w.derivatives();
+        let w_c = std::array::from_fn(|k| hitch_core::so3::vee(&wd[k]));
+        let r0 = Rotation3::from_matrix_unchecked(r.value());
+        PlatformState { p_w, q_wc: UnitQuaternion::from_rotation_matrix(&r0), w_c }
+    }
+    fn name(&self) -> &'static str {
+        "ship_deck"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Check a motion's derivatives against central differences of its own lower derivatives
+    /// (position → velocity → … and attitude → ω → ω̇ …) at `t`.
+    fn check_derivatives(m: &dyn PlatformMotion, t: f64) {
+        let h = 1e-4;
+        let (a, b, c) = (m.state(t - h), m.state(t), m.state(t + h));
+        for k in 0..ORDER - 1 {
+            let fd = (c.p_w[k] - a.p_w[k]) / (2.0 * h);
+            let scale = 1.0 + b.p_w[k + 1].norm();
+            assert!((fd - b.p_w[k + 1]).norm() < 1e-6 * scale, "{} p order {} at t = {t}: {:e}", m.name(), k + 1, (fd - b.p_w[k + 1]).norm());
+        }
+        // ω from the attitude: R(t+h) ≈ R(t−h) Exp(2h ω(t)) to O(h²).
+        let w_fd = hitch_core::so3::log(&(a.q_wc.inverse() * c.q_wc)) / (2.0 * h);
+        assert!((w_fd - b.w_c[0]).norm() < 1e-6, "{} ω at t = {t}: {:e}", m.name(), (w_fd - b.w_c[0]).norm());
+        for k in 0..ORDER - 2 {
+            let fd = (c.w_c[k] - a.w_c[k]) / (2.0 * h);
+            assert!((fd - b.w_c[k + 1]).norm() < 1e-6 * (1.0 + b.w_c[k + 1].norm()), "{} ω order {} at t = {t}", m.name(), k + 1);
+        }
+    }
+
+    #[test]
+    fn patrol_is_smooth_and_closes_its_lap() {
+        let p = RectanglePatrol::paper();
+        let t_lap = p.lap_time();
+        assert!((40.0..50.0).contains(&t_lap), "lap {t_lap}");
+        // Every derivative is the derivative of the one below, on straights and in turns.
+        for t in [1.0, 5.9, 7.0, 8.2, 13.3, 20.0, 31.7, t_lap - 0.3] {
+            check_derivatives(&p, t);
+        }
+        // The lap closes: same state one lap later.
+        let (a, b) = (p.state(3.0), p.state(3.0 + t_lap));
+        assert!((a.p_w[0] - b.p_w[0]).norm() < 1e-9 && a.q_wc.angle_to(&b.q_wc) < 1e-12);
+        // It stays inside the rectangle and touches each side.
+        let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+        for i in 0..2000 {
+            let x = p.state(i as f64 * t_lap / 2000.0).p_w[0];
+            lo = lo.inf(&x);
+            hi = hi.sup(&x);
+        }
+        assert!((lo - p.corner).norm() < 1e-3, "{lo:?}");
+        assert!((hi - p.corner - Vector3::new(4.0, 2.0, 0.0)).norm() < 1e-3, "{hi:?}");
+        // Entering and leaving a turn, the 4th derivative of position is continuous (C⁴).
+        let t_turn = 0.5 * (4.0 - 2.0 * p.corner_cut) / p.speed;
+        let (a, b) = (p.state(t_turn - 1e-9), p.state(t_turn + 1e-9));
+        for k in 0..ORDER {
+            assert!((a.p_w[k] - b.p_w[k]).norm() < 1e-6, "order {k}");
+        }
+    }
+
+    #[test]
+    fn ship_deck_derivatives_are_consistent() {
+        let s = ShipDeck { speed: 1.5, heading: 0.4, ..ShipDeck::moderate_sea() };
+        s.validate().unwrap();
+        for t in [0.0, 1.3, 4.7, 9.9] {
+            check_derivatives(&s, t);
+        }
+        let bad = ShipDeck { roll: Oscillation { amplitude: 0.1, period: 0.0, phase: 0.0 }, ..s };
+        assert_eq!(bad.validate().unwrap_err().field, "roll.period");
+    }
+
+    #[test]
+    fn turns_that_do_not_fit_are_refused() {
+        let e = RectanglePatrol::new(Vector3::zeros(), 4.0, 0.5, 0.25, 5.0).unwrap_err();
+        assert_eq!(e.field, "corner_time");
+        assert_eq!(RectanglePatrol::new(Vector3::zeros(), 4.0, 2.0, 0.0, 3.0).unwrap_err().field, "speed");
+    }
+}
