@@ -264,6 +264,28 @@ pub fn winch_torque_for(f_star: f64, r_w: f64) -> Result<f64, ParamError> {
     Ok(-f_star * r_w)
 }
 
+/// The attitude whose thrust axis `z_b` is along `f` and whose yaw (ZYX Euler, the heading of
+/// `x_b` projected on the horizontal plane: the tether controller's output `y₄`) is `yaw`:
+/// `x_b = (y_c × z_b)/|y_c × z_b|` with `y_c = [−sin ψ, cos ψ, 0]`, `y_b = z_b × x_b`. `None` when
+/// `f` is zero or along `±y_c` (rolled a quarter turn: the yaw is undefined).
+pub fn thrust_attitude(f: &Vector3<f64>, yaw: f64) -> Option<UnitQuaternion<f64>> {
+    let n = f.norm();
+    if !(n > 1e-9 && n.is_finite()) {
+        return None;
+    }
+    let z = f / n;
+    let yc = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
+    let x = yc.cross(&z);
+    let nx = x.norm();
+    if nx < 1e-9 {
+        return None;
+    }
+    let x = x / nx;
+    let y = z.cross(&x);
+    let r = nalgebra::Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Some(UnitQuaternion::from_rotation_matrix(&r))
+}
+
 /// The thrust vector `Φ` and the link force along time, as jets (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThrustJets {
@@ -486,6 +508,17 @@ mod tests {
             let got = f1.derivative(k) - f0.derivative(k);
             assert!((got - a * dq).norm() < 1e-12, "order {k}: {:e}", (got - a * dq).norm());
         }
+    }
+
+    #[test]
+    fn thrust_attitude_has_the_thrust_axis_and_the_zyx_yaw() {
+        let f = Vector3::new(3.0, -2.0, 9.0);
+        let q = thrust_attitude(&f, 0.7).unwrap();
+        assert!((q * Vector3::z() - f.normalize()).norm() < 1e-14);
+        let x = q * Vector3::x();
+        assert!((x.y.atan2(x.x) - 0.7).abs() < 1e-14);
+        assert!(thrust_attitude(&Vector3::zeros(), 0.0).is_none());
+        assert!(thrust_attitude(&Vector3::y(), 0.0).is_none());
     }
 
     #[test]

@@ -26,6 +26,7 @@
 pub mod multirotor;
 pub mod params;
 pub mod platform;
+pub mod tether;
 
 pub use multirotor::{Multirotor, MultirotorState};
 pub use params::MultirotorParams;

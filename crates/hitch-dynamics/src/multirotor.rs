@@ -216,6 +216,47 @@ impl Multirotor {
     }
 }
 
+impl Multirotor {
+    /// The non-gravitational force on the vehicle (world frame: thrust, body and rotor drag, the
+    /// external force) and the torque about its centre of mass (body frame: propulsion, rotor
+    /// drag, the external torque) in state `x` under `u` and `env`. Plants that contain a
+    /// multirotor (a tethered vehicle) add their own constraint forces to these.
+    #[inline]
+    pub fn loads(
+        &self,
+        x: &MultirotorState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let prop = self.propulsion(x, u);
+        let b = &x.body;
+        let rot = b.q_wb.to_rotation_matrix();
+        let v_r = rot.inverse_transform_vector(&(b.v_w - env.wind_w));
+        let (f_b, m_h) = self.body_loads(x, u, &prop, &v_r);
+        (rot * f_b + env.ext.force, prop.torque_b + m_h + env.ext.torque)
+    }
+
+    /// Euler's equation `J ẇ = τ − w × J w`, solved for `ẇ`.
+    #[inline]
+    pub fn angular_acceleration(&self, w_b: &Vector3<f64>, tau_b: &Vector3<f64>) -> Vector3<f64> {
+        self.inertia_inv * (tau_b - w_b.cross(&(self.params.inertia * w_b)))
+    }
+
+    /// Rotor-speed rates of the first-order motor model (zero with ideal actuation or without
+    /// motor lag).
+    #[inline]
+    pub fn rotor_rates(&self, x: &MultirotorState, u: &Actuation) -> [f64; MAX_ROTORS] {
+        let mut d = [0.0; MAX_ROTORS];
+        if let (Actuation::Rotors(cmd), true) = (u, self.params.motor_tau > 0.0) {
+            let n = self.layout.len().min(cmd.len());
+            for ((o, c), w) in d.iter_mut().zip(&cmd.as_slice()[..n]).zip(&x.rotor_speeds) {
+                *o = (self.commanded_speed(*c) - w) * self.inv_motor_tau;
+            }
+        }
+        d
+    }
+}
+
 impl DescribeVehicle for Multirotor {
     fn description(&self) -> VehicleDescription {
         let p = &self.params;
@@ -241,27 +282,17 @@ impl Plant for Multirotor {
         u: &Actuation,
         env: &Environment,
     ) -> MultirotorTangent {
-        let p = &self.params;
-        let prop = self.propulsion(x, u);
         let b = &x.body;
-        let rot = b.q_wb.to_rotation_matrix();
-        let v_r = rot.inverse_transform_vector(&(b.v_w - env.wind_w));
-        let (f_b, m_h) = self.body_loads(x, u, &prop, &v_r);
-        let a_w = (rot * f_b + env.ext.force) * self.inv_mass - Vector3::new(0.0, 0.0, env.gravity);
-        let tau = prop.torque_b + m_h + env.ext.torque;
-        let jw = p.inertia * b.w_b;
-        let dw = self.inertia_inv * (tau - b.w_b.cross(&jw));
+        let (f_w, tau) = self.loads(x, u, env);
+        let a_w = f_w * self.inv_mass - Vector3::new(0.0, 0.0, env.gravity);
         let mut d = MultirotorTangent::zeros();
         d.fixed_rows_mut::<3>(0).copy_from(&b.v_w);
         d.fixed_rows_mut::<3>(3).copy_from(&a_w);
         d.fixed_rows_mut::<3>(6).copy_from(&b.w_b);
-        d.fixed_rows_mut::<3>(9).copy_from(&dw);
-        if let (Actuation::Rotors(cmd), true) = (u, p.motor_tau > 0.0) {
-            let n = self.layout.len().min(cmd.len());
-            for i in 0..n {
-                d[12 + i] =
-                    (self.commanded_speed(cmd.as_slice()[i]) - x.rotor_speeds[i]) * self.inv_motor_tau;
-            }
+        d.fixed_rows_mut::<3>(9).copy_from(&self.angular_acceleration(&b.w_b, &tau));
+        let rates = self.rotor_rates(x, u);
+        for (o, r) in d.as_mut_slice()[12..].iter_mut().zip(rates) {
+            *o = r;
         }
         d
     }

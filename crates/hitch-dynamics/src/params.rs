@@ -197,6 +197,18 @@ pub fn generic_1kg() -> MultirotorParams {
     }
 }
 
+/// The tethered vehicle of Tognon & Franchi (IFAC 2017, Sec. 5): `m_R = 1 kg`, `J_R = 0.25 I₃
+/// kg·m²` (the paper's values; a large inertia, about ten times a real 1 kg quadrotor's). The paper
+/// models no rotors and no drag: rotor data are [`generic_1kg`]'s (19.6 N of thrust in all,
+/// twice the weight), and there is no drag.
+pub fn tognon_tether() -> MultirotorParams {
+    MultirotorParams {
+        inertia: Matrix3::from_diagonal(&Vector3::repeat(0.25)),
+        drag_quadratic: Vector3::zeros(),
+        ..generic_1kg()
+    }
+}
+
 /// A 1.2 kg F450-class quadrotor like the one flown in the Freyja paper (§IV: "≈45 cm
 /// diagonally, weighs 1.2 kg with battery"). The paper gives no inertia or rotor data; these are
 /// estimates: arm 0.225 m (half the 45 cm diagonal); inertia from a lumped-mass model (four
@@ -221,18 +233,19 @@ pub fn f450() -> MultirotorParams {
     }
 }
 
-/// A parameter set by name: `crazyflie`, `generic_1kg`, `f450`.
+/// A parameter set by name: `crazyflie`, `generic_1kg`, `f450`, `tognon_tether`.
 pub fn by_name(name: &str) -> Option<MultirotorParams> {
     match name {
         "crazyflie" => Some(crazyflie()),
         "generic_1kg" => Some(generic_1kg()),
         "f450" => Some(f450()),
+        "tognon_tether" => Some(tognon_tether()),
         _ => None,
     }
 }
 
 /// Names accepted by [`by_name`].
-pub const PRESETS: &[&str] = &["crazyflie", "generic_1kg", "f450"];
+pub const PRESETS: &[&str] = &["crazyflie", "generic_1kg", "f450", "tognon_tether"];
 
 #[cfg(test)]
 mod tests {

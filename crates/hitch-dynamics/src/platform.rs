@@ -213,7 +213,8 @@ impl PlatformMotion for RectanglePatrol {
             p += rz * Vector3::x() * *len;
             if tau < self.corner_time || k == 3 {
                 let tau = tau.min(self.corner_time);
-                let x = Jet::from_derivatives([tau / self.corner_time, 1.0 / self.corner_time, 0.0, 0.0, 0.0]);
+                let x =
+                    Jet::from_derivatives([tau / self.corner_time, 1.0 / self.corner_time, 0.0, 0.0, 0.0]);
                 let psi = smooth_step9(&x).scale(FRAC_PI_2) + Jet::constant(psi0);
                 let (s, c) = psi.sin_cos();
                 let u = Jet3::from_components(&c, &s, &Jet::constant(0.0));
@@ -370,14 +371,25 @@ mod tests {
         for k in 0..ORDER - 1 {
             let fd = (c.p_w[k] - a.p_w[k]) / (2.0 * h);
             let scale = 1.0 + b.p_w[k + 1].norm();
-            assert!((fd - b.p_w[k + 1]).norm() < 1e-6 * scale, "{} p order {} at t = {t}: {:e}", m.name(), k + 1, (fd - b.p_w[k + 1]).norm());
+            assert!(
+                (fd - b.p_w[k + 1]).norm() < 1e-6 * scale,
+                "{} p order {} at t = {t}: {:e}",
+                m.name(),
+                k + 1,
+                (fd - b.p_w[k + 1]).norm()
+            );
         }
         // ω from the attitude: R(t+h) ≈ R(t−h) Exp(2h ω(t)) to O(h²).
         let w_fd = hitch_core::so3::log(&(a.q_wc.inverse() * c.q_wc)) / (2.0 * h);
         assert!((w_fd - b.w_c[0]).norm() < 1e-6, "{} ω at t = {t}: {:e}", m.name(), (w_fd - b.w_c[0]).norm());
         for k in 0..ORDER - 2 {
             let fd = (c.w_c[k] - a.w_c[k]) / (2.0 * h);
-            assert!((fd - b.w_c[k + 1]).norm() < 1e-6 * (1.0 + b.w_c[k + 1].norm()), "{} ω order {} at t = {t}", m.name(), k + 1);
+            assert!(
+                (fd - b.w_c[k + 1]).norm() < 1e-6 * (1.0 + b.w_c[k + 1].norm()),
+                "{} ω order {} at t = {t}",
+                m.name(),
+                k + 1
+            );
         }
     }
 
