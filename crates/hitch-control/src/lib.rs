@@ -43,6 +43,7 @@ pub mod model;
 #[cfg(feature = "lqr")]
 pub mod riccati;
 pub mod stack;
+pub mod tether_dfl;
 
 /// The controllers and the composition trait in one import.
 pub mod prelude {

@@ -1,0 +1,103 @@
+//! The tethered plant under its dynamic-feedback-linearizing controller: with exact model
+//! knowledge the output errors follow the designed linear dynamics (paper: Tognon & Franchi,
+//! IFAC 2017, Prop. 1).
+
+use hitch_control::tether_dfl::{TetherDfl, TetherGains};
+use hitch_core::integrate::rk4_step;
+use hitch_core::tether::{LinkCoordinates, PlatformMotion, TetherReference};
+use hitch_core::{Actuation, Environment, Plant};
+use hitch_dynamics::platform::RectanglePatrol;
+use hitch_dynamics::tether::{TetherParams, TetheredVehicle};
+use hitch_dynamics::{Multirotor, params};
+use nalgebra::{Matrix4, Vector3, Vector4};
+use std::sync::Arc;
+
+/// A smooth reference in link coordinates with analytic derivatives to the 4th order.
+fn reference(t: f64) -> TetherReference {
+    let amp = Vector3::new(0.3, 0.2, 0.25);
+    let w = Vector3::new(0.5, 0.3, 0.4);
+    let base = Vector3::new(2.0, 1.0, 0.1);
+    let q = std::array::from_fn(|k| {
+        let s = |i: usize| {
+            let ph = w[i] * t + k as f64 * std::f64::consts::FRAC_PI_2;
+            amp[i] * w[i].powi(k as i32) * ph.sin()
+        };
+        Vector3::new(s(0), s(1), s(2)) + if k == 0 { base } else { Vector3::zeros() }
+    });
+    let wy = 0.2;
+    let yaw = [0.3 * (wy * t).sin(), 0.3 * wy * (wy * t).cos(), -0.3 * wy * wy * (wy * t).sin()];
+    TetherReference { q, yaw, vehicle: None }
+}
+
+/// `ξ(t)` of `ξ⁽⁴⁾ + k₃ ξ⁽³⁾ + k₂ ξ̈ + k₁ ξ̇ + k₀ ξ = 0` with distinct real poles `p`, from
+/// `[ξ, ξ̇, ξ̈, ξ⃛](0)`: `ξ = Σ c_j e^{p_j t}` with `V c = z₀`, `V_kj = p_jᵏ`.
+fn linear_response(p: [f64; 4], z0: Vector4<f64>, t: f64) -> f64 {
+    let v = Matrix4::from_fn(|k, j| p[j].powi(k as i32));
+    let c = v.lu().solve(&z0).expect("distinct poles");
+    (0..4).map(|j| c[j] * (p[j] * t).exp()).sum()
+}
+
+#[test]
+fn with_exact_model_the_output_errors_follow_the_designed_linear_dynamics() {
+    // The paper's system on the patrolling platform, the paper's case-a initial errors
+    // (0.5 m, 10°, 5°), controller and physics at 1 kHz.
+    let platform: Arc<dyn PlatformMotion> = Arc::new(RectanglePatrol::paper());
+    let vehicle = Multirotor::new(params::tognon_tether()).unwrap();
+    let plant = TetheredVehicle::new(vehicle, TetherParams::paper(), platform.clone()).unwrap();
+    let model = plant.model(hitch_core::GRAVITY);
+    let gains = TetherGains::paper();
+    let mut ctl = TetherDfl::new(model, gains).unwrap();
+    let r0 = reference(0.0);
+    let q0 = r0.q[0] - Vector3::new(0.5, 10f64.to_radians(), 5f64.to_radians());
+    let mut x = plant.holding_state(q0, 0.2, hitch_core::GRAVITY);
+    let env = Environment::default();
+    let h = 1e-3;
+    let n = 12_000;
+    let mut z0: Option<([Vector4<f64>; 3], [f64; 2])> = None;
+    let (mut worst, mut scale) = ([0.0f64; 4], [0.0f64; 4]);
+    for k in 0..n {
+        let t = k as f64 * h;
+        let r = reference(t);
+        let c = LinkCoordinates { q: x.q, q_dot: x.q_dot };
+        let body = plant.vehicle(&x);
+        let u = ctl.control(t, &body, &c, &platform.state(t), &r);
+        assert!(ctl.fault().is_none(), "fault at t = {t}: {:?}", ctl.fault());
+        let s = *ctl.last_step().unwrap();
+        let zq = std::array::from_fn(|i| Vector4::new(s.xi[0][i], s.xi[1][i], s.xi[2][i], s.xi[3][i]));
+        let z = *z0.get_or_insert((zq, s.xi_yaw));
+        // The true errors against the linear prediction from the first update's errors.
+        for i in 0..3 {
+            let pred = linear_response(gains.poles_q, z.0[i], t);
+            let e = r.q[0][i] - x.q[i];
+            worst[i] = worst[i].max((e - pred).abs());
+            scale[i] = scale[i].max(z.0[i][0].abs());
+        }
+        let (p1, p2) = (gains.poles_yaw[0], gains.poles_yaw[1]);
+        let (e0, e1) = (z.1[0], z.1[1]);
+        let c2 = (e1 - p1 * e0) / (p2 - p1);
+        let pred = (e0 - c2) * (p1 * t).exp() + c2 * (p2 * t).exp();
+        let yaw_err = r.yaw[0] - body.yaw();
+        worst[3] = worst[3].max((yaw_err - pred).abs());
+        scale[3] = scale[3].max(e0.abs());
+        let a = Actuation::ThrustTorque(u);
+        x = rk4_step(t, &x, h, |tt, s| plant.derivative(tt, s, &a, &env));
+    }
+    println!(
+        "largest deviation from the linear error dynamics over 12 s: {worst:?} (initial errors {scale:?})"
+    );
+    // The zero-order hold of the command over each 1 ms period (the extension's thrust ramps,
+    // the command holds) is the only departure from the ideal loop: first order in the period
+    // (measured 1.1e-4, 1.8e-4, 3.4e-4 rad·m and 5.6e-5 rad at 1 ms; exactly half at 0.5 ms),
+    // at most 0.4 % of the initial error. A bound of 0.5 %.
+    for i in 0..4 {
+        assert!(worst[i] < 5e-3 * scale[i], "output {i}: {:e} of {:e}", worst[i], scale[i]);
+    }
+    // And the errors have decayed: after 12 s the slowest mode (−0.5 s⁻¹, e⁻⁶ = 0.25 %, times a
+    // coefficient that the initial ξ̈, ξ⃛ make several times ξ(0)) leaves 1.6 %, 1.8 % and 3.1 %
+    // of the initial errors.
+    let r = reference(n as f64 * h);
+    let e = r.q[0] - x.q;
+    for i in 0..3 {
+        assert!(e[i].abs() < 0.05 * scale[i], "output {i}: {e:?}");
+    }
+}
