@@ -142,6 +142,13 @@ impl<T: Coefficient, const N: usize> Jet<T, N> {
         Self(c)
     }
 
+    /// The first `M ≤ N` coefficients (a shorter jet of the same quantity). Panics if `M > N`.
+    #[inline]
+    pub fn truncate<const M: usize>(&self) -> Jet<T, M> {
+        assert!(M <= N, "a jet of size {N} cannot be truncated to {M}");
+        Jet(std::array::from_fn(|k| self.0[k]))
+    }
+
     /// `self · a` for a scalar constant `a`.
     #[inline]
     pub fn scale(&self, a: f64) -> Self {
@@ -247,6 +254,22 @@ impl<const N: usize> Jet<f64, N> {
             q[k] = s * inv;
         }
         Self(q)
+    }
+
+    /// `√self`; the value must be positive (the result is otherwise not finite):
+    /// `s_k = (a_k − Σ_{1 ≤ j < k} s_j s_{k−j}) / (2 s₀)`.
+    pub fn sqrt(&self) -> Self {
+        let mut s = [0.0; N];
+        s[0] = self.0[0].sqrt();
+        let inv = 0.5 / s[0];
+        for k in 1..N {
+            let mut v = self.0[k];
+            for j in 1..k {
+                v -= s[j] * s[k - j];
+            }
+            s[k] = v * inv;
+        }
+        Self(s)
     }
 
     /// `atan2(self, x)`, through its derivative `(x ẏ − y ẋ) / (x² + y²)`: the value from
@@ -364,6 +387,19 @@ mod tests {
         let den = 1.0 + t0 * t0;
         let d1 = 2.0 * t0 * c / den - s * 2.0 * t0 / (den * den);
         assert!((d[1] - d1).abs() < 1e-14);
+    }
+
+    #[test]
+    fn sqrt_squares_back_and_truncation_keeps_the_low_orders() {
+        let t = time_jet(0.8);
+        let x = t.mul::<f64, f64>(&t).sin() + Jet::constant(2.0);
+        let r = x.sqrt();
+        let back = r.mul::<f64, f64>(&r);
+        for k in 0..5 {
+            assert!((back.0[k] - x.0[k]).abs() < 1e-14, "order {k}");
+        }
+        let short: Jet1<3> = x.truncate();
+        assert_eq!(short.0, [x.0[0], x.0[1], x.0[2]]);
     }
 
     #[test]

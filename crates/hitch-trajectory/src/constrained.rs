@@ -3,7 +3,9 @@
 //! Same problem as [`crate::minsnap`] — waypoints, segment durations, the integrated squared
 //! `r`-th derivative — plus, on a sampling grid of every segment:
 //!
-//! - velocity and acceleration bounds per axis (`|v_a| ≤ v_max,a`, linear inequalities),
+//! - velocity and acceleration bounds per axis (`|v_a| ≤ v_max,a`, linear inequalities), and
+//!   one-sided or asymmetric acceleration bounds per axis (`lo_a ≤ a_a ≤ hi_a`: a tethered
+//!   vehicle's link force keeps `l̈` in such an interval),
 //! - bounds on their norms (`‖v‖ ≤ v_max`, second-order cones),
 //! - an axis-aligned box corridor per segment (`lo ≤ p ≤ hi`).
 //!
@@ -45,6 +47,9 @@ pub struct Limits {
     pub a_axis: Option<Vector3<f64>>,
     /// Largest `‖a‖` (m/s²).
     pub a_norm: Option<f64>,
+    /// An interval per axis, `lo ≤ a ≤ hi` (m/s²; `lo < hi`, either sign, ±∞ leaves a side
+    /// free).
+    pub a_box: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 /// An axis-aligned box the segment must stay in.
@@ -90,6 +95,8 @@ pub enum Family {
     AccelerationAxis,
     /// Acceleration norm bound.
     AccelerationNorm,
+    /// Per-axis acceleration interval.
+    AccelerationBox,
     /// Box corridor.
     Corridor,
 }
@@ -101,6 +108,7 @@ impl std::fmt::Display for Family {
             Family::VelocityNorm => "velocity norm bound",
             Family::AccelerationAxis => "per-axis acceleration bound",
             Family::AccelerationNorm => "acceleration norm bound",
+            Family::AccelerationBox => "per-axis acceleration interval",
             Family::Corridor => "corridor",
         })
     }
@@ -215,6 +223,23 @@ impl ConstrainedProblem {
         }
         if let Some(v) = l.a_axis {
             hitch_core::error::check_vec3("limits.a_axis", &v, true)?;
+        }
+        if let Some((lo, hi)) = l.a_box {
+            for a in 0..3 {
+                if lo[a].is_nan()
+                    || hi[a].is_nan()
+                    || lo[a] >= hi[a]
+                    || lo[a] == f64::INFINITY
+                    || hi[a] == f64::NEG_INFINITY
+                {
+                    return Err(ParamError::new(
+                        format!("limits.a_box[{a}]"),
+                        format!("[{}, {}]", lo[a], hi[a]),
+                        "an interval lo < hi (m/s^2)",
+                    )
+                    .into());
+                }
+            }
         }
         if let Some(v) = l.v_norm {
             pos("limits.v_norm", v)?;
@@ -464,6 +489,29 @@ impl ConstrainedProblem {
                         }
                     }
                 }
+                if let (Some((lo, hi)), true) = (l.a_box, keep(Family::AccelerationBox, i)) {
+                    for a in 0..3 {
+                        // Tightened by the tolerance on each finite side (relative to the
+                        // interval's half-width when both are finite, else to the bound).
+                        let margin = |b: f64| {
+                            let w = if (hi[a] - lo[a]).is_finite() {
+                                0.5 * (hi[a] - lo[a])
+                            } else {
+                                b.abs().max(1e-9)
+                            };
+                            (1.0 - shrink) * w
+                        };
+                        let (l_a, h_a) = (lo[a] + margin(lo[a]), hi[a] - margin(hi[a]));
+                        let (e, c0) = value_row(i, a, 2, s);
+                        if h_a.is_finite() {
+                            rows.push(&e, h_a - c0);
+                        }
+                        if l_a.is_finite() {
+                            let neg: Vec<(usize, f64)> = e.iter().map(|(j, v)| (*j, -v)).collect();
+                            rows.push(&neg, c0 - l_a);
+                        }
+                    }
+                }
                 if let (Some(c), true) = (&self.corridors, keep(Family::Corridor, i)) {
                     for a in 0..3 {
                         let inset = (1.0 - shrink) * (c[i].hi - c[i].lo).min();
@@ -573,6 +621,19 @@ impl ConstrainedProblem {
         if let Some(b) = l.a_axis {
             worst = (0..3).map(|a| acc[a].abs() / b[a] - 1.0).fold(worst, f64::max);
         }
+        if let Some((lo, hi)) = l.a_box {
+            for a in 0..3 {
+                let w = |b: f64| {
+                    if (hi[a] - lo[a]).is_finite() { 0.5 * (hi[a] - lo[a]) } else { b.abs().max(1e-9) }
+                };
+                if hi[a].is_finite() {
+                    worst = worst.max((acc[a] - hi[a]) / w(hi[a]));
+                }
+                if lo[a].is_finite() {
+                    worst = worst.max((lo[a] - acc[a]) / w(lo[a]));
+                }
+            }
+        }
         if let Some(b) = l.v_norm {
             worst = worst.max(v.norm() / b - 1.0);
         }
@@ -611,6 +672,7 @@ impl ConstrainedProblem {
             Family::VelocityNorm,
             Family::AccelerationAxis,
             Family::AccelerationNorm,
+            Family::AccelerationBox,
             Family::Corridor,
         ];
         for fam in families {

@@ -44,6 +44,7 @@ fn bounds_hold_on_the_10x_grid_and_cost_rises() {
         a_norm: Some(0.9 * amax_free),
         v_axis: None,
         a_axis: Some(Vector3::new(0.9 * ax_free, 10.0, 10.0)),
+        a_box: None,
     };
     let pb = ConstrainedProblem::new(base(), limits);
     let sol = pb.solve().unwrap();
@@ -120,6 +121,49 @@ fn infeasible_sets_name_the_constraint_and_segment() {
         Err(ConstrainedError::Infeasible { family: Family::Corridor, segment: 2, detail }) => {
             assert!(detail.contains("waypoint 2"))
         }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn one_sided_and_two_sided_acceleration_intervals_hold_on_the_10x_grid() {
+    // Intervals on a_z tighter than the free optimum's range: only a lower side (90 % of its
+    // lowest value), and both sides (95 % of its lowest, 90 % of its highest). The constrained
+    // optimum keeps a_z inside on the 10× grid.
+    let az = |tr: &PiecewisePolynomial| {
+        tr.sample(4000)
+            .iter()
+            .map(|(_, r)| r.a.z)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
+    };
+    let mut b = base();
+    b.durations = vec![2.5; 5];
+    let free = b.solve().unwrap();
+    let (lo_f, hi_f) = az(&free.trajectory);
+    for (lo, hi) in [(0.9 * lo_f, f64::INFINITY), (0.95 * lo_f, 0.9 * hi_f)] {
+        let limits = Limits {
+            a_box: Some((
+                Vector3::new(f64::NEG_INFINITY, f64::NEG_INFINITY, lo),
+                Vector3::new(f64::INFINITY, f64::INFINITY, hi),
+            )),
+            ..Limits::default()
+        };
+        let sol = ConstrainedProblem::new(b.clone(), limits).solve().unwrap();
+        let (lo_c, hi_c) = az(&sol.trajectory);
+        let w = if hi.is_finite() { 0.5 * (hi - lo) } else { lo.abs() };
+        assert!(
+            lo_c >= lo - 1e-3 * w && (hi_c <= hi + 1e-3 * w),
+            "[{lo_c}, {hi_c}] in [{lo}, {hi}] (free: [{lo_f}, {hi_f}])"
+        );
+        assert!(sol.max_violation <= 1e-3, "{}", sol.max_violation);
+        // It passes the waypoints and costs more than the free optimum on the same times.
+        assert!(sol.cost > free.cost);
+        assert!((sol.trajectory.eval(2.5).p - b.waypoints[1]).norm() < 1e-9);
+    }
+    // A reversed interval is a clear error.
+    let bad = Limits { a_box: Some((Vector3::repeat(1.0), Vector3::repeat(-1.0))), ..Limits::default() };
+    match ConstrainedProblem::new(base(), bad).solve() {
+        Err(ConstrainedError::Invalid(e)) => assert_eq!(e.field, "limits.a_box[0]"),
         other => panic!("{other:?}"),
     }
 }
