@@ -43,6 +43,7 @@ pub mod intercept;
 pub mod minsnap;
 pub mod polynomial;
 pub mod primitives;
+pub mod tether;
 pub mod timealloc;
 
 #[cfg(feature = "constrained")]
