@@ -101,3 +101,44 @@ fn with_exact_model_the_output_errors_follow_the_designed_linear_dynamics() {
         assert!(e[i].abs() < 0.05 * scale[i], "output {i}: {e:?}");
     }
 }
+
+#[test]
+fn the_flatness_map_reproduces_the_closed_loop_inputs() {
+    // Start on the patrol's nominal state (on the patrolling platform) and fly the controller
+    // with the exact model: its thrust and torque are the flatness map's nominal inputs, to the
+    // first-order effect of the 1 ms command hold.
+    use hitch_trajectory::tether::{PatrolTimes, patrol_reference, tether_nominal};
+    let platform: Arc<dyn PlatformMotion> = Arc::new(RectanglePatrol::paper());
+    let vehicle = Multirotor::new(params::tognon_tether()).unwrap();
+    let plant = TetheredVehicle::new(vehicle, TetherParams::paper(), platform.clone()).unwrap();
+    let model = plant.model(hitch_core::GRAVITY);
+    let traj = patrol_reference(PatrolTimes::paper(), 0.2, Some(platform.clone())).unwrap();
+    let mut ctl = TetherDfl::new(model, TetherGains::paper()).unwrap();
+    use hitch_core::Trajectory;
+    let r0 = traj.eval(0.0);
+    let n0 = tether_nominal(&model, &r0, &platform.state(0.0)).unwrap();
+    let mut x = plant.state(r0.q[0], r0.q[1], n0.vehicle.q_wb, n0.thrust);
+    x.w_b = n0.vehicle.w_b;
+    let env = Environment::default();
+    let h = 1e-3;
+    let (mut dt_max, mut dtau_max, mut t_max, mut tau_max) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for k in 0..50_000 {
+        let t = k as f64 * h;
+        let r = traj.eval(t);
+        let c = LinkCoordinates { q: x.q, q_dot: x.q_dot };
+        let u = ctl.control(t, &plant.vehicle(&x), &c, &platform.state(t), &r);
+        let n = tether_nominal(&model, &r, &platform.state(t)).unwrap();
+        dt_max = dt_max.max((u.thrust - n.thrust).abs());
+        dtau_max = dtau_max.max((u.torque_b - n.torque_b).norm());
+        t_max = t_max.max(n.thrust);
+        tau_max = tau_max.max(n.torque_b.norm());
+        let a = Actuation::ThrustTorque(u);
+        x = rk4_step(t, &x, h, |tt, s| plant.derivative(tt, s, &a, &env));
+    }
+    println!("50 s patrol from the nominal state: |T - T_nom| <= {dt_max:.2e} N (T up to {t_max:.2} N), |tau - tau_nom| <= {dtau_max:.2e} N m (up to {tau_max:.3})");
+    assert!(dt_max < 1e-3 * t_max, "thrust differs by {dt_max:e} N");
+    assert!(dtau_max < 2e-2 * tau_max, "torque differs by {dtau_max:e} N m of {tau_max:e}");
+    // And the vehicle is on the reference at the end (it landed on the moving platform).
+    let r = traj.eval(50.0);
+    assert!((x.q - r.q[0]).norm() < 1e-3, "{:?} vs {:?}", x.q, r.q[0]);
+}
