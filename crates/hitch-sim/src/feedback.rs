@@ -1,6 +1,9 @@
 //! Where the controller's state comes from: the truth, or an estimator fed by sensors.
 //!
 //! - [`Truth`]: the true rigid-body state at the physics rate.
+//! - [`NoisyTruth`]: the true state with white Gaussian noise on position, velocity, attitude
+//!   and body rate (what an estimator's output looks like to a controller, without modelling
+//!   the estimator; the tether paper's case c).
 //! - [`Estimated`]: an estimator fed by an IMU and motion capture (the shipped `mocap_imu`
 //!   scenarios). Both sensors draw from the feedback stream in a fixed order (IMU, then mocap),
 //!   which keeps the shipped hover case's numbers.
@@ -64,6 +67,58 @@ impl<P: Plant> Feedback<P> for Truth {
     }
     fn state(&self) -> RigidBodyState {
         self.x
+    }
+}
+
+/// The true rigid-body state with independent white Gaussian noise on each part, drawn from
+/// the feedback stream at every physics step (the controller sees the draw of its update's
+/// step).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoisyTruth {
+    /// Position noise (m).
+    pub position_std: f64,
+    /// Velocity noise (m/s).
+    pub velocity_std: f64,
+    /// Attitude noise (rad per axis, a body-frame rotation vector).
+    pub attitude_std: f64,
+    /// Body-rate noise (rad/s).
+    pub rate_std: f64,
+    #[serde(skip)]
+    x: Option<RigidBodyState>,
+}
+
+impl NoisyTruth {
+    /// Noise of the given standard deviations.
+    pub fn new(position_std: f64, velocity_std: f64, attitude_std: f64, rate_std: f64) -> Self {
+        Self { position_std, velocity_std, attitude_std, rate_std, x: None }
+    }
+    /// Check that every standard deviation is finite and non-negative.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (name, v) in [
+            ("position_std", self.position_std),
+            ("velocity_std", self.velocity_std),
+            ("attitude_std", self.attitude_std),
+            ("rate_std", self.rate_std),
+        ] {
+            hitch_core::error::check_non_negative(name, v)?;
+        }
+        Ok(())
+    }
+}
+
+impl<P: Plant> Feedback<P> for NoisyTruth {
+    fn on_step(&mut self, _k: u64, c: &SensorContext<'_, P>, rng: &mut SimRng) {
+        use crate::sensors::normal3;
+        let mut x = c.plant.vehicle(c.x);
+        x.p_w += normal3(rng) * self.position_std;
+        x.v_w += normal3(rng) * self.velocity_std;
+        x.q_wb = hitch_core::so3::compose(&x.q_wb, &(normal3(rng) * self.attitude_std));
+        x.w_b += normal3(rng) * self.rate_std;
+        self.x = Some(x);
+    }
+    fn state(&self) -> RigidBodyState {
+        self.x.unwrap_or_default()
     }
 }
 

@@ -56,6 +56,7 @@ pub mod rng;
 #[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod sensors;
+pub mod tether;
 pub mod serde_units;
 pub mod timing;
 pub mod tracking;

@@ -74,3 +74,11 @@ impl LoggableReference for FlatReference {
         Some(*self)
     }
 }
+
+impl LoggableReference for hitch_core::tether::TetherReference {
+    /// The vehicle's world reference, when the source filled it in from the platform's motion.
+    #[inline]
+    fn flat(&self) -> Option<FlatReference> {
+        self.vehicle
+    }
+}

@@ -82,6 +82,10 @@ pub struct ControllerSpec {
     pub feedforward: bool,
     /// Freyja: the bias observer.
     pub observer: ObserverSpec,
+    /// Tether DFL: the poles of each of `l, φ, δ` (default the paper's −0.5, −1, −1.5, −2).
+    pub poles: Option<[f64; 4]>,
+    /// Tether DFL: the yaw poles (default −0.5, −1).
+    pub yaw_poles: Option<[f64; 2]>,
 }
 
 /// `[controller.observer]`: Freyja's bias observer ([`BiasObserverParams`]) and the fade-in of
@@ -140,6 +144,8 @@ impl Default for ControllerSpec {
             bias_compensation_from: None,
             feedforward: true,
             observer: ObserverSpec::default(),
+            poles: None,
+            yaw_poles: None,
         }
     }
 }
@@ -148,13 +154,20 @@ impl ControllerSpec {
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
-        if !["se3", "cascade", "freyja"].contains(&c.kind.as_str()) {
+        if !["se3", "cascade", "freyja", "tether_dfl"].contains(&c.kind.as_str()) {
             return Err(ParamError::new(
                 "controller.type",
                 format!("{:?}", c.kind),
-                "\"se3\", \"cascade\" or \"freyja\"",
+                "\"se3\", \"cascade\", \"freyja\" or \"tether_dfl\"",
             )
             .into());
+        }
+        if c.poles.is_some() || c.yaw_poles.is_some() {
+            hitch_control::tether_dfl::TetherGains::from_poles(
+                c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),
+                c.yaw_poles.unwrap_or([-0.5, -1.0]),
+            )
+            .map_err(at("controller"))?;
         }
         if c.lqr_design != "continuous" && c.lqr_design != "discrete" {
             return Err(ParamError::new(

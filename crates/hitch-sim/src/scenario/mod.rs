@@ -34,6 +34,7 @@ pub mod estimator;
 mod fields;
 pub mod plant;
 pub mod reference;
+pub mod tether;
 pub mod vehicle;
 
 pub use controller::ControllerSpec;
@@ -41,6 +42,7 @@ pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
 pub use estimator::{CompassSpec, EstimatorSpec, GnssSpec};
 pub use plant::{PLANT_KINDS, PlantSpec};
 pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
+pub use tether::{TetherSetup, TetherSpec};
 pub use vehicle::VehicleSpec;
 
 use crate::SimError;
@@ -91,7 +93,9 @@ pub struct ScenarioFile {
     /// The estimator and its sensors.
     #[serde(default)]
     pub estimator: EstimatorSpec,
-    /// The reference.
+    /// The vehicle's reference (required for the multirotor; for the tether plant its
+    /// controller follows `[tether.reference]`).
+    #[serde(default)]
     pub reference: ReferenceSpec,
     /// Initial state.
     #[serde(default)]
@@ -105,6 +109,9 @@ pub struct ScenarioFile {
     /// Divergence limits.
     #[serde(default)]
     pub limits: DivergenceLimits,
+    /// The tethered plant (`plant.kind = "tether"`).
+    #[serde(default)]
+    pub tether: Option<TetherSpec>,
 }
 
 /// `[rates]`.
@@ -165,6 +172,8 @@ pub struct Scenario {
     pub initial: RigidBodyState,
     /// Gravity (m/s²).
     pub gravity: f64,
+    /// The tethered plant's setup (`plant.kind = "tether"`).
+    pub tether: Option<TetherSetup>,
 }
 
 /// Options of one run.
@@ -229,7 +238,48 @@ impl Scenario {
         }
         file.controller.validate()?;
         file.estimator.validate()?;
-        let reference = file.reference.build()?;
+        let tether_kind = file.plant.kind == "tether";
+        let tether = match (&file.tether, tether_kind) {
+            (Some(t), true) => Some(t.build(&params, gravity)?),
+            (None, true) => {
+                return Err(ParamError::new("tether", "missing", "a [tether] section (plant.kind = \"tether\")").into());
+            }
+            (Some(_), false) => {
+                return Err(ParamError::new("tether", "given", "absent unless plant.kind = \"tether\"").into());
+            }
+            (None, false) => None,
+        };
+        if tether_kind != (file.controller.kind == "tether_dfl") {
+            return Err(ParamError::new(
+                "controller.type",
+                format!("{:?}", file.controller.kind),
+                if tether_kind {
+                    "\"tether_dfl\" on the tether plant (generic controllers fly it through the Rust API)"
+                } else {
+                    "a controller of the multirotor (\"tether_dfl\" needs plant.kind = \"tether\")"
+                },
+            )
+            .into());
+        }
+        if tether_kind && r.integrator != "rk4" {
+            return Err(ParamError::new("rates.integrator", format!("{:?}", r.integrator), "\"rk4\" for the tether plant").into());
+        }
+        let reference = match &tether {
+            // The tether controller follows [tether.reference]; the vehicle reference is where
+            // the vehicle starts (what the log draws before the first update).
+            Some(t) if file.reference.kind.is_empty() => {
+                AnyReference::Hover(hitch_trajectory::Hover { p: t.initial.p_w, yaw: t.initial.yaw() })
+            }
+            Some(_) => {
+                return Err(ParamError::new(
+                    "reference",
+                    "given",
+                    "absent for the tether plant: its controller follows [tether.reference]",
+                )
+                .into());
+            }
+            None => file.reference.build()?,
+        };
         file.limits.validate().map_err(at("limits"))?;
         let mut disturbances = disturbances::build(&file)?;
         disturbances.gravity = file.gravity;
@@ -263,7 +313,10 @@ impl Scenario {
                 .into());
             }
         }
-        let initial = initial_state(&file.initial, &reference, gravity)?;
+        let initial = match &tether {
+            Some(t) => t.initial,
+            None => initial_state(&file.initial, &reference, gravity)?,
+        };
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
         {
@@ -274,7 +327,7 @@ impl Scenario {
             )
             .into());
         }
-        let scenario = Self { file, params, reference, config, disturbances, initial, gravity };
+        let scenario = Self { file, params, reference, config, disturbances, initial, gravity, tether };
         if scenario.file.controller.kind == "freyja" {
             // Design the gain now, so a bad weight fails on load.
             scenario.freyja()?;

@@ -1,6 +1,7 @@
 //! `[plant]`: which plant a scenario flies, and the one place a new plant registers.
 //!
-//! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`. A new
+//! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`;
+//! `kind = "tether"` flies it tethered to a moving platform ([`super::tether`]). A new
 //! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run_with`] that builds the plant
 //! and its controller stack from the file and hands them to the shared harness wiring
 //! (feedback, integrator, log: `Scenario::with_feedback`), adding its own sections to
@@ -17,7 +18,7 @@ use hitch_dynamics::Multirotor;
 use serde::{Deserialize, Serialize};
 
 /// Every plant kind a scenario file can name.
-pub const PLANT_KINDS: &[&str] = &["multirotor"];
+pub const PLANT_KINDS: &[&str] = &["multirotor", "tether"];
 
 /// `[plant]`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -48,7 +49,10 @@ impl PlantSpec {
 impl Scenario {
     /// Run the scenario.
     pub fn run(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
-        self.run_with(self.reference.clone(), (), opts)
+        match self.file.plant.kind.as_str() {
+            "tether" => self.run_tether(opts),
+            _ => self.run_with(self.reference.clone(), (), opts),
+        }
     }
 
     /// Run the scenario with `reference` in place of the file's `[reference]` (which still sets
@@ -67,6 +71,12 @@ impl Scenario {
     {
         match self.file.plant.kind.as_str() {
             "multirotor" => self.run_multirotor(reference, probe, opts),
+            "tether" => Err(ParamError::new(
+                "plant.kind",
+                "\"tether\" with a multirotor reference source",
+                "the multirotor for `run_with`; the tether plant runs with `Scenario::run`",
+            )
+            .into()),
             other => {
                 Err(ParamError::new("plant.kind", format!("{other:?}"), format!("one of {PLANT_KINDS:?}"))
                     .into())

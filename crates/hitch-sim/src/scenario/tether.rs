@@ -1,0 +1,552 @@
+//! `[tether]`: the vehicle tethered to a moving platform through a passive winch
+//! (`plant.kind = "tether"`, [`hitch_dynamics::tether`]), flown by the dynamic feedback
+//! linearization (`controller.type = "tether_dfl"`, [`hitch_control::tether_dfl`]).
+//!
+//! ```toml
+//! [plant]
+//! kind = "tether"
+//! [vehicle]
+//! preset = "tognon_tether"      # m = 1 kg, J = 0.25 I (Tognon & Franchi 2017, Sec. 5)
+//! actuation = "ideal"            # thrust and torque as commanded ("rotors": through the allocation and motors)
+//! [controller]
+//! type = "tether_dfl"
+//! poles = [-0.5, -1.0, -1.5, -2.0]   # of each of l, φ, δ (the paper's)
+//! yaw_poles = [-0.5, -1.0]
+//! [tether]
+//! winch_inertia = 0.15           # J_W (kg m²)
+//! winch_radius = 0.2             # r_W (m)
+//! steady_link_force = 5.0        # designs τ_W = −f* r_W (or give winch_torque, N m)
+//! wrench_lag = 0.0               # first-order lag on the thrust and torque (s; the paper's case d: 0.2)
+//! initial_offset = [0.5, 10.0, 5.0]   # q(0) − q_d(0): l (m), φ (deg), δ (deg)
+//! [tether.platform]
+//! type = "patrol"                # "at_rest" | "patrol" | "ship_deck"
+//! [tether.reference]
+//! type = "patrol"                # "patrol" | "hold" | "plan"
+//! [tether.encoders]              # noise of the winch and link-angle encoders (hitch_sim::tether::LinkEncoders)
+//! length_std = 0.001
+//! [tether.model_error]           # relative errors of the controller's model (the paper's case b)
+//! all = 0.05
+//! [tether.score]
+//! transient = 10.0               # errors are scored after this time (s)
+//! ```
+//!
+//! | `platform.type` | fields (defaults) |
+//! |---|---|
+//! | `at_rest` | `position` (0), `yaw_deg` (0) |
+//! | `patrol` | `corner` ([−2, −1, 0]), `size` ([4, 2]), `speed` (0.25), `corner_time` (6): [`RectanglePatrol`] |
+//! | `ship_deck` | `position`, `yaw_deg`, `speed` (0), `heave` ([0.3, 8, 0]: m, s, rad), `roll_deg` ([5, 10, 0.5]), `pitch_deg` ([2, 6, 1]): [`ShipDeck`] |
+//!
+//! | `reference.type` | fields |
+//! |---|---|
+//! | `patrol` | `t_circ` (12), `t_land` (38), `t_end` (50), `yaw_deg` (0): [`patrol_reference`] |
+//! | `hold` | `q` ([l, φ_deg, δ_deg]), `yaw_deg` |
+//! | `plan` | `waypoints` ([[l, φ_deg, δ_deg], …]), `durations`, `f_min`, `f_max`, `yaw_deg`: [`TensionBoundedPlan`] |
+//!
+//! Every run adds the tether probe's metrics ([`crate::tether::TetherProbe`]).
+
+use super::Scenario;
+use super::fields::{at, v3};
+use crate::SimError;
+use crate::feedback::{Feedback, NoisyTruth, Truth};
+use crate::harness::{RunResult, Simulation};
+use crate::tether::{LinkEncoders, PlatformFeedSensor, TetherProbe};
+use hitch_control::prelude::*;
+use hitch_control::tether_dfl::{TetherDfl, TetherGains};
+use hitch_core::error::{check_non_negative, check_positive};
+use hitch_core::tether::{PlatformMotion, TetherModel, TetherReference, winch_torque_for};
+use hitch_core::{ParamError, RigidBodyState, Trajectory};
+use hitch_dynamics::Multirotor;
+use hitch_dynamics::platform::{AtRest, Oscillation, RectanglePatrol, ShipDeck};
+use hitch_dynamics::tether::{TetherParams, TetherState, TetheredVehicle};
+use hitch_trajectory::tether::{PatrolTimes, TensionBoundedPlan, TetherTrajectory, patrol_reference};
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// `[tether]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TetherSpec {
+    /// Winch inertia `J_W` (kg·m²).
+    pub winch_inertia: f64,
+    /// Winch drum radius `r_W` (m).
+    pub winch_radius: f64,
+    /// Winch torque `τ_W` (N·m); exclusive with `steady_link_force`.
+    pub winch_torque: Option<f64>,
+    /// The steady link force `f_L*` the winch is designed for (N): `τ_W = −f* r_W`.
+    pub steady_link_force: Option<f64>,
+    /// First-order lag on the ideal thrust and torque (s).
+    pub wrench_lag: f64,
+    /// Below this length the plant reports `tether_singularity` (m).
+    pub min_length: f64,
+    /// Beyond this azimuth the plant reports `tether_singularity` (deg).
+    pub max_azimuth_deg: f64,
+    /// `q(0) − q_d(0)`: `[l (m), φ (deg), δ (deg)]`.
+    pub initial_offset: [f64; 3],
+    /// The platform.
+    pub platform: PlatformSpec,
+    /// The link-coordinate reference.
+    pub reference: TetherReferenceSpec,
+    /// Encoder noise.
+    pub encoders: LinkEncoders,
+    /// Encoder period (s), a whole multiple of the physics step; default the control period.
+    pub encoder_period: Option<f64>,
+    /// Noise of the platform's feed.
+    pub platform_feed: PlatformFeedSensor,
+    /// Noise on the vehicle state the controller sees (position, velocity, attitude, rate).
+    pub state_noise: Option<NoisyTruth>,
+    /// Relative errors of the controller's model.
+    pub model_error: ModelErrorSpec,
+    /// Scoring.
+    pub score: ScoreSpec,
+}
+
+impl Default for TetherSpec {
+    fn default() -> Self {
+        Self {
+            winch_inertia: 0.15,
+            winch_radius: 0.2,
+            winch_torque: None,
+            steady_link_force: None,
+            wrench_lag: 0.0,
+            min_length: 0.05,
+            max_azimuth_deg: 80.0,
+            initial_offset: [0.0; 3],
+            platform: PlatformSpec::default(),
+            reference: TetherReferenceSpec::default(),
+            encoders: LinkEncoders::ideal(),
+            encoder_period: None,
+            platform_feed: PlatformFeedSensor::default(),
+            state_noise: None,
+            model_error: ModelErrorSpec::default(),
+            score: ScoreSpec::default(),
+        }
+    }
+}
+
+/// `[tether.platform]`; see the module docs.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlatformSpec {
+    /// `"at_rest"`, `"patrol"` or `"ship_deck"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Position (m): the resting platform's, the ship's at `t = 0`.
+    pub position: [f64; 3],
+    /// Heading (deg).
+    pub yaw_deg: f64,
+    /// Patrol: the rectangle's first corner (m).
+    pub corner: [f64; 3],
+    /// Patrol: sides along x and y (m).
+    pub size: [f64; 2],
+    /// Speed (m/s): the patrol's; the ship's forward speed.
+    pub speed: Option<f64>,
+    /// Patrol: duration of a quarter turn (s).
+    pub corner_time: f64,
+    /// Ship: heave `[amplitude (m), period (s), phase (rad)]`.
+    pub heave: [f64; 3],
+    /// Ship: roll `[amplitude (deg), period (s), phase (rad)]`.
+    pub roll_deg: [f64; 3],
+    /// Ship: pitch `[amplitude (deg), period (s), phase (rad)]`.
+    pub pitch_deg: [f64; 3],
+}
+
+impl Default for PlatformSpec {
+    fn default() -> Self {
+        let sea = ShipDeck::moderate_sea();
+        let osc = |o: Oscillation, k: f64| [o.amplitude * k, o.period, o.phase];
+        Self {
+            kind: "at_rest".into(),
+            position: [0.0; 3],
+            yaw_deg: 0.0,
+            corner: [-2.0, -1.0, 0.0],
+            size: [4.0, 2.0],
+            speed: None,
+            corner_time: 6.0,
+            heave: osc(sea.heave, 1.0),
+            roll_deg: osc(sea.roll, 180.0 / std::f64::consts::PI),
+            pitch_deg: osc(sea.pitch, 180.0 / std::f64::consts::PI),
+        }
+    }
+}
+
+impl PlatformSpec {
+    /// The platform's motion.
+    pub fn build(&self) -> Result<Arc<dyn PlatformMotion>, SimError> {
+        let p = v3(self.position);
+        hitch_core::error::check_vec3("tether.platform.position", &p, false)?;
+        hitch_core::error::check_finite("tether.platform.yaw_deg", self.yaw_deg)?;
+        let yaw = self.yaw_deg.to_radians();
+        Ok(match self.kind.as_str() {
+            "at_rest" => Arc::new(AtRest { p_w: p, q_wc: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) }),
+            "patrol" => Arc::new(
+                RectanglePatrol::new(
+                    v3(self.corner),
+                    self.size[0],
+                    self.size[1],
+                    self.speed.unwrap_or(0.25),
+                    self.corner_time,
+                )
+                .map_err(at("tether.platform"))?,
+            ),
+            "ship_deck" => {
+                let osc = |a: [f64; 3], k: f64| Oscillation { amplitude: a[0] * k, period: a[1], phase: a[2] };
+                let deg = std::f64::consts::PI / 180.0;
+                let s = ShipDeck {
+                    p0: p,
+                    heading: yaw,
+                    speed: self.speed.unwrap_or(0.0),
+                    heave: osc(self.heave, 1.0),
+                    roll: osc(self.roll_deg, deg),
+                    pitch: osc(self.pitch_deg, deg),
+                };
+                s.validate().map_err(at("tether.platform"))?;
+                Arc::new(s)
+            }
+            other => {
+                return Err(ParamError::new(
+                    "tether.platform.type",
+                    format!("{other:?}"),
+                    "\"at_rest\", \"patrol\" or \"ship_deck\"",
+                )
+                .into());
+            }
+        })
+    }
+}
+
+/// `[tether.reference]`; see the module docs.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TetherReferenceSpec {
+    /// `"patrol"`, `"hold"` or `"plan"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Yaw (deg).
+    pub yaw_deg: f64,
+    /// Hold: `[l (m), φ (deg), δ (deg)]`.
+    pub q: [f64; 3],
+    /// Patrol: end of the take-off (s).
+    pub t_circ: f64,
+    /// Patrol: start of the landing (s).
+    pub t_land: f64,
+    /// Patrol: end (s).
+    pub t_end: f64,
+    /// Plan: waypoints `[l (m), φ (deg), δ (deg)]`.
+    pub waypoints: Vec<[f64; 3]>,
+    /// Plan: segment durations (s).
+    pub durations: Vec<f64>,
+    /// Plan: smallest link force (N).
+    pub f_min: f64,
+    /// Plan: largest link force (N).
+    pub f_max: f64,
+}
+
+impl Default for TetherReferenceSpec {
+    fn default() -> Self {
+        let p = PatrolTimes::paper();
+        Self {
+            kind: "hold".into(),
+            yaw_deg: 0.0,
+            q: [2.0, 60.0, 0.0],
+            t_circ: p.t_circ,
+            t_land: p.t_land,
+            t_end: p.t_end,
+            waypoints: Vec::new(),
+            durations: Vec::new(),
+            f_min: 2.0,
+            f_max: 8.0,
+        }
+    }
+}
+
+/// `[tether.model_error]`: relative errors of the controller's model parameters (`m = m_true
+/// (1 + e)`); `all` sets every one not given.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelErrorSpec {
+    /// Every parameter's error (when its own is not given).
+    pub all: Option<f64>,
+    /// Vehicle mass.
+    pub mass: Option<f64>,
+    /// Vehicle inertia (every axis).
+    pub inertia: Option<f64>,
+    /// Winch inertia.
+    pub winch_inertia: Option<f64>,
+    /// Winch radius.
+    pub winch_radius: Option<f64>,
+    /// Winch torque.
+    pub winch_torque: Option<f64>,
+}
+
+impl ModelErrorSpec {
+    /// The controller's model from the true one.
+    pub fn apply(&self, m: &TetherModel) -> Result<TetherModel, SimError> {
+        let e = |name: &str, v: Option<f64>| -> Result<f64, SimError> {
+            let x = v.or(self.all).unwrap_or(0.0);
+            if !(x.is_finite() && x > -1.0) {
+                return Err(ParamError::new(format!("tether.model_error.{name}"), x, "a finite number > -1 (relative)").into());
+            }
+            Ok(1.0 + x)
+        };
+        let out = TetherModel {
+            mass: m.mass * e("mass", self.mass)?,
+            inertia: m.inertia * e("inertia", self.inertia)?,
+            winch_inertia: m.winch_inertia * e("winch_inertia", self.winch_inertia)?,
+            winch_radius: m.winch_radius * e("winch_radius", self.winch_radius)?,
+            winch_torque: m.winch_torque * e("winch_torque", self.winch_torque)?,
+            gravity: m.gravity,
+        };
+        out.validate().map_err(at("tether.model_error"))?;
+        Ok(out)
+    }
+}
+
+/// `[tether.score]`.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScoreSpec {
+    /// Errors are scored from this time on (s).
+    pub transient: f64,
+    /// The window of the convergence-rate fit (s).
+    pub fit_window: [f64; 2],
+}
+
+impl Default for ScoreSpec {
+    fn default() -> Self {
+        Self { transient: 10.0, fit_window: [3.0, 10.0] }
+    }
+}
+
+/// A validated `[tether]` section: what a run needs.
+#[derive(Debug, Clone)]
+pub struct TetherSetup {
+    /// The winch and link parameters.
+    pub params: TetherParams,
+    /// The platform's motion.
+    pub platform: Arc<dyn PlatformMotion>,
+    /// The link-coordinate reference.
+    pub reference: TetherTrajectory,
+    /// `q(0)`.
+    pub q0: Vector3<f64>,
+    /// The vehicle's initial rigid-body state.
+    pub initial: RigidBodyState,
+}
+
+impl TetherSpec {
+    /// Validate the section against the vehicle and gravity.
+    pub fn build(&self, vehicle: &hitch_dynamics::MultirotorParams, gravity: f64) -> Result<TetherSetup, SimError> {
+        let winch_torque = match (self.winch_torque, self.steady_link_force) {
+            (Some(_), Some(_)) => {
+                return Err(ParamError::new(
+                    "tether.winch_torque",
+                    "given with tether.steady_link_force",
+                    "one of the two (steady_link_force designs the torque)",
+                )
+                .into());
+            }
+            (Some(t), None) => t,
+            (None, Some(f)) => winch_torque_for(f, self.winch_radius).map_err(at("tether"))?,
+            (None, None) => -1.0,
+        };
+        check_non_negative("tether.wrench_lag", self.wrench_lag)?;
+        let params = TetherParams {
+            winch_inertia: self.winch_inertia,
+            winch_radius: self.winch_radius,
+            winch_torque,
+            wrench_lag: self.wrench_lag,
+            min_length: self.min_length,
+            max_azimuth: self.max_azimuth_deg.to_radians(),
+        };
+        params.validate().map_err(at("tether"))?;
+        self.encoders.validate().map_err(at("tether.encoders"))?;
+        self.platform_feed.validate().map_err(at("tether.platform_feed"))?;
+        if let Some(n) = &self.state_noise {
+            n.validate().map_err(at("tether.state_noise"))?;
+        }
+        if let Some(p) = self.encoder_period {
+            check_positive("tether.encoder_period", p)?;
+        }
+        check_non_negative("tether.score.transient", self.score.transient)?;
+        let [a, b] = self.score.fit_window;
+        if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b) {
+            return Err(ParamError::new("tether.score.fit_window", format!("[{a}, {b}]"), "0 <= start < end (s)").into());
+        }
+        let platform = self.platform.build()?;
+        let r = &self.reference;
+        let yaw = r.yaw_deg.to_radians();
+        let deg = |q: [f64; 3]| Vector3::new(q[0], q[1].to_radians(), q[2].to_radians());
+        let model = TetherModel {
+            mass: vehicle.mass,
+            inertia: vehicle.inertia.diagonal(),
+            winch_inertia: params.winch_inertia,
+            winch_radius: params.winch_radius,
+            winch_torque,
+            gravity,
+        };
+        let reference = match r.kind.as_str() {
+            "patrol" => patrol_reference(PatrolTimes { t_circ: r.t_circ, t_land: r.t_land, t_end: r.t_end }, yaw, Some(platform.clone()))
+                .map_err(at("tether.reference"))?,
+            "hold" => {
+                let q = deg(r.q);
+                check_link("tether.reference.q", &q)?;
+                let path = hitch_trajectory::WaypointProblem {
+                    waypoints: vec![q, q],
+                    durations: vec![1.0],
+                    order: 4,
+                    start: hitch_trajectory::EndCondition::Rest,
+                    end: hitch_trajectory::EndCondition::Rest,
+                    t0: 0.0,
+                }
+                .solve()
+                .map_err(at("tether.reference"))?
+                .trajectory;
+                let mut path = path;
+                path.yaw = Some(
+                    hitch_trajectory::PiecewisePolynomial1::new(vec![0.0, 1.0], vec![vec![yaw]])
+                        .map_err(at("tether.reference"))?,
+                );
+                TetherTrajectory { path, platform: Some(platform.clone()) }
+            }
+            "plan" => {
+                let waypoints: Vec<Vector3<f64>> = r.waypoints.iter().map(|w| deg(*w)).collect();
+                for (i, w) in waypoints.iter().enumerate() {
+                    check_link(&format!("tether.reference.waypoints[{i}]"), w)?;
+                }
+                let plan = TensionBoundedPlan {
+                    waypoints,
+                    durations: r.durations.clone(),
+                    model,
+                    f_min: r.f_min,
+                    f_max: r.f_max,
+                    yaw,
+                };
+                plan.solve(Some(platform.clone())).map_err(|e| match e {
+                    hitch_trajectory::ConstrainedError::Invalid(p) => SimError::Param(p.within("tether.reference")),
+                    other => SimError::Scenario(format!("tether.reference: {other}")),
+                })?
+            }
+            other => {
+                return Err(ParamError::new(
+                    "tether.reference.type",
+                    format!("{other:?}"),
+                    "\"patrol\", \"hold\" or \"plan\"",
+                )
+                .into());
+            }
+        };
+        let r0 = reference.eval(0.0);
+        let off = deg(self.initial_offset);
+        let q0 = r0.q[0] + off;
+        check_link("tether.initial_offset (the start q_d(0) + offset)", &q0)?;
+        let quad = Multirotor::new(vehicle.clone()).map_err(at("vehicle"))?;
+        let plant = TetheredVehicle::new(quad, params, platform.clone()).map_err(at("tether"))?;
+        let x0 = plant.holding_state(q0, yaw, gravity);
+        use hitch_core::Plant;
+        let initial = plant.vehicle(&x0);
+        Ok(TetherSetup { params, platform, reference, q0, initial })
+    }
+}
+
+/// `l > 0` and `|δ| < π/2`.
+fn check_link(field: &str, q: &Vector3<f64>) -> Result<(), SimError> {
+    if !(q.x.is_finite() && q.x > 0.0) {
+        return Err(ParamError::new(format!("{field}[0]"), q.x, "a link length > 0 (m)").into());
+    }
+    if !(q.z.is_finite() && q.z.abs() < std::f64::consts::FRAC_PI_2) {
+        return Err(ParamError::new(format!("{field}[2]"), q.z.to_degrees(), "an azimuth in (-90, 90) deg").into());
+    }
+    if !q.y.is_finite() {
+        return Err(ParamError::new(format!("{field}[1]"), q.y, "a finite elevation").into());
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// The tethered vehicle under the tether controller, with its encoders and platform feed,
+    /// truth or noisy feedback, and the tether probe.
+    pub(super) fn run_tether(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
+        let setup = self.tether.as_ref().expect("validated on load: a tether scenario has its setup");
+        let spec = self.file.tether.as_ref().expect("validated on load");
+        let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
+        let plant = TetheredVehicle::new(quad, setup.params, setup.platform.clone()).map_err(at("tether"))?;
+        let yaw0 = setup.reference.eval(0.0).yaw[0];
+        let x0 = plant.holding_state(setup.q0, yaw0, self.gravity);
+        let true_model = plant.model(self.gravity);
+        let model = spec.model_error.apply(&true_model)?;
+        let c = &self.file.controller;
+        let gains = TetherGains::from_poles(
+            c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),
+            c.yaw_poles.unwrap_or([-0.5, -1.0]),
+        )
+        .map_err(at("controller"))?;
+        let dfl = TetherDfl::new(model, gains).map_err(at("controller"))?;
+        let probe =
+            TetherProbe::new(spec.score.transient, (spec.score.fit_window[0], spec.score.fit_window[1]), true_model.steady_link_force());
+        let ideal = self.file.vehicle.actuation == "ideal";
+        match (&spec.state_noise, ideal) {
+            (Some(n), true) => self.tether_sim(plant, x0, dfl, *n, probe, opts),
+            (None, true) => self.tether_sim(plant, x0, dfl, Truth::default(), probe, opts),
+            (noise, false) => {
+                let alloc = Allocator::new(
+                    *plant.vehicle_model().layout(),
+                    self.params.min_rotor_thrust(),
+                    self.params.max_rotor_thrust(),
+                )
+                .map_err(at("vehicle"))?;
+                let stack = dfl.then(alloc);
+                match noise {
+                    Some(n) => self.tether_sim(plant, x0, stack, *n, probe, opts),
+                    None => self.tether_sim(plant, x0, stack, Truth::default(), probe, opts),
+                }
+            }
+        }
+    }
+
+    fn tether_sim<C, F>(
+        &self,
+        plant: TetheredVehicle,
+        x0: TetherState,
+        ctrl: C,
+        fb: F,
+        probe: TetherProbe,
+        opts: super::RunOptions,
+    ) -> Result<RunResult, SimError>
+    where
+        C: hitch_core::Controller<
+                Reference = TetherReference,
+                Aux = (hitch_core::tether::TetherCoordinates, hitch_core::tether::PlatformFeed),
+            >,
+        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+        F: Feedback<TetheredVehicle>,
+    {
+        let setup = self.tether.as_ref().expect("validated on load");
+        let spec = self.file.tether.as_ref().expect("validated on load");
+        let mut cfg = self.config;
+        if let Some(s) = opts.seed {
+            cfg.seed = s;
+        }
+        cfg.trace_period = opts.trace_period;
+        if opts.out.is_none() {
+            cfg.log_period = None;
+        }
+        let enc_period = spec.encoder_period.unwrap_or(cfg.control_period);
+        let mut b = Simulation::builder(plant, ctrl, setup.reference.clone())
+            .feedback(fb)
+            .aux_every(spec.platform_feed, cfg.control_period)
+            .aux_every(spec.encoders, enc_period)
+            .probe(probe)
+            .disturbances(self.disturbances.clone())
+            .config(cfg);
+        if let Some(out) = opts.out {
+            b = b.log_to(out, self.params.arm_length);
+        }
+        if let Some(f) = opts.interrupt {
+            b = b.interrupt(f);
+        }
+        if let Some(p) = opts.progress {
+            b = b.progress(p);
+        }
+        b.build()?.run(x0)
+    }
+}
