@@ -1,6 +1,7 @@
 //! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, the LQR
-//! solves, Freyja's controller and observer, the ESKF's propagation and GNSS update, and the
-//! closed-loop `circle_crazyflie` (log off and on) and `freyja_hover_wind` runs.
+//! solves, Freyja's controller and observer, the ESKF's propagation and GNSS update, the
+//! tethered plant's step and its controller's update, and the closed-loop `circle_crazyflie`
+//! (log off and on), `freyja_hover_wind` and tether patrol (`tether_case_a`) runs.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hitch_control::prelude::*;
@@ -214,13 +215,62 @@ fn closed_loop(c: &mut Criterion) {
     // LQG, inversion, attitude, rate, allocation, rotor plant at 1 kHz; log off.
     let hw = Scenario::from_toml(hitch_validation::scenarios::shipped("freyja_hover_wind").unwrap()).unwrap();
     g.bench_function("freyja_hover_wind_60s_log_off", |b| b.iter(|| hw.run(RunOptions::default()).unwrap()));
+    // The 50 s tether patrol: tethered plant on the patrolling platform, encoders and feed,
+    // the DFL at 1 kHz, the tether probe; log off.
+    let tp = Scenario::from_toml(hitch_validation::scenarios::shipped("tether_case_a").unwrap()).unwrap();
+    g.bench_function("tether_patrol_50s_log_off", |b| b.iter(|| tp.run(RunOptions::default()).unwrap()));
+    g.finish();
+}
+
+fn tether(c: &mut Criterion) {
+    use hitch_control::tether_dfl::{TetherDfl, TetherGains};
+    use hitch_core::tether::{LinkCoordinates, PlatformMotion};
+    use hitch_dynamics::platform::RectanglePatrol;
+    use hitch_dynamics::tether::{TetherParams, TetheredVehicle};
+    use hitch_trajectory::tether::{PatrolTimes, patrol_reference};
+    use std::sync::Arc;
+    let platform: Arc<dyn PlatformMotion> = Arc::new(RectanglePatrol::paper());
+    let plant = TetheredVehicle::new(
+        Multirotor::new(params::tognon_tether()).unwrap(),
+        TetherParams::paper(),
+        platform.clone(),
+    )
+    .unwrap();
+    let traj = patrol_reference(PatrolTimes::paper(), 0.0, Some(platform.clone())).unwrap();
+    // Mid-turn on the platform, mid-loiter on the reference, slightly off it.
+    let t = 20.0;
+    let r = traj.eval(t);
+    let mut x = plant.holding_state(r.q[0] + Vector3::new(0.05, 0.02, -0.03), 0.0, hitch_core::GRAVITY);
+    x.t = t;
+    x.q_dot = r.q[1];
+    let u = Actuation::ThrustTorque(ThrustTorqueCmd {
+        thrust: x.wrench[0],
+        torque_b: Vector3::new(0.01, 0.0, 0.0),
+    });
+    let env = Environment::default();
+    let mut g = c.benchmark_group("tether");
+    g.bench_function("plant_rk4_step", |b| {
+        b.iter(|| rk4_step(t, black_box(&x), 1e-3, |tt, s| plant.derivative(tt, s, &u, &env)))
+    });
+    g.bench_function("platform_patrol_state", |b| b.iter(|| platform.state(black_box(t))));
+    let mut dfl = TetherDfl::new(plant.model(hitch_core::GRAVITY), TetherGains::paper()).unwrap();
+    let body = plant.vehicle(&x);
+    let lc = LinkCoordinates { q: x.q, q_dot: x.q_dot };
+    let pf = platform.state(t);
+    let mut tc = t;
+    g.bench_function("dfl_update", |b| {
+        b.iter(|| {
+            tc += 1e-3;
+            dfl.control(tc, black_box(&body), black_box(&lc), black_box(&pf), black_box(&r))
+        })
+    });
     g.finish();
 }
 
 #[allow(missing_docs)]
 mod groups {
     use super::*;
-    criterion_group!(benches, plant, controllers, estimation, closed_loop, trajectory);
+    criterion_group!(benches, plant, controllers, estimation, tether, closed_loop, trajectory);
 }
 use groups::benches;
 criterion_main!(benches);

@@ -135,7 +135,9 @@ fn the_flatness_map_reproduces_the_closed_loop_inputs() {
         let a = Actuation::ThrustTorque(u);
         x = rk4_step(t, &x, h, |tt, s| plant.derivative(tt, s, &a, &env));
     }
-    println!("50 s patrol from the nominal state: |T - T_nom| <= {dt_max:.2e} N (T up to {t_max:.2} N), |tau - tau_nom| <= {dtau_max:.2e} N m (up to {tau_max:.3})");
+    println!(
+        "50 s patrol from the nominal state: |T - T_nom| <= {dt_max:.2e} N (T up to {t_max:.2} N), |tau - tau_nom| <= {dtau_max:.2e} N m (up to {tau_max:.3})"
+    );
     assert!(dt_max < 1e-3 * t_max, "thrust differs by {dt_max:e} N");
     assert!(dtau_max < 2e-2 * tau_max, "torque differs by {dtau_max:e} N m of {tau_max:e}");
     // And the vehicle is on the reference at the end (it landed on the moving platform).

@@ -90,8 +90,9 @@ impl PlatformState {
 
 /// A platform's motion: an exogenous input the tethered plant, its sensors and its controller
 /// read. Implementations must be smooth to the 4th order (the controller differentiates the
-/// thrust vector twice, which needs the platform's 4th derivatives).
-pub trait PlatformMotion: std::fmt::Debug + Send + Sync {
+/// thrust vector twice, which needs the platform's 4th derivatives). `RefUnwindSafe`, so that
+/// a simulation holding one can run under `catch_unwind`.
+pub trait PlatformMotion: std::fmt::Debug + Send + Sync + std::panic::RefUnwindSafe {
     /// Pose and derivatives at time `t` (s).
     fn state(&self, t: f64) -> PlatformState;
     /// Short name for logs (`"at_rest"`, `"patrol"`, `"ship_deck"`).

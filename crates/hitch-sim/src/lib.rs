@@ -56,8 +56,8 @@ pub mod rng;
 #[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod sensors;
-pub mod tether;
 pub mod serde_units;
+pub mod tether;
 pub mod timing;
 pub mod tracking;
 

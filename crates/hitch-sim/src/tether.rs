@@ -10,7 +10,9 @@
 //!   errors of `l`, `φ`, `δ` and the yaw after the transient (`max_l_err_m`, `rms_phi_err_rad`,
 //!   …), `min_link_force_n`, `max_link_force_n`, `link_force_at_rest_n` (the link force where
 //!   the link's acceleration crosses zero, the paper's "exactly `f_L*` whenever `l̈` is zero"),
-//!   `convergence_rate` (a fitted exponential rate of the errors' decay), `link_slack_events`;
+//!   `convergence_rate` (a fitted exponential rate of the errors' decay), `link_slack_steps`,
+//!   `late_to_early_err_ratio` (the largest length error over the second half of the scored
+//!   time over that of the first half: above 1 the errors grow);
 //!   a `/tether` channel (coordinates, their references, link force); and the platform, winch
 //!   and link in the 3-D scene (the link orange when it would go slack).
 //!
@@ -84,7 +86,8 @@ impl<P: Provides<TetherCoordinates>> Sensor<P> for LinkEncoders {
         let n = normal3(rng);
         let nd = normal3(rng);
         y.q += Vector3::new(n.x * self.length_std, n.y * self.angle_std, n.z * self.angle_std);
-        y.q_dot += Vector3::new(nd.x * self.length_rate_std, nd.y * self.angle_rate_std, nd.z * self.angle_rate_std);
+        y.q_dot +=
+            Vector3::new(nd.x * self.length_rate_std, nd.y * self.angle_rate_std, nd.z * self.angle_rate_std);
         Some(y)
     }
 }
@@ -127,7 +130,11 @@ impl<P: Provides<PlatformFeed>> Sensor<P> for PlatformFeedSensor {
     type Out = PlatformState;
     fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<PlatformState> {
         let mut s = c.plant.signal(c.t, c.x);
-        if self.position_std > 0.0 || self.velocity_std > 0.0 || self.attitude_std > 0.0 || self.rate_std > 0.0 {
+        if self.position_std > 0.0
+            || self.velocity_std > 0.0
+            || self.attitude_std > 0.0
+            || self.rate_std > 0.0
+        {
             s.p_w[0] += normal3(rng) * self.position_std;
             s.p_w[1] += normal3(rng) * self.velocity_std;
             s.q_wc = so3::compose(&s.q_wc, &(normal3(rng) * self.attitude_std));
@@ -187,7 +194,17 @@ impl TetherProbe {
 impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
     fn open(&mut self, log: &mut ProbeLog<'_>) -> Result<(), SimError> {
         let props: Vec<(&str, &str)> = [
-            "t", "l", "phi", "delta", "yaw", "l_ref", "phi_ref", "delta_ref", "yaw_ref", "link_force", "l_ddot",
+            "t",
+            "l",
+            "phi",
+            "delta",
+            "yaw",
+            "l_ref",
+            "phi_ref",
+            "delta_ref",
+            "yaw_ref",
+            "link_force",
+            "l_ddot",
         ]
         .iter()
         .map(|n| (*n, NUM))
@@ -224,7 +241,11 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
         let e = r.q[0] - x.q;
         let e_yaw = wrap_angle(r.yaw[0] - body.yaw());
         if c.control_tick {
-            let s0 = *self.scale0.get_or_insert([e.x.abs().max(1e-12), e.y.abs().max(1e-12), e.z.abs().max(1e-12)]);
+            let s0 = *self.scale0.get_or_insert([
+                e.x.abs().max(1e-12),
+                e.y.abs().max(1e-12),
+                e.z.abs().max(1e-12),
+            ]);
             for (i, v) in [e.x, e.y, e.z, e_yaw].iter().enumerate() {
                 self.err[i].push(c.t, *v);
             }
@@ -254,12 +275,21 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
                 let link_color = if f > 0.0 { Color::TAUT } else { Color::SLACK };
                 let deck = pf.p_w[0] + pf.q_wc * Vector3::new(0.0, 0.0, -0.05);
                 let mut ents = vec![
-                    Entity::new("platform", c.t).cube(&deck, &pf.q_wc, &Vector3::new(0.8, 0.5, 0.1), Color::SURFACE),
+                    Entity::new("platform", c.t).cube(
+                        &deck,
+                        &pf.q_wc,
+                        &Vector3::new(0.8, 0.5, 0.1),
+                        Color::SURFACE,
+                    ),
                     Entity::new("winch", c.t).sphere(&winch, 0.06, Color(0.2, 0.3, 0.8, 1.0)),
                     Entity::new("link", c.t).line(&[winch, body.p_w], 0.01, link_color),
                 ];
                 if let Some(v) = &r.vehicle {
-                    ents.push(Entity::new("tether_reference", c.t).sphere(&v.p, 0.05, Color(0.1, 0.7, 0.2, 0.8)));
+                    ents.push(Entity::new("tether_reference", c.t).sphere(
+                        &v.p,
+                        0.05,
+                        Color(0.1, 0.7, 0.2, 0.8),
+                    ));
                 }
                 l.scene(c.t, ents)?;
             }
@@ -269,7 +299,9 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
 
     fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
         let t0 = self.transient;
-        for (i, (name, unit)) in [("l", "m"), ("phi", "rad"), ("delta", "rad"), ("yaw", "rad")].iter().enumerate() {
+        for (i, (name, unit)) in
+            [("l", "m"), ("phi", "rad"), ("delta", "rad"), ("yaw", "rad")].iter().enumerate()
+        {
             let s = &self.err[i];
             let abs: ErrorSeries = {
                 let mut a = ErrorSeries::default();
@@ -280,6 +312,23 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
             };
             m.insert(&format!("max_{name}_err_{unit}"), abs.max_after(t0));
             m.insert(&format!("rms_{name}_err_{unit}"), abs.rms_after(t0));
+        }
+        // Growth: the largest length error over the second half of the scored time against the
+        // first half's (≤ 1 for decaying or steady errors; a loop losing stability grows).
+        let times = self.err[0].times();
+        if let (Some(&t_end), true) = (times.last(), t_end_after(times, t0)) {
+            let mid = 0.5 * (t0 + t_end);
+            let (mut early, mut late) = (0.0f64, 0.0f64);
+            for (t, v) in times.iter().zip(self.err[0].values()) {
+                if *t >= t0 && *t < mid {
+                    early = early.max(v.abs());
+                } else if *t >= mid {
+                    late = late.max(v.abs());
+                }
+            }
+            m.insert("late_to_early_err_ratio", if early > 0.0 { late / early } else { f64::NAN });
+        } else {
+            m.insert("late_to_early_err_ratio", f64::NAN);
         }
         m.insert("min_link_force_n", self.f_min);
         m.insert("max_link_force_n", self.f_max);
@@ -298,13 +347,21 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
         let rate = if n >= 2.0 {
             let (st, sy) = self.fit.iter().fold((0.0, 0.0), |(a, b), (t, y)| (a + t, b + y));
             let (mt, my) = (st / n, sy / n);
-            let (num, den) = self.fit.iter().fold((0.0, 0.0), |(a, b), (t, y)| (a + (t - mt) * (y - my), b + (t - mt).powi(2)));
+            let (num, den) = self
+                .fit
+                .iter()
+                .fold((0.0, 0.0), |(a, b), (t, y)| (a + (t - mt) * (y - my), b + (t - mt).powi(2)));
             -num / den
         } else {
             f64::NAN
         };
         m.insert("convergence_rate", rate);
     }
+}
+
+/// True when the series runs past `t0`.
+fn t_end_after(times: &[f64], t0: f64) -> bool {
+    times.last().is_some_and(|t| *t > t0)
 }
 
 #[cfg(test)]

@@ -30,6 +30,7 @@ pub mod plot;
 pub mod report;
 pub mod scenarios;
 pub mod suite;
+pub mod tether;
 
 pub use case::{
     Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, SuiteRun, Tolerance, run_all,

@@ -15,6 +15,12 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("freyja_circles", include_str!("../scenarios/freyja_circles.toml")),
     ("ekf_consistency", include_str!("../scenarios/ekf_consistency.toml")),
     ("freyja_docking", include_str!("../scenarios/freyja_docking.toml")),
+    ("tether_case_a", include_str!("../scenarios/tether_case_a.toml")),
+    ("tether_case_b", include_str!("../scenarios/tether_case_b.toml")),
+    ("tether_case_c", include_str!("../scenarios/tether_case_c.toml")),
+    ("tether_case_d", include_str!("../scenarios/tether_case_d.toml")),
+    ("tether_plan", include_str!("../scenarios/tether_plan.toml")),
+    ("tether_ship_deck", include_str!("../scenarios/tether_ship_deck.toml")),
 ];
 
 /// The text of a shipped scenario by name.

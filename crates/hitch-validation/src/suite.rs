@@ -25,6 +25,13 @@ const ROTORPY_PARITY: &str =
 
 /// Every case of the suite, in report order.
 pub fn cases() -> Vec<Case> {
+    let mut all = core_cases();
+    all.extend(crate::tether::cases());
+    all
+}
+
+/// The cases of the core, trajectory, Freyja and estimation groups.
+fn core_cases() -> Vec<Case> {
     let hover_req_rms =
         "hitch requirement: within 5x the 1 mm mocap position noise (no paper figure for this case)";
     let hover_req_max = "hitch requirement: no excursion beyond 2 cm while hovering on mocap";

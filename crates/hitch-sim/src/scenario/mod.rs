@@ -242,10 +242,17 @@ impl Scenario {
         let tether = match (&file.tether, tether_kind) {
             (Some(t), true) => Some(t.build(&params, gravity)?),
             (None, true) => {
-                return Err(ParamError::new("tether", "missing", "a [tether] section (plant.kind = \"tether\")").into());
+                return Err(ParamError::new(
+                    "tether",
+                    "missing",
+                    "a [tether] section (plant.kind = \"tether\")",
+                )
+                .into());
             }
             (Some(_), false) => {
-                return Err(ParamError::new("tether", "given", "absent unless plant.kind = \"tether\"").into());
+                return Err(
+                    ParamError::new("tether", "given", "absent unless plant.kind = \"tether\"").into()
+                );
             }
             (None, false) => None,
         };
@@ -262,7 +269,12 @@ impl Scenario {
             .into());
         }
         if tether_kind && r.integrator != "rk4" {
-            return Err(ParamError::new("rates.integrator", format!("{:?}", r.integrator), "\"rk4\" for the tether plant").into());
+            return Err(ParamError::new(
+                "rates.integrator",
+                format!("{:?}", r.integrator),
+                "\"rk4\" for the tether plant",
+            )
+            .into());
         }
         let reference = match &tether {
             // The tether controller follows [tether.reference]; the vehicle reference is where

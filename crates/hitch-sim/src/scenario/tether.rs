@@ -178,7 +178,9 @@ impl PlatformSpec {
         hitch_core::error::check_finite("tether.platform.yaw_deg", self.yaw_deg)?;
         let yaw = self.yaw_deg.to_radians();
         Ok(match self.kind.as_str() {
-            "at_rest" => Arc::new(AtRest { p_w: p, q_wc: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) }),
+            "at_rest" => {
+                Arc::new(AtRest { p_w: p, q_wc: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) })
+            }
             "patrol" => Arc::new(
                 RectanglePatrol::new(
                     v3(self.corner),
@@ -190,7 +192,8 @@ impl PlatformSpec {
                 .map_err(at("tether.platform"))?,
             ),
             "ship_deck" => {
-                let osc = |a: [f64; 3], k: f64| Oscillation { amplitude: a[0] * k, period: a[1], phase: a[2] };
+                let osc =
+                    |a: [f64; 3], k: f64| Oscillation { amplitude: a[0] * k, period: a[1], phase: a[2] };
                 let deg = std::f64::consts::PI / 180.0;
                 let s = ShipDeck {
                     p0: p,
@@ -285,7 +288,12 @@ impl ModelErrorSpec {
         let e = |name: &str, v: Option<f64>| -> Result<f64, SimError> {
             let x = v.or(self.all).unwrap_or(0.0);
             if !(x.is_finite() && x > -1.0) {
-                return Err(ParamError::new(format!("tether.model_error.{name}"), x, "a finite number > -1 (relative)").into());
+                return Err(ParamError::new(
+                    format!("tether.model_error.{name}"),
+                    x,
+                    "a finite number > -1 (relative)",
+                )
+                .into());
             }
             Ok(1.0 + x)
         };
@@ -335,7 +343,11 @@ pub struct TetherSetup {
 
 impl TetherSpec {
     /// Validate the section against the vehicle and gravity.
-    pub fn build(&self, vehicle: &hitch_dynamics::MultirotorParams, gravity: f64) -> Result<TetherSetup, SimError> {
+    pub fn build(
+        &self,
+        vehicle: &hitch_dynamics::MultirotorParams,
+        gravity: f64,
+    ) -> Result<TetherSetup, SimError> {
         let winch_torque = match (self.winch_torque, self.steady_link_force) {
             (Some(_), Some(_)) => {
                 return Err(ParamError::new(
@@ -370,7 +382,12 @@ impl TetherSpec {
         check_non_negative("tether.score.transient", self.score.transient)?;
         let [a, b] = self.score.fit_window;
         if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b) {
-            return Err(ParamError::new("tether.score.fit_window", format!("[{a}, {b}]"), "0 <= start < end (s)").into());
+            return Err(ParamError::new(
+                "tether.score.fit_window",
+                format!("[{a}, {b}]"),
+                "0 <= start < end (s)",
+            )
+            .into());
         }
         let platform = self.platform.build()?;
         let r = &self.reference;
@@ -385,8 +402,12 @@ impl TetherSpec {
             gravity,
         };
         let reference = match r.kind.as_str() {
-            "patrol" => patrol_reference(PatrolTimes { t_circ: r.t_circ, t_land: r.t_land, t_end: r.t_end }, yaw, Some(platform.clone()))
-                .map_err(at("tether.reference"))?,
+            "patrol" => patrol_reference(
+                PatrolTimes { t_circ: r.t_circ, t_land: r.t_land, t_end: r.t_end },
+                yaw,
+                Some(platform.clone()),
+            )
+            .map_err(at("tether.reference"))?,
             "hold" => {
                 let q = deg(r.q);
                 check_link("tether.reference.q", &q)?;
@@ -422,7 +443,9 @@ impl TetherSpec {
                     yaw,
                 };
                 plan.solve(Some(platform.clone())).map_err(|e| match e {
-                    hitch_trajectory::ConstrainedError::Invalid(p) => SimError::Param(p.within("tether.reference")),
+                    hitch_trajectory::ConstrainedError::Invalid(p) => {
+                        SimError::Param(p.within("tether.reference"))
+                    }
                     other => SimError::Scenario(format!("tether.reference: {other}")),
                 })?
             }
@@ -454,7 +477,9 @@ fn check_link(field: &str, q: &Vector3<f64>) -> Result<(), SimError> {
         return Err(ParamError::new(format!("{field}[0]"), q.x, "a link length > 0 (m)").into());
     }
     if !(q.z.is_finite() && q.z.abs() < std::f64::consts::FRAC_PI_2) {
-        return Err(ParamError::new(format!("{field}[2]"), q.z.to_degrees(), "an azimuth in (-90, 90) deg").into());
+        return Err(
+            ParamError::new(format!("{field}[2]"), q.z.to_degrees(), "an azimuth in (-90, 90) deg").into()
+        );
     }
     if !q.y.is_finite() {
         return Err(ParamError::new(format!("{field}[1]"), q.y, "a finite elevation").into());
@@ -481,8 +506,11 @@ impl Scenario {
         )
         .map_err(at("controller"))?;
         let dfl = TetherDfl::new(model, gains).map_err(at("controller"))?;
-        let probe =
-            TetherProbe::new(spec.score.transient, (spec.score.fit_window[0], spec.score.fit_window[1]), true_model.steady_link_force());
+        let probe = TetherProbe::new(
+            spec.score.transient,
+            (spec.score.fit_window[0], spec.score.fit_window[1]),
+            true_model.steady_link_force(),
+        );
         let ideal = self.file.vehicle.actuation == "ideal";
         match (&spec.state_noise, ideal) {
             (Some(n), true) => self.tether_sim(plant, x0, dfl, *n, probe, opts),
