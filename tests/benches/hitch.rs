@@ -237,8 +237,9 @@ fn tether(c: &mut Criterion) {
     )
     .unwrap();
     let traj = patrol_reference(PatrolTimes::paper(), 0.0, Some(platform.clone())).unwrap();
-    // Mid-turn on the platform, mid-loiter on the reference, slightly off it.
-    let t = 20.0;
+    // Mid-turn on the platform (its second quarter turn, 10.5-16.5 s), early in the loiter,
+    // slightly off the reference.
+    let t = 13.0;
     let r = traj.eval(t);
     let mut x = plant.holding_state(r.q[0] + Vector3::new(0.05, 0.02, -0.03), 0.0, hitch_core::GRAVITY);
     x.t = t;

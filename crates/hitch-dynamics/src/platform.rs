@@ -111,8 +111,29 @@ pub struct RectanglePatrol {
     pub corner_time: f64,
     /// The local displacement of one corner along each of its two edges, `D` (m).
     corner_cut: f64,
-    // Quadrature nodes on [−1, 1].
-    nodes: Vec<(f64, f64)>,
+    /// Chebyshev coefficients of the turn's displacement on `[0, corner_time]` (x and y), from
+    /// Gauss–Legendre quadrature at the Chebyshev nodes when built: evaluating it is then a
+    /// Clenshaw sum instead of a quadrature per call (the harness asks for the platform's state
+    /// several times per physics step).
+    cheb: Vec<[f64; 2]>,
+}
+
+/// Degree of the Chebyshev expansion of a turn's displacement (its error is at round-off:
+/// tested against the quadrature).
+const CHEB_DEGREE: usize = 40;
+
+/// `v ∫₀^τ (cos, sin)(π/2 S(s/T)) ds` by `n`-point Gauss–Legendre quadrature.
+fn turn_integral(nodes: &[(f64, f64)], speed: f64, corner_time: f64, tau: f64) -> [f64; 2] {
+    let h = 0.5 * tau;
+    let (mut cx, mut cy) = (0.0, 0.0);
+    for (x, w) in nodes {
+        let u = h * (x + 1.0) / corner_time;
+        let s = u * u * u * u * u * (126.0 + u * (-420.0 + u * (540.0 + u * (-315.0 + 70.0 * u))));
+        let (sn, cs) = (FRAC_PI_2 * s).sin_cos();
+        cx += cs * w;
+        cy += sn * w;
+    }
+    [cx * h * speed, cy * h * speed]
 }
 
 impl RectanglePatrol {
@@ -137,8 +158,29 @@ impl RectanglePatrol {
             }
         }
         let nodes = gauss_legendre(24);
-        let mut s = Self { corner, length_x, length_y, speed, corner_time, corner_cut: 0.0, nodes };
-        s.corner_cut = s.corner_integral(corner_time).x;
+        // Chebyshev interpolation on [0, T]: values at the n + 1 Chebyshev points of the first
+        // kind, coefficients by the discrete cosine transform.
+        let n = CHEB_DEGREE + 1;
+        let vals: Vec<[f64; 2]> = (0..n)
+            .map(|j| {
+                let x = (std::f64::consts::PI * (j as f64 + 0.5) / n as f64).cos();
+                turn_integral(&nodes, speed, corner_time, 0.5 * corner_time * (x + 1.0))
+            })
+            .collect();
+        let cheb = (0..n)
+            .map(|k| {
+                let f = if k == 0 { 1.0 } else { 2.0 } / n as f64;
+                let mut c = [0.0; 2];
+                for (j, v) in vals.iter().enumerate() {
+                    let w = (std::f64::consts::PI * k as f64 * (j as f64 + 0.5) / n as f64).cos();
+                    c[0] += f * w * v[0];
+                    c[1] += f * w * v[1];
+                }
+                c
+            })
+            .collect();
+        let mut s = Self { corner, length_x, length_y, speed, corner_time, corner_cut: 0.0, cheb };
+        s.corner_cut = turn_integral(&nodes, speed, corner_time, corner_time)[0];
         let shortest = length_x.min(length_y);
         if 2.0 * s.corner_cut > shortest {
             return Err(ParamError::new(
@@ -163,17 +205,18 @@ impl RectanglePatrol {
         Self::new(Vector3::new(-2.0, -1.0, 0.0), 4.0, 2.0, 0.25, 6.0).expect("valid constants")
     }
 
-    /// The displacement `v ∫₀^τ (cos, sin)(π/2 S(s/T_c)) ds` after `τ` of a turn, in the local frame of
-    /// the turn's first edge.
+    /// The displacement `v ∫₀^τ (cos, sin)(π/2 S(s/T_c)) ds` after `τ` of a turn, in the local
+    /// frame of the turn's first edge (Clenshaw on the Chebyshev expansion).
     fn corner_integral(&self, tau: f64) -> Vector3<f64> {
-        let h = 0.5 * tau;
-        let mut acc = Vector3::zeros();
-        for (x, w) in &self.nodes {
-            let s = h * (x + 1.0);
-            let psi = FRAC_PI_2 * smooth_step9(&Jet::constant(s / self.corner_time)).value();
-            acc += Vector3::new(psi.cos(), psi.sin(), 0.0) * *w;
+        let x = 2.0 * tau / self.corner_time - 1.0;
+        let (mut b1, mut b2) = ([0.0; 2], [0.0; 2]);
+        for c in self.cheb.iter().skip(1).rev() {
+            let b0 = [2.0 * x * b1[0] - b2[0] + c[0], 2.0 * x * b1[1] - b2[1] + c[1]];
+            b2 = b1;
+            b1 = b0;
         }
-        acc * (h * self.speed)
+        let c0 = self.cheb[0];
+        Vector3::new(x * b1[0] - b2[0] + c0[0], x * b1[1] - b2[1] + c0[1], 0.0)
     }
 
     /// Lengths of the straight parts of the four sides (m).
@@ -434,6 +477,21 @@ mod tests {
         }
         let bad = ShipDeck { roll: Oscillation { amplitude: 0.1, period: 0.0, phase: 0.0 }, ..s };
         assert_eq!(bad.validate().unwrap_err().field, "roll.period");
+    }
+
+    #[test]
+    fn the_turn_expansion_equals_the_quadrature() {
+        let p = RectanglePatrol::paper();
+        let nodes = gauss_legendre(24);
+        for i in 0..=50 {
+            let tau = p.corner_time * i as f64 / 50.0;
+            let q = turn_integral(&nodes, p.speed, p.corner_time, tau);
+            let c = p.corner_integral(tau);
+            assert!((c.x - q[0]).abs() < 1e-14 && (c.y - q[1]).abs() < 1e-14, "tau {tau}: {c:?} vs {q:?}");
+        }
+        // A quarter turn's two displacements are equal (the turn is symmetric).
+        let d = p.corner_integral(p.corner_time);
+        assert!((d.x - d.y).abs() < 1e-14);
     }
 
     #[test]

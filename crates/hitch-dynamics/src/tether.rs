@@ -70,6 +70,7 @@ use hitch_core::{
     ThrustTorqueCmd, VehicleDescription, so3,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3, Vector4};
+use std::cell::Cell;
 use std::sync::Arc;
 
 /// Size of the tethered plant's tangent: time, `q`, `q̇`, attitude, body rate, rotor speeds and the
@@ -220,6 +221,11 @@ pub struct TetheredVehicle {
     platform: Arc<dyn PlatformMotion>,
     jbar: f64,
     taubar: f64,
+    /// The platform's state at the last time asked for: a physics step asks for it about ten
+    /// times at three distinct times (the RK4 stages, the vehicle's view, the probes), and a
+    /// platform's state can cost more than the plant's own derivative. The same time gives the
+    /// same state, so the cache changes no result.
+    cache: Cell<Option<(f64, PlatformState)>>,
 }
 
 impl TetheredVehicle {
@@ -232,7 +238,7 @@ impl TetheredVehicle {
         params.validate()?;
         let jbar = params.winch_inertia / (params.winch_radius * params.winch_radius);
         let taubar = params.winch_torque / params.winch_radius;
-        Ok(Self { vehicle, params, platform, jbar, taubar })
+        Ok(Self { vehicle, params, platform, jbar, taubar, cache: Cell::new(None) })
     }
 
     /// The vehicle.
@@ -248,6 +254,18 @@ impl TetheredVehicle {
     /// The platform's motion.
     pub fn platform(&self) -> &Arc<dyn PlatformMotion> {
         &self.platform
+    }
+
+    /// The platform's state at time `t` (cached for the last time asked).
+    pub fn platform_state(&self, t: f64) -> PlatformState {
+        if let Some((tc, s)) = self.cache.get()
+            && tc.to_bits() == t.to_bits()
+        {
+            return s;
+        }
+        let s = self.platform.state(t);
+        self.cache.set(Some((t, s)));
+        s
     }
 
     /// The model the tether controller and flatness map use, with this plant's true values.
@@ -294,7 +312,7 @@ impl TetheredVehicle {
     /// balances gravity and the steady link force on the platform's motion at time 0 (exact
     /// equilibrium on a platform at rest), the attitude that points the thrust along it.
     pub fn holding_state(&self, q: Vector3<f64>, yaw: f64, gravity: f64) -> TetherState {
-        let pf = self.platform.state(0.0);
+        let pf = self.platform_state(0.0);
         let model = self.model(gravity);
         let tj = hitch_core::tether::thrust_vector(
             &model,
@@ -337,7 +355,7 @@ impl TetheredVehicle {
 
     /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
     pub fn link_dynamics(&self, x: &TetherState, u: &Actuation, env: &Environment) -> LinkDynamics {
-        let pf = self.platform.state(x.t);
+        let pf = self.platform_state(x.t);
         let mr = self.multirotor_state(x, &pf);
         let ua = self.effective(x, u);
         let (f_w, tau_b) = self.vehicle.loads(&mr, &ua, env);
@@ -428,7 +446,7 @@ impl Plant for TetheredVehicle {
     }
 
     fn vehicle(&self, x: &TetherState) -> RigidBodyState {
-        self.body(x, &self.platform.state(x.t))
+        self.body(x, &self.platform_state(x.t))
     }
 
     fn specific_force_b(&self, _t: f64, x: &TetherState, u: &Actuation, env: &Environment) -> Vector3<f64> {
@@ -514,7 +532,7 @@ impl Provides<TetherCoordinates> for TetheredVehicle {
 
 impl Provides<PlatformFeed> for TetheredVehicle {
     fn signal(&self, _t: f64, x: &TetherState) -> PlatformState {
-        self.platform.state(x.t)
+        self.platform_state(x.t)
     }
 }
 

@@ -270,7 +270,7 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
             }
             if c.t - self.last_scene >= crate::log::SCENE_PERIOD - 1e-9 {
                 self.last_scene = c.t;
-                let pf = c.plant.platform().state(x.t);
+                let pf = c.plant.platform_state(x.t);
                 let winch = pf.p_w[0];
                 let link_color = if f > 0.0 { Color::TAUT } else { Color::SLACK };
                 let deck = pf.p_w[0] + pf.q_wc * Vector3::new(0.0, 0.0, -0.05);
