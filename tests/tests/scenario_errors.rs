@@ -254,3 +254,70 @@ fn a_scenario_with_an_rtk_gnss_aiding_the_mocap_filter_flies() {
     let rms = out.metrics.get("rms_pos_err_m").unwrap();
     assert!(rms < 1.5e-3, "{rms}");
 }
+
+const TETHER: &str = r#"
+name = "t"
+duration = 2.0
+[rates]
+physics_dt = 0.001
+control_period = 0.001
+[plant]
+kind = "tether"
+[vehicle]
+preset = "tognon_tether"
+actuation = "ideal"
+[controller]
+type = "tether_dfl"
+[tether]
+winch_inertia = 0.15
+winch_radius = 0.2
+steady_link_force = 5.0
+[tether.reference]
+type = "hold"
+q = [2.0, 60.0, 0.0]
+[tether.score]
+transient = 0.5
+fit_window = [0.0, 1.0]
+"#;
+
+#[test]
+fn tether_files_name_the_bad_field_value_and_range() {
+    let s = Scenario::from_toml(TETHER).unwrap();
+    let out = s.run(Default::default()).unwrap();
+    // Held still on a resting platform: on the reference, with the designed steady link force.
+    assert!(out.metrics.get("max_l_err_m").unwrap() < 1e-9);
+    assert!((out.metrics.get("min_link_force_n").unwrap() - 5.0).abs() < 1e-9);
+    // A start at l <= 0 (through the offset from the reference's start).
+    let m = err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 5.0\ninitial_offset = [-2.5, 0.0, 0.0]"));
+    assert_mentions(&m, &["tether.initial_offset", "[0]", "-0.5", "> 0"]);
+    // |δ| >= 90° at the start.
+    let m = err(&TETHER.replace("q = [2.0, 60.0, 0.0]", "q = [2.0, 60.0, 95.0]"));
+    assert_mentions(&m, &["tether.reference.q[2]", "95", "(-90, 90) deg"]);
+    // Non-positive winch inertia and radius.
+    let m = err(&TETHER.replace("winch_inertia = 0.15", "winch_inertia = 0.0"));
+    assert_mentions(&m, &["winch_inertia", "0", "> 0"]);
+    let m = err(&TETHER.replace("winch_radius = 0.2", "winch_radius = -0.2"));
+    assert_mentions(&m, &["winch_radius", "-0.2", "> 0"]);
+    // Poles outside the open left half-plane.
+    let m = err(&TETHER.replace("type = \"tether_dfl\"", "type = \"tether_dfl\"\npoles = [-0.5, -1.0, 0.5, -2.0]"));
+    assert_mentions(&m, &["controller.poles[2]", "0.5", "< 0"]);
+    let m = err(&TETHER.replace("type = \"tether_dfl\"", "type = \"tether_dfl\"\nyaw_poles = [-0.5, 0.0]"));
+    assert_mentions(&m, &["controller.yaw_poles[1]", "open left half-plane"]);
+    // A tether controller on the multirotor, a multirotor controller on the tether.
+    let m = err(&TETHER.replace("kind = \"tether\"", "kind = \"multirotor\""));
+    assert_mentions(&m, &["tether", "absent unless plant.kind"]);
+    let m = err(&TETHER.replace("type = \"tether_dfl\"", "type = \"se3\""));
+    assert_mentions(&m, &["controller.type", "tether_dfl"]);
+    // The winch torque and its design target are exclusive; a plan whose winch cannot hold
+    // still inside the force bounds is refused.
+    let m = err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 5.0\nwinch_torque = -1.0"));
+    assert_mentions(&m, &["tether.winch_torque", "steady_link_force"]);
+    let plan = TETHER.replace(
+        "type = \"hold\"\nq = [2.0, 60.0, 0.0]",
+        "type = \"plan\"\nwaypoints = [[0.5, 40.0, 0.0], [2.0, 60.0, 0.0]]\ndurations = [4.0]\nf_min = 6.0\nf_max = 8.0",
+    );
+    let m = err(&plan);
+    assert_mentions(&m, &["winch_torque", "[6, 8] N"]);
+    let m = err(&TETHER.replace("[tether.reference]", "[tether.platform]\ntype = \"ship\"\n[tether.reference]"));
+    assert_mentions(&m, &["tether.platform.type", "\"ship\"", "ship_deck"]);
+}
