@@ -288,7 +288,8 @@ fn tether_files_name_the_bad_field_value_and_range() {
     assert!(out.metrics.get("max_l_err_m").unwrap() < 1e-9);
     assert!((out.metrics.get("min_link_force_n").unwrap() - 5.0).abs() < 1e-9);
     // A start at l <= 0 (through the offset from the reference's start).
-    let m = err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 5.0\ninitial_offset = [-2.5, 0.0, 0.0]"));
+    let m = err(&TETHER
+        .replace("steady_link_force = 5.0", "steady_link_force = 5.0\ninitial_offset = [-2.5, 0.0, 0.0]"));
     assert_mentions(&m, &["tether.initial_offset", "[0]", "-0.5", "> 0"]);
     // |δ| >= 90° at the start.
     let m = err(&TETHER.replace("q = [2.0, 60.0, 0.0]", "q = [2.0, 60.0, 95.0]"));
@@ -299,7 +300,9 @@ fn tether_files_name_the_bad_field_value_and_range() {
     let m = err(&TETHER.replace("winch_radius = 0.2", "winch_radius = -0.2"));
     assert_mentions(&m, &["winch_radius", "-0.2", "> 0"]);
     // Poles outside the open left half-plane.
-    let m = err(&TETHER.replace("type = \"tether_dfl\"", "type = \"tether_dfl\"\npoles = [-0.5, -1.0, 0.5, -2.0]"));
+    let m =
+        err(&TETHER
+            .replace("type = \"tether_dfl\"", "type = \"tether_dfl\"\npoles = [-0.5, -1.0, 0.5, -2.0]"));
     assert_mentions(&m, &["controller.poles[2]", "0.5", "< 0"]);
     let m = err(&TETHER.replace("type = \"tether_dfl\"", "type = \"tether_dfl\"\nyaw_poles = [-0.5, 0.0]"));
     assert_mentions(&m, &["controller.yaw_poles[1]", "open left half-plane"]);
@@ -318,6 +321,7 @@ fn tether_files_name_the_bad_field_value_and_range() {
     );
     let m = err(&plan);
     assert_mentions(&m, &["winch_torque", "[6, 8] N"]);
-    let m = err(&TETHER.replace("[tether.reference]", "[tether.platform]\ntype = \"ship\"\n[tether.reference]"));
+    let m =
+        err(&TETHER.replace("[tether.reference]", "[tether.platform]\ntype = \"ship\"\n[tether.reference]"));
     assert_mentions(&m, &["tether.platform.type", "\"ship\"", "ship_deck"]);
 }

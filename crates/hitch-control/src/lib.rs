@@ -17,7 +17,10 @@
 //! - [`freyja::FreyjaController`] (feature `lqr`): Freyja's LQG translational controller (Kulkarni
 //!   et al., ICRA 2021) on the feedback-linearized model `[p, v, ψ]`, `u = u_fb + u_bc + u_ff`,
 //!   an acceleration command for [`layers::AccelerationInversion`]; its disturbance observer is
-//!   [`bias_observer::BiasObserver`].
+//!   [`bias_observer::BiasObserver`];
+//! - [`tether_dfl::TetherDfl`]: dynamic feedback linearization of a vehicle tethered to a
+//!   moving platform through a passive winch (Tognon & Franchi, IFAC 2017): thrust and torque
+//!   from the link coordinates and the platform's motion; it needs the plant's tether signals.
 //!
 //! ```
 //! use hitch_control::prelude::*;

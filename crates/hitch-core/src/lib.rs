@@ -16,7 +16,11 @@
 //! - Lie-group helpers ([`so3`]), manifold states ([`Manifold`]) and integrators ([`integrate`]):
 //!   RK4 in Runge–Kutta–Munthe-Kaas form (4th order on SO(3)) and semi-implicit Euler;
 //! - rotor layouts and the allocation matrix ([`rotors`]), the quadrotor flatness map
-//!   ([`flatness`]) and parameter errors that name field, value and range ([`ParamError`]).
+//!   ([`flatness`]) and parameter errors that name field, value and range ([`ParamError`]);
+//! - jets ([`jet`]): truncated Taylor series in time, for exact time derivatives of composed
+//!   expressions (the tether controller's and flatness maps' chain rules);
+//! - the tethered vehicle's vocabulary ([`tether`]): platform motion, link coordinates and their
+//!   signals, the model, the thrust-vector map, the tether reference.
 //!
 //! ```
 //! use hitch_core::{integrate::rk4_step, so3, RigidBodyState, Manifold};

@@ -1,11 +1,16 @@
 //! # hitch-dynamics
 //!
 //! Plant models for hitch. Each implements [`hitch_core::Plant`], so every hitch controller can
-//! fly it. This release has the base every attached-vehicle plant contains:
+//! fly it:
 //!
 //! - [`multirotor`]: Newton–Euler rigid body with an N-rotor layout, per-rotor first-order motor
 //!   lag on rotor speed, rotor-speed saturation, linear + quadratic body drag relative to the
-//!   wind, and an external wrench input; parameter sets with their sources in [`params`].
+//!   wind, and an external wrench input; parameter sets with their sources in [`params`]. The
+//!   base every attached-vehicle plant contains.
+//! - [`tether`]: the multirotor linked to an independently moving platform by a taut link and a
+//!   passive winch (Tognon & Franchi, IFAC 2017), in the link coordinates `[l, φ, δ]`, with the
+//!   Lagrangian model derived in its docs and the link force as an output; [`platform`]: the
+//!   platforms it rides on (at rest, a patrolling ground vehicle, a ship deck).
 //!
 //! ```
 //! use hitch_core::{integrate::rk4_step, Actuation, Environment, Plant};

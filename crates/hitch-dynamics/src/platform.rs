@@ -92,7 +92,8 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 /// at constant speed, the platform frame's `x` axis along its heading, `z` up.
 ///
 /// Each corner is a quarter turn over `corner_time` with heading
-/// `ψ(τ) = ψ_k + (π/2) S(τ / corner_time)` ([`smooth_step9`]): heading and therefore the
+/// `ψ(τ) = ψ_k + (π/2) S(τ / corner_time)` with the degree-9 smooth step `S(x) = 126x⁵ − 420x⁶ +
+/// 540x⁷ − 315x⁸ + 70x⁹` (its first four derivatives zero at both ends): heading and therefore the
 /// velocity are C⁴, so the position is C⁵. A corner displaces the vehicle by `(D, D)` in the
 /// local frame of the edge, `D = v T_c ∫₀¹ cos(π/2 S(x)) dx`, so the straight parts are the
 /// rectangle's sides shortened by `2D` and the path stays inside the rectangle.

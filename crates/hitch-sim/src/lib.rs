@@ -14,7 +14,9 @@
 //!   reference type;
 //! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
 //!   capture (noise, latency), GNSS, compass, [`sensors::TruthSignal`] for any plant signal;
-//! - [`feedback`]: truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
+//! - [`tether`]: the tethered plant's encoders, platform feed and probe (its metrics, log
+//!   channel and scene);
+//! - [`feedback`]: truth, noisy truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
 //!   any aiding sensors with their own rates, latencies and dropouts);
 //! - [`rng`]: one seeded random stream per component; [`timing`]: periods in physics steps;
 //! - [`disturbance`]: steady wind, Dryden gusts, external force profiles;

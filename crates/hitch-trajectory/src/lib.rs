@@ -14,7 +14,9 @@
 //! - [`timealloc`]: segment times from velocity/acceleration limits, and their refinement;
 //! - [`flatness`]: flat outputs → attitude, rates, angular acceleration, thrust, torques;
 //! - [`intercept`]: least-squares fit of a moving target from noisy observations and the
-//!   earliest intercept that meets it within bounds.
+//!   earliest intercept that meets it within bounds;
+//! - [`tether`]: references for a vehicle tethered to a moving platform: the flatness map from
+//!   link coordinates to thrust, attitude and torques, the patrol task, tension-bounded plans.
 //!
 //! ```
 //! use hitch_core::Trajectory;
