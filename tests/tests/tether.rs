@@ -87,8 +87,8 @@ fn with_exact_model_the_output_errors_follow_the_designed_linear_dynamics() {
     );
     // The zero-order hold of the command over each 1 ms period (the extension's thrust ramps,
     // the command holds) is the only departure from the ideal loop: first order in the period
-    // (measured 1.1e-4, 1.8e-4, 3.4e-4 rad·m and 5.6e-5 rad at 1 ms; exactly half at 0.5 ms),
-    // at most 0.4 % of the initial error. A bound of 0.5 %.
+    // (measured 1.1e-4 m, 6.4e-5 rad, 4.6e-5 rad and 5.6e-6 rad at 1 ms; half as much at
+    // 0.5 ms), at most 0.04 % of the initial error. A bound of 0.5 %.
     for i in 0..4 {
         assert!(worst[i] < 5e-3 * scale[i], "output {i}: {:e} of {:e}", worst[i], scale[i]);
     }
@@ -143,4 +143,29 @@ fn the_flatness_map_reproduces_the_closed_loop_inputs() {
     // And the vehicle is on the reference at the end (it landed on the moving platform).
     let r = traj.eval(50.0);
     assert!((x.q - r.q[0]).norm() < 1e-3, "{:?} vs {:?}", x.q, r.q[0]);
+}
+
+#[test]
+fn the_vehicle_imu_in_the_loop_through_the_mocap_filter() {
+    // The ship-deck hold with the controller on the IMU + motion-capture filter's attitude and
+    // rate (default IMU: consumer MEMS at 200 Hz; mocap 1 mm at 100 Hz) instead of the truth.
+    let text = hitch_validation::scenarios::shipped("tether_ship_deck")
+        .unwrap()
+        .replace("[plant]", "[estimator]\ntype = \"mocap_imu\"\n\n[plant]");
+    let s = hitch_sim::scenario::Scenario::from_toml(&text).unwrap();
+    let opts = hitch_sim::scenario::RunOptions { trace_period: Some(0.1), ..Default::default() };
+    let out = s.run(opts).unwrap();
+    assert!(matches!(out.termination, hitch_sim::Termination::Completed), "{:?}", out.termination);
+    let m = &out.metrics;
+    // The controller flew on the estimate, not the truth: their attitudes differ (by the
+    // filter's error, a fraction of a degree).
+    let att_err = out.trace.iter().map(|r| r.x.q_wb.angle_to(&r.x_hat.q_wb)).fold(0.0, f64::max);
+    println!(
+        "ship deck on the mocap filter: max attitude estimate error {att_err:.2e} rad, max length error after 10 s {:.4} m",
+        m.get("max_l_err_m").unwrap()
+    );
+    assert!(att_err > 1e-5 && att_err < 0.02, "{att_err}");
+    // And it still holds the link to a centimetre, taut.
+    assert!(m.get("max_l_err_m").unwrap() < 0.01);
+    assert!(m.get("min_link_force_n").unwrap() > 4.0);
 }

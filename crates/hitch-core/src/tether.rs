@@ -301,6 +301,21 @@ pub struct ThrustJets {
     pub position_w: Jet3<ORDER>,
 }
 
+/// The link direction `d_C(φ(t), δ(t))` (in `F_C`) and the vehicle's world position
+/// `p_R = p_C + R_C l d_C` as jets, from the jets of `q` and of the platform.
+pub fn link_position_jets(
+    q: &Jet3<ORDER>,
+    p_c: &Jet3<ORDER>,
+    r_c: &Jet33<ORDER>,
+) -> (Jet3<ORDER>, Jet3<ORDER>) {
+    let l = q.component(0);
+    let (sp, cp) = q.component(1).sin_cos();
+    let (sd, cd) = q.component(2).sin_cos();
+    let d = Jet3::from_components(&cd.mul(&cp), &(-sd), &cd.mul(&sp));
+    let s = l.mul::<Vector3<f64>, Vector3<f64>>(&d);
+    (d, *p_c + r_c.mul::<Vector3<f64>, Vector3<f64>>(&s))
+}
+
 /// `Φ(q, q̇, q̈, t)` and its derivatives from the jet of `q` (coefficients beyond what is known
 /// set to zero: the result then holds with those derivatives zero, which is how the controller
 /// separates the part that does not depend on the highest derivative) and the platform's jets.
@@ -310,15 +325,10 @@ pub fn thrust_vector(
     p_c: &Jet3<ORDER>,
     r_c: &Jet33<ORDER>,
 ) -> ThrustJets {
-    let l = q.component(0);
-    let (sp, cp) = q.component(1).sin_cos();
-    let (sd, cd) = q.component(2).sin_cos();
-    let d = Jet3::from_components(&cd.mul(&cp), &(-sd), &cd.mul(&sp));
-    let s = l.mul::<Vector3<f64>, Vector3<f64>>(&d);
-    let p_r = *p_c + r_c.mul::<Vector3<f64>, Vector3<f64>>(&s);
+    let (d, p_r) = link_position_jets(q, p_c, r_c);
     let acc = p_r.dt().dt();
     let d_w = r_c.mul::<Vector3<f64>, Vector3<f64>>(&d);
-    let f_l = l.dt().dt().scale(model.jbar()) - Jet::constant(model.taubar());
+    let f_l = q.component(0).dt().dt().scale(model.jbar()) - Jet::constant(model.taubar());
     let thrust = acc.scale(model.mass)
         + Jet::constant(Vector3::new(0.0, 0.0, model.mass * model.gravity))
         + f_l.mul::<Vector3<f64>, Vector3<f64>>(&d_w);
@@ -357,13 +367,11 @@ impl TetherReference {
     /// The vehicle's flat reference (position to snap, yaw to its second derivative) that this
     /// reference gives on a platform in state `platform`.
     pub fn vehicle_reference(&self, platform: &PlatformState) -> crate::FlatReference {
-        let q = Jet::from_derivatives(self.q);
-        let l = q.component(0);
-        let (sp, cp) = q.component(1).sin_cos();
-        let (sd, cd) = q.component(2).sin_cos();
-        let d = Jet3::from_components(&cd.mul(&cp), &(-sd), &cd.mul(&sp));
-        let s = l.mul::<Vector3<f64>, Vector3<f64>>(&d);
-        let p = platform.position_jet() + platform.rotation_jet().mul::<Vector3<f64>, Vector3<f64>>(&s);
+        let (_, p) = link_position_jets(
+            &Jet::from_derivatives(self.q),
+            &platform.position_jet(),
+            &platform.rotation_jet(),
+        );
         let p = p.derivatives();
         crate::FlatReference {
             p: p[0],

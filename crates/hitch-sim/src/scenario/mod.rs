@@ -268,6 +268,25 @@ impl Scenario {
             )
             .into());
         }
+        if tether_kind {
+            let e = &file.estimator;
+            if !(e.kind == "truth" || (e.kind == "mocap_imu" && e.gnss.is_none())) {
+                return Err(ParamError::new(
+                    "estimator.type",
+                    format!("{:?}{}", e.kind, if e.gnss.is_some() { " with [estimator.gnss]" } else { "" }),
+                    "\"truth\" or \"mocap_imu\" (without GNSS) for the tether plant",
+                )
+                .into());
+            }
+            if e.kind != "truth" && file.tether.as_ref().is_some_and(|t| t.state_noise.is_some()) {
+                return Err(ParamError::new(
+                    "tether.state_noise",
+                    "given with an estimator",
+                    "only with estimator.type = \"truth\" (the noise stands in for an estimator)",
+                )
+                .into());
+            }
+        }
         if tether_kind && r.integrator != "rk4" {
             return Err(ParamError::new(
                 "rates.integrator",

@@ -42,7 +42,11 @@
 //! | `hold` | `q` ([l, φ_deg, δ_deg]), `yaw_deg` |
 //! | `plan` | `waypoints` ([[l, φ_deg, δ_deg], …]), `durations`, `f_min`, `f_max`, `yaw_deg`: [`TensionBoundedPlan`] |
 //!
-//! Every run adds the tether probe's metrics ([`crate::tether::TetherProbe`]).
+//! The controller sees the vehicle's true attitude and rate (`[estimator] type = "truth"`, the
+//! default), the truth with noise (`[tether.state_noise]`, the paper's case c), or the estimate
+//! of the IMU + motion-capture filter (`[estimator] type = "mocap_imu"` with `[estimator.imu]`
+//! and `[estimator.mocap]`: the vehicle's IMU in the loop). Every run adds the tether probe's
+//! metrics ([`crate::tether::TetherProbe`]).
 
 use super::Scenario;
 use super::fields::{at, v3};
@@ -511,24 +515,49 @@ impl Scenario {
             (spec.score.fit_window[0], spec.score.fit_window[1]),
             true_model.steady_link_force(),
         );
-        let ideal = self.file.vehicle.actuation == "ideal";
-        match (&spec.state_noise, ideal) {
-            (Some(n), true) => self.tether_sim(plant, x0, dfl, *n, probe, opts),
-            (None, true) => self.tether_sim(plant, x0, dfl, Truth::default(), probe, opts),
-            (noise, false) => {
-                let alloc = Allocator::new(
-                    *plant.vehicle_model().layout(),
-                    self.params.min_rotor_thrust(),
-                    self.params.max_rotor_thrust(),
-                )
-                .map_err(at("vehicle"))?;
-                let stack = dfl.then(alloc);
-                match noise {
-                    Some(n) => self.tether_sim(plant, x0, stack, *n, probe, opts),
-                    None => self.tether_sim(plant, x0, stack, Truth::default(), probe, opts),
-                }
+        let e = &self.file.estimator;
+        match e.kind.as_str() {
+            "mocap_imu" => {
+                // The vehicle's IMU and a motion-capture system feed the IMU + mocap filter,
+                // whose attitude and rate the controller uses ([estimator.imu], [estimator.mocap]).
+                let imu = crate::sensors::Imu::new(e.imu).map_err(at("estimator.imu"))?;
+                let mocap = crate::sensors::Mocap::new(e.mocap).map_err(at("estimator.mocap"))?;
+                let params = hitch_estimation::mocap_imu::MocapImuParams {
+                    mocap_position_std: e.mocap.position_std.max(1e-4),
+                    attitude_gain: e.attitude_gain,
+                    ..Default::default()
+                };
+                let filter = hitch_estimation::mocap_imu::MocapImuFilter::with_initial(params, &self.initial);
+                let fb = crate::feedback::Estimated::new(filter, imu, mocap);
+                self.tether_stack(plant, x0, dfl, fb, probe, opts)
             }
+            _ => match &spec.state_noise {
+                Some(n) => self.tether_stack(plant, x0, dfl, *n, probe, opts),
+                None => self.tether_stack(plant, x0, dfl, Truth::default(), probe, opts),
+            },
         }
+    }
+
+    /// The controller alone (ideal actuation) or followed by the allocation (rotors).
+    fn tether_stack<F: Feedback<TetheredVehicle>>(
+        &self,
+        plant: TetheredVehicle,
+        x0: TetherState,
+        dfl: TetherDfl,
+        fb: F,
+        probe: TetherProbe,
+        opts: super::RunOptions,
+    ) -> Result<RunResult, SimError> {
+        if self.file.vehicle.actuation == "ideal" {
+            return self.tether_sim(plant, x0, dfl, fb, probe, opts);
+        }
+        let alloc = Allocator::new(
+            *plant.vehicle_model().layout(),
+            self.params.min_rotor_thrust(),
+            self.params.max_rotor_thrust(),
+        )
+        .map_err(at("vehicle"))?;
+        self.tether_sim(plant, x0, dfl.then(alloc), fb, probe, opts)
     }
 
     fn tether_sim<C, F>(
