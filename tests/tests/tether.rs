@@ -169,3 +169,45 @@ fn the_vehicle_imu_in_the_loop_through_the_mocap_filter() {
     assert!(m.get("max_l_err_m").unwrap() < 0.01);
     assert!(m.get("min_link_force_n").unwrap() > 4.0);
 }
+
+#[test]
+fn a_generic_controller_flies_the_tethered_plant_and_settles_where_the_link_pull_puts_it() {
+    // Any controller on any plant: the SE(3) stack (with allocation and rotors) holding a point
+    // 2 m out at 60° elevation above a still winch. It knows nothing of the tether, so the link's
+    // steady pull −τ̄_W = 5 N acts as a disturbance and its PD settles where k_p e balances it:
+    // e = −(f_L*/m) K_p⁻¹ n(p), n the link direction at the settled point (a fixed point).
+    use hitch_control::prelude::*;
+    use hitch_dynamics::platform::AtRest;
+    use hitch_sim::harness::{SimConfig, Simulation};
+    use hitch_trajectory::Hover;
+    let p = params::generic_1kg();
+    let plant = TetheredVehicle::new(
+        Multirotor::new(p.clone()).unwrap(),
+        TetherParams::paper(),
+        Arc::new(AtRest::default()),
+    )
+    .unwrap();
+    let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+    let alloc =
+        Allocator::new(*plant.vehicle_model().layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
+    let gains = Se3Gains::medium_quad();
+    let stack = Se3Controller::new(model, gains).then(alloc);
+    let q = Vector3::new(2.0, 60f64.to_radians(), 0.0);
+    let target = hitch_core::tether::link_direction(q.y, q.z) * q.x;
+    let x0 = plant.holding_state(q, 0.0, hitch_core::GRAVITY);
+    let mut sim = Simulation::builder(plant, stack, Hover { p: target, yaw: 0.0 })
+        .config(SimConfig { duration: 15.0, log_period: None, ..SimConfig::default() })
+        .build()
+        .unwrap();
+    let out = sim.run(x0).unwrap();
+    assert!(matches!(out.termination, hitch_sim::Termination::Completed), "{:?}", out.termination);
+    let xe = out.recorder.positions().last().copied().unwrap();
+    let mut pe = target;
+    for _ in 0..200 {
+        let n = pe.normalize();
+        pe = target - (5.0 / p.mass) * n.component_div(&gains.kp);
+    }
+    println!("SE(3) on the tether: settled at {xe:?}, predicted {pe:?} ({:.2e} m apart)", (xe - pe).norm());
+    assert!((xe - pe).norm() < 2e-3, "settled {xe:?}, predicted {pe:?}");
+    assert!((xe - target).norm() > 0.3, "the pull must show: {:?}", xe - target);
+}
