@@ -52,6 +52,7 @@ pub mod rotors;
 pub mod s2;
 pub mod samples;
 pub mod signals;
+pub mod slung;
 pub mod so3;
 pub mod state;
 pub mod tether;

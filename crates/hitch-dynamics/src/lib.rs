@@ -31,6 +31,7 @@
 pub mod multirotor;
 pub mod params;
 pub mod platform;
+pub mod slung_load;
 pub mod tether;
 
 pub use multirotor::{Multirotor, MultirotorState};
