@@ -15,7 +15,8 @@
 //! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
 //!   capture (noise, latency), GNSS, compass, [`sensors::TruthSignal`] for any plant signal;
 //! - [`tether`]: the tethered plant's encoders, platform feed and probe (its metrics, log
-//!   channel and scene);
+//!   channel and scene); [`slung`]: the slung-load plant's probe (swing, tension, slack
+//!   episodes, the cable and load in the scene);
 //! - [`feedback`]: truth, noisy truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
 //!   any aiding sensors with their own rates, latencies and dropouts);
 //! - [`rng`]: one seeded random stream per component; [`timing`]: periods in physics steps;
@@ -59,6 +60,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sensors;
 pub mod serde_units;
+pub mod slung;
 pub mod tether;
 pub mod timing;
 pub mod tracking;

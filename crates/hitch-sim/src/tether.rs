@@ -282,7 +282,7 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
                         Color::SURFACE,
                     ),
                     Entity::new("winch", c.t).sphere(&winch, 0.06, Color(0.2, 0.3, 0.8, 1.0)),
-                    Entity::new("link", c.t).line(&[winch, body.p_w], 0.01, link_color),
+                    Entity::new("link", c.t).line(&[winch, body.p_w], 0.015, link_color),
                 ];
                 if let Some(v) = &r.vehicle {
                     ents.push(Entity::new("tether_reference", c.t).sphere(

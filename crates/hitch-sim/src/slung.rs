@@ -1,0 +1,155 @@
+//! The harness side of the slung-load plant ([`hitch_dynamics::slung_load`]): the probe that
+//! measures the swing, logs the load and draws it.
+//!
+//! [`SlungProbe`] records, at every control update, the swing angle (of `q` from the downward
+//! vertical) and the horizontal part of `q`, and at every physics step the cable tension and
+//! whether the cable is taut. At the end it adds `rms_swing_rad`, `max_swing_rad`,
+//! `rms_q_horizontal`, `swing_settling_time_s` (from which time on the swing stays under
+//! [`SlungProbe::swing_band`]), `min_tension_n`, `max_tension_n`, `slack_episodes` and
+//! `slack_time_s`. It logs `/load` (load position and velocity, `q`, swing, tension, taut) and
+//! draws the cable (dark grey when taut, orange when slack) and the load in the 3-D scene.
+
+use crate::SimError;
+use crate::log::scene::{Color, Entity};
+use crate::log::schema::NUM;
+use crate::metrics::Metrics;
+use crate::probe::{ChannelId, Probe, ProbeContext, ProbeLog};
+use hitch_core::Plant;
+use hitch_dynamics::slung_load::SlungLoad;
+use nalgebra::Vector3;
+
+/// The slung-load probe; see the module docs.
+#[derive(Debug, Clone)]
+pub struct SlungProbe {
+    /// The swing is scored from this time on (s).
+    pub from: f64,
+    /// `swing_settling_time_s` is the time from which the swing stays under this angle (rad).
+    pub swing_band: f64,
+    swing: Vec<(f64, f64, f64)>,
+    t_min: f64,
+    t_max: f64,
+    episodes: u64,
+    slack_steps: u64,
+    was_taut: bool,
+    dt: Option<f64>,
+    last_t: f64,
+    ch: Option<ChannelId>,
+    last_scene: f64,
+}
+
+impl SlungProbe {
+    /// A probe scoring the swing from `from` (s), settling into `swing_band` (rad).
+    pub fn new(from: f64, swing_band: f64) -> Self {
+        Self {
+            from,
+            swing_band,
+            swing: Vec::new(),
+            t_min: f64::INFINITY,
+            t_max: f64::NEG_INFINITY,
+            episodes: 0,
+            slack_steps: 0,
+            was_taut: true,
+            dt: None,
+            last_t: f64::NAN,
+            ch: None,
+            last_scene: f64::NEG_INFINITY,
+        }
+    }
+
+    /// The recorded `(t, swing angle, |q_xy|)` samples.
+    pub fn samples(&self) -> &[(f64, f64, f64)] {
+        &self.swing
+    }
+}
+
+impl<R, D> Probe<SlungLoad, R, D> for SlungProbe {
+    fn open(&mut self, log: &mut ProbeLog<'_>) -> Result<(), SimError> {
+        let props: Vec<(&str, &str)> =
+            ["t", "x", "y", "z", "vx", "vy", "vz", "qx", "qy", "qz", "swing", "tension", "taut"]
+                .iter()
+                .map(|n| (*n, NUM))
+                .collect();
+        self.ch = Some(log.channel("/load", "hitch.SlungLoad", &props)?);
+        Ok(())
+    }
+
+    fn step(
+        &mut self,
+        c: &ProbeContext<'_, SlungLoad, R, D>,
+        log: Option<&mut ProbeLog<'_>>,
+    ) -> Result<(), SimError> {
+        let x = c.x;
+        let load = c.plant.load(x);
+        let tension = c.plant.cable_dynamics(x, c.u, c.env).tension;
+        if self.last_t.is_finite() && self.dt.is_none() {
+            self.dt = Some(c.t - self.last_t);
+        }
+        self.last_t = c.t;
+        if x.taut {
+            self.t_min = self.t_min.min(tension);
+            self.t_max = self.t_max.max(tension);
+        } else {
+            self.slack_steps += 1;
+            self.t_min = self.t_min.min(0.0);
+            if self.was_taut {
+                self.episodes += 1;
+            }
+        }
+        self.was_taut = x.taut;
+        let swing = load.q.dot(&-Vector3::z()).clamp(-1.0, 1.0).acos();
+        if c.control_tick {
+            self.swing.push((c.t, swing, load.q.xy().norm()));
+        }
+        if let Some(l) = log {
+            if let Some(ch) = self.ch {
+                l.write(
+                    ch,
+                    c.t,
+                    &serde_json::json!({
+                        "t": c.t, "x": load.x_l.x, "y": load.x_l.y, "z": load.x_l.z,
+                        "vx": load.v_l.x, "vy": load.v_l.y, "vz": load.v_l.z,
+                        "qx": load.q.x, "qy": load.q.y, "qz": load.q.z,
+                        "swing": swing, "tension": if x.taut { tension } else { 0.0 }, "taut": if x.taut { 1.0 } else { 0.0 },
+                    }),
+                )?;
+            }
+            if c.t - self.last_scene >= crate::log::SCENE_PERIOD - 1e-9 {
+                self.last_scene = c.t;
+                let p = c.plant.vehicle(x).p_w;
+                let color = if x.taut { Color::TAUT } else { Color::SLACK };
+                let r = 0.04 + 0.06 * c.plant.params().load_mass.cbrt();
+                l.scene(
+                    c.t,
+                    vec![
+                        Entity::new("cable", c.t).line(&[p, load.x_l], 0.015, color),
+                        Entity::new("load", c.t).sphere(&load.x_l, r, Color::LOAD),
+                    ],
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
+        let scored: Vec<&(f64, f64, f64)> = self.swing.iter().filter(|s| s.0 >= self.from).collect();
+        let n = scored.len() as f64;
+        let rms =
+            |f: fn(&(f64, f64, f64)) -> f64| (scored.iter().map(|s| f(s).powi(2)).sum::<f64>() / n).sqrt();
+        m.insert("rms_swing_rad", if n > 0.0 { rms(|s| s.1) } else { f64::NAN });
+        m.insert("rms_q_horizontal", if n > 0.0 { rms(|s| s.2) } else { f64::NAN });
+        m.insert("max_swing_rad", scored.iter().map(|s| s.1).fold(f64::NAN, f64::max));
+        // The first time from which every later sample is within the band (NaN if never).
+        let mut settle = f64::NAN;
+        for s in scored.iter().rev() {
+            if s.1 > self.swing_band {
+                break;
+            }
+            settle = s.0;
+        }
+        m.insert("swing_settling_time_s", settle - self.from);
+        m.insert("min_tension_n", self.t_min);
+        m.insert("max_tension_n", self.t_max);
+        m.insert("slack_episodes", self.episodes as f64);
+        m.insert("slack_time_s", self.slack_steps as f64 * self.dt.unwrap_or(0.0));
+    }
+}
