@@ -1,6 +1,7 @@
 //! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, the LQR
 //! solves, Freyja's controller and observer, the ESKF's propagation and GNSS update, the
-//! tethered plant's step and its controller's update, and the closed-loop `circle_crazyflie`
+//! tethered plant's step and its controller's update, the slung-load plant's step and the
+//! quadrotor backstepping update, and the closed-loop `circle_crazyflie`
 //! (log off and on), `freyja_hover_wind` and tether patrol (`tether_case_a`) runs.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -222,6 +223,36 @@ fn closed_loop(c: &mut Criterion) {
     g.finish();
 }
 
+fn slung(c: &mut Criterion) {
+    use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
+    use hitch_dynamics::slung_load::{SlungLoad, SlungLoadParams};
+    let p = params::generic_1kg();
+    let plant = SlungLoad::new(
+        Multirotor::new(p.clone()).unwrap(),
+        SlungLoadParams { load_mass: 0.2, cable_length: 0.5, hybrid: true },
+    )
+    .unwrap();
+    let mut x = plant.hanging_state(Vector3::new(0.0, 0.0, 2.0));
+    let q = Vector3::new(0.3f64.sin(), 0.0, -0.3f64.cos());
+    x.q = hitch_core::S2::new(q).unwrap();
+    x.w = x.q.project(&Vector3::new(0.2, 1.0, 0.0));
+    x.x_l = x.x_q + q * 0.5;
+    let u = Actuation::Rotors(plant.vehicle_model().hover_thrusts());
+    let env = Environment::default();
+    let mut g = c.benchmark_group("slung");
+    g.bench_function("plant_rk4_step", |b| {
+        b.iter(|| rk4_step(0.0, black_box(&x), 1e-3, |t, s| plant.derivative(t, s, &u, &env)))
+    });
+    let model = VehicleModel::new(p.mass + 0.2, p.inertia.diagonal()).unwrap();
+    let mut bs = QuadBackstepping::new(model, BacksteppingGains::paper()).unwrap();
+    let body = plant.vehicle(&x);
+    let r = FlatReference::hover(Vector3::new(0.5, 0.0, 2.0), 0.0);
+    g.bench_function("quad_backstepping_update", |b| {
+        b.iter(|| bs.update(0.0, black_box(&body), &(), black_box(&r)))
+    });
+    g.finish();
+}
+
 fn tether(c: &mut Criterion) {
     use hitch_control::tether_dfl::{TetherDfl, TetherGains};
     use hitch_core::tether::{LinkCoordinates, PlatformMotion};
@@ -271,7 +302,7 @@ fn tether(c: &mut Criterion) {
 #[allow(missing_docs)]
 mod groups {
     use super::*;
-    criterion_group!(benches, plant, controllers, estimation, tether, closed_loop, trajectory);
+    criterion_group!(benches, plant, controllers, estimation, tether, slung, closed_loop, trajectory);
 }
 use groups::benches;
 criterion_main!(benches);

@@ -88,3 +88,32 @@ fn a_step_swings_the_load_and_the_log_draws_the_cable() {
     let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     assert!(topics.iter().any(|t| t == "/load"), "{topics:?}");
 }
+
+#[test]
+fn the_backstepping_controller_carries_the_load_through_a_step() {
+    // Santos' quadrotor backstepping (Sec. 3.1) on body rates, lowered by the rate loop and the
+    // allocation, with the load as a disturbance: it holds the hanging equilibrium exactly and
+    // takes the vehicle through a 1 m step in 3 s to within a centimetre.
+    use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
+    let (pl, model, alloc) = plant();
+    let from = Vector3::new(0.0, 0.0, 2.0);
+    let to = Vector3::new(1.0, 0.0, 2.0);
+    let stack = QuadBackstepping::new(model, BacksteppingGains::paper())
+        .unwrap()
+        .then(RateController { model, k: Vector3::new(20.0, 20.0, 10.0) })
+        .then(alloc);
+    let step = SmoothStep { from, to, yaw_from: 0.0, yaw_to: 0.0, t0: 1.0, duration: 3.0 };
+    let x0 = pl.hanging_state(from);
+    let mut sim = Simulation::builder(pl, stack, step)
+        .probe(SlungProbe::new(1.0, 2f64.to_radians()))
+        .config(SimConfig { duration: 10.0, log_period: None, ..SimConfig::default() })
+        .build()
+        .unwrap();
+    let out = sim.run(x0).unwrap();
+    assert!(matches!(out.termination, hitch_sim::Termination::Completed), "{:?}", out.termination);
+    let pos = out.recorder.positions();
+    let before = out.recorder.times().iter().position(|t| *t >= 0.99).unwrap();
+    assert!((pos[before] - from).norm() < 1e-9, "held the equilibrium: {:?}", pos[before] - from);
+    assert!((pos.last().unwrap() - to).norm() < 0.01, "{:?}", pos.last());
+    assert!(out.metrics.get("max_swing_rad").unwrap() > 0.02);
+}

@@ -37,6 +37,7 @@
 //! ```
 
 pub mod allocation;
+pub mod backstepping;
 pub mod bias_observer;
 #[cfg(feature = "lqr")]
 pub mod freyja;
