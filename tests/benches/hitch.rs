@@ -1,7 +1,7 @@
 //! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, the LQR
 //! solves, Freyja's controller and observer, the ESKF's propagation and GNSS update, the
 //! tethered plant's step and its controller's update, the slung-load plant's step and the
-//! quadrotor backstepping update, and the closed-loop `circle_crazyflie`
+//! quadrotor and load backstepping updates, and the closed-loop `circle_crazyflie`
 //! (log off and on), `freyja_hover_wind` and tether patrol (`tether_case_a`) runs.
 
 use criterion::{Criterion, criterion_group, criterion_main};

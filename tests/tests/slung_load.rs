@@ -9,8 +9,14 @@ use hitch_sim::slung::SlungProbe;
 use hitch_trajectory::{Hover, SmoothStep};
 use nalgebra::Vector3;
 
+/// The 1 kg quad with rotors up to 900 rad/s (32 N in all: thrust-to-weight 2.8 with the load)
+/// carrying 0.2 kg on 0.5 m of cable.
+fn vehicle_params() -> hitch_dynamics::MultirotorParams {
+    hitch_dynamics::MultirotorParams { rotor_speed_max: 900.0, ..params::generic_1kg() }
+}
+
 fn plant() -> (SlungLoad, VehicleModel, Allocator) {
-    let p = params::generic_1kg();
+    let p = vehicle_params();
     let quad = Multirotor::new(p.clone()).unwrap();
     let alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
     // The controller's model carries the load's weight (an engineer's first guess: total mass).
@@ -116,4 +122,84 @@ fn the_backstepping_controller_carries_the_load_through_a_step() {
     assert!((pos[before] - from).norm() < 1e-9, "held the equilibrium: {:?}", pos[before] - from);
     assert!((pos.last().unwrap() - to).norm() < 0.01, "{:?}", pos.last());
     assert!(out.metrics.get("max_swing_rad").unwrap() > 0.02);
+}
+
+/// The same load step flown by the quadrotor controller (load as a disturbance, its reference
+/// the load's shifted up by the cable) and by the load controller; `(rms swing, max swing,
+/// swing settling time, final load error)`.
+fn step_both(duration: f64) -> [(f64, f64, f64, f64); 2] {
+    use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
+    use hitch_control::load_backstepping::{LoadBackstepping, LoadGains};
+    use hitch_core::slung::LoadSignal;
+    use hitch_sim::sensors::TruthSignal;
+    let rate = |model| RateController { model, k: Vector3::new(20.0, 20.0, 10.0) };
+    let load_from = Vector3::new(0.0, 0.0, 1.5);
+    let load_to = Vector3::new(1.0, 0.0, 1.5);
+    let up = Vector3::new(0.0, 0.0, 0.5);
+    // Control at 1 kHz (the load controller's attitude feedforward differences r_d between
+    // updates; at 100 Hz it diverges).
+    let cfg = SimConfig { duration: 10.0, log_period: None, control_period: 0.001, ..SimConfig::default() };
+    let metrics = |out: &hitch_sim::RunResult, x_l_end: Vector3<f64>| {
+        let m = &out.metrics;
+        (
+            m.get("rms_swing_rad").unwrap(),
+            m.get("max_swing_rad").unwrap(),
+            m.get("swing_settling_time_s").unwrap(),
+            (x_l_end - load_to).norm(),
+        )
+    };
+    // Quadrotor controller.
+    let (pl, model, alloc) = plant();
+    let x0 = pl.hanging_state(load_from + up);
+    let stack =
+        QuadBackstepping::new(model, BacksteppingGains::paper()).unwrap().then(rate(model)).then(alloc);
+    let step =
+        SmoothStep { from: load_from + up, to: load_to + up, yaw_from: 0.0, yaw_to: 0.0, t0: 1.0, duration };
+    let pl2 = pl.clone();
+    let mut sim = Simulation::builder(pl, stack, step)
+        .probe(SlungProbe::new(1.0, 2f64.to_radians()))
+        .config(SimConfig { trace_period: None, ..cfg })
+        .build()
+        .unwrap();
+    let out_q = sim.run(x0).unwrap();
+    assert!(matches!(out_q.termination, hitch_sim::Termination::Completed), "{:?}", out_q.termination);
+    // Load controller (the vehicle model without the load: the controller knows the load).
+    let (pl, _, alloc) = plant();
+    let p = vehicle_params();
+    let vmodel = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+    let stack =
+        LoadBackstepping::new(vmodel, 0.2, 0.5, LoadGains::paper()).unwrap().then(rate(vmodel)).then(alloc);
+    let step = SmoothStep { from: load_from, to: load_to, yaw_from: 0.0, yaw_to: 0.0, t0: 1.0, duration };
+    let mut sim = Simulation::builder(pl, stack, step)
+        .aux(TruthSignal::<LoadSignal>::default())
+        .probe(SlungProbe::new(1.0, 2f64.to_radians()))
+        .config(cfg)
+        .build()
+        .unwrap();
+    let out_l = sim.run(x0).unwrap();
+    assert!(matches!(out_l.termination, hitch_sim::Termination::Completed), "{:?}", out_l.termination);
+    // The load's final positions: the vehicle's, less the cable hanging still (the swing has
+    // died out by then in both runs).
+    let _ = pl2;
+    let end_q = *out_q.recorder.positions().last().unwrap() - up;
+    let end_l = *out_l.recorder.positions().last().unwrap() - up;
+    [metrics(&out_q, end_q), metrics(&out_l, end_l)]
+}
+
+#[test]
+fn the_load_controller_swings_less_than_the_quadrotor_controller() {
+    // The paper's finding (Sec. 6, Figs. 8-9): on the same step the load controller swings the
+    // load less and its swing dies out faster.
+    let [quad, load] = step_both(2.0);
+    println!(
+        "quad controller: rms swing {:.4} rad, max {:.4}, settles {:.2} s, final load error {:.4} m",
+        quad.0, quad.1, quad.2, quad.3
+    );
+    println!(
+        "load controller: rms swing {:.4} rad, max {:.4}, settles {:.2} s, final load error {:.4} m",
+        load.0, load.1, load.2, load.3
+    );
+    assert!(load.0 < quad.0, "rms swing: load {} vs quad {}", load.0, quad.0);
+    assert!(load.2 < quad.2, "swing settling: load {} vs quad {}", load.2, quad.2);
+    assert!(load.3 < 0.02 && quad.3 < 0.05, "{} {}", load.3, quad.3);
 }

@@ -18,6 +18,9 @@
 //!   et al., ICRA 2021) on the feedback-linearized model `[p, v, ψ]`, `u = u_fb + u_bc + u_ff`,
 //!   an acceleration command for [`layers::AccelerationInversion`]; its disturbance observer is
 //!   [`bias_observer::BiasObserver`];
+//! - [`backstepping::QuadBackstepping`] and [`load_backstepping::LoadBackstepping`]: Santos'
+//!   backstepping position controllers for a vehicle with a slung load (the load a disturbance;
+//!   the load's position controlled through the cable), on body rates;
 //! - [`tether_dfl::TetherDfl`]: dynamic feedback linearization of a vehicle tethered to a
 //!   moving platform through a passive winch (Tognon & Franchi, IFAC 2017): thrust and torque
 //!   from the link coordinates and the platform's motion; it needs the plant's tether signals.
@@ -43,6 +46,7 @@ pub mod bias_observer;
 pub mod freyja;
 pub mod geometric;
 pub mod layers;
+pub mod load_backstepping;
 pub mod model;
 #[cfg(feature = "lqr")]
 pub mod riccati;
