@@ -250,6 +250,18 @@ fn slung(c: &mut Criterion) {
     g.bench_function("quad_backstepping_update", |b| {
         b.iter(|| bs.update(0.0, black_box(&body), &(), black_box(&r)))
     });
+    use hitch_control::load_backstepping::{LoadBackstepping, LoadGains};
+    let vmodel = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+    let mut lb = LoadBackstepping::new(vmodel, 0.2, 0.5, LoadGains::paper()).unwrap();
+    let y = plant.load(&x);
+    let rl = FlatReference::hover(Vector3::new(0.5, 0.0, 1.5), 0.0);
+    let mut tl = 0.0;
+    g.bench_function("load_backstepping_update", |b| {
+        b.iter(|| {
+            tl += 1e-3;
+            lb.control(tl, black_box(&body), black_box(&y), black_box(&rl))
+        })
+    });
     g.finish();
 }
 
