@@ -26,6 +26,7 @@ pub struct SlungProbe {
     /// `swing_settling_time_s` is the time from which the swing stays under this angle (rad).
     pub swing_band: f64,
     swing: Vec<(f64, f64, f64)>,
+    loads: Vec<(f64, Vector3<f64>)>,
     t_min: f64,
     t_max: f64,
     episodes: u64,
@@ -44,6 +45,7 @@ impl SlungProbe {
             from,
             swing_band,
             swing: Vec::new(),
+            loads: Vec::new(),
             t_min: f64::INFINITY,
             t_max: f64::NEG_INFINITY,
             episodes: 0,
@@ -56,9 +58,14 @@ impl SlungProbe {
         }
     }
 
-    /// The recorded `(t, swing angle, |q_xy|)` samples.
+    /// The recorded `(t, swing angle, |q_xy|)` samples (control rate).
     pub fn samples(&self) -> &[(f64, f64, f64)] {
         &self.swing
+    }
+
+    /// The recorded load positions `(t, x_L)` (control rate).
+    pub fn load_positions(&self) -> &[(f64, Vector3<f64>)] {
+        &self.loads
     }
 }
 
@@ -99,6 +106,7 @@ impl<R, D> Probe<SlungLoad, R, D> for SlungProbe {
         let swing = load.q.dot(&-Vector3::z()).clamp(-1.0, 1.0).acos();
         if c.control_tick {
             self.swing.push((c.t, swing, load.q.xy().norm()));
+            self.loads.push((c.t, load.x_l));
         }
         if let Some(l) = log {
             if let Some(ch) = self.ch {

@@ -29,6 +29,7 @@ pub mod intercept;
 pub mod plot;
 pub mod report;
 pub mod scenarios;
+pub mod slung;
 pub mod suite;
 pub mod tether;
 

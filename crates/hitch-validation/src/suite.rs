@@ -27,6 +27,7 @@ const ROTORPY_PARITY: &str =
 pub fn cases() -> Vec<Case> {
     let mut all = core_cases();
     all.extend(crate::tether::cases());
+    all.extend(crate::slung::cases());
     all
 }
 
