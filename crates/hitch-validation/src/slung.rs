@@ -50,11 +50,11 @@ fn vehicle() -> MultirotorParams {
     MultirotorParams { rotor_speed_max: 900.0, drag_quadratic: Vector3::zeros(), ..params::generic_1kg() }
 }
 
-/// Fly the step with `which`; the run and the load's positions `(t, x_L)`.
-pub fn fly(
-    which: Flown,
-    mcap: Option<&Path>,
-) -> Result<(RunResult, Vec<(f64, Vector3<f64>)>), ValidationError> {
+/// The load's positions along a run, `(t, x_L)`.
+pub type LoadTrack = Vec<(f64, Vector3<f64>)>;
+
+/// Fly the step with `which`; the run and the load's positions.
+pub fn fly(which: Flown, mcap: Option<&Path>) -> Result<(RunResult, LoadTrack), ValidationError> {
     let sim_err = |e| ValidationError::Sim { case: "slung".into(), source: e };
     let p = vehicle();
     let quad = Multirotor::new(p.clone()).map_err(|e| sim_err(e.into()))?;
