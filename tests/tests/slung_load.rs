@@ -155,7 +155,6 @@ fn step_both(duration: f64) -> [(f64, f64, f64, f64); 2] {
         QuadBackstepping::new(model, BacksteppingGains::paper()).unwrap().then(rate(model)).then(alloc);
     let step =
         SmoothStep { from: load_from + up, to: load_to + up, yaw_from: 0.0, yaw_to: 0.0, t0: 1.0, duration };
-    let pl2 = pl.clone();
     let mut sim = Simulation::builder(pl, stack, step)
         .probe(SlungProbe::new(1.0, 2f64.to_radians()))
         .config(SimConfig { trace_period: None, ..cfg })
@@ -180,7 +179,6 @@ fn step_both(duration: f64) -> [(f64, f64, f64, f64); 2] {
     assert!(matches!(out_l.termination, hitch_sim::Termination::Completed), "{:?}", out_l.termination);
     // The load's final positions: the vehicle's, less the cable hanging still (the swing has
     // died out by then in both runs).
-    let _ = pl2;
     let end_q = *out_q.recorder.positions().last().unwrap() - up;
     let end_l = *out_l.recorder.positions().last().unwrap() - up;
     [metrics(&out_q, end_q), metrics(&out_l, end_l)]

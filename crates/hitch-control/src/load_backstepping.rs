@@ -47,7 +47,7 @@ pub struct LoadGains {
     pub kp: f64,
     /// Load velocity gain `K_v` (1/s).
     pub kv: f64,
-    /// Cable direction gain `K_q` (1/s²... per unit angle).
+    /// Cable direction gain `K_q` (1/s²).
     pub kq: f64,
     /// Cable rate gain `K_ω` (1/s).
     pub kw: f64,
