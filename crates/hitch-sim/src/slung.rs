@@ -1,5 +1,9 @@
-//! The harness side of the slung-load plant ([`hitch_dynamics::slung_load`]): the probe that
-//! measures the swing, logs the load and draws it.
+//! The harness side of the slung-load plant ([`hitch_dynamics::slung_load`]): the load's
+//! sensor, and the probe that measures the swing, logs the load and draws it.
+//!
+//! [`LoadMarkers`] is the paper's Vicon setup (markers on the vehicle and on the load): the
+//! load's position and velocity and the cable direction and rate with Gaussian noise; the
+//! direction stays a unit vector and the rate orthogonal to it.
 //!
 //! [`SlungProbe`] records, at every control update, the swing angle (of `q` from the downward
 //! vertical) and the horizontal part of `q`, and at every physics step the cable tension and
@@ -14,9 +18,72 @@ use crate::log::scene::{Color, Entity};
 use crate::log::schema::NUM;
 use crate::metrics::Metrics;
 use crate::probe::{ChannelId, Probe, ProbeContext, ProbeLog};
+use crate::sensors::normal3;
 use hitch_core::Plant;
+use hitch_core::slung::{LoadMeasurement, LoadSignal};
+use hitch_core::{ParamError, Provides, Sensor, SensorContext, SensorOf};
 use hitch_dynamics::slung_load::SlungLoad;
 use nalgebra::Vector3;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Motion-capture markers on the load: position and velocity noise, and the cable direction's
+/// (from the two bodies' markers) with its rate's. Defaults: 1 mm, 1 cm/s, 0.5° and 0.05 rad/s
+/// (our choice, Vicon-class positions differenced at 100 Hz).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoadMarkers {
+    /// Load position noise (m).
+    pub position_std: f64,
+    /// Load velocity noise (m/s).
+    pub velocity_std: f64,
+    /// Cable direction noise (rad, a rotation of `q` about a random axis ⊥ `q`, per component).
+    pub direction_std: f64,
+    /// Cable rate noise (rad/s).
+    pub rate_std: f64,
+}
+
+impl Default for LoadMarkers {
+    fn default() -> Self {
+        Self { position_std: 1e-3, velocity_std: 0.01, direction_std: 0.5f64.to_radians(), rate_std: 0.05 }
+    }
+}
+
+impl LoadMarkers {
+    /// Check that every standard deviation is finite and non-negative.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (name, v) in [
+            ("position_std", self.position_std),
+            ("velocity_std", self.velocity_std),
+            ("direction_std", self.direction_std),
+            ("rate_std", self.rate_std),
+        ] {
+            hitch_core::error::check_non_negative(name, v)?;
+        }
+        Ok(())
+    }
+}
+
+impl<P: Provides<LoadSignal>> Sensor<P> for LoadMarkers {
+    type Out = LoadMeasurement;
+    fn sample<R: Rng + ?Sized>(&mut self, c: &SensorContext<'_, P>, rng: &mut R) -> Option<LoadMeasurement> {
+        let mut y = c.plant.signal(c.t, c.x);
+        y.x_l += normal3(rng) * self.position_std;
+        y.v_l += normal3(rng) * self.velocity_std;
+        // Rotate q by a small rotation ⊥ q; keep the rate ⊥ the (new) q.
+        let dq = normal3(rng) * self.direction_std;
+        let dq = dq - y.q * y.q.dot(&dq);
+        let q = hitch_core::so3::exp_matrix(&dq) * y.q;
+        y.q = q / q.norm();
+        let w = y.w + normal3(rng) * self.rate_std;
+        y.w = w - y.q * y.q.dot(&w);
+        Some(y)
+    }
+}
+
+impl<P: Provides<LoadSignal>> SensorOf<P> for LoadMarkers {
+    type Signal = LoadSignal;
+}
 
 /// The slung-load probe; see the module docs.
 #[derive(Debug, Clone)]
@@ -159,5 +226,41 @@ impl<R, D> Probe<SlungLoad, R, D> for SlungProbe {
         m.insert("max_tension_n", self.t_max);
         m.insert("slack_episodes", self.episodes as f64);
         m.insert("slack_time_s", self.slack_steps as f64 * self.dt.unwrap_or(0.0));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hitch_dynamics::slung_load::SlungLoadParams;
+    use hitch_dynamics::{Multirotor, params};
+    use rand::SeedableRng;
+
+    #[test]
+    fn markers_keep_the_direction_unit_and_the_rate_orthogonal_with_the_stated_noise() {
+        let pl = SlungLoad::new(
+            Multirotor::new(params::generic_1kg()).unwrap(),
+            SlungLoadParams { load_mass: 0.2, cable_length: 0.5, hybrid: true },
+        )
+        .unwrap();
+        let mut x = pl.hanging_state(Vector3::new(0.0, 0.0, 2.0));
+        x.w = Vector3::new(0.3, -0.2, 0.0);
+        let (u, env) = (hitch_core::Actuation::default(), hitch_core::Environment::default());
+        let c = SensorContext { t: 0.0, plant: &pl, x: &x, u: &u, env: &env };
+        let mut s = LoadMarkers::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let n = 4000;
+        let (mut sp, mut sa) = (0.0, 0.0);
+        for _ in 0..n {
+            let y = s.sample(&c, &mut rng).unwrap();
+            assert!((y.q.norm() - 1.0).abs() < 1e-14 && y.q.dot(&y.w).abs() < 1e-14);
+            sp += (y.x_l - x.x_l).x.powi(2);
+            sa += y.q.dot(&x.q.vec()).clamp(-1.0, 1.0).acos().powi(2);
+        }
+        // Position: per axis σ; direction: the angle of a 2-D normal, E[θ²] = 2σ².
+        let (sd_p, sd_a) = ((sp / n as f64).sqrt(), (sa / (2.0 * n as f64)).sqrt());
+        assert!((sd_p / s.position_std - 1.0).abs() < 0.05, "{sd_p}");
+        assert!((sd_a / s.direction_std - 1.0).abs() < 0.05, "{sd_a}");
+        assert_eq!(LoadMarkers { rate_std: -1.0, ..s }.validate().unwrap_err().field, "rate_std");
     }
 }
