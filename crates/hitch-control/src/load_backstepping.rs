@@ -14,7 +14,8 @@
 //! F_∥  = q (m_Q l |ω|² + α M)                                 then v̇_L = −g e₃ + α q      (eq. 52)
 //! ω_d  = K_q q × q_d + q_d × q̇_d                              (eq. 57, its part ⊥ q)
 //! ω̇*   = Π_q (ω̇_d − K_ω (ω − ω_d) + q × q_d)                  (eq. 58: with V = 1 − qᵀq_d + ½|ω − ω_d|²,
-//! F_⊥  = m_Q l q × ω̇*                                          V̇ = −K_q |q × q_d|² − K_ω |ω − ω_d|²)
+//! F_⊥  = m_Q l q × ω̇*                                          V̇ = −K_q |q × q_d|² − K_ω |ω − ω_d|²
+//!                                                              when q̇_d, q̈_d are exact; see below)
 //! F    = F_∥ + F_⊥,  f = |F|,  r_d = F/|F|
 //! Ω    = Rᵀ (K_r r × r_d + r_d × ṙ_d) + (k_ψ (ψ_d − ψ) + ψ̇_d) e₃
 //! ```

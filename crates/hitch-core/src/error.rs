@@ -45,6 +45,14 @@ pub fn check_non_negative(field: &str, value: f64) -> Result<f64, ParamError> {
     }
 }
 
+/// Every `(field, value)` must be finite and non-negative (a set of noise standard deviations).
+pub fn check_all_non_negative(fields: &[(&str, f64)]) -> Result<(), ParamError> {
+    for (name, v) in fields {
+        check_non_negative(name, *v)?;
+    }
+    Ok(())
+}
+
 /// `value` must be finite.
 pub fn check_finite(field: &str, value: f64) -> Result<f64, ParamError> {
     if value.is_finite() { Ok(value) } else { Err(ParamError::new(field, value, "a finite number")) }

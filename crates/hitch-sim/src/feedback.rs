@@ -95,15 +95,12 @@ impl NoisyTruth {
     }
     /// Check that every standard deviation is finite and non-negative.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (name, v) in [
+        hitch_core::error::check_all_non_negative(&[
             ("position_std", self.position_std),
             ("velocity_std", self.velocity_std),
             ("attitude_std", self.attitude_std),
             ("rate_std", self.rate_std),
-        ] {
-            hitch_core::error::check_non_negative(name, v)?;
-        }
-        Ok(())
+        ])
     }
 }
 

@@ -52,15 +52,12 @@ impl Default for LoadMarkers {
 impl LoadMarkers {
     /// Check that every standard deviation is finite and non-negative.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (name, v) in [
+        hitch_core::error::check_all_non_negative(&[
             ("position_std", self.position_std),
             ("velocity_std", self.velocity_std),
             ("direction_std", self.direction_std),
             ("rate_std", self.rate_std),
-        ] {
-            hitch_core::error::check_non_negative(name, v)?;
-        }
-        Ok(())
+        ])
     }
 }
 

@@ -67,15 +67,12 @@ impl LinkEncoders {
 
     /// Check that every standard deviation is finite and non-negative.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (name, v) in [
+        hitch_core::error::check_all_non_negative(&[
             ("length_std", self.length_std),
             ("angle_std", self.angle_std),
             ("length_rate_std", self.length_rate_std),
             ("angle_rate_std", self.angle_rate_std),
-        ] {
-            hitch_core::error::check_non_negative(name, v)?;
-        }
-        Ok(())
+        ])
     }
 }
 
@@ -114,15 +111,12 @@ pub struct PlatformFeedSensor {
 impl PlatformFeedSensor {
     /// Check that every standard deviation is finite and non-negative.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (name, v) in [
+        hitch_core::error::check_all_non_negative(&[
             ("position_std", self.position_std),
             ("velocity_std", self.velocity_std),
             ("attitude_std", self.attitude_std),
             ("rate_std", self.rate_std),
-        ] {
-            hitch_core::error::check_non_negative(name, v)?;
-        }
-        Ok(())
+        ])
     }
 }
 

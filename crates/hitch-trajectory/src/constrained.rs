@@ -24,7 +24,7 @@
 //! dropping constraint groups until the problem becomes feasible.
 //!
 //! One algorithm (formulation, solve, verification and refinement, diagnosis) kept in one file
-//! of about 640 lines because it reads best whole; its tests are in `constrained/tests.rs`.
+//! of about 700 lines because it reads best whole; its tests are in `constrained/tests.rs`.
 
 use crate::minsnap::{EndCondition, WaypointProblem, fall};
 use crate::polynomial::{PiecewisePolynomial, PiecewisePolynomial1};

@@ -410,31 +410,14 @@ impl Scenario {
         Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
         I: Integrator<hitch_dynamics::MultirotorState>,
     {
-        let mut cfg = self.config;
-        if let Some(s) = opts.seed {
-            cfg.seed = s;
-        }
-        cfg.trace_period = opts.trace_period;
-        if opts.out.is_none() {
-            cfg.log_period = None;
-        }
-        let arm = self.params.arm_length;
-        let mut b = Simulation::builder(quad, ctrl, reference)
+        let cfg = self.run_config(&opts);
+        let b = Simulation::builder(quad, ctrl, reference)
             .feedback(fb)
             .integrator::<I>()
             .probe(probe)
             .disturbances(self.disturbances.clone())
             .config(cfg);
-        if let Some(out) = opts.out {
-            b = b.log_to(out, arm);
-        }
-        if let Some(f) = opts.interrupt {
-            b = b.interrupt(f);
-        }
-        if let Some(p) = opts.progress {
-            b = b.progress(p);
-        }
-        let mut out = b.build()?.run(x0)?;
+        let mut out = self.with_options(b, opts).build()?.run(x0)?;
         if let AnyReference::Waypoints(plan) = &self.reference {
             for (k, v) in &plan.metrics.0 {
                 out.metrics.insert(k, *v);
@@ -450,6 +433,40 @@ impl Scenario {
             out.metrics.insert("settling_time_5pct_s", ts);
         }
         Ok(out)
+    }
+}
+
+impl Scenario {
+    /// The harness configuration of one run: the file's, with the run's seed and trace period,
+    /// and no log sampling when nothing is logged.
+    pub(super) fn run_config(&self, opts: &RunOptions) -> SimConfig {
+        let mut cfg = self.config;
+        if let Some(s) = opts.seed {
+            cfg.seed = s;
+        }
+        cfg.trace_period = opts.trace_period;
+        if opts.out.is_none() {
+            cfg.log_period = None;
+        }
+        cfg
+    }
+
+    /// The run's log file, interrupt flag and progress callback on a builder of any plant.
+    pub(super) fn with_options<P, C, T, F, A, I, Q>(
+        &self,
+        mut b: crate::harness::SimulationBuilder<P, C, T, F, A, I, Q>,
+        opts: RunOptions,
+    ) -> crate::harness::SimulationBuilder<P, C, T, F, A, I, Q> {
+        if let Some(out) = opts.out {
+            b = b.log_to(out, self.params.arm_length);
+        }
+        if let Some(f) = opts.interrupt {
+            b = b.interrupt(f);
+        }
+        if let Some(p) = opts.progress {
+            b = b.progress(p);
+        }
+        b
     }
 }
 

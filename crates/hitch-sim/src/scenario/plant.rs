@@ -2,10 +2,11 @@
 //!
 //! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`;
 //! `kind = "tether"` flies it tethered to a moving platform ([`super::tether`]). A new
-//! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run_with`] that builds the plant
-//! and its controller stack from the file and hands them to the shared harness wiring
-//! (feedback, integrator, log: `Scenario::with_feedback`), adding its own sections to
-//! [`super::ScenarioFile`] as it needs.
+//! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run`] that builds the plant
+//! and its controller stack from the file (the multirotor's goes through
+//! [`Scenario::run_with`] and `Scenario::with_feedback`; every plant's run takes its
+//! configuration and log, interrupt and progress options from `Scenario::run_config` and
+//! `Scenario::with_options`), adding its own sections to [`super::ScenarioFile`] as it needs.
 
 use super::Scenario;
 use super::fields::{at, v3};

@@ -579,31 +579,15 @@ impl Scenario {
     {
         let setup = self.tether.as_ref().expect("validated on load");
         let spec = self.file.tether.as_ref().expect("validated on load");
-        let mut cfg = self.config;
-        if let Some(s) = opts.seed {
-            cfg.seed = s;
-        }
-        cfg.trace_period = opts.trace_period;
-        if opts.out.is_none() {
-            cfg.log_period = None;
-        }
+        let cfg = self.run_config(&opts);
         let enc_period = spec.encoder_period.unwrap_or(cfg.control_period);
-        let mut b = Simulation::builder(plant, ctrl, setup.reference.clone())
+        let b = Simulation::builder(plant, ctrl, setup.reference.clone())
             .feedback(fb)
             .aux_every(spec.platform_feed, cfg.control_period)
             .aux_every(spec.encoders, enc_period)
             .probe(probe)
             .disturbances(self.disturbances.clone())
             .config(cfg);
-        if let Some(out) = opts.out {
-            b = b.log_to(out, self.params.arm_length);
-        }
-        if let Some(f) = opts.interrupt {
-            b = b.interrupt(f);
-        }
-        if let Some(p) = opts.progress {
-            b = b.progress(p);
-        }
-        b.build()?.run(x0)
+        self.with_options(b, opts).build()?.run(x0)
     }
 }
