@@ -21,6 +21,11 @@
 //! - [`backstepping::QuadBackstepping`] and [`load_backstepping::LoadBackstepping`]: Santos'
 //!   backstepping position controllers for a vehicle with a slung load (the load a disturbance;
 //!   the load's position controlled through the cable), on body rates;
+//! - [`hierarchical::QuadHierarchical`] and [`hierarchical::LoadHierarchical`]: Santos'
+//!   hierarchical controllers by time-scale separation, with the `ε` bound of its eq. (50);
+//! - [`load_geometric::LoadGeometric`]: the geometric controller of a quadrotor with a
+//!   cable-suspended load (Sreenath, Lee & Kumar, CDC 2013) on `ℝ³ × S² × SO(3)`, with the
+//!   system's flatness feedforward; thrust and torque;
 //! - [`tether_dfl::TetherDfl`]: dynamic feedback linearization of a vehicle tethered to a
 //!   moving platform through a passive winch (Tognon & Franchi, IFAC 2017): thrust and torque
 //!   from the link coordinates and the platform's motion; it needs the plant's tether signals.
@@ -45,8 +50,10 @@ pub mod bias_observer;
 #[cfg(feature = "lqr")]
 pub mod freyja;
 pub mod geometric;
+pub mod hierarchical;
 pub mod layers;
 pub mod load_backstepping;
+pub mod load_geometric;
 pub mod model;
 #[cfg(feature = "lqr")]
 pub mod riccati;

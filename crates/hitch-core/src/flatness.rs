@@ -8,6 +8,7 @@
 //! `ŵ = RᵀṘ`, `ŵ̇ = skew(RᵀR̈)` (since `d/dt(RᵀṘ) = ṘᵀṘ + RᵀR̈` and `ṘᵀṘ` is symmetric).
 //! Uses position derivatives to snap and yaw to its second derivative.
 
+use crate::jet::{Jet, Jet3};
 use crate::reference::FlatReference;
 use crate::so3::vee;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -84,6 +85,52 @@ pub fn flat_attitude(r: &FlatReference, gravity: f64) -> Result<FlatAttitude, Fl
     let dw_b = vee(&(rot.transpose() * ddrot));
     let q_wb = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
     Ok(FlatAttitude { q_wb, thrust_acc: c, thrust_acc_dot: z.dot(&r.j), w_b, dw_b })
+}
+
+/// The attitude of a thrust-vector trajectory: the axes and their derivatives through exact jets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustAttitude {
+    /// Attitude, body to world (thrust along `z_b`).
+    pub rot: Matrix3<f64>,
+    /// `[T, Ṫ, T̈]`, the thrust's magnitude and its rates (N, N/s, N/s²).
+    pub thrust: [f64; 3],
+    /// Body rate (rad/s).
+    pub w_b: Vector3<f64>,
+    /// Body angular acceleration (rad/s²).
+    pub dw_b: Vector3<f64>,
+}
+
+/// The attitude that points `z_b` along a thrust vector `F(t)` given to its 2nd derivative, with
+/// the ZYX heading `ψ(t)` (`x_b ∝ y_c × z_b`, `y_c = [−sin ψ, cos ψ, 0]`, so the body x axis's
+/// horizontal projection points at `ψ`), and its body rate and acceleration
+/// (`ŵ = RᵀṘ`, `ŵ̇ = d/dt(RᵀṘ)`), differentiated exactly through jets.
+///
+/// `mass` only scales the [`FlatnessError::ZeroThrust`] value to m/s². Errors when `|F|`
+/// vanishes or `z_b` is along `±y_c`.
+pub fn thrust_attitude_jet(f: &Jet3<3>, yaw: [f64; 3], mass: f64) -> Result<ThrustAttitude, FlatnessError> {
+    let t = f.dot(f).sqrt();
+    if t.value().is_nan() || t.value() <= 1e-9 {
+        return Err(FlatnessError::ZeroThrust(t.value() / mass));
+    }
+    let z = Jet::constant(1.0).div(&t).mul::<Vector3<f64>, Vector3<f64>>(f);
+    let (sy, cy) = Jet::<f64, 3>::from_derivatives(yaw).sin_cos();
+    let yc = Jet3::from_components(&(-sy), &cy, &Jet::constant(0.0));
+    let xv = yc.cross(&z);
+    let xn = xv.dot(&xv).sqrt();
+    if xn.value().is_nan() || xn.value() <= 1e-9 {
+        return Err(FlatnessError::HeadingSingular(xn.value()));
+    }
+    let x = Jet::constant(1.0).div(&xn).mul::<Vector3<f64>, Vector3<f64>>(&xv);
+    let y = z.cross(&x);
+    let rot =
+        Jet::<Matrix3<f64>, 3>(std::array::from_fn(|k| Matrix3::from_columns(&[x.0[k], y.0[k], z.0[k]])));
+    let w = rot.transpose().mul::<Matrix3<f64>, Matrix3<f64>>(&rot.dt());
+    Ok(ThrustAttitude {
+        rot: rot.value(),
+        thrust: t.derivatives(),
+        w_b: vee(&w.derivative(0)),
+        dw_b: vee(&w.derivative(1)),
+    })
 }
 
 #[cfg(test)]

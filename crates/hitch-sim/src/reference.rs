@@ -82,3 +82,13 @@ impl LoggableReference for hitch_core::tether::TetherReference {
         self.vehicle
     }
 }
+
+impl LoggableReference for hitch_core::slung::LoadReference {
+    /// `None`: a load reference does not fix the vehicle's position (the cable's direction
+    /// depends on the load's acceleration and the swing); the load is scored by
+    /// [`crate::slung::LoadPosition`].
+    #[inline]
+    fn flat(&self) -> Option<FlatReference> {
+        None
+    }
+}

@@ -12,6 +12,9 @@
 //! [`SlungProbe::swing_band`]), `min_tension_n`, `max_tension_n`, `slack_episodes` and
 //! `slack_time_s`. It logs `/load` (load position and velocity, `q`, swing, tension, taut) and
 //! draws the cable (dark grey when taut, orange when slack) and the load in the 3-D scene.
+//!
+//! [`LoadPosition`] is the load's position as a [`crate::tracking::Tracked`] output against a
+//! [`LoadReference`] (`Track::new(LoadPosition)` gives `rms_load_err_m`, `max_load_err_m`, …).
 
 use crate::SimError;
 use crate::log::scene::{Color, Entity};
@@ -20,12 +23,40 @@ use crate::metrics::Metrics;
 use crate::probe::{ChannelId, Probe, ProbeContext, ProbeLog};
 use crate::sensors::normal3;
 use hitch_core::Plant;
-use hitch_core::slung::{LoadMeasurement, LoadSignal};
+use hitch_core::slung::{LoadMeasurement, LoadReference, LoadSignal};
 use hitch_core::{ParamError, Provides, Sensor, SensorContext, SensorOf};
 use hitch_dynamics::slung_load::SlungLoad;
 use nalgebra::Vector3;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+
+/// The load's position against a [`LoadReference`] (m): name `load`, components `x, y, z`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LoadPosition;
+
+impl crate::tracking::Tracked<SlungLoad, LoadReference> for LoadPosition {
+    fn name(&self) -> &str {
+        "load"
+    }
+    fn unit(&self) -> &str {
+        "m"
+    }
+    fn components(&self) -> &[&str] {
+        &["x", "y", "z"]
+    }
+    fn error(
+        &self,
+        _t: f64,
+        plant: &SlungLoad,
+        x: &<SlungLoad as Plant>::State,
+        r: &LoadReference,
+        err: &mut [f64],
+    ) -> bool {
+        let e = plant.load(x).x_l - r.x[0];
+        err.copy_from_slice(e.as_slice());
+        true
+    }
+}
 
 /// Motion-capture markers on the load: position and velocity noise, and the cable direction's
 /// (from the two bodies' markers) with its rate's. Defaults: 1 mm, 1 cm/s, 0.5° and 0.05 rad/s

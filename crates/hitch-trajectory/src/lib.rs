@@ -15,6 +15,8 @@
 //! - [`flatness`]: flat outputs → attitude, rates, angular acceleration, thrust, torques;
 //! - [`intercept`]: least-squares fit of a moving target from noisy observations and the
 //!   earliest intercept that meets it within bounds;
+//! - [`load`]: load references to the 6th derivative and the flatness map of a vehicle with a
+//!   cable-slung load (Sreenath, Lee & Kumar, CDC 2013);
 //! - [`tether`]: references for a vehicle tethered to a moving platform: the flatness map from
 //!   link coordinates to thrust, attitude and torques, the patrol task, tension-bounded plans.
 //!
@@ -42,6 +44,7 @@
 pub mod constrained;
 pub mod flatness;
 pub mod intercept;
+pub mod load;
 pub mod minsnap;
 pub mod polynomial;
 pub mod primitives;

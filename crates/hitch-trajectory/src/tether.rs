@@ -35,9 +35,8 @@
 
 use crate::minsnap::{EndCondition, WaypointProblem};
 use crate::polynomial::PiecewisePolynomial;
-use hitch_core::flatness::FlatnessError;
+use hitch_core::flatness::{FlatnessError, thrust_attitude_jet};
 use hitch_core::jet::{Jet, Jet3};
-use hitch_core::so3::vee;
 use hitch_core::tether::{PlatformMotion, PlatformState, TetherModel, TetherReference, thrust_vector};
 use hitch_core::{ParamError, RigidBodyState, Trajectory};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -74,31 +73,13 @@ pub fn tether_nominal(
     let tj = thrust_vector(model, &Jet::from_derivatives(r.q), &pf.position_jet(), &pf.rotation_jet());
     // Φ to the 2nd derivative: the attitude to its 2nd, the rate to its 1st.
     let f: Jet3<3> = tj.thrust.truncate();
-    let t = f.dot(&f).sqrt();
-    if t.value().is_nan() || t.value() <= 1e-9 {
-        return Err(FlatnessError::ZeroThrust(t.value() / model.mass));
-    }
-    let inv_t = Jet::constant(1.0).div(&t);
-    let z = inv_t.mul::<Vector3<f64>, Vector3<f64>>(&f);
-    let (sy, cy) = Jet::<f64, 3>::from_derivatives(r.yaw).sin_cos();
-    let yc = Jet3::from_components(&(-sy), &cy, &Jet::constant(0.0));
-    let xv = yc.cross(&z);
-    let xn = xv.dot(&xv).sqrt();
-    if xn.value().is_nan() || xn.value() <= 1e-9 {
-        return Err(FlatnessError::HeadingSingular(xn.value()));
-    }
-    let x = Jet::constant(1.0).div(&xn).mul::<Vector3<f64>, Vector3<f64>>(&xv);
-    let y = z.cross(&x);
-    let rot =
-        Jet::<Matrix3<f64>, 3>(std::array::from_fn(|k| Matrix3::from_columns(&[x.0[k], y.0[k], z.0[k]])));
-    // Rᵀ Ṙ = [ω]×, and its derivative is [ω̇]×.
-    let w = rot.transpose().mul::<Matrix3<f64>, Matrix3<f64>>(&rot.dt());
-    let (w_b, dw_b) = (vee(&w.derivative(0)), vee(&w.derivative(1)));
+    let att = thrust_attitude_jet(&f, r.yaw, model.mass)?;
+    let (w_b, dw_b) = (att.w_b, att.dw_b);
     let j = Matrix3::from_diagonal(&model.inertia);
     let torque_b = j * dw_b + w_b.cross(&(j * w_b));
     let p = tj.position_w.derivatives();
-    let q_wb = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot.value()));
-    let td = t.derivatives();
+    let q_wb = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(att.rot));
+    let td = att.thrust;
     Ok(TetherNominal {
         vehicle: RigidBodyState { p_w: p[0], v_w: p[1], q_wb, w_b },
         dw_b,
