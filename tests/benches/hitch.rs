@@ -254,13 +254,42 @@ fn slung(c: &mut Criterion) {
     let vmodel = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
     let mut lb = LoadBackstepping::new(vmodel, 0.2, 0.5, LoadGains::paper()).unwrap();
     let y = plant.load(&x);
-    let rl = FlatReference::hover(Vector3::new(0.5, 0.0, 1.5), 0.0);
+    let rl = hitch_core::slung::LoadReference::hover(Vector3::new(0.5, 0.0, 1.5), 0.0);
     let mut tl = 0.0;
     g.bench_function("load_backstepping_update", |b| {
         b.iter(|| {
             tl += 1e-3;
             lb.control(tl, black_box(&body), black_box(&y), black_box(&rl))
         })
+    });
+    // The geometric controller on a moving load reference (the flatness feedforward evaluated
+    // at every update), and the hierarchical ones.
+    use hitch_control::hierarchical::{
+        LoadHierarchical, LoadHierarchicalGains, QuadHierarchical, QuadHierarchicalGains,
+    };
+    use hitch_control::load_geometric::{LoadGeometric, LoadGeometricGains};
+    use hitch_core::Trajectory;
+    let eight = hitch_trajectory::load::LoadFigureEight {
+        center: Vector3::new(0.0, 0.0, 1.5),
+        a: 1.5,
+        b: 1.0,
+        h: 0.2,
+        period: 4.0,
+        ramp: 0.0,
+        yaw: 0.0,
+    };
+    let re = eight.eval(0.7);
+    let mut geo = LoadGeometric::new(vmodel, 0.2, 0.5, LoadGeometricGains::default_1kg()).unwrap();
+    g.bench_function("load_geometric_update", |b| {
+        b.iter(|| geo.control(black_box(&body), black_box(&y), black_box(&re)))
+    });
+    let mut lh = LoadHierarchical::new(vmodel, 0.2, 0.5, LoadHierarchicalGains::default()).unwrap();
+    g.bench_function("load_hierarchical_update", |b| {
+        b.iter(|| lh.control(black_box(&body), black_box(&y), black_box(&rl)))
+    });
+    let mut qh = QuadHierarchical::new(model, QuadHierarchicalGains::default()).unwrap();
+    g.bench_function("quad_hierarchical_update", |b| {
+        b.iter(|| qh.update(0.0, black_box(&body), &(), black_box(&r)))
     });
     g.finish();
 }

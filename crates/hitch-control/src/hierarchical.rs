@@ -277,7 +277,7 @@ impl LoadHierarchical {
         let m = mq + self.load_mass;
         let u = d.x[2] - (y.x_l - d.x[0]) * k.kp - (y.v_l - d.x[1]) * k.kv + Vector3::new(0.0, 0.0, g);
         let n = u.norm();
-        if !(n > 1e-6 * g) {
+        if n.is_nan() || n <= 1e-6 * g {
             return Err(n);
         }
         let q_d = -u / n;

@@ -211,7 +211,7 @@ impl LoadGeometric {
             * m
             + q * (mql * q_dot.norm_squared());
         let an = a.norm();
-        if !(an > 1e-6 * m * g) {
+        if an.is_nan() || an <= 1e-6 * m * g {
             self.fault = Some(Fault {
                 kind: "load_free_fall",
                 detail: format!("|A| = {an:.2e} N: the load is asked to fall freely, q_c is undefined"),
@@ -230,7 +230,7 @@ impl LoadGeometric {
         // Vehicle attitude.
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let thrust = f.dot(&rot.column(2));
-        if !(f.norm() > 1e-9) {
+        if f.norm().is_nan() || f.norm() <= 1e-9 {
             self.fault = Some(Fault { kind: "load_free_fall", detail: "the thrust vector vanishes".into() });
             return hold;
         }
