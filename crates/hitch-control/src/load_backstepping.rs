@@ -27,18 +27,23 @@
 //! acceleration then far exceeds the load's. The paper leaves these terms unexpanded and points
 //! out the algebraic loop (its eqs. 60–65); it breaks it with `r ≈ r_d`.
 //!
-//! `ṙ_d = Π_{r_d} Ḟ / |F|` (eq. 62) is computed exactly under the paper's `r ≈ r_d`: the law
-//! is evaluated once more on jets whose first derivatives are the measured state's rates under
-//! the force `F` being commanded (the model above) and the reference's next order (`x_L⁽⁵⁾` for
-//! the derivative of `ü`). No measurement is differenced, so sensor noise is not amplified by
-//! the control rate. (With the measured thrust axis `r` in place of `r_d` in the model, `ṙ_d`
-//! feeds `r` back with a gain `K_q + K_ω` on top of `K_r`: with a 20 s⁻¹ rate loop the
-//! attitude then rocks at 3.3 Hz, as we measured.) (The first version took a backward difference of `r_d`
-//! between updates; it needed 1 kHz control and diverged with the load markers' noise.)
+//! `ṙ_d = Π_{r_d} Ḟ / |F|` (eq. 62) is computed exactly along the model: the law is evaluated
+//! once more on jets whose first derivatives are the measured state's rates under the thrust
+//! about to be applied, `f r` with the measured axis `r` (the model above), and the reference's
+//! next order (`x_L⁽⁵⁾` for the derivative of `ü`). No measurement is differenced, so sensor
+//! noise is not amplified by the control rate. (The first version took a backward difference of
+//! `r_d` between updates; it needed 1 kHz control and diverged with the load markers' noise.)
+//! The paper's `r ≈ r_d` in this derivative would drop how `r_d` moves with `r` (through
+//! `ω̇ = −q × f r/(m_Q l)`, at a gain of about `K_q + K_ω`): the attitude error then grows at
+//! `K_q + K_ω − K_r > 0` with the paper's gains, and the step diverged in our runs. The exact
+//! derivative asks the rate loop to follow that gain on top of `K_r` (22 s⁻¹ in all), which a
+//! P rate loop over a first-order motor of time constant `τ` does only for `τ · 22 ≪ 1`: with
+//! 30 ms motors the attitude rocks at 3.3 Hz, with 15 ms it does not (measured).
 //!
 //! Gains: the paper's `K_p = 6, K_q = 9, K_r = 7`; the digits of its `K_v` and `K_ω` are lost
-//! in the text, so we choose critical damping of each second-order error system:
-//! `K_v = 2√K_p ≈ 4.9 → 5`, `K_ω = 2√K_q = 6`; `k_ψ = 2`.
+//! in the text (".5"), so we choose `K_v = 5` (load error poles at −2 and −3 s⁻¹) and `K_ω = 6`
+//! (the cable error's linearization `s² + (K_q + K_ω) s + K_q K_ω + 1` then has its poles at
+//! −6.4 and −8.6 s⁻¹); `k_ψ = 2`.
 
 use crate::model::VehicleModel;
 use hitch_core::jet::{Jet, Jet3};
@@ -64,8 +69,8 @@ pub struct LoadGains {
 }
 
 impl LoadGains {
-    /// The paper's `K_p = 6, K_q = 9, K_r = 7` with `K_v = 5`, `K_ω = 6` (critical damping; the
-    /// paper's digits are lost) and `k_ψ = 2`.
+    /// The paper's `K_p = 6, K_q = 9, K_r = 7` with `K_v = 5`, `K_ω = 6` (the paper's digits are
+    /// lost; see the module docs) and `k_ψ = 2`.
     pub fn paper() -> Self {
         Self { kp: 6.0, kv: 5.0, kq: 9.0, kw: 6.0, kr: 7.0, k_yaw: 2.0 }
     }

@@ -451,8 +451,7 @@ pub fn slack_recovery(mcap: &Path) -> Result<CaseOutput, ValidationError> {
         .log_to(mcap, p.arm_length)
         .build()
         .map_err(sim_err)?;
-    let x0c = x0;
-    let run = sim.run(x0c).map_err(sim_err)?;
+    let run = sim.run(x0).map_err(sim_err)?;
     let mut m = tracking_metrics(&run);
     m.insert("slack_time_s", run.metrics.get("slack_time_s").unwrap_or(f64::NAN));
     let impulses: Vec<f64> = run
