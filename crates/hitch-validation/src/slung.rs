@@ -296,7 +296,7 @@ pub fn circle_load(mcap: &Path) -> Result<CaseOutput, ValidationError> {
 }
 
 /// The figure-eight of `slung.geometric_flatness`: 3 m long, 1 m wide, 0.2 m of height change,
-/// 4 s a loop (up to 5.3 m/s² of load acceleration), ramped in over 2 s.
+/// 4 s a loop (up to 5.7 m/s² of load acceleration), ramped in over 2 s.
 pub fn eight() -> LoadFigureEight {
     LoadFigureEight {
         center: Vector3::from(LOAD_FROM),
@@ -553,7 +553,7 @@ pub fn cases() -> Vec<crate::Case> {
         ),
         Case::code(
             "slung.geometric_flatness",
-            "Sreenath, Lee & Kumar (CDC 2013): the geometric load controller with the flatness feedforward flies the load through an aggressive figure-eight (3 m x 1 m, 4 s a loop, up to 5.3 m/s^2)",
+            "Sreenath, Lee & Kumar (CDC 2013): the geometric load controller with the flatness feedforward flies the load through an aggressive figure-eight (3 m x 1 m, 4 s a loop, up to 5.7 m/s^2)",
             vec![
                 Criterion::le(
                     "rms_load_err_m",
