@@ -92,10 +92,7 @@ impl Controller for QuadBackstepping {
         let r_d_dot = (Matrix3::identity() - r_d * r_d.transpose()) * u_dot / n;
         let w_world = r.cross(&r_d) * k.k_omega + r_d.cross(&r_d_dot);
         let mut w_b = rot.transpose() * w_world;
-        let yaw = rot[(1, 0)].atan2(rot[(0, 0)]);
-        let e_yaw = (d.yaw - yaw + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-            - std::f64::consts::PI;
-        w_b.z += k.k_yaw * e_yaw + d.yaw_rate;
+        w_b.z += crate::model::yaw_rate_command(&rot, d.yaw, d.yaw_rate, k.k_yaw);
         RatesThrustCmd { w_b, thrust: f }
     }
 }

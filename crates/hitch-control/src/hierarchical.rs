@@ -53,23 +53,12 @@
 //! and slower than the motors (see [`QuadHierarchicalGains::default`],
 //! [`LoadHierarchicalGains::default`]).
 
-use crate::model::VehicleModel;
+use crate::model::{VehicleModel, yaw_rate_command};
 use hitch_core::slung::{LoadMeasurement, LoadReference, LoadSignal};
 use hitch_core::{
     Controller, Diagnostics, Fault, FlatReference, ParamError, RatesThrustCmd, RigidBodyState, Sampled,
 };
 use nalgebra::{Matrix2, Matrix3, Vector3};
-
-/// Wrap an angle difference to `(−π, π]`.
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-}
-
-/// The yaw term of both controllers: `k_ψ (ψ_d − ψ) + ψ̇_d` about the body `z` (ZYX yaw).
-fn yaw_rate(rot: &Matrix3<f64>, yaw_d: f64, yaw_rate_d: f64, k: f64) -> f64 {
-    let yaw = rot[(1, 0)].atan2(rot[(0, 0)]);
-    k * wrap(yaw_d - yaw) + yaw_rate_d
-}
 
 /// Gains of [`QuadHierarchical`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -181,7 +170,7 @@ impl Controller for QuadHierarchical {
         let jerk_ff = (Matrix3::identity() - r_d * r_d.transpose()) * d.j * (m / n);
         let w_world = r.cross(&r_d) / k.epsilon + r_d.cross(&jerk_ff);
         let mut w_b = rot.transpose() * w_world;
-        w_b.z += yaw_rate(&rot, d.yaw, d.yaw_rate, k.k_yaw);
+        w_b.z += yaw_rate_command(&rot, d.yaw, d.yaw_rate, k.k_yaw);
         RatesThrustCmd { w_b, thrust }
     }
 
@@ -269,9 +258,9 @@ impl LoadHierarchical {
         Ok(Self { model, load_mass, cable_length, gains, fault: None, cable_err: 0.0 })
     }
 
-    /// The thrust vector `F = F_∥ + F_⊥` for the load `y` and the reference `d`; `Err(|U|)`
-    /// when `|U|` vanishes (`q_d` undefined).
-    pub fn force(&self, y: &LoadMeasurement, d: &LoadReference) -> Result<Vector3<f64>, f64> {
+    /// The thrust vector `F = F_∥ + F_⊥` and the desired cable direction `q_d` for the load `y`
+    /// and the reference `d`; `Err(|U|)` when `|U|` vanishes (`q_d` undefined).
+    pub fn force(&self, y: &LoadMeasurement, d: &LoadReference) -> Result<(Vector3<f64>, Vector3<f64>), f64> {
         let k = &self.gains;
         let (mq, l, g) = (self.model.mass, self.cable_length, self.model.gravity);
         let m = mq + self.load_mass;
@@ -287,14 +276,14 @@ impl LoadHierarchical {
         let w_d_dot = q_dot.cross(&q_d) / k.epsilon1;
         let w_star = w_d_dot - (w - w_d) * k.kw + q.cross(&q_d);
         let w_star = w_star - q * q.dot(&w_star);
-        Ok(q * (mq * l * w.norm_squared() - n * m) + q.cross(&w_star) * (mq * l))
+        Ok((q * (mq * l * w.norm_squared() - n * m) + q.cross(&w_star) * (mq * l), q_d))
     }
 
     /// The law for the vehicle state `x`, the load `y` and the load reference `d`.
     pub fn control(&mut self, x: &RigidBodyState, y: &LoadMeasurement, d: &LoadReference) -> RatesThrustCmd {
         let k = self.gains;
-        let f = match self.force(y, d) {
-            Ok(f) => f,
+        let (f, q_d) = match self.force(y, d) {
+            Ok(fq) => fq,
             Err(n) => {
                 self.fault = Some(Fault {
                     kind: "load_free_fall",
@@ -306,16 +295,13 @@ impl LoadHierarchical {
             }
         };
         self.fault = None;
-        let u = d.x[2] - (y.x_l - d.x[0]) * k.kp - (y.v_l - d.x[1]) * k.kv
-            + Vector3::new(0.0, 0.0, self.model.gravity);
-        let q_d = -u.normalize();
         let q = y.q;
         let fn_ = f.norm().max(1e-9);
         let r_d = f / fn_;
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let r = rot.column(2).into_owned();
         let mut w_b = rot.transpose() * (r.cross(&r_d) / k.epsilon2);
-        w_b.z += yaw_rate(&rot, d.yaw[0], d.yaw[1], k.k_yaw);
+        w_b.z += yaw_rate_command(&rot, d.yaw[0], d.yaw[1], k.k_yaw);
         self.cable_err = q.cross(&q_d).norm();
         RatesThrustCmd { w_b, thrust: f.dot(&r).max(0.0) }
     }
@@ -339,10 +325,7 @@ impl Controller for LoadHierarchical {
                 self.control(x, &y, d)
             }
             None => {
-                self.fault = Some(Fault {
-                    kind: "no_load_signal",
-                    detail: "no load sample yet: holding the total weight".into(),
-                });
+                self.fault = Some(crate::model::no_load_signal());
                 RatesThrustCmd {
                     w_b: Vector3::zeros(),
                     thrust: (self.model.mass + self.load_mass) * self.model.gravity,
@@ -444,7 +427,7 @@ mod tests {
         let w_d_dot = w.cross(&q).cross(&q_d) / k.epsilon1;
         let w_star = w_d_dot - (w - w_d) * k.kw + q.cross(&q_d);
         let w_star = w_star - q * q.dot(&w_star);
-        let big_f = c.force(&y, &d).unwrap();
+        let big_f = c.force(&y, &d).unwrap().0;
         assert_relative_eq!(
             big_f,
             q * (0.5 * w.norm_squared() - 1.2 * u.norm()) + q.cross(&w_star) * 0.5,

@@ -102,7 +102,6 @@ pub struct LoadBackstepping {
     pub cable_length: f64,
     /// Gains.
     pub gains: LoadGains,
-    last: Option<Vector3<f64>>,
     fault: Option<Fault>,
     swing: f64,
     load_err: Vector3<f64>,
@@ -125,7 +124,6 @@ impl LoadBackstepping {
             load_mass,
             cable_length,
             gains,
-            last: None,
             fault: None,
             swing: 0.0,
             load_err: Vector3::zeros(),
@@ -188,18 +186,7 @@ impl LoadBackstepping {
     ) -> RatesThrustCmd {
         let k = &self.gains;
         let (mq, ml, l, g) = (self.model.mass, self.load_mass, self.cable_length, self.model.gravity);
-        let value = |v: Vector3<f64>| Jet3::<1>::from_derivatives([v]);
-        let inputs = LawInputs {
-            xl: value(y.x_l),
-            vl: value(y.v_l),
-            q: value(y.q),
-            w: value(y.w),
-            p: value(d.x[0]),
-            v: value(d.x[1]),
-            a: value(d.x[2]),
-            j: value(d.x[3]),
-            s: value(d.x[4]),
-        };
+        let inputs = LawInputs::values(y, d);
         let f = match self.law(&inputs) {
             Ok((f, _)) => f.value(),
             Err(nv) => {
@@ -238,13 +225,9 @@ impl LoadBackstepping {
         let (fj, qd) = self.law(&inputs).unwrap_or((Jet3::constant(f), Vector3::zeros()));
         let f_dot = fj.derivative(1);
         let r_d_dot = (f_dot - r_d * r_d.dot(&f_dot)) / thrust.max(1e-9);
-        self.last = Some(r_d);
         let w_world = r.cross(&r_d) * k.kr + r_d.cross(&r_d_dot);
         let mut w_b = rot.transpose() * w_world;
-        let yaw = rot[(1, 0)].atan2(rot[(0, 0)]);
-        let e_yaw = (d.yaw[0] - yaw + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-            - std::f64::consts::PI;
-        w_b.z += k.k_yaw * e_yaw + d.yaw[1];
+        w_b.z += crate::model::yaw_rate_command(&rot, d.yaw[0], d.yaw[1], k.k_yaw);
         self.fault = None;
         self.swing = y.q.dot(&-Vector3::z()).clamp(-1.0, 1.0).acos();
         self.load_err = y.x_l - d.x[0];
@@ -264,6 +247,24 @@ struct LawInputs<const N: usize> {
     a: Jet3<N>,
     j: Jet3<N>,
     s: Jet3<N>,
+}
+
+impl LawInputs<1> {
+    /// The measurement and the reference as values (no derivatives).
+    fn values(y: &LoadMeasurement, d: &LoadReference) -> Self {
+        let value = |v: Vector3<f64>| Jet3::<1>::from_derivatives([v]);
+        Self {
+            xl: value(y.x_l),
+            vl: value(y.v_l),
+            q: value(y.q),
+            w: value(y.w),
+            p: value(d.x[0]),
+            v: value(d.x[1]),
+            a: value(d.x[2]),
+            j: value(d.x[3]),
+            s: value(d.x[4]),
+        }
+    }
 }
 
 /// A scalar jet times a vector jet.
@@ -290,10 +291,7 @@ impl Controller for LoadBackstepping {
                 self.control(t, x, &y, d)
             }
             None => {
-                self.fault = Some(Fault {
-                    kind: "no_load_signal",
-                    detail: "no load sample yet: holding the total weight".into(),
-                });
+                self.fault = Some(crate::model::no_load_signal());
                 RatesThrustCmd {
                     w_b: Vector3::zeros(),
                     thrust: (self.model.mass + self.load_mass) * self.model.gravity,
@@ -303,7 +301,6 @@ impl Controller for LoadBackstepping {
     }
 
     fn reset(&mut self) {
-        self.last = None;
         self.fault = None;
     }
 
@@ -413,7 +410,7 @@ mod tests {
         // At the reference with the cable swung to +x and still, the force across the cable
         // accelerates it back (ω̇ = −q × F / (m_Q l) turns q toward −e₃).
         let model = VehicleModel::new(1.0, Vector3::repeat(0.02)).unwrap();
-        let mut c = LoadBackstepping::new(model, 0.2, 0.5, LoadGains::paper()).unwrap();
+        let c = LoadBackstepping::new(model, 0.2, 0.5, LoadGains::paper()).unwrap();
         let th: f64 = 0.3;
         let q = Vector3::new(th.sin(), 0.0, -th.cos());
         let y = LoadMeasurement {
@@ -423,10 +420,8 @@ mod tests {
             w: Vector3::zeros(),
             taut: true,
         };
-        let x = RigidBodyState::at_rest(y.x_l - q * 0.5);
-        let out = c.control(0.0, &x, &y, &LoadReference::hover(y.x_l, 0.0));
-        // The force the law asks for is F = f r_d; take it as applied.
-        let f = c.last.unwrap() * out.thrust;
+        // The force the law asks for, taken as applied.
+        let f = c.law(&LawInputs::values(&y, &LoadReference::hover(y.x_l, 0.0))).unwrap().0.value();
         let w_dot = -q.cross(&f) / (1.0 * 0.5);
         let q_ddot = w_dot.cross(&q);
         assert!(q_ddot.x < 0.0, "{q_ddot:?}");

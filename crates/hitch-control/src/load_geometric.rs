@@ -270,10 +270,7 @@ impl Controller for LoadGeometric {
                 self.control(x, &y, d)
             }
             None => {
-                self.fault = Some(Fault {
-                    kind: "no_load_signal",
-                    detail: "no load sample yet: holding the total weight".into(),
-                });
+                self.fault = Some(crate::model::no_load_signal());
                 ThrustTorqueCmd {
                     thrust: (self.model.mass + self.load_mass) * self.model.gravity,
                     torque_b: Vector3::zeros(),

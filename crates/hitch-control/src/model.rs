@@ -46,3 +46,24 @@ impl VehicleModel {
         Ok(self)
     }
 }
+
+/// The heading term of the rate-level controllers (backstepping, hierarchical): the body-`z`
+/// rate `k (ψ_d − ψ) + ψ̇_d`, with `ψ` the ZYX yaw of `rot` (the body x axis projected on the
+/// horizontal plane) and the error wrapped to `[−π, π)`. A rate about `z_b` leaves the thrust
+/// axis where it is.
+#[inline]
+pub(crate) fn yaw_rate_command(rot: &Matrix3<f64>, yaw_d: f64, yaw_rate_d: f64, k: f64) -> f64 {
+    let yaw = rot[(1, 0)].atan2(rot[(0, 0)]);
+    let e =
+        (yaw_d - yaw + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    k * e + yaw_rate_d
+}
+
+/// The fault of a load controller updated before its first load sample (it then holds the
+/// total weight with zero rates or torque).
+pub(crate) fn no_load_signal() -> hitch_core::Fault {
+    hitch_core::Fault {
+        kind: "no_load_signal",
+        detail: "no load sample yet: holding the total weight".into(),
+    }
+}

@@ -4,17 +4,9 @@
 //! flatness of a quadrotor UAV with a cable-suspended load*, CDC 2013, Sec. III; "the paper"),
 //! whose flat outputs are the load's position and the vehicle's yaw.
 //!
-//! The map, in hitch's ENU frame (`q` from the vehicle to the load, `M = m_Q + m_L`):
-//!
-//! ```text
-//! m_L ẍ_L = −m_L g e₃ − T q                ⇒  q = −(ẍ_L + g e₃)/|ẍ_L + g e₃|,  T = m_L |ẍ_L + g e₃|
-//! x_Q = x_L − l q                          (q to the 4th derivative needs x_L to the 6th)
-//! F = f R e₃ = m_Q (ẍ_Q + g e₃) + m_L (ẍ_L + g e₃)      (the vehicle's Newton law with −T q … +T q)
-//! R: z_b = F/|F|, ZYX heading ψ;  Ω, Ω̇ from Ṙ, R̈;  M_b = J Ω̇ + Ω × J Ω
-//! ```
-//!
-//! Every derivative is carried exactly by jets ([`hitch_core::jet`]). The paper states the map
-//! in its eqs. (13)–(17) (its frame has `e₃` up as well).
+//! The map itself is [`hitch_core::slung::load_nominal`] (the geometric load controller in
+//! `hitch-control` uses it too), re-exported here with its parameter and result types; its
+//! docs state the equations.
 //!
 //! Trajectories ([`LoadStep`], [`LoadCircle`], [`LoadFigureEight`]) give the load's position to
 //! its 6th derivative in closed form; phases ramp their rate in with a degree-13 smoothstep whose
@@ -24,7 +16,6 @@
 //! references (shifted, e.g. to the vehicle above the load).
 //!
 //! ```
-//! use hitch_core::Trajectory;
 //! use hitch_core::slung::LoadReference;
 //! use hitch_trajectory::load::{LoadVehicle, load_nominal};
 //! use nalgebra::Vector3;
@@ -51,7 +42,7 @@ pub use hitch_core::slung::{LoadNominal, LoadVehicle, load_nominal};
 const SMOOTH13: [f64; 14] =
     [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1716.0, -9009.0, 20020.0, -24024.0, 16380.0, -6006.0, 924.0];
 
-/// `σ(τ)` of [`SMOOTH13`] and its first six derivatives in `τ`, clamped outside `[0, 1]`.
+/// The degree-13 smoothstep `σ(τ)` (coefficients above) and its first six derivatives in `τ`, clamped outside `[0, 1]`.
 pub fn smoothstep13(tau: f64) -> [f64; 7] {
     if tau <= 0.0 {
         return [0.0; 7];
@@ -221,14 +212,6 @@ impl LoadFigureEight {
         check_non_negative("ramp", self.ramp)?;
         check_finite("yaw", self.yaw)?;
         Ok(())
-    }
-
-    /// The peak acceleration of the eight at full speed (m/s²; the x and y lobes' bound
-    /// `√((a ω²)² + (2 b ω²)²)` with `ω = 2π/period`, an upper bound).
-    pub fn peak_acceleration(&self) -> f64 {
-        let w = std::f64::consts::TAU / self.period;
-        let h = (self.b.powi(2) + self.h.powi(2)).sqrt();
-        ((self.a * w * w).powi(2) + (2.0 * h * w * w).powi(2)).sqrt()
     }
 }
 
