@@ -66,6 +66,12 @@ impl<P: Plant, T: Trajectory> ReferenceSource<P> for T {
 pub trait LoggableReference {
     /// The vehicle's flat reference (position to snap, yaw), if this reference gives one.
     fn flat(&self) -> Option<FlatReference>;
+
+    /// What the log's `/reference`, `/reference/pose` and the planned path show: by default the
+    /// vehicle's flat reference; a reference for another body (a slung load) shows that body's.
+    fn logged(&self) -> Option<FlatReference> {
+        self.flat()
+    }
 }
 
 impl LoggableReference for FlatReference {
@@ -90,5 +96,10 @@ impl LoggableReference for hitch_core::slung::LoadReference {
     #[inline]
     fn flat(&self) -> Option<FlatReference> {
         None
+    }
+
+    /// The load's reference: the log shows where the load should be.
+    fn logged(&self) -> Option<FlatReference> {
+        Some(hitch_core::slung::LoadReference::flat(self))
     }
 }

@@ -55,7 +55,7 @@ where
             let horizon = self.reference.duration().min(cfg.duration);
             let pts: Vec<Vector3<f64>> = (0..=n)
                 .filter_map(|i| self.reference.preview(horizon * i as f64 / n as f64))
-                .filter_map(|r| r.flat().map(|f| f.p))
+                .filter_map(|r| r.logged().map(|f| f.p))
                 .collect();
             if !pts.is_empty() {
                 l.log_path(0.0, &pts)?;
@@ -85,6 +85,8 @@ where
         let mut health = Health::Ok;
         let mut r: Option<C::Reference> = None;
         let mut fr: Option<FlatReference> = None;
+        // What the log shows as the reference (the vehicle's, or a load's).
+        let mut lr: Option<FlatReference> = None;
         let cos_max_tilt = cfg.limits.max_tilt.cos();
         while k < n_steps {
             let t = k as f64 * dt;
@@ -103,6 +105,7 @@ where
                 let rc = ReferenceContext { t, plant: &self.plant, x: &x, estimate: &x_hat };
                 let rr = self.reference.reference(&rc, &mut rng_ref);
                 fr = rr.flat();
+                lr = rr.logged();
                 aux_data = self.aux.gather();
                 let out = self.controller.update(t, &x_hat, &aux_data, &rr);
                 u = out.into();
@@ -171,7 +174,7 @@ where
                         t,
                         x: &body,
                         estimate: est,
-                        reference: fr.as_ref(),
+                        reference: lr.as_ref(),
                         command: have_cmd.then_some(&cmd),
                         env: &env,
                         thrust_acc: sf,
@@ -237,7 +240,7 @@ where
                     t: t_end,
                     x: &body,
                     estimate: None,
-                    reference: fr.as_ref(),
+                    reference: lr.as_ref(),
                     command: have_cmd.then_some(&cmd),
                     env: &env,
                     thrust_acc: 0.0,
