@@ -325,3 +325,101 @@ fn tether_files_name_the_bad_field_value_and_range() {
         err(&TETHER.replace("[tether.reference]", "[tether.platform]\ntype = \"ship\"\n[tether.reference]"));
     assert_mentions(&m, &["tether.platform.type", "\"ship\"", "ship_deck"]);
 }
+
+const SLUNG: &str = r#"
+name = "s"
+duration = 1.0
+[plant]
+kind = "slung"
+[vehicle]
+preset = "generic_1kg"
+[controller]
+type = "load_backstepping"
+[slung]
+load_mass = 0.2
+cable_length = 0.5
+[slung.reference]
+type = "hover"
+position = [0.0, 0.0, 1.5]
+"#;
+
+#[test]
+fn slung_files_name_the_bad_field_value_and_range() {
+    let s = Scenario::from_toml(SLUNG).unwrap();
+    // The vehicle starts a cable's length above the load's point, the load hanging still.
+    assert_eq!(s.initial.p_w, nalgebra::Vector3::new(0.0, 0.0, 2.0));
+    // Non-positive cable length and load mass.
+    let m = err(&SLUNG.replace("cable_length = 0.5", "cable_length = -0.5"));
+    assert_mentions(&m, &["slung.cable_length", "-0.5", "> 0"]);
+    let m = err(&SLUNG.replace("load_mass = 0.2", "load_mass = 0.0"));
+    assert_mentions(&m, &["slung.load_mass", "0", "> 0"]);
+    // A vehicle mass that is not positive is the vehicle's error.
+    let m = err(&SLUNG.replace("preset = \"generic_1kg\"", "preset = \"generic_1kg\"\nmass = 0.0"));
+    assert_mentions(&m, &["vehicle.mass", "> 0"]);
+    // A load farther from the vehicle than the cable is long.
+    let m =
+        err(&SLUNG
+            .replace("cable_length = 0.5", "cable_length = 0.5\ninitial_load_position = [0.0, 0.0, 1.4]"));
+    assert_mentions(
+        &m,
+        &["slung.initial_load_position", "0.6000 m from the vehicle", "within the cable length, 0.5 m"],
+    );
+    // A slack start on the taut-only model; a tilt and a position together; a tilt of 95°.
+    let m = err(&SLUNG.replace(
+        "cable_length = 0.5",
+        "cable_length = 0.5\nhybrid = false\ninitial_load_position = [0.0, 0.0, 1.7]",
+    ));
+    assert_mentions(&m, &["slung.initial_load_position", "hybrid = false"]);
+    let m = err(&SLUNG.replace(
+        "cable_length = 0.5",
+        "cable_length = 0.5\ninitial_swing_deg = [10.0, 0.0]\ninitial_load_position = [0.0, 0.0, 1.5]",
+    ));
+    assert_mentions(&m, &["slung.initial_load_position", "initial_swing_deg"]);
+    let m = err(&SLUNG.replace("cable_length = 0.5", "cable_length = 0.5\ninitial_swing_deg = [95.0, 0.0]"));
+    assert_mentions(&m, &["slung.initial_swing_deg[0]", "95", "[0, 90) deg"]);
+    // Gains: a name the controller does not have, a negative gain, a vector for a scalar.
+    let m = err(&format!("{SLUNG}[slung.gains]\nepsilon = 0.1\n"));
+    assert_mentions(&m, &["slung.gains.epsilon", "\"kp\"", "load_backstepping"]);
+    let m = err(&format!("{SLUNG}[slung.gains]\nkp = -6.0\n"));
+    assert_mentions(&m, &["slung.gains.kp", "-6", "> 0"]);
+    let m = err(&format!("{SLUNG}[slung.gains]\nkp = [1.0, 2.0, 3.0]\n"));
+    assert_mentions(&m, &["slung.gains.kp", "a number"]);
+    let m = err(&format!("{SLUNG}[slung.gains]\nrate_gain = [20.0, 0.0, 10.0]\n"));
+    assert_mentions(&m, &["slung.gains.rate_gain[1]", "> 0"]);
+    // The markers' noise and feedback kind.
+    let m = err(&format!("{SLUNG}[slung.markers]\nposition_std = -0.001\n"));
+    assert_mentions(&m, &["slung.markers.position_std", "-0.001"]);
+    let m = err(&SLUNG.replace("cable_length = 0.5", "cable_length = 0.5\nload_feedback = \"vicon\""));
+    assert_mentions(&m, &["slung.load_feedback", "\"vicon\"", "\"markers\" or \"truth\""]);
+    // The load's trajectory.
+    let m = err(&SLUNG.replace("type = \"hover\"", "type = \"lemniscate\""));
+    assert_mentions(&m, &["slung.reference.type", "\"lemniscate\"", "figure_eight"]);
+    let m = err(&SLUNG.replace(
+        "type = \"hover\"\nposition = [0.0, 0.0, 1.5]",
+        "type = \"circle\"\ncenter = [0.0, 0.0, 1.5]\nradius = 1.0",
+    ));
+    assert_mentions(&m, &["slung.reference.speed", "missing", "circle"]);
+    // Controller and plant pairings, and sections that do not apply.
+    let m = err(&SLUNG.replace("kind = \"slung\"", "kind = \"multirotor\""));
+    assert_mentions(&m, &["slung", "absent unless plant.kind = \"slung\""]);
+    let no_slung =
+        SLUNG.split("[slung]").next().unwrap().replace("kind = \"slung\"", "kind = \"multirotor\"");
+    let m = err(&format!("{no_slung}[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
+    assert_mentions(&m, &["controller.type", "\"load_backstepping\"", "plant.kind = \"slung\""]);
+    let m = err(SLUNG.split("[slung]").next().unwrap());
+    assert_mentions(&m, &["slung", "missing", "[slung] section"]);
+    let m = err(&SLUNG.replace("type = \"load_backstepping\"", "type = \"cascade\""));
+    assert_mentions(&m, &["controller.type", "\"cascade\"", "load_geometric", "Rust API"]);
+    let m = err(&SLUNG.replace("type = \"load_backstepping\"", "type = \"tether_dfl\""));
+    assert_mentions(&m, &["controller.type", "\"tether_dfl\""]);
+    let m = err(&format!("{SLUNG}[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
+    assert_mentions(&m, &["reference", "absent for the slung plant", "[slung.reference]"]);
+    let m = err(&format!("{SLUNG}[initial]\nposition = [0.0, 0.0, 1.0]\n"));
+    assert_mentions(&m, &["initial", "absent for the slung plant"]);
+    let m = err(&format!("{SLUNG}[estimator]\ntype = \"mocap_imu\"\n"));
+    assert_mentions(&m, &["estimator.type", "\"truth\" for the slung plant"]);
+    let m = err(
+        &SLUNG.replace("duration = 1.0", "duration = 1.0\n[rates]\nintegrator = \"semi_implicit_euler\"")
+    );
+    assert_mentions(&m, &["rates.integrator", "\"rk4\" for the slung plant"]);
+}

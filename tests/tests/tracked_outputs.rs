@@ -113,9 +113,12 @@ fn a_load_reference_is_scored_on_the_load_not_on_the_vehicle() {
     let out = sim.run(x0).unwrap();
     assert_eq!(out.termination, hitch_sim::Termination::Completed);
     let m = &out.metrics;
-    // The reference fixes no vehicle position: the vehicle-position metrics are not scored.
+    // The reference fixes no vehicle position: the vehicle-position metrics are not reported
+    // (rather than as NaN errors and a zero top speed).
     assert!(out.recorder.is_empty());
-    assert!(m.get("rms_pos_err_m").unwrap().is_nan());
+    for k in ["rms_pos_err_m", "max_speed_mps", "max_accel_mps2"] {
+        assert!(m.get(k).is_none(), "{k} = {:?}", m.get(k));
+    }
     // The load is: one sample per control update; the move (1.1 m in 4 s) leaves a swing that
     // the vehicle's position loop damps slowly (measured: envelope time constant about 3 s),
     // so the error over the last second is below half of what it was 3 s earlier and the load

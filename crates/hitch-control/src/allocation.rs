@@ -10,7 +10,7 @@
 //! Thrust is therefore never traded for attitude authority, and each torque keeps its direction.
 
 use hitch_core::{
-    Controller, MAX_ROTORS, ParamError, RigidBodyState, RotorLayout, RotorThrusts, ThrustTorqueCmd,
+    Actuation, Controller, MAX_ROTORS, ParamError, RigidBodyState, RotorLayout, RotorThrusts, ThrustTorqueCmd,
 };
 use nalgebra::Vector4;
 
@@ -96,6 +96,41 @@ impl Controller for Allocator {
     }
 }
 
+/// The last layer of a stack whose actuation is chosen at run time (a scenario file's
+/// `vehicle.actuation`): the thrust and torque as commanded, or allocated to rotor thrusts.
+/// One stack type serves both, so a harness that builds stacks from files instantiates each
+/// once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuate {
+    /// The allocation to rotor thrusts (and the plant's motors); `None`: ideal actuation, the
+    /// collective thrust and body torque applied as commanded.
+    pub alloc: Option<Allocator>,
+}
+
+impl Actuate {
+    /// Ideal actuation.
+    pub fn ideal() -> Self {
+        Self { alloc: None }
+    }
+
+    /// Through `alloc`.
+    pub fn rotors(alloc: Allocator) -> Self {
+        Self { alloc: Some(alloc) }
+    }
+}
+
+impl Controller for Actuate {
+    type Reference = ThrustTorqueCmd;
+    type Aux = ();
+    type Output = Actuation;
+    fn update(&mut self, _t: f64, _x: &RigidBodyState, _: &(), r: &ThrustTorqueCmd) -> Actuation {
+        match &self.alloc {
+            None => Actuation::ThrustTorque(*r),
+            Some(a) => Actuation::Rotors(a.allocate(r)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,6 +139,15 @@ mod tests {
 
     fn alloc() -> Allocator {
         Allocator::new(RotorLayout::x_quad(0.2, 0.016).unwrap(), 0.0, 5.0).unwrap()
+    }
+
+    #[test]
+    fn actuate_passes_the_wrench_or_allocates_it() {
+        let c = ThrustTorqueCmd { thrust: 10.0, torque_b: Vector3::new(0.2, -0.1, 0.02) };
+        let x = RigidBodyState::at_rest(Vector3::zeros());
+        assert_eq!(Actuate::ideal().update(0.0, &x, &(), &c), Actuation::ThrustTorque(c));
+        let a = alloc();
+        assert_eq!(Actuate::rotors(a).update(0.0, &x, &(), &c), Actuation::Rotors(a.allocate(&c)));
     }
 
     #[test]

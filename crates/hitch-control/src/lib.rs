@@ -62,7 +62,7 @@ pub mod tether_dfl;
 
 /// The controllers and the composition trait in one import.
 pub mod prelude {
-    pub use crate::allocation::Allocator;
+    pub use crate::allocation::{Actuate, Allocator};
     pub use crate::geometric::{Se3Controller, Se3Gains};
     pub use crate::layers::{AccelerationInversion, AttitudeController, PositionPd, RateController};
     pub use crate::model::VehicleModel;

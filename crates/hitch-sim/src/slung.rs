@@ -81,6 +81,11 @@ impl Default for LoadMarkers {
 }
 
 impl LoadMarkers {
+    /// Markers without noise: the load's true position, velocity, cable direction and rate.
+    pub fn exact() -> Self {
+        Self { position_std: 0.0, velocity_std: 0.0, direction_std: 0.0, rate_std: 0.0 }
+    }
+
     /// Check that every standard deviation is finite and non-negative.
     pub fn validate(&self) -> Result<(), ParamError> {
         hitch_core::error::check_all_non_negative(&[
@@ -255,6 +260,52 @@ impl<R, D> Probe<SlungLoad, R, D> for SlungProbe {
         m.insert("slack_episodes", self.episodes as f64);
         m.insert("slack_time_s", self.slack_steps as f64 * self.dt.unwrap_or(0.0));
     }
+}
+
+/// Step-response metrics of the load's positions `(t, x_L)` for a step from `from` to `to`
+/// starting at `t0`: `overshoot_pct` (past `to` along the step), `settling_time_5pct_s` (from
+/// `t0` until the load stays within 5 % of the step's length of `to`; NaN if it never does)
+/// and `final_load_err_m`.
+pub fn load_step_metrics(
+    loads: &[(f64, Vector3<f64>)],
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+    t0: f64,
+) -> Metrics {
+    let pos: Vec<Vector3<f64>> = loads.iter().map(|(_, p)| *p).collect();
+    let mut m = Metrics::new();
+    m.insert("overshoot_pct", 100.0 * crate::metrics::step_overshoot(&pos, from, to));
+    let band = 0.05 * (to - from).norm();
+    let mut settle = f64::NAN;
+    for (t, p) in loads.iter().rev() {
+        if (p - to).norm() > band {
+            break;
+        }
+        settle = *t;
+    }
+    m.insert("settling_time_5pct_s", settle - t0);
+    m.insert("final_load_err_m", loads.last().map_or(f64::NAN, |(_, p)| (p - to).norm()));
+    m
+}
+
+/// The load's tracking error against the load trajectory `reference` at the recorded
+/// positions `(t, x_L)` from `from` (s) on: `rms_load_err_m`, `max_load_err_m` and
+/// `final_load_err_m` (NaN when no sample is that late). Any controller's run can be scored
+/// so, whatever reference its controller follows (a quadrotor controller flies the load's
+/// trajectory raised by the cable).
+pub fn load_tracking_metrics<T>(loads: &[(f64, Vector3<f64>)], reference: &T, from: f64) -> Metrics
+where
+    T: hitch_core::Trajectory<Output = LoadReference>,
+{
+    let errs: Vec<f64> =
+        loads.iter().filter(|(t, _)| *t >= from).map(|(t, p)| (p - reference.eval(*t).x[0]).norm()).collect();
+    let mut m = Metrics::new();
+    let n = errs.len() as f64;
+    let nan_if_empty = |v: f64| if errs.is_empty() { f64::NAN } else { v };
+    m.insert("rms_load_err_m", nan_if_empty((errs.iter().map(|e| e * e).sum::<f64>() / n).sqrt()));
+    m.insert("max_load_err_m", nan_if_empty(errs.iter().copied().fold(0.0, f64::max)));
+    m.insert("final_load_err_m", errs.last().copied().unwrap_or(f64::NAN));
+    m
 }
 
 #[cfg(test)]

@@ -232,7 +232,7 @@ impl Trajectory for LoadFigureEight {
 
 /// Any [`FlatReference`] trajectory as a load trajectory (5th and 6th derivatives zero; see
 /// [`LoadReference::from_flat`]).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AsLoad<T>(pub T);
 
 impl<T: Trajectory<Output = FlatReference>> Trajectory for AsLoad<T> {
@@ -247,7 +247,7 @@ impl<T: Trajectory<Output = FlatReference>> Trajectory for AsLoad<T> {
 
 /// A load trajectory as a [`FlatReference`] trajectory shifted by `offset` (e.g. the vehicle's
 /// reference above a hanging load, `offset = l e₃`, for a controller that flies the vehicle).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AsFlat<T> {
     /// The load trajectory.
     pub load: T,

@@ -21,6 +21,11 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("tether_case_d", include_str!("../scenarios/tether_case_d.toml")),
     ("tether_plan", include_str!("../scenarios/tether_plan.toml")),
     ("tether_ship_deck", include_str!("../scenarios/tether_ship_deck.toml")),
+    ("slung_step_load", include_str!("../scenarios/slung_step_load.toml")),
+    ("slung_step_quad", include_str!("../scenarios/slung_step_quad.toml")),
+    ("slung_circle", include_str!("../scenarios/slung_circle.toml")),
+    ("slung_eight_geometric", include_str!("../scenarios/slung_eight_geometric.toml")),
+    ("slung_swing_release", include_str!("../scenarios/slung_swing_release.toml")),
 ];
 
 /// The text of a shipped scenario by name.

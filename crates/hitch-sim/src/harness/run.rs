@@ -5,7 +5,7 @@ use crate::SimError;
 use crate::aux::{AuxSet, Gather};
 use crate::feedback::Feedback;
 use crate::log::{LogSample, McapLog};
-use crate::metrics::TrackingRecorder;
+use crate::metrics::{Metrics, TrackingRecorder};
 use crate::probe::{Probe, ProbeContext, ProbeLog};
 use crate::reference::{LoggableReference, ReferenceContext, ReferenceSource};
 use crate::rng::Stream;
@@ -224,7 +224,9 @@ where
         }
         let wall_time = start.elapsed();
         let t_end = k as f64 * dt;
-        let mut metrics = recorder.summary();
+        // The vehicle's tracking metrics need a vehicle position to track: a reference without
+        // one (a load's) leaves them to the plant's probes.
+        let mut metrics = if recorder.is_empty() { Metrics::new() } else { recorder.summary() };
         metrics.insert("sim_time_s", t_end);
         let mut est_values = Vec::new();
         self.feedback.diagnostics(&mut est_values);

@@ -154,11 +154,14 @@ impl ControllerSpec {
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
-        if !["se3", "cascade", "freyja", "tether_dfl"].contains(&c.kind.as_str()) {
+        let known = ["se3", "cascade", "freyja", "tether_dfl"];
+        if !known.contains(&c.kind.as_str()) && !super::slung::SLUNG_CONTROLLERS.contains(&c.kind.as_str()) {
+            let mut valid = known.to_vec();
+            valid.extend(super::slung::SLUNG_CONTROLLERS.iter().filter(|k| **k != "se3"));
             return Err(ParamError::new(
                 "controller.type",
                 format!("{:?}", c.kind),
-                "\"se3\", \"cascade\", \"freyja\" or \"tether_dfl\"",
+                format!("one of {valid:?}"),
             )
             .into());
         }

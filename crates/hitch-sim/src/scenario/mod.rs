@@ -21,7 +21,8 @@
 //! seed 0, [`DivergenceLimits::default`].
 //!
 //! One module per section: [`plant`] (the plant kinds, registered in one place), [`vehicle`],
-//! [`controller`], [`estimator`] (with the aiding sensors), [`mod@reference`], [`disturbances`].
+//! [`controller`], [`estimator`] (with the aiding sensors), [`mod@reference`], [`disturbances`],
+//! and the attached plants' sections, [`tether`] and [`slung`].
 //! Where a section's fields are those of a parameter struct, the struct itself is read
 //! ([`crate::sensors::ImuParams`], [`crate::sensors::MocapParams`], [`crate::sensors::Gnss`],
 //! [`DivergenceLimits`]) and validated by its own `validate`. Plant signals for aux sensors are
@@ -34,6 +35,7 @@ pub mod estimator;
 mod fields;
 pub mod plant;
 pub mod reference;
+pub mod slung;
 pub mod tether;
 pub mod vehicle;
 
@@ -42,6 +44,7 @@ pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
 pub use estimator::{CompassSpec, EstimatorSpec, GnssSpec};
 pub use plant::{PLANT_KINDS, PlantSpec};
 pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
+pub use slung::{SlungSetup, SlungSpec};
 pub use tether::{TetherSetup, TetherSpec};
 pub use vehicle::VehicleSpec;
 
@@ -112,6 +115,9 @@ pub struct ScenarioFile {
     /// The tethered plant (`plant.kind = "tether"`).
     #[serde(default)]
     pub tether: Option<TetherSpec>,
+    /// The slung-load plant (`plant.kind = "slung"`).
+    #[serde(default)]
+    pub slung: Option<SlungSpec>,
 }
 
 /// `[rates]`.
@@ -174,6 +180,8 @@ pub struct Scenario {
     pub gravity: f64,
     /// The tethered plant's setup (`plant.kind = "tether"`).
     pub tether: Option<TetherSetup>,
+    /// The slung-load plant's setup (`plant.kind = "slung"`).
+    pub slung: Option<SlungSetup>,
 }
 
 /// Options of one run.
@@ -287,29 +295,40 @@ impl Scenario {
                 .into());
             }
         }
-        if tether_kind && r.integrator != "rk4" {
+        let slung_kind = file.plant.kind == "slung";
+        let slung = slung_setup(&file, &params, slung_kind)?;
+        if (tether_kind || slung_kind) && r.integrator != "rk4" {
             return Err(ParamError::new(
                 "rates.integrator",
                 format!("{:?}", r.integrator),
-                "\"rk4\" for the tether plant",
+                format!("\"rk4\" for the {} plant", file.plant.kind),
             )
             .into());
         }
-        let reference = match &tether {
+        let reference = match (&tether, &slung) {
             // The tether controller follows [tether.reference]; the vehicle reference is where
-            // the vehicle starts (what the log draws before the first update).
-            Some(t) if file.reference.kind.is_empty() => {
+            // the vehicle starts (what the log draws before the first update). Likewise the
+            // slung plant's controllers follow [slung.reference].
+            (Some(t), _) if file.reference.kind.is_empty() => {
                 AnyReference::Hover(hitch_trajectory::Hover { p: t.initial.p_w, yaw: t.initial.yaw() })
             }
-            Some(_) => {
+            (_, Some(s)) if file.reference.kind.is_empty() => {
+                let r0 = s.reference.eval(0.0);
+                let up = nalgebra::Vector3::new(0.0, 0.0, s.plant.params().cable_length);
+                AnyReference::Hover(hitch_trajectory::Hover { p: r0.x[0] + up, yaw: r0.yaw[0] })
+            }
+            (Some(_), _) | (_, Some(_)) => {
                 return Err(ParamError::new(
                     "reference",
                     "given",
-                    "absent for the tether plant: its controller follows [tether.reference]",
+                    format!(
+                        "absent for the {} plant: its controller follows [{}.reference]",
+                        file.plant.kind, file.plant.kind
+                    ),
                 )
                 .into());
             }
-            None => file.reference.build()?,
+            (None, None) => file.reference.build()?,
         };
         file.limits.validate().map_err(at("limits"))?;
         let mut disturbances = disturbances::build(&file)?;
@@ -344,9 +363,13 @@ impl Scenario {
                 .into());
             }
         }
-        let initial = match &tether {
-            Some(t) => t.initial,
-            None => initial_state(&file.initial, &reference, gravity)?,
+        let initial = match (&tether, &slung) {
+            (Some(t), _) => t.initial,
+            (_, Some(s)) => {
+                use hitch_core::Plant;
+                s.plant.vehicle(&s.x0)
+            }
+            (None, None) => initial_state(&file.initial, &reference, gravity)?,
         };
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
@@ -358,7 +381,8 @@ impl Scenario {
             )
             .into());
         }
-        let scenario = Self { file, params, reference, config, disturbances, initial, gravity, tether };
+        let scenario =
+            Self { file, params, reference, config, disturbances, initial, gravity, tether, slung };
         if scenario.file.controller.kind == "freyja" {
             // Design the gain now, so a bad weight fails on load.
             scenario.freyja()?;
@@ -468,6 +492,63 @@ impl Scenario {
         }
         b
     }
+}
+
+/// The `[slung]` section checked against the plant kind, the controller, the estimator and the
+/// sections that do not apply to it; built when `slung_kind`.
+fn slung_setup(
+    file: &ScenarioFile,
+    params: &MultirotorParams,
+    slung_kind: bool,
+) -> Result<Option<SlungSetup>, SimError> {
+    let c = file.controller.kind.as_str();
+    let slung_only = slung::SLUNG_CONTROLLERS.contains(&c) && c != "se3";
+    if !slung_kind {
+        if file.slung.is_some() {
+            return Err(ParamError::new("slung", "given", "absent unless plant.kind = \"slung\"").into());
+        }
+        if slung_only {
+            return Err(ParamError::new(
+                "controller.type",
+                format!("{c:?}"),
+                "a controller of the multirotor (the load and quadrotor backstepping and hierarchical controllers need plant.kind = \"slung\")",
+            )
+            .into());
+        }
+        return Ok(None);
+    }
+    let Some(spec) = &file.slung else {
+        return Err(ParamError::new("slung", "missing", "a [slung] section (plant.kind = \"slung\")").into());
+    };
+    if !slung::SLUNG_CONTROLLERS.contains(&c) {
+        return Err(ParamError::new(
+            "controller.type",
+            format!("{c:?}"),
+            format!(
+                "one of {:?} on the slung plant (other controllers fly it through the Rust API)",
+                slung::SLUNG_CONTROLLERS
+            ),
+        )
+        .into());
+    }
+    if file.estimator.kind != "truth" {
+        return Err(ParamError::new(
+            "estimator.type",
+            format!("{:?}", file.estimator.kind),
+            "\"truth\" for the slung plant (the load controllers read the load through [slung.markers])",
+        )
+        .into());
+    }
+    let i = &file.initial;
+    if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
+        return Err(ParamError::new(
+            "initial",
+            "given",
+            "absent for the slung plant: the vehicle starts above the load's reference (slung.initial_swing_deg, slung.initial_load_position)",
+        )
+        .into());
+    }
+    spec.build(params, c).map(Some)
 }
 
 fn initial_state(i: &InitialSpec, r: &AnyReference, gravity: f64) -> Result<RigidBodyState, SimError> {

@@ -1,7 +1,8 @@
 //! `[plant]`: which plant a scenario flies, and the one place a new plant registers.
 //!
 //! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`;
-//! `kind = "tether"` flies it tethered to a moving platform ([`super::tether`]). A new
+//! `kind = "tether"` flies it tethered to a moving platform ([`super::tether`]);
+//! `kind = "slung"` flies it carrying a load on a cable ([`super::slung`]). A new
 //! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run`] that builds the plant
 //! and its controller stack from the file (the multirotor's goes through
 //! [`Scenario::run_with`] and `Scenario::with_feedback`; every plant's run takes its
@@ -19,7 +20,7 @@ use hitch_dynamics::Multirotor;
 use serde::{Deserialize, Serialize};
 
 /// Every plant kind a scenario file can name.
-pub const PLANT_KINDS: &[&str] = &["multirotor", "tether"];
+pub const PLANT_KINDS: &[&str] = &["multirotor", "tether", "slung"];
 
 /// `[plant]`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -52,6 +53,7 @@ impl Scenario {
     pub fn run(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
         match self.file.plant.kind.as_str() {
             "tether" => self.run_tether(opts),
+            "slung" => self.run_slung(opts),
             _ => self.run_with(self.reference.clone(), (), opts),
         }
     }
@@ -72,10 +74,10 @@ impl Scenario {
     {
         match self.file.plant.kind.as_str() {
             "multirotor" => self.run_multirotor(reference, probe, opts),
-            "tether" => Err(ParamError::new(
+            kind @ ("tether" | "slung") => Err(ParamError::new(
                 "plant.kind",
-                "\"tether\" with a multirotor reference source",
-                "the multirotor for `run_with`; the tether plant runs with `Scenario::run`",
+                format!("{kind:?} with a multirotor reference source"),
+                "the multirotor for `run_with`; the attached plants run with `Scenario::run`",
             )
             .into()),
             other => {

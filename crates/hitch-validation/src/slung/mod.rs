@@ -139,19 +139,7 @@ pub fn fly(which: Flown, mcap: Option<&Path>) -> Result<(RunResult, LoadTrack), 
 /// The load-position step metrics and the probe's swing metrics of one run.
 fn step_metrics(run: &RunResult, loads: &[(f64, Vector3<f64>)]) -> Metrics {
     let (from, to) = (Vector3::from(LOAD_FROM), Vector3::from(LOAD_TO));
-    let pos: Vec<Vector3<f64>> = loads.iter().map(|(_, p)| *p).collect();
-    let mut m = Metrics::new();
-    m.insert("overshoot_pct", 100.0 * hitch_sim::metrics::step_overshoot(&pos, &from, &to));
-    let band = 0.05 * (to - from).norm();
-    let mut settle = f64::NAN;
-    for (t, p) in loads.iter().rev() {
-        if (p - to).norm() > band {
-            break;
-        }
-        settle = *t;
-    }
-    m.insert("settling_time_5pct_s", settle - 1.0);
-    m.insert("final_load_err_m", loads.last().map_or(f64::NAN, |(_, p)| (p - to).norm()));
+    let mut m = hitch_sim::slung::load_step_metrics(loads, &from, &to, 1.0);
     for k in [
         "rms_swing_rad",
         "max_swing_rad",
