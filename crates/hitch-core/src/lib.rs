@@ -20,7 +20,10 @@
 //! - jets ([`jet`]): truncated Taylor series in time, for exact time derivatives of composed
 //!   expressions (the tether controller's and flatness maps' chain rules);
 //! - the tethered vehicle's vocabulary ([`tether`]): platform motion, link coordinates and their
-//!   signals, the model, the thrust-vector map, the tether reference.
+//!   signals, the model, the thrust-vector map, the tether reference;
+//! - the slung load's ([`slung`]): the load signal and reference, the load flatness map;
+//! - the contact tool's ([`contact`]): the contact frame, the soft-finger friction limits and
+//!   the projection of a force command into them, the contact-wrench signal.
 //!
 //! ```
 //! use hitch_core::{integrate::rk4_step, so3, RigidBodyState, Manifold};
@@ -40,6 +43,7 @@
 //! ```
 
 pub mod command;
+pub mod contact;
 pub mod error;
 pub mod estimate;
 pub mod flatness;

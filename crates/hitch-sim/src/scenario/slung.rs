@@ -34,9 +34,9 @@
 //!
 //! | `controller.type` | law | reference | `[slung.gains]` (defaults) |
 //! |---|---|---|---|
-//! | `load_backstepping` | Santos Sec. 4.1 ([`LoadBackstepping`]), then the rate loop | the load's | `kp` 6, `kv` 5, `kq` 9, `kw` 6, `kr` 7, `k_yaw` 2, `rate_gain` [20, 20, 10] |
+//! | `load_backstepping` | Santos Sec. 4.1 ([`LoadBackstepping`]), then the rate loop | the load's | `kp` 6, `kv` 5, `kq` 9, `kw` 6, `kr` 7, `k_yaw` 2, `rate_gain` `[20, 20, 10]` |
 //! | `load_hierarchical` | Santos Sec. 4.2 ([`LoadHierarchical`]), then the rate loop | the load's | `kp` 2, `kv` 2.8, `epsilon1` 0.2, `kw` 5, `epsilon2` 0.04, `k_yaw` 2, `rate_gain` |
-//! | `load_geometric` | Sreenath, Lee & Kumar 2013 ([`LoadGeometric`]) | the load's | `kx`, `kv`, `kr`, `k_omega` (3 each: [4]×3, [3.5]×3, [150, 150, 60], [22, 22, 14]), `kq` 36, `kw` 10, `feedforward` true |
+//! | `load_geometric` | Sreenath, Lee & Kumar 2013 ([`LoadGeometric`]) | the load's | `kx` 4, `kv` 3.5, `kr` `[150, 150, 60]`, `k_omega` `[22, 22, 14]` (per axis: three numbers or one), `kq` 36, `kw` 10, `feedforward` true |
 //! | `quad_backstepping` | Santos Sec. 3.1 ([`QuadBackstepping`]), then the rate loop | the load's raised by `l` | `kp` 8, `kv` 4, `k_omega` 7, `k_yaw` 2, `rate_gain` |
 //! | `quad_hierarchical` | Santos Sec. 3.2 ([`QuadHierarchical`]), then the rate loop | the load's raised by `l` | `kp` 8, `kv` 4, `epsilon` 0.05, `k_yaw` 2, `rate_gain` |
 //! | `se3` | geometric SE(3) ([`Se3Controller`]); gains from `[controller]` | the load's raised by `l` | none |
