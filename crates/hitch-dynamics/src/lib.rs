@@ -11,6 +11,11 @@
 //!   passive winch (Tognon & Franchi, IFAC 2017), in the link coordinates `[l, φ, δ]`, with the
 //!   Lagrangian model derived in its docs and the link force as an output; [`platform`]: the
 //!   platforms it rides on (at rest, a patrolling ground vehicle, a ship deck).
+//! - [`slung_load`]: the multirotor carrying a point-mass load on a cable (Santos), taut-only or
+//!   as a slack/taut hybrid with the inelastic taut impulse.
+//! - `contact_tool` (feature `contact`, on by default; it brings parry3d-f64): the multirotor
+//!   with a passive compliant tool pushing on box-shaped surfaces, soft-finger friction with
+//!   sliding, twisting and edge lift, detachment, and a cart on wheels (Mohammadi et al. 2021).
 //!
 //! ```
 //! use hitch_core::{integrate::rk4_step, Actuation, Environment, Plant};
@@ -28,6 +33,8 @@
 //! assert!((quad.vehicle(&x).p_w - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-9);
 //! ```
 
+#[cfg(feature = "contact")]
+pub mod contact_tool;
 pub mod multirotor;
 pub mod params;
 pub mod platform;
