@@ -28,7 +28,11 @@
 //!   system's flatness feedforward; thrust and torque;
 //! - [`tether_dfl::TetherDfl`]: dynamic feedback linearization of a vehicle tethered to a
 //!   moving platform through a passive winch (Tognon & Franchi, IFAC 2017): thrust and torque
-//!   from the link coordinates and the platform's motion; it needs the plant's tether signals.
+//!   from the link coordinates and the platform's motion; it needs the plant's tether signals;
+//! - [`force_control`]: the position cascade of Mohammadi et al. (Applied Sciences 2021, eq. 5),
+//!   which flies any plant, and their parallel position/force controller for a passive contact
+//!   tool (eqs. 6–14: the contact switch, the friction-cone projection, the PI force loop), with
+//!   the paper's stability conditions; it needs the plant's contact-wrench signal.
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -47,6 +51,7 @@
 pub mod allocation;
 pub mod backstepping;
 pub mod bias_observer;
+pub mod force_control;
 #[cfg(feature = "lqr")]
 pub mod freyja;
 pub mod geometric;

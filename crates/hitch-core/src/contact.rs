@@ -171,6 +171,17 @@ impl Signal for ContactSignal {
     const NAME: &'static str = "contact_wrench";
 }
 
+/// What a haptic master device commands (the paper's Sec. 3.2): the position of its handle
+/// from the centre of its workspace, read as a velocity command in free flight (eq. 8) and as a
+/// force command in contact (eq. 9), and the heading the operator asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MasterCommand {
+    /// The handle's position `x_m` from the workspace centre (m, in the device's frame).
+    pub x_m: Vector3<f64>,
+    /// The operator's heading command `ψ_p` (rad).
+    pub yaw: f64,
+}
+
 /// Check a force command (N) against the largest force the vehicle can push with, `f_max`: an
 /// error names `field`, the command's size and the bound.
 pub fn check_force_command(field: &str, f: &Vector3<f64>, f_max: f64) -> Result<(), ParamError> {

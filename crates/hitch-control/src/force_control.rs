@@ -1,0 +1,498 @@
+//! Parallel position/force control of a multirotor with a passive contact tool (Mohammadi,
+//! Bicego, Franchi, Barcelli & Prattichizzo, *Aerial Tele-Manipulation with Passive Tool via
+//! Parallel Position/Force Control*, Applied Sciences 11, 8955, 2021, Sec. 3; "the paper").
+//!
+//! - [`PositionCascade`] is the paper's eq. (5): a gravity-compensated PD on position giving
+//!   the thrust and the desired roll and pitch, the yaw commanded on its own, and a PID on the
+//!   Euler angles giving the torque. It needs no plant signal: it flies any plant.
+//! - [`ContactSwitch`] is the contact function with hysteresis of eq. (7).
+//! - [`ParallelForceControl`] is eqs. (6) and (8)–(14): in free flight the master's position
+//!   integrates into the end-effector's position command (eq. 8); in contact it is a force
+//!   command (eq. 9) projected into the friction limits (eqs. 10–11,
+//!   [`hitch_core::contact::FrictionLimits::project`]), tracked by a PI loop with a bounded
+//!   integral (eq. 12) whose output moves the position command along `o` and `n` and the yaw
+//!   (eq. 14), all fed to the cascade as `p_d = p_p + p_f − R d`, `ψ_d = ψ_p + ψ_f` (eq. 6).
+//!
+//! Two readings of the text, stated where they are implemented: eq. (14)'s `R^⊤ R_c^b` is read
+//! as the map from `C` to the world, `R_c^w`; and the `t` output of the PI loop is a tangential
+//! displacement of the tip (m, like the `o` and `n` outputs) turned into yaw by the tip's lever
+//! about the vertical, `ψ_f = u_t / (t · (e_z × R d))`, so the three PI axes share units and
+//! the sign follows from the geometry rather than from the paper's z-down frame.
+//!
+//! [`ParallelForceControl::stability_checks`] evaluates the paper's Routh–Hurwitz conditions
+//! (34) for the `n` and `o` axes and (39) for `t`; [`master_stability`] the master side's (41).
+
+use crate::model::VehicleModel;
+use hitch_core::contact::{ContactMeasurement, ContactSignal, FrictionLimits, MasterCommand};
+use hitch_core::error::{check_non_negative, check_positive, check_vec3};
+use hitch_core::{
+    Controller, Diagnostics, FlatReference, ParamError, RigidBodyState, Sampled, ThrustTorqueCmd,
+};
+use nalgebra::{Matrix3, Vector3};
+
+/// Gains of [`PositionCascade`] (the paper's eq. 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CascadeGains {
+    /// Position gains `k_p` per world axis (1/s²).
+    pub kp: Vector3<f64>,
+    /// Velocity gains `k_d` per world axis (1/s).
+    pub kd: Vector3<f64>,
+    /// Attitude proportional gains `K_P` on roll, pitch, yaw (N·m/rad).
+    pub att_kp: Vector3<f64>,
+    /// Attitude integral gains `K_I` (N·m/(rad·s)).
+    pub att_ki: Vector3<f64>,
+    /// Attitude derivative gains `K_D` (N·m·s/rad).
+    pub att_kd: Vector3<f64>,
+    /// Bound on each attitude integral `|∫η̃|` (rad·s).
+    pub att_integral_limit: f64,
+    /// Largest commanded roll or pitch (rad).
+    pub max_tilt: f64,
+}
+
+impl CascadeGains {
+    /// Gains for a vehicle of inertia `j` (diagonal, kg·m²): position at 2 rad/s with damping
+    /// 0.75 (`k_p = 4`, `k_d = 3`), attitude at 15 rad/s (roll, pitch) and 8 rad/s (yaw) with
+    /// damping 0.7 (`K_P = J ω²`, `K_D = 2 ζ ω J`) and a slow integral (`K_I = 0.5 K_P`
+    /// s⁻¹), 0.2 rad·s of integral and 30° of tilt. Ours: the paper gives no gains.
+    pub fn for_inertia(j: &Vector3<f64>) -> Self {
+        let w = Vector3::new(15.0, 15.0, 8.0);
+        let att_kp = j.component_mul(&w.component_mul(&w));
+        Self {
+            kp: Vector3::repeat(4.0),
+            kd: Vector3::repeat(3.0),
+            att_kp,
+            att_ki: att_kp * 0.5,
+            att_kd: j.component_mul(&w) * 1.4,
+            att_integral_limit: 0.2,
+            max_tilt: 30f64.to_radians(),
+        }
+    }
+
+    /// Check the gains.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_vec3("kp", &self.kp, true)?;
+        check_vec3("kd", &self.kd, true)?;
+        check_vec3("att_kp", &self.att_kp, true)?;
+        check_vec3("att_kd", &self.att_kd, true)?;
+        for (i, k) in self.att_ki.iter().enumerate() {
+            check_non_negative(&format!("att_ki[{i}]"), *k)?;
+        }
+        check_non_negative("att_integral_limit", self.att_integral_limit)?;
+        hitch_core::error::check_range("max_tilt", self.max_tilt, 1e-3, 1.5)?;
+        Ok(())
+    }
+}
+
+/// The paper's position controller (eq. 5); see the module docs. The reference's velocity and
+/// acceleration, when given, enter as the PD's velocity target and as feedforward (zero for a
+/// set point, as in the paper).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionCascade {
+    /// The controller's model (mass, gravity).
+    pub model: VehicleModel,
+    /// Gains.
+    pub gains: CascadeGains,
+    integral: Vector3<f64>,
+    last_t: Option<f64>,
+    tilt_cmd: (f64, f64),
+}
+
+/// ZYX Euler angles `[φ, θ, ψ]` of `x` and their rates `η̇ = E⁻¹ ω`, with `E` the map `ω = E η̇`.
+fn euler(x: &RigidBodyState) -> (Vector3<f64>, Vector3<f64>, Matrix3<f64>) {
+    let (phi, theta, psi) = x.q_wb.euler_angles();
+    let (sp, cp, st, ct) = (phi.sin(), phi.cos(), theta.sin(), theta.cos());
+    #[rustfmt::skip]
+    let e = Matrix3::new(
+        1.0, 0.0, -st,
+        0.0, cp, sp * ct,
+        0.0, -sp, cp * ct,
+    );
+    let eta_dot = e.try_inverse().unwrap_or_else(Matrix3::identity) * x.w_b;
+    (Vector3::new(phi, theta, psi), eta_dot, e)
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+impl PositionCascade {
+    /// A cascade with `gains`, validated.
+    pub fn new(model: VehicleModel, gains: CascadeGains) -> Result<Self, ParamError> {
+        gains.validate()?;
+        Ok(Self { model, gains, integral: Vector3::zeros(), last_t: None, tilt_cmd: (0.0, 0.0) })
+    }
+
+    /// The last commanded roll and pitch (rad).
+    pub fn tilt_command(&self) -> (f64, f64) {
+        self.tilt_cmd
+    }
+}
+
+impl Controller for PositionCascade {
+    type Reference = FlatReference;
+    type Aux = ();
+    type Output = ThrustTorqueCmd;
+
+    fn update(&mut self, t: f64, x: &RigidBodyState, _: &(), r: &FlatReference) -> ThrustTorqueCmd {
+        let g = &self.gains;
+        let m = self.model.mass;
+        let dt = self.last_t.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.last_t = Some(t);
+        let (eta, eta_dot, e) = euler(x);
+        let (phi, theta, psi) = (eta.x, eta.y, eta.z);
+        // Eq. (5), lines 1–3: the PD on the position error (z up: the same form as the paper's).
+        let ep = x.p_w - r.p;
+        let ev = x.v_w - r.v;
+        let u = r.a - g.kp.component_mul(&ep) - g.kd.component_mul(&ev);
+        let tilt = (phi.cos() * theta.cos()).max(0.2);
+        let u_z = (m * (self.model.gravity + u.z) / tilt).max(0.0);
+        // Eq. (5), line 4, in ENU/FLU: the horizontal acceleration in the heading frame asks
+        // for pitch (forward) and roll (to the right for positive roll).
+        let (a_fwd, a_left) = (psi.cos() * u.x + psi.sin() * u.y, -psi.sin() * u.x + psi.cos() * u.y);
+        let s_max = g.max_tilt.sin();
+        let f = u_z.max(1e-6);
+        let phi_d = (-m * a_left / f).clamp(-s_max, s_max).asin();
+        let theta_d = (m * a_fwd / (f * phi_d.cos())).clamp(-s_max, s_max).asin();
+        self.tilt_cmd = (phi_d, theta_d);
+        // Eq. (5), line 5: the PID on the Euler angles, a generalised force in η; the body
+        // torque is E⁻ᵀ u_η (the paper's eq. 1 has M = Eᵀ J E, so u_η = Eᵀ τ).
+        let err = Vector3::new(phi - phi_d, theta - theta_d, wrap(psi - r.yaw));
+        let lim = g.att_integral_limit;
+        self.integral = (self.integral + err * dt).map(|v| v.clamp(-lim, lim));
+        let rate_d = Vector3::new(0.0, 0.0, r.yaw_rate);
+        let u_eta = -g.att_kd.component_mul(&(eta_dot - rate_d))
+            - g.att_kp.component_mul(&err)
+            - g.att_ki.component_mul(&self.integral);
+        let torque_b = e.transpose().try_inverse().unwrap_or_else(Matrix3::identity) * u_eta;
+        ThrustTorqueCmd { thrust: u_z, torque_b }
+    }
+
+    fn reset(&mut self) {
+        self.integral = Vector3::zeros();
+        self.last_t = None;
+    }
+
+    fn diagnostics(&self, d: &mut Diagnostics) {
+        d.values.push(("roll_cmd_rad", self.tilt_cmd.0));
+        d.values.push(("pitch_cmd_rad", self.tilt_cmd.1));
+    }
+}
+
+/// The contact function of the paper's eq. (7): `u = 1` once the measured normal force is
+/// positive after a sample above `ε`; `u = 0` once it is zero while the operator pulls away
+/// (`f_{d,n} < −ε`); otherwise `u` holds. The hysteresis keeps a noisy force near zero from
+/// switching the controller back and forth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactSwitch {
+    /// The threshold `ε` (N).
+    pub epsilon: f64,
+    /// Below this the measured normal force counts as zero (N): a force sensor's noise floor.
+    pub zero_band: f64,
+    u: bool,
+    prev_fn: f64,
+}
+
+impl ContactSwitch {
+    /// A switch with threshold `epsilon` and zero band `zero_band` (N), starting in free flight.
+    pub fn new(epsilon: f64, zero_band: f64) -> Result<Self, ParamError> {
+        check_positive("epsilon", epsilon)?;
+        check_non_negative("zero_band", zero_band)?;
+        Ok(Self { epsilon, zero_band, u: false, prev_fn: 0.0 })
+    }
+
+    /// Update with the measured normal force `f_n` and the commanded one `f_dn` (N); the new
+    /// `u`.
+    pub fn update(&mut self, f_n: f64, f_dn: f64) -> bool {
+        let zero = f_n <= self.zero_band;
+        if !zero && self.prev_fn > self.epsilon {
+            self.u = true;
+        } else if zero && f_dn < -self.epsilon {
+            self.u = false;
+        }
+        self.prev_fn = f_n;
+        self.u
+    }
+
+    /// The current output.
+    pub fn in_contact(&self) -> bool {
+        self.u
+    }
+}
+
+/// Parameters of [`ParallelForceControl`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceControlParams {
+    /// `K_p^f`: master position to end-effector velocity in free flight (1/s; world from the
+    /// device's frame).
+    pub k_position: Matrix3<f64>,
+    /// `K_f^f`: master position to force command in contact (N/m; `C` from the device's frame).
+    pub k_force: Matrix3<f64>,
+    /// PI proportional gains `K_pf` on `[o, t, n]` (m/N).
+    pub kpf: Vector3<f64>,
+    /// PI integral gains `K_if` on `[o, t, n]` (m/(N·s)).
+    pub kif: Vector3<f64>,
+    /// Bound on each component of the force-error integral (N·s).
+    pub integral_limit: f64,
+    /// The contact switch's `ε` (N).
+    pub epsilon: f64,
+    /// The force sensor's noise floor for the switch (N).
+    pub zero_band: f64,
+    /// The controller's friction model for the projection.
+    pub friction: FrictionLimits,
+    /// The tool arm `d` (m, body frame).
+    pub d: Vector3<f64>,
+    /// Largest force command (N): commands beyond are scaled down to it.
+    pub max_force: f64,
+}
+
+impl ForceControlParams {
+    /// Check the fields.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (name, m) in [("k_position", &self.k_position), ("k_force", &self.k_force)] {
+            if !m.iter().all(|v| v.is_finite()) {
+                return Err(ParamError::new(name, "not finite", "finite entries"));
+            }
+        }
+        for (name, v) in [("kpf", &self.kpf), ("kif", &self.kif)] {
+            for (i, k) in v.iter().enumerate() {
+                check_non_negative(&format!("{name}[{i}]"), *k)?;
+            }
+        }
+        check_non_negative("integral_limit", self.integral_limit)?;
+        check_positive("epsilon", self.epsilon)?;
+        check_non_negative("zero_band", self.zero_band)?;
+        self.friction.validate().map_err(|e| e.within("friction"))?;
+        check_vec3("d", &self.d, false)?;
+        check_positive("max_force", self.max_force)?;
+        Ok(())
+    }
+}
+
+/// One of the paper's stability conditions, evaluated: `lhs > rhs` must hold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityCheck {
+    /// Which condition (`"eq. (34), n axis"`).
+    pub name: &'static str,
+    /// Its left side.
+    pub lhs: f64,
+    /// Its right side.
+    pub rhs: f64,
+}
+
+impl StabilityCheck {
+    /// Whether it holds.
+    pub fn holds(&self) -> bool {
+        self.lhs > self.rhs
+    }
+}
+
+/// The controller's model of the tool for the stability checks: the springs along `C`'s axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToolModel {
+    /// `[k_to, k_tt, k_tn]` (N/m).
+    pub stiffness: Vector3<f64>,
+}
+
+/// The parallel position/force controller; see the module docs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParallelForceControl {
+    /// The inner position controller.
+    pub cascade: PositionCascade,
+    /// Parameters.
+    pub params: ForceControlParams,
+    switch: ContactSwitch,
+    p_p: Option<Vector3<f64>>,
+    integral: Vector3<f64>,
+    last_t: Option<f64>,
+    out: ForceLoopState,
+}
+
+/// What the force loop did at its last update (for logs and probes).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ForceLoopState {
+    /// The contact function's output `u`.
+    pub in_contact: bool,
+    /// The operator's force command `f*_d` (in `C`, N).
+    pub force_cmd_raw: Vector3<f64>,
+    /// The command after the projection, `f_d` (in `C`, N).
+    pub force_cmd: Vector3<f64>,
+    /// Whether the projection changed the command.
+    pub projected: bool,
+    /// The force error `f − f_d` (in `C`, N).
+    pub force_err: Vector3<f64>,
+    /// `p_f` (m, world).
+    pub p_f: Vector3<f64>,
+    /// `ψ_f` (rad).
+    pub yaw_f: f64,
+    /// `p_p`, the end-effector's free-flight command (m, world).
+    pub p_p: Vector3<f64>,
+    /// The position command `p_d` to the cascade (m, world).
+    pub p_d: Vector3<f64>,
+}
+
+impl ParallelForceControl {
+    /// Build and validate.
+    pub fn new(cascade: PositionCascade, params: ForceControlParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        let switch = ContactSwitch::new(params.epsilon, params.zero_band)?;
+        Ok(Self {
+            cascade,
+            params,
+            switch,
+            p_p: None,
+            integral: Vector3::zeros(),
+            last_t: None,
+            out: ForceLoopState::default(),
+        })
+    }
+
+    /// The force loop's last state.
+    pub fn state(&self) -> &ForceLoopState {
+        &self.out
+    }
+
+    /// The paper's eq. (34) for the `n` and `o` axes and eq. (39) for `t` with this
+    /// controller's gains, the vehicle model and `tool` (the absorber's damping is left out, as
+    /// in the paper). The position gains enter as forces per unit error (`k_P = m k_p`, `k_D =
+    /// m k_d`, the paper's units); the `t` axis's force per yaw angle is `k_o = k_tt |d_n|` for
+    /// the arm's reach `d_n` along the normal `n_w` (world, pointing into the surface), and the
+    /// yaw loop's `K_D` with `m_33 = J_zz`, `c_33 = 0` near hover.
+    pub fn stability_checks(&self, tool: &ToolModel, n_w: &Vector3<f64>) -> Vec<StabilityCheck> {
+        let g = &self.cascade.gains;
+        let m = self.cascade.model.mass;
+        let p = &self.params;
+        // The world axis the normal mostly lies along picks the position gains.
+        let axis = n_w.iamax();
+        let (kp_n, kd_n) = (m * g.kp[axis], m * g.kd[axis]);
+        let up = if axis == 2 { 0 } else { 2 };
+        let (kp_o, kd_o) = (m * g.kp[up], m * g.kd[up]);
+        let eq34 = |name, kpf: f64, kif: f64, kp: f64, kd: f64, kt: f64| StabilityCheck {
+            name,
+            lhs: kpf + 1.0 / kp + 1.0 / kt,
+            rhs: m / kd * kif,
+        };
+        let d_n = n_w.normalize().dot(&p.d).abs().max(1e-9);
+        let k_o = tool.stiffness.y * d_n;
+        let jzz = self.cascade.model.inertia[(2, 2)];
+        // In the paper's units the t loop's gains are per yaw angle: K_pf / k_ψ with k_ψ ≈ d_n.
+        let (kpf_t, kif_t) = (p.kpf.y / d_n, p.kif.y / d_n);
+        vec![
+            eq34("eq. (34), n axis", p.kpf.z, p.kif.z, kp_n, kd_n, tool.stiffness.z),
+            eq34("eq. (34), o axis", p.kpf.x, p.kif.x, kp_o, kd_o, tool.stiffness.x),
+            StabilityCheck {
+                name: "eq. (39), t axis",
+                lhs: kpf_t + 1.0 / k_o,
+                rhs: jzz / g.att_kd.z * kif_t,
+            },
+        ]
+    }
+}
+
+impl Controller for ParallelForceControl {
+    type Reference = MasterCommand;
+    type Aux = ContactSignal;
+    type Output = ThrustTorqueCmd;
+
+    fn update(
+        &mut self,
+        t: f64,
+        x: &RigidBodyState,
+        aux: &Option<Sampled<ContactMeasurement>>,
+        r: &MasterCommand,
+    ) -> ThrustTorqueCmd {
+        // Before the force sensor's first sample: free flight.
+        let c = aux.map(|s| s.value).unwrap_or_default();
+        let p = self.params;
+        let dt = self.last_t.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.last_t = Some(t);
+        let rot = x.q_wb.to_rotation_matrix();
+        let arm = rot * p.d;
+        let tip = x.p_w + arm;
+        let p_p = *self.p_p.get_or_insert(tip);
+        // Eq. (9) (and, for the switch, the command the operator would give in contact).
+        let mut f_star = p.k_force * r.x_m;
+        if f_star.norm() > p.max_force {
+            f_star *= p.max_force / f_star.norm();
+        }
+        let u = self.switch.update(c.force_c.z, f_star.z);
+        // Eq. (8): the free-flight command integrates the master's position.
+        let p_p = if u { p_p } else { p_p + p.k_position * r.x_m * dt };
+        self.p_p = Some(p_p);
+        let frame = c.frame;
+        let (mut p_f, mut yaw_f) = (Vector3::zeros(), 0.0);
+        let mut out = ForceLoopState { in_contact: u, p_p, ..ForceLoopState::default() };
+        if u {
+            // Eqs. (10)–(11): the command made feasible for the torque the contact carries.
+            let f_d = p.friction.project(&f_star, &c.torque_c);
+            // Eq. (12): PI on the force error with a bounded integral.
+            let err = c.force_c - f_d;
+            let lim = p.integral_limit;
+            self.integral = (self.integral + err * dt).map(|v| v.clamp(-lim, lim));
+            let u_f = -p.kpf.component_mul(&err) - p.kif.component_mul(&self.integral);
+            // Eq. (14): o and n move the position command (R_c^w maps C to the world); t turns
+            // the yaw by the tip's lever about the vertical.
+            p_f = frame * Vector3::new(u_f.x, 0.0, u_f.z);
+            let t_axis = frame.column(1).into_owned();
+            let lever = t_axis.dot(&Vector3::z().cross(&arm));
+            if lever.abs() > 1e-3 {
+                yaw_f = u_f.y / lever;
+            }
+            out.force_cmd_raw = f_star;
+            out.force_cmd = f_d;
+            out.projected = f_d != f_star;
+            out.force_err = err;
+        } else {
+            // Out of contact the force loop is idle and its integral drains at once: no sticky
+            // push after the release (the paper's Sec. 5.3 "sticky effect").
+            self.integral = Vector3::zeros();
+        }
+        // Eq. (6).
+        let p_d = p_p + p_f - arm;
+        out.p_f = p_f;
+        out.yaw_f = yaw_f;
+        out.p_d = p_d;
+        self.out = out;
+        let reference = FlatReference { p: p_d, yaw: r.yaw + yaw_f, ..FlatReference::default() };
+        self.cascade.update(t, x, &(), &reference)
+    }
+
+    fn reset(&mut self) {
+        self.cascade.reset();
+        self.switch = ContactSwitch::new(self.params.epsilon, self.params.zero_band).expect("validated");
+        self.p_p = None;
+        self.integral = Vector3::zeros();
+        self.last_t = None;
+        self.out = ForceLoopState::default();
+    }
+
+    fn diagnostics(&self, d: &mut Diagnostics) {
+        let o = &self.out;
+        d.values.push(("contact_u", if o.in_contact { 1.0 } else { 0.0 }));
+        d.values.push(("force_cmd_n_N", o.force_cmd.z));
+        d.values.push(("force_err_n_N", o.force_err.z));
+        d.values.push(("force_projected", if o.projected { 1.0 } else { 0.0 }));
+        self.cascade.diagnostics(d);
+    }
+}
+
+/// The master side's stability condition, the paper's eq. (41): `k_mD k_mP k_hP + k_mD² >
+/// σ_max(M_m) k_hP / (σ_min(M_m)(1 + k_hP) + k_mD k_hD)`, for the device's PD gains `k_mP,
+/// k_mD`, the haptic feedback's `k_hP, k_hD` (eq. 15) and the extreme inertias of `M_m` (the
+/// text prints `k_mD k_mD`; we read it as written).
+pub fn master_stability(
+    k_mp: f64,
+    k_md: f64,
+    k_hp: f64,
+    k_hd: f64,
+    m_min: f64,
+    m_max: f64,
+) -> StabilityCheck {
+    StabilityCheck {
+        name: "eq. (41), master",
+        lhs: k_md * k_mp * k_hp + k_md * k_md,
+        rhs: m_max * k_hp / (m_min * (1.0 + k_hp) + k_md * k_hd),
+    }
+}
+
+#[cfg(test)]
+mod tests;
