@@ -225,7 +225,9 @@ pub struct ForceControlParams {
     /// `K_p^f`: master position to end-effector velocity in free flight (1/s; world from the
     /// device's frame).
     pub k_position: Matrix3<f64>,
-    /// `K_f^f`: master position to force command in contact (N/m; `C` from the device's frame).
+    /// `K_f^f`: master position to force command in contact (N/m): the device's axes are the
+    /// world's (the operator faces the scene), and in contact its displacement is read in `C`
+    /// (`f*_d = K_f^f Cᵀ x_m`), so pushing the handle towards the surface asks for `f_n`.
     pub k_force: Matrix3<f64>,
     /// PI proportional gains `K_pf` on `[o, t, n]` (m/N).
     pub kpf: Vector3<f64>,
@@ -302,6 +304,7 @@ pub struct ParallelForceControl {
     pub params: ForceControlParams,
     switch: ContactSwitch,
     p_p: Option<Vector3<f64>>,
+    frame: Option<Matrix3<f64>>,
     integral: Vector3<f64>,
     last_t: Option<f64>,
     out: ForceLoopState,
@@ -318,6 +321,8 @@ pub struct ForceLoopState {
     pub force_cmd: Vector3<f64>,
     /// Whether the projection changed the command.
     pub projected: bool,
+    /// The contact torque the projection reserved normal force for (in `C`, N·m).
+    pub torque: Vector3<f64>,
     /// The force error `f − f_d` (in `C`, N).
     pub force_err: Vector3<f64>,
     /// `p_f` (m, world).
@@ -340,6 +345,7 @@ impl ParallelForceControl {
             params,
             switch,
             p_p: None,
+            frame: None,
             integral: Vector3::zeros(),
             last_t: None,
             out: ForceLoopState::default(),
@@ -409,8 +415,15 @@ impl Controller for ParallelForceControl {
         let arm = rot * p.d;
         let tip = x.p_w + arm;
         let p_p = *self.p_p.get_or_insert(tip);
-        // Eq. (9) (and, for the switch, the command the operator would give in contact).
-        let mut f_star = p.k_force * r.x_m;
+        // The contact frame: the measured one in contact, else the last one seen (a release is
+        // judged in the frame of the contact being left).
+        if c.in_contact {
+            self.frame = Some(c.frame);
+        }
+        let frame = self.frame.unwrap_or(c.frame);
+        // Eq. (9), the master's displacement read in C (and, for the switch, the command the
+        // operator would give in contact).
+        let mut f_star = p.k_force * frame.tr_mul(&r.x_m);
         if f_star.norm() > p.max_force {
             f_star *= p.max_force / f_star.norm();
         }
@@ -418,7 +431,6 @@ impl Controller for ParallelForceControl {
         // Eq. (8): the free-flight command integrates the master's position.
         let p_p = if u { p_p } else { p_p + p.k_position * r.x_m * dt };
         self.p_p = Some(p_p);
-        let frame = c.frame;
         let (mut p_f, mut yaw_f) = (Vector3::zeros(), 0.0);
         let mut out = ForceLoopState { in_contact: u, p_p, ..ForceLoopState::default() };
         if u {
@@ -440,6 +452,7 @@ impl Controller for ParallelForceControl {
             out.force_cmd_raw = f_star;
             out.force_cmd = f_d;
             out.projected = f_d != f_star;
+            out.torque = c.torque_c;
             out.force_err = err;
         } else {
             // Out of contact the force loop is idle and its integral drains at once: no sticky
@@ -460,6 +473,7 @@ impl Controller for ParallelForceControl {
         self.cascade.reset();
         self.switch = ContactSwitch::new(self.params.epsilon, self.params.zero_band).expect("validated");
         self.p_p = None;
+        self.frame = None;
         self.integral = Vector3::zeros();
         self.last_t = None;
         self.out = ForceLoopState::default();
@@ -468,8 +482,22 @@ impl Controller for ParallelForceControl {
     fn diagnostics(&self, d: &mut Diagnostics) {
         let o = &self.out;
         d.values.push(("contact_u", if o.in_contact { 1.0 } else { 0.0 }));
-        d.values.push(("force_cmd_n_N", o.force_cmd.z));
-        d.values.push(("force_err_n_N", o.force_err.z));
+        for (name, v) in [
+            ("force_cmd_o_N", o.force_cmd.x),
+            ("force_cmd_t_N", o.force_cmd.y),
+            ("force_cmd_n_N", o.force_cmd.z),
+            ("force_cmd_raw_o_N", o.force_cmd_raw.x),
+            ("force_cmd_raw_t_N", o.force_cmd_raw.y),
+            ("force_cmd_raw_n_N", o.force_cmd_raw.z),
+            ("p_d_x_m", o.p_d.x),
+            ("p_d_y_m", o.p_d.y),
+            ("p_d_z_m", o.p_d.z),
+            ("torque_o_Nm", o.torque.x),
+            ("torque_t_Nm", o.torque.y),
+            ("torque_n_Nm", o.torque.z),
+        ] {
+            d.values.push((name, v));
+        }
         d.values.push(("force_projected", if o.projected { 1.0 } else { 0.0 }));
         self.cascade.diagnostics(d);
     }

@@ -86,8 +86,10 @@ impl FrictionLimits {
     /// The paper adds `(r_d² + μ_t²)^{-1/2} |τ| n` instead of `f_τ n`; that term does not imply
     /// eq. (3)'s torsion and tilt bounds (a pure twist `τ_n` needs `|τ_n| / μ_t`, more than
     /// `|τ_n| / (r_d² + μ_t²)^{1/2}`), so we reserve the normal force eq. (3) itself asks for.
-    /// A command pointing straight out of the surface (`f* = −|f*| n`) has no rotation axis;
-    /// it is rotated about `o`.
+    /// A command that does not push (`f*_n ≤ 0`) goes to the apex, `f_τ n`: rotated onto the
+    /// cone, the operator's pull away from the surface would become a push into it and the
+    /// contact could never be released (measured: a −1 N pull became a 1.2 N push, and the
+    /// tool stayed on the plate).
     pub fn project(&self, f: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
         let n = Vector3::z();
         let f_tau = self.torque_normal_force(tau);
@@ -96,7 +98,10 @@ impl FrictionLimits {
             return *f;
         }
         let norm = f.norm();
-        if norm == 0.0 {
+        if norm == 0.0 || f.z <= 0.0 {
+            // Zero, or a command out of the surface (a pull): its rotation onto the cone would
+            // turn the pull into a push, so it goes to the cone's apex, no force beyond what
+            // the torque needs. The operator's release then happens (the paper's eq. 7).
             return n * f_tau;
         }
         let gamma = self.mu_s.atan();
@@ -180,6 +185,9 @@ pub struct MasterCommand {
     pub x_m: Vector3<f64>,
     /// The operator's heading command `ψ_p` (rad).
     pub yaw: f64,
+    /// Where the vehicle would be with the tool's tip at the operator's goal, when the source
+    /// knows it (m, world): for logs and viewers; the controller does not read it.
+    pub goal_w: Option<Vector3<f64>>,
 }
 
 /// Check a force command (N) against the largest force the vehicle can push with, `f_max`: an
@@ -234,6 +242,10 @@ mod tests {
             if tangential / l.mu_s + f_tau <= f.z {
                 assert_eq!(p, f);
                 kept += 1;
+            } else if f.z <= 0.0 {
+                // A pull goes to the apex.
+                assert_eq!(p, Vector3::z() * f_tau);
+                moved += 1;
             } else {
                 // Norm kept but for the added normal term; the tangential bound is active.
                 let rotated = p - Vector3::z() * f_tau;
@@ -256,11 +268,9 @@ mod tests {
     fn the_projection_of_special_commands() {
         let l = limits();
         let z = Vector3::zeros();
-        // Straight out of the surface: rotated onto the cone about o, norm kept.
-        let p = l.project(&Vector3::new(0.0, 0.0, -2.0), &z);
-        assert_relative_eq!(p.norm(), 2.0, epsilon = 1e-12);
-        assert_relative_eq!(p.z, 2.0 * l.mu_s.atan().cos(), epsilon = 1e-12);
-        assert!(l.holds(&p, &z, 1e-12));
+        // Straight out of the surface, or along it: no push.
+        assert_eq!(l.project(&Vector3::new(0.0, 0.0, -2.0), &z), z);
+        assert_eq!(l.project(&Vector3::new(0.3, -2.0, 0.0), &z), z);
         // Zero with a twist: the normal force the twist needs, nothing else.
         let tau = Vector3::new(0.0, 0.0, 0.01);
         assert_relative_eq!(l.project(&z, &tau), Vector3::new(0.0, 0.0, 0.01 / l.mu_t), epsilon = 1e-15);

@@ -86,16 +86,17 @@ impl ToolParams {
     /// 0.5 m and 0.2 m" in its z-down frame, the arm forward to the object ahead), with our
     /// choices for what it does not give: a shock absorber of 200 N/m along the arm (1 N at
     /// 5 mm) damped at 12 N·s/m (ζ ≈ 0.4 on the 1.05 kg vehicle), 500 N/m and 10 N·s/m across
-    /// it, a joint of 2 N·m/rad per axis (above the vehicle's largest `M` eigenvalue, as the
-    /// paper's `σ_min(K_r) > γ_M` asks) damped at 0.05 N·m·s/rad, and a 2 cm disk with high
-    /// friction (`μ_s = 0.8`, `μ_t` of a uniformly pressed disk).
+    /// it, a joint of 0.1 N·m/rad per axis damped at 0.005 N·m·s/rad (three times the vehicle's
+    /// largest `M` eigenvalue, 0.03 kg·m², as the paper's `σ_min(K_r) > γ_M` asks, and soft
+    /// enough that 1 N of push holds the 2 cm disk flat through 11° of the vehicle's tilt), and
+    /// a 2 cm disk with high friction (`μ_s = 0.8`, `μ_t` of a uniformly pressed disk).
     pub fn mohammadi2021() -> Self {
         Self {
             d: Vector3::new(0.5, 0.0, 0.2),
             stiffness: Vector3::new(500.0, 500.0, 200.0),
             damping: Vector3::new(10.0, 10.0, 12.0),
-            rot_stiffness: Vector3::repeat(2.0),
-            rot_damping: Vector3::repeat(0.05),
+            rot_stiffness: Vector3::repeat(0.1),
+            rot_damping: Vector3::repeat(0.005),
             friction: FrictionLimits::uniform_disk(0.8, 0.02),
         }
     }

@@ -48,6 +48,7 @@
 //! ```
 
 pub mod aux;
+pub mod contact;
 pub mod disturbance;
 pub mod feedback;
 pub mod harness;

@@ -23,6 +23,7 @@
 pub mod baseline;
 pub mod case;
 pub mod consistency;
+pub mod contact;
 pub mod docking;
 pub mod freyja;
 pub mod intercept;

@@ -127,15 +127,16 @@ fn free_flight_integrates_the_master_and_contact_moves_the_command_the_right_way
     let mut c = ParallelForceControl::new(cascade(), params()).unwrap();
     let x = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
     let free = ContactMeasurement::default();
-    let cmd = MasterCommand { x_m: Vector3::new(0.1, 0.0, 0.0), yaw: 0.0 };
+    let cmd = MasterCommand { x_m: Vector3::new(0.1, 0.0, 0.0), yaw: 0.0, goal_w: None };
     for k in 0..=100 {
         c.update(k as f64 * 0.01, &x, &sampled(free), &cmd);
     }
     // Eq. (8): 1 s at 0.1 m/s from the tip's start.
     assert_relative_eq!(c.state().p_p, Vector3::new(0.6, 0.0, 1.2), epsilon = 1e-12);
     assert!(!c.state().in_contact);
-    // In contact the master asks for 2 N along n and 0.5 N along t; the plate measures less.
-    let cmd = MasterCommand { x_m: Vector3::new(0.0, 0.025, 0.1), yaw: 0.0 };
+    // In contact the master asks for 2 N along n (world x) and 0.5 N along t (world −y); the
+    // plate measures less.
+    let cmd = MasterCommand { x_m: Vector3::new(0.1, -0.025, 0.0), yaw: 0.0, goal_w: None };
     let weak = in_contact(Vector3::new(0.0, 0.0, 0.5));
     c.update(1.01, &x, &sampled(weak), &cmd);
     c.update(1.02, &x, &sampled(weak), &cmd);
@@ -155,8 +156,8 @@ fn free_flight_integrates_the_master_and_contact_moves_the_command_the_right_way
 fn commands_outside_the_cone_are_projected_and_the_norm_is_kept() {
     let mut c = ParallelForceControl::new(cascade(), params()).unwrap();
     let x = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
-    // 2 N along n and 2.5 N along o: past μ_s = 0.8.
-    let cmd = MasterCommand { x_m: Vector3::new(0.125, 0.0, 0.1), yaw: 0.0 };
+    // 2 N along n (world x) and 2.5 N along o (world z): past μ_s = 0.8.
+    let cmd = MasterCommand { x_m: Vector3::new(0.1, 0.0, 0.125), yaw: 0.0, goal_w: None };
     let m = in_contact(Vector3::new(0.0, 0.0, 1.0));
     c.update(0.0, &x, &sampled(m), &cmd);
     c.update(0.01, &x, &sampled(m), &cmd);

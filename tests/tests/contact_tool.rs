@@ -1,0 +1,40 @@
+//! The contact tool in the harness: the operator flies the tool to the plate, presses, releases
+//! and flies back, through the haptic master and the parallel position/force controller.
+
+use hitch_sim::contact::{ForceKey, Operator};
+use hitch_validation::contact::stationary_object;
+
+fn metric(run: &hitch_sim::RunResult, k: &str) -> f64 {
+    run.metrics.get(k).unwrap_or_else(|| panic!("no metric {k}"))
+}
+
+#[test]
+fn a_steady_press_is_tracked_without_error_and_the_release_lets_go() {
+    // A constant 1 N press for 10 s: the PI loop leaves no steady error (what remains is the
+    // sensor's 0.02 N noise and the propellers' 0.05 N ripple); every command stays in the
+    // friction cone; the pull releases the plate and the operator flies the tip home.
+    let op = Operator {
+        press: vec![
+            ForceKey { t: 0.0, force: [0.0, 0.0, 1.0] },
+            ForceKey { t: 10.0, force: [0.0, 0.0, 1.0] },
+        ],
+        ..Operator::default()
+    };
+    let out = stationary_object(30.0, op, None).unwrap();
+    let run = &out.run;
+    assert_eq!(metric(run, "cone_violations"), 0.0);
+    assert_eq!(metric(run, "contact_losses"), 0.0);
+    assert_eq!(metric(run, "touchdowns"), 1.0, "{:?}", run.metrics);
+    let detached = run.events.iter().filter(|(_, e)| e.kind == "tool_detach").count();
+    assert_eq!(detached, 1, "{:?}", run.events);
+    let t_c = run.events.iter().find(|(_, e)| e.kind == "tool_contact").unwrap().0;
+    let late: Vec<f64> =
+        out.force_errors.iter().filter(|(t, _)| *t > t_c + 6.0 && *t < t_c + 10.0).map(|e| e.1).collect();
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    // Measured: 0.056 N over the 400 updates from 6 s to 10 s after touchdown.
+    assert!(mean < 0.08, "settled force error {mean} N over {} updates", late.len());
+    // Home: the tip at (0.5, 0, 0.85), the vehicle a tool's arm behind it.
+    let end = out.final_position;
+    let home = nalgebra::Vector3::new(0.0, 0.0, 0.65);
+    assert!((end - home).norm() < 0.05, "ended at {end:?}");
+}
