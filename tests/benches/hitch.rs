@@ -1,7 +1,8 @@
 //! Benchmarks behind `cargo xtask bench`: plant step, each controller layer's update, the LQR
 //! solves, Freyja's controller and observer, the ESKF's propagation and GNSS update, the
 //! tethered plant's step and its controller's update, the slung-load plant's step and the
-//! quadrotor and load backstepping updates, and the closed-loop `circle_crazyflie`
+//! quadrotor and load backstepping updates, the contact tool's step (free, with its parry
+//! query, and pressing) and its force controller's update, and the closed-loop `circle_crazyflie`
 //! (log off and on), `freyja_hover_wind` and tether patrol (`tether_case_a`) runs.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -294,6 +295,63 @@ fn slung(c: &mut Criterion) {
     g.finish();
 }
 
+fn contact(c: &mut Criterion) {
+    use hitch_control::force_control::{CascadeGains, ParallelForceControl, PositionCascade};
+    use hitch_core::Sampled;
+    use hitch_core::contact::{ContactSignal, MasterCommand};
+    use hitch_core::{Provides, Wrench};
+    use hitch_dynamics::contact_tool::{ContactTool, ContactToolParams, ToolParams};
+    use hitch_validation::contact::{force_params, plate, vehicle};
+    let p = vehicle();
+    let tool = ToolParams::mohammadi2021();
+    let plant = ContactTool::new(
+        Multirotor::new(p.clone()).unwrap(),
+        ContactToolParams { tool, surfaces: vec![plate()], cart: None },
+    )
+    .unwrap();
+    let u = Actuation::Rotors(plant.vehicle_model().hover_thrusts());
+    // Out of contact, 10 cm short of the plate: the step queries the plate through parry.
+    let free = plant.hover_state(Vector3::new(0.4, 0.0, 0.65), 0.0);
+    let mut g = c.benchmark_group("contact");
+    let env = Environment::default();
+    g.bench_function("plant_rk4_step_free", |b| {
+        b.iter(|| rk4_step(0.0, black_box(&free), 1e-3, |t, s| plant.derivative(t, s, &u, &env)))
+    });
+    // Pressing with 1.5 N: made by pushing the vehicle into the plate for 1 s.
+    let push =
+        Environment { ext: Wrench { force: Vector3::new(1.5, 0.0, 0.0), torque: Vector3::zeros() }, ..env };
+    let mut x = plant.hover_state(Vector3::new(0.5 - 1e-4, 0.0, 0.65), 0.0);
+    let mut ev = Vec::new();
+    for i in 0..1000 {
+        x = rk4_step(i as f64 * 1e-3, &x, 1e-3, |t, s| plant.derivative(t, s, &u, &push));
+        plant.handle_events((i + 1) as f64 * 1e-3, &mut x, &u, &push, &mut ev);
+    }
+    assert!(x.contact.is_some(), "the bench's press did not touch");
+    g.bench_function("plant_rk4_step_pressing", |b| {
+        b.iter(|| {
+            let mut y = rk4_step(0.0, black_box(&x), 1e-3, |t, s| plant.derivative(t, s, &u, &push));
+            plant.handle_events(1e-3, &mut y, &u, &push, &mut ev);
+            ev.clear();
+            y
+        })
+    });
+    let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+    let cascade = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal())).unwrap();
+    let mut pfc = ParallelForceControl::new(cascade, force_params(&tool)).unwrap();
+    let y =
+        Some(Sampled { t: 0.0, value: <ContactTool as Provides<ContactSignal>>::signal(&plant, 0.0, &x) });
+    let body = plant.vehicle(&x);
+    let cmd = MasterCommand { x_m: Vector3::new(0.04, 0.01, 0.0), yaw: 0.0, goal_w: None };
+    let mut t = 0.0;
+    g.bench_function("parallel_force_control_update", |b| {
+        b.iter(|| {
+            t += 0.01;
+            pfc.update(t, black_box(&body), black_box(&y), black_box(&cmd))
+        })
+    });
+    g.finish();
+}
+
 fn tether(c: &mut Criterion) {
     use hitch_control::tether_dfl::{TetherDfl, TetherGains};
     use hitch_core::tether::{LinkCoordinates, PlatformMotion};
@@ -343,7 +401,17 @@ fn tether(c: &mut Criterion) {
 #[allow(missing_docs)]
 mod groups {
     use super::*;
-    criterion_group!(benches, plant, controllers, estimation, tether, slung, closed_loop, trajectory);
+    criterion_group!(
+        benches,
+        plant,
+        controllers,
+        estimation,
+        tether,
+        slung,
+        contact,
+        closed_loop,
+        trajectory
+    );
 }
 use groups::benches;
 criterion_main!(benches);

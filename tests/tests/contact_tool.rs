@@ -31,8 +31,8 @@ fn a_steady_press_is_tracked_without_error_and_the_release_lets_go() {
     let late: Vec<f64> =
         out.force_errors.iter().filter(|(t, _)| *t > t_c + 6.0 && *t < t_c + 10.0).map(|e| e.1).collect();
     let mean = late.iter().sum::<f64>() / late.len() as f64;
-    // Measured: 0.056 N over the 400 updates from 6 s to 10 s after touchdown.
-    assert!(mean < 0.08, "settled force error {mean} N over {} updates", late.len());
+    // Measured: 0.021 N over the 400 updates from 6 s to 10 s after touchdown.
+    assert!(mean < 0.04, "settled force error {mean} N over {} updates", late.len());
     // Home: the tip at (0.5, 0, 0.85), the vehicle a tool's arm behind it.
     let end = out.final_position;
     let home = nalgebra::Vector3::new(0.0, 0.0, 0.65);

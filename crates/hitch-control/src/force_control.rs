@@ -465,7 +465,10 @@ impl Controller for ParallelForceControl {
         out.yaw_f = yaw_f;
         out.p_d = p_d;
         self.out = out;
-        let reference = FlatReference { p: p_d, yaw: r.yaw + yaw_f, ..FlatReference::default() };
+        // Eq. (5)'s PD acts on the error's derivative: in free flight p_d moves at eq. (8)'s
+        // rate K_p^f x_m (the arm's turn and p_f's drift are left out).
+        let v_d = if u { Vector3::zeros() } else { p.k_position * r.x_m };
+        let reference = FlatReference { p: p_d, v: v_d, yaw: r.yaw + yaw_f, ..FlatReference::default() };
         self.cascade.update(t, x, &(), &reference)
     }
 

@@ -182,6 +182,9 @@ pub struct Operator {
     pub speed: f64,
     /// The operator's position gain on the tip error (1/s): speed asked = gain × distance.
     pub approach_gain: f64,
+    /// How far past the goal the operator aims on the way in (m, along the approach): an
+    /// operator keeps pushing until the contact is felt.
+    pub approach_past: f64,
     /// The force on the object the operator feels as contact (N).
     pub feel: f64,
     /// The force profile of the press (keys; the press ends at the last key).
@@ -206,6 +209,7 @@ impl Default for Operator {
             yaw: 0.0,
             speed: 0.15,
             approach_gain: 0.8,
+            approach_past: 0.05,
             feel: 0.3,
             press: vec![
                 ForceKey { t: 0.0, force: [0.0, 0.0, 0.5] },
@@ -231,6 +235,7 @@ impl Operator {
         hitch_core::error::check_finite("yaw", self.yaw)?;
         check_positive("speed", self.speed)?;
         check_positive("approach_gain", self.approach_gain)?;
+        check_non_negative("approach_past", self.approach_past)?;
         check_positive("feel", self.feel)?;
         if self.press.is_empty() {
             return Err(ParamError::new("press", "empty", "at least one force key"));
@@ -305,6 +310,7 @@ pub struct Teleoperator {
     since: f64,
     out_of_contact: f64,
     frame: Matrix3<f64>,
+    approach: Option<Vector3<f64>>,
     last_t: Option<f64>,
 }
 
@@ -333,6 +339,7 @@ impl Teleoperator {
             since: 0.0,
             out_of_contact: 0.0,
             frame: Matrix3::identity(),
+            approach: None,
             last_t: None,
         })
     }
@@ -372,17 +379,22 @@ impl Teleoperator {
                 self.since = t;
             }
         }
-        let fly_to = |goal: [f64; 3]| {
-            let v = (Vector3::from(goal) - tip) * op.approach_gain;
+        // On the way in, aim past the goal along the approach (fixed at the first update).
+        let dir = *self
+            .approach
+            .get_or_insert_with(|| (Vector3::from(op.goal) - tip).try_normalize(1e-9).unwrap_or_default());
+        let aim_in = Vector3::from(op.goal) + dir * op.approach_past;
+        let fly_to = |goal: Vector3<f64>| {
+            let v = (goal - tip) * op.approach_gain;
             let v = if v.norm() > op.speed { v * (op.speed / v.norm()) } else { v };
             v.component_div(&self.k_position)
         };
         let force = |f: Vector3<f64>| self.frame * f.component_div(&self.k_force);
         match self.phase {
-            Phase::Approach => fly_to(op.goal),
+            Phase::Approach => fly_to(aim_in),
             Phase::Press => force(op.press_force(t - self.since).unwrap_or_default()),
             Phase::Release => force(Vector3::new(0.0, 0.0, op.release_force)),
-            Phase::Return => fly_to(op.home),
+            Phase::Return => fly_to(Vector3::from(op.home)),
         }
     }
 }
@@ -438,6 +450,7 @@ impl ReferenceSource<ContactTool> for Teleoperator {
         self.since = 0.0;
         self.out_of_contact = 0.0;
         self.frame = Matrix3::identity();
+        self.approach = None;
         self.last_t = None;
     }
 }

@@ -28,6 +28,7 @@ pub fn cases() -> Vec<Case> {
     let mut all = core_cases();
     all.extend(crate::tether::cases());
     all.extend(crate::slung::cases());
+    all.extend(crate::contact::cases());
     all
 }
 
