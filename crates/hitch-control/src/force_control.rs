@@ -23,6 +23,7 @@
 //! (34) for the `n` and `o` axes and (39) for `t`; [`master_stability`] the master side's (41).
 
 use crate::model::VehicleModel;
+use crate::wrench_observer::MomentumObserver;
 use hitch_core::contact::{ContactMeasurement, ContactSignal, FrictionLimits, MasterCommand};
 use hitch_core::error::{check_non_negative, check_positive, check_vec3};
 use hitch_core::{
@@ -303,6 +304,7 @@ pub struct ParallelForceControl {
     /// Parameters.
     pub params: ForceControlParams,
     switch: ContactSwitch,
+    observer: Option<MomentumObserver>,
     p_p: Option<Vector3<f64>>,
     frame: Option<Matrix3<f64>>,
     integral: Vector3<f64>,
@@ -344,12 +346,27 @@ impl ParallelForceControl {
             cascade,
             params,
             switch,
+            observer: None,
             p_p: None,
             frame: None,
             integral: Vector3::zeros(),
             last_t: None,
             out: ForceLoopState::default(),
         })
+    }
+
+    /// Close the force loop on `observer`'s estimate of the contact force instead of the force
+    /// sensor's: the force on the object is minus the external force the observer sees on the
+    /// vehicle, read in `C` (the contact signal then gives only the frame, as the geometry of a
+    /// known surface would); the torque is taken as zero.
+    pub fn with_observer(mut self, observer: MomentumObserver) -> Self {
+        self.observer = Some(observer);
+        self
+    }
+
+    /// The observer's last estimate of the force on the object (N, world), when one runs.
+    pub fn observed_force(&self) -> Option<Vector3<f64>> {
+        self.observer.as_ref().map(|o| -o.estimate().0)
     }
 
     /// The force loop's last state.
@@ -407,7 +424,16 @@ impl Controller for ParallelForceControl {
         r: &MasterCommand,
     ) -> ThrustTorqueCmd {
         // Before the force sensor's first sample: free flight.
-        let c = aux.map(|s| s.value).unwrap_or_default();
+        let mut c = aux.map(|s| s.value).unwrap_or_default();
+        if let Some(obs) = self.observer.as_mut() {
+            // The force from the observer, in the frame of the surface (the current contact's,
+            // else the last one's).
+            let (f_ext, _) = obs.observe(t, x);
+            let frame = if c.in_contact { c.frame } else { self.frame.unwrap_or(c.frame) };
+            c.force_c = frame.tr_mul(&(-f_ext));
+            c.torque_c = Vector3::zeros();
+            c.frame = frame;
+        }
         let p = self.params;
         let dt = self.last_t.map_or(0.0, |t0| (t - t0).max(0.0));
         self.last_t = Some(t);
@@ -469,11 +495,18 @@ impl Controller for ParallelForceControl {
         // rate K_p^f x_m (the arm's turn and p_f's drift are left out).
         let v_d = if u { Vector3::zeros() } else { p.k_position * r.x_m };
         let reference = FlatReference { p: p_d, v: v_d, yaw: r.yaw + yaw_f, ..FlatReference::default() };
-        self.cascade.update(t, x, &(), &reference)
+        let out = self.cascade.update(t, x, &(), &reference);
+        if let Some(obs) = self.observer.as_mut() {
+            obs.commanded(t, x, &out);
+        }
+        out
     }
 
     fn reset(&mut self) {
         self.cascade.reset();
+        if let Some(o) = self.observer.as_mut() {
+            o.reset();
+        }
         self.switch = ContactSwitch::new(self.params.epsilon, self.params.zero_band).expect("validated");
         self.p_p = None;
         self.frame = None;
@@ -502,6 +535,11 @@ impl Controller for ParallelForceControl {
             d.values.push((name, v));
         }
         d.values.push(("force_projected", if o.projected { 1.0 } else { 0.0 }));
+        if let Some(f) = self.observed_force() {
+            d.values.push(("observed_force_x_N", f.x));
+            d.values.push(("observed_force_y_N", f.y));
+            d.values.push(("observed_force_z_N", f.z));
+        }
         self.cascade.diagnostics(d);
     }
 }

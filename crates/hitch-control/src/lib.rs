@@ -32,7 +32,9 @@
 //! - [`force_control`]: the position cascade of Mohammadi et al. (Applied Sciences 2021, eq. 5),
 //!   which flies any plant, and their parallel position/force controller for a passive contact
 //!   tool (eqs. 6–14: the contact switch, the friction-cone projection, the PI force loop), with
-//!   the paper's stability conditions; it needs the plant's contact-wrench signal.
+//!   the paper's stability conditions; it needs the plant's contact-wrench signal;
+//! - [`wrench_observer::MomentumObserver`]: the external wrench from the state and the commanded
+//!   thrust and torque (a generalised-momentum observer), in place of a force sensor.
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -64,6 +66,7 @@ pub mod model;
 pub mod riccati;
 pub mod stack;
 pub mod tether_dfl;
+pub mod wrench_observer;
 
 /// The controllers and the composition trait in one import.
 pub mod prelude {

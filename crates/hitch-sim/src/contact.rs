@@ -19,7 +19,9 @@
 //!   bounces at docking (`contact_bounces`), commands outside eq. (3) after the projection
 //!   (`cone_violations`), the tip's sliding (`slip_distance_m`), the cart's travel
 //!   (`cart_displacement_m`), contacts lost while the controller thought it pressed
-//!   (`contact_losses`) and the position error after the release (`peak_undock_pos_err_m`).
+//!   (`contact_losses`) and the position error after the release (`peak_undock_pos_err_m`);
+//!   with a wrench observer in the controller, its error against the true contact force in
+//!   contact (`rms_observer_err_n`).
 //!   It logs `/contact` and draws the tool, the surfaces, the cart, the contact force and the
 //!   friction cone.
 
@@ -465,6 +467,7 @@ pub struct ContactProbe {
     /// The undocking error is scored over this long after the release (s).
     pub undock_window: f64,
     force_errs: Vec<(f64, f64)>,
+    observer_errs: Vec<f64>,
     free_err_max: f64,
     touchdowns: Vec<f64>,
     violations: u64,
@@ -491,6 +494,7 @@ impl ContactProbe {
             docking_window: 2.0,
             undock_window: 3.0,
             force_errs: Vec::new(),
+            observer_errs: Vec::new(),
             free_err_max: 0.0,
             touchdowns: Vec::new(),
             violations: 0,
@@ -601,6 +605,14 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
         let pos_err = (body.p_w - p_d).norm();
         let since_tick = self.last_tick.map_or(0.0, |t0| c.t - t0);
         self.last_tick = Some(c.t);
+        if touching && let Some(ox) = diag(d, "observed_force_x_N") {
+            let observed = Vector3::new(
+                ox,
+                diag(d, "observed_force_y_N").unwrap_or(0.0),
+                diag(d, "observed_force_z_N").unwrap_or(0.0),
+            );
+            self.observer_errs.push((observed - w.frame * w.force_c).norm());
+        }
         if u {
             if touching {
                 self.force_errs.push((c.t, (w.force_c - fd).norm()));
@@ -666,6 +678,13 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
         m.insert("slip_distance_m", self.slip + self.slip_now);
         m.insert("cart_displacement_m", self.cart);
         m.insert("contact_losses", self.losses as f64);
+        if !self.observer_errs.is_empty() {
+            let n = self.observer_errs.len() as f64;
+            m.insert(
+                "rms_observer_err_n",
+                (self.observer_errs.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+            );
+        }
         m.insert("peak_undock_pos_err_m", if self.release_t.is_some() { self.undock_max } else { f64::NAN });
     }
 }

@@ -15,6 +15,7 @@ use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
 use hitch_control::force_control::{CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade};
 use hitch_control::prelude::*;
+use hitch_control::wrench_observer::MomentumObserver;
 use hitch_core::contact::FrictionLimits;
 use hitch_dynamics::contact_tool::{ContactTool, ContactToolParams, Surface, ToolParams};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
@@ -90,7 +91,15 @@ pub fn stationary_object(
     mcap: Option<&Path>,
 ) -> Result<ContactRun, ValidationError> {
     let tool = ToolParams::mohammadi2021();
-    stationary_object_with(&tool, &force_params(&tool), &CascadeGainsFor::Default, duration, operator, mcap)
+    stationary_object_with(
+        &tool,
+        &force_params(&tool),
+        &CascadeGainsFor::Default,
+        None,
+        duration,
+        operator,
+        mcap,
+    )
 }
 
 /// The cascade's gains of a run.
@@ -102,12 +111,14 @@ pub enum CascadeGainsFor {
     Given(CascadeGains),
 }
 
-/// [`stationary_object`] with the tool `tool`, the force controller's parameters `fp` and the
-/// cascade's gains.
+/// [`stationary_object`] with the tool `tool`, the force controller's parameters `fp`, the
+/// cascade's gains, and the force loop closed on a wrench observer of gain `observer_gain`
+/// (1/s) instead of the force sensor when given.
 pub fn stationary_object_with(
     tool: &ToolParams,
     fp: &ForceControlParams,
     gains: &CascadeGainsFor,
+    observer_gain: Option<f64>,
     duration: f64,
     operator: Operator,
     mcap: Option<&Path>,
@@ -127,7 +138,11 @@ pub fn stationary_object_with(
     };
     let cascade = PositionCascade::new(model, g).map_err(perr)?;
     let fp = *fp;
-    let ctrl = ParallelForceControl::new(cascade, fp).map_err(perr)?.then(Actuate::rotors(alloc));
+    let mut pfc = ParallelForceControl::new(cascade, fp).map_err(perr)?;
+    if let Some(k) = observer_gain {
+        pfc = pfc.with_observer(MomentumObserver::new(model, k, k).map_err(perr)?);
+    }
+    let ctrl = pfc.then(Actuate::rotors(alloc));
     let teleop = Teleoperator::new(
         MasterDevice::default(),
         operator,
@@ -197,40 +212,96 @@ pub fn stationary_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     })
 }
 
+/// The wrench observer's gain in `contact.wrench_observer` (1/s): a 0.1 s time constant.
+pub const OBSERVER_GAIN: f64 = 10.0;
+
+/// `contact.wrench_observer`: the stationary-object case with the force loop closed on the
+/// momentum observer (no force sensor in the loop).
+pub fn observer_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
+    let tool = ToolParams::mohammadi2021();
+    let fp = force_params(&tool);
+    let out = stationary_object_with(
+        &tool,
+        &fp,
+        &CascadeGainsFor::Default,
+        Some(OBSERVER_GAIN),
+        40.0,
+        Operator::default(),
+        Some(mcap),
+    )?;
+    Ok(CaseOutput {
+        metrics: out.run.metrics.clone(),
+        runs: vec![CaseRun { label: "force loop on the wrench observer".into(), result: out.run }],
+        details: json!({
+            "observer": {"kind": "generalised momentum (De Luca & Mattone 2005)", "k_force_1_s": OBSERVER_GAIN, "k_torque_1_s": OBSERVER_GAIN, "inputs": "state and commanded thrust and torque"},
+            "otherwise": "as contact.stationary_object",
+        }),
+    })
+}
+
 /// The contact-tool cases.
 pub fn cases() -> Vec<crate::Case> {
     use crate::{Case, Criterion};
-    vec![Case::code(
-        "contact.stationary_object",
-        "Mohammadi et al. 2021 Sec. 5.2.1 / Figs. 8-10 (left): teleoperated docking on a 0.15 m plate 1 m ahead and 0.85 m up, a time-varying 3-D press, release and return, through the haptic master, the parallel position/force controller and the friction-cone projection",
-        vec![
-            Criterion::le(
-                "cone_violations",
-                0.0,
-                "Mohammadi et al., eqs. (10)-(11) and Fig. 8b: every command after the projection respects eq. (3)",
-            ),
-            Criterion::le(
-                "max_free_flight_pos_err_m",
-                0.07,
-                "Mohammadi et al., Sec. 5.2.1: the free-flight position error stays below 7 cm (4.6 cm measured)",
-            ),
-            Criterion::le(
-                "contact_bounces",
-                1.0,
-                "Mohammadi et al., Sec. 5.2.1: \"only a small single bouncing event\" at docking (none measured)",
-            ),
-            Criterion::le("contact_losses", 0.0, "the contact holds through the press (the paper's Fig. 8c)"),
-            Criterion::le(
-                "mean_abs_force_err_n",
-                0.4,
-                "hitch requirement (0.32 N measured; the paper reports 0.11 N on its hardware: our force loop's integral gain is held at 0.15 m/(N s) because pitching to push swings the 0.5 m arm's tip against the plate and a larger gain rocks the docked vehicle, so the loop lags the operator's 0.3 N/s ramps)",
-            ),
-            Criterion::le(
-                "max_abs_force_err_n",
-                1.0,
-                "hitch requirement (0.76 N measured, at the docking and the profile's turns; the paper: 0.51 N)",
-            ),
-        ],
-        |c| stationary_case(&c.mcap),
-    )]
+    vec![
+        Case::code(
+            "contact.stationary_object",
+            "Mohammadi et al. 2021 Sec. 5.2.1 / Figs. 8-10 (left): teleoperated docking on a 0.15 m plate 1 m ahead and 0.85 m up, a time-varying 3-D press, release and return, through the haptic master, the parallel position/force controller and the friction-cone projection",
+            vec![
+                Criterion::le(
+                    "cone_violations",
+                    0.0,
+                    "Mohammadi et al., eqs. (10)-(11) and Fig. 8b: every command after the projection respects eq. (3)",
+                ),
+                Criterion::le(
+                    "max_free_flight_pos_err_m",
+                    0.07,
+                    "Mohammadi et al., Sec. 5.2.1: the free-flight position error stays below 7 cm (4.6 cm measured)",
+                ),
+                Criterion::le(
+                    "contact_bounces",
+                    1.0,
+                    "Mohammadi et al., Sec. 5.2.1: \"only a small single bouncing event\" at docking (none measured)",
+                ),
+                Criterion::le(
+                    "contact_losses",
+                    0.0,
+                    "the contact holds through the press (the paper's Fig. 8c)",
+                ),
+                Criterion::le(
+                    "mean_abs_force_err_n",
+                    0.4,
+                    "hitch requirement (0.32 N measured; the paper reports 0.11 N on its hardware: our force loop's integral gain is held at 0.15 m/(N s) because pitching to push swings the 0.5 m arm's tip against the plate and a larger gain rocks the docked vehicle, so the loop lags the operator's 0.3 N/s ramps)",
+                ),
+                Criterion::le(
+                    "max_abs_force_err_n",
+                    1.0,
+                    "hitch requirement (0.76 N measured, at the docking and the profile's turns; the paper: 0.51 N)",
+                ),
+            ],
+            |c| stationary_case(&c.mcap),
+        ),
+        Case::code(
+            "contact.wrench_observer",
+            "Mohammadi et al. 2021 Sec. 5.2.1 with the force loop closed on a momentum-based wrench observer (state and commanded thrust and torque, 10 1/s) instead of the force sensor",
+            vec![
+                Criterion::le(
+                    "rms_observer_err_n",
+                    0.1,
+                    "hitch requirement: the observer's error against the true contact force in contact (0.063 N measured; its 0.1 s lag on the operator's ramps and the propellers' ripple)",
+                ),
+                Criterion::le(
+                    "mean_abs_force_err_n",
+                    0.45,
+                    "hitch requirement: force tracking without a sensor close to the sensor's (0.36 N measured; 0.32 N with the sensor)",
+                ),
+                Criterion::le(
+                    "cone_violations",
+                    0.0,
+                    "Mohammadi et al., eqs. (10)-(11): commands respect eq. (3)",
+                ),
+                Criterion::le("contact_losses", 0.0, "the contact holds through the press"),
+            ],
+            |c| observer_case(&c.mcap),
+        ),
+    ]
 }
