@@ -453,8 +453,13 @@ impl Controller for ParallelForceControl {
         if f_star.norm() > p.max_force {
             f_star *= p.max_force / f_star.norm();
         }
+        let was_in_contact = self.switch.in_contact();
         let u = self.switch.update(c.force_c.z, f_star.z);
-        // Eq. (8): the free-flight command integrates the master's position.
+        // Eq. (8): the free-flight command integrates the master's position. Its integral is
+        // frozen in contact, at where the contact began; after pushing a movable object that
+        // is far behind the tip, so at the release the command starts again from the tip (the
+        // paper's 75 cm undocking error, Sec. 5.2.2, came from the frozen command).
+        let p_p = if was_in_contact && !u { tip } else { p_p };
         let p_p = if u { p_p } else { p_p + p.k_position * r.x_m * dt };
         self.p_p = Some(p_p);
         let (mut p_f, mut yaw_f) = (Vector3::zeros(), 0.0);

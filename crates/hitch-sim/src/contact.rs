@@ -193,6 +193,10 @@ pub struct Operator {
     pub press: Vec<ForceKey>,
     /// The normal force of the pull that releases the contact (N, negative).
     pub release_force: f64,
+    /// Release once the contact point has travelled this far from where it touched (m): the
+    /// operator pushing a movable object past a line. The press profile's last force is held
+    /// until then.
+    pub release_travel: Option<f64>,
     /// After the release the operator waits this long out of contact before flying home (s).
     pub release_wait: f64,
     /// The hand's stiffness on the handle (N/m).
@@ -221,6 +225,7 @@ impl Default for Operator {
                 ForceKey { t: 12.0, force: [0.0, 0.0, 1.0] },
             ],
             release_force: -1.0,
+            release_travel: None,
             release_wait: 0.5,
             hand_stiffness: 200.0,
             hand_damping: 8.0,
@@ -253,6 +258,9 @@ impl Operator {
                 &Vector3::from(k.force),
                 max_force,
             )?;
+        }
+        if let Some(d) = self.release_travel {
+            check_positive("release_travel", d)?;
         }
         if !(self.release_force.is_finite() && self.release_force < 0.0) {
             return Err(ParamError::new("release_force", self.release_force, "a pull: < 0 (N)"));
@@ -313,6 +321,7 @@ pub struct Teleoperator {
     out_of_contact: f64,
     frame: Matrix3<f64>,
     approach: Option<Vector3<f64>>,
+    touched_at: Vector3<f64>,
     last_t: Option<f64>,
 }
 
@@ -342,6 +351,7 @@ impl Teleoperator {
             out_of_contact: 0.0,
             frame: Matrix3::identity(),
             approach: None,
+            touched_at: Vector3::zeros(),
             last_t: None,
         })
     }
@@ -367,8 +377,11 @@ impl Teleoperator {
         if self.phase == Phase::Approach && y.in_contact && y.force_c.z > op.feel {
             self.phase = Phase::Press;
             self.since = t;
+            self.touched_at = y.point_w;
         }
-        if self.phase == Phase::Press && op.press_force(t - self.since).is_none() {
+        let pushed_far = op.release_travel.is_some_and(|d| (y.point_w - self.touched_at).norm() >= d);
+        let profile_over = op.press_force(t - self.since).is_none() && op.release_travel.is_none();
+        if self.phase == Phase::Press && (profile_over || pushed_far) {
             self.phase = Phase::Release;
             self.since = t;
             self.out_of_contact = t;
@@ -394,7 +407,10 @@ impl Teleoperator {
         let force = |f: Vector3<f64>| self.frame * f.component_div(&self.k_force);
         match self.phase {
             Phase::Approach => fly_to(aim_in),
-            Phase::Press => force(op.press_force(t - self.since).unwrap_or_default()),
+            Phase::Press => {
+                let last = op.press.last().map_or(Vector3::zeros(), |k| Vector3::from(k.force));
+                force(op.press_force(t - self.since).unwrap_or(last))
+            }
             Phase::Release => force(Vector3::new(0.0, 0.0, op.release_force)),
             Phase::Return => fly_to(Vector3::from(op.home)),
         }
@@ -453,6 +469,7 @@ impl ReferenceSource<ContactTool> for Teleoperator {
         self.out_of_contact = 0.0;
         self.frame = Matrix3::identity();
         self.approach = None;
+        self.touched_at = Vector3::zeros();
         self.last_t = None;
     }
 }

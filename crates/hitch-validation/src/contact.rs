@@ -17,7 +17,7 @@ use hitch_control::force_control::{CascadeGains, ForceControlParams, ParallelFor
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
 use hitch_core::contact::FrictionLimits;
-use hitch_dynamics::contact_tool::{ContactTool, ContactToolParams, Surface, ToolParams};
+use hitch_dynamics::contact_tool::{Cart, ContactTool, ContactToolParams, Surface, ToolParams};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
 use hitch_sim::RunResult;
 use hitch_sim::contact::{ContactProbe, ForceTorqueSensor, MasterDevice, Operator, Teleoperator};
@@ -53,8 +53,10 @@ pub const K_POSITION: f64 = 3.0;
 /// See [`K_POSITION`].
 pub const K_FORCE: f64 = 40.0;
 
-/// The force controller's parameters: the PI on the force error (0.1 m/N, 0.15 m/(N·s), 5 N·s
-/// of integral: enough for the 6 N the commands may reach through the position loop's 4.2 N/m;
+/// The force controller's parameters: the PI on the force error (0.1 m/N, 0.15 m/(N·s), 20 N·s
+/// of integral: 3 m of position command, for the 6 N the commands may reach through the
+/// position loop's 4.2 N/m and for following a pushed cart; the integral is emptied at the
+/// release, so the bound is not what prevents the paper's sticky effect;
 /// with twice the integral gain the docked vehicle rocks, as pitching to push swings the tip,
 /// 0.5 m ahead of the centre of mass, against the plate, which the paper's decoupled analysis
 /// (eqs. 30–34) leaves out), `ε = 0.2 N` with a 0.06 N noise floor (3 σ of the sensor), the tool's own
@@ -65,7 +67,7 @@ pub fn force_params(tool: &ToolParams) -> ForceControlParams {
         k_force: Matrix3::identity() * K_FORCE,
         kpf: Vector3::repeat(0.1),
         kif: Vector3::repeat(0.15),
-        integral_limit: 5.0,
+        integral_limit: 20.0,
         epsilon: 0.2,
         zero_band: 0.06,
         friction: tool.friction,
@@ -111,10 +113,48 @@ pub enum CascadeGainsFor {
     Given(CascadeGains),
 }
 
+/// What the tool touches: the surfaces, the cart, and where the tip starts (m).
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The surfaces.
+    pub surfaces: Vec<Surface>,
+    /// The cart, if one carries a surface.
+    pub cart: Option<Cart>,
+    /// The tool's tip at the start (m, world); the vehicle hovers a tool's arm behind it.
+    pub tip_start: Vector3<f64>,
+}
+
+impl Scene {
+    /// The stationary plate, the tip starting 0.5 m short of it.
+    pub fn plate() -> Self {
+        Self {
+            surfaces: vec![plate()],
+            cart: None,
+            tip_start: Vector3::from(PLATE_FACE) - Vector3::new(0.5, 0.0, 0.0),
+        }
+    }
+}
+
 /// [`stationary_object`] with the tool `tool`, the force controller's parameters `fp`, the
 /// cascade's gains, and the force loop closed on a wrench observer of gain `observer_gain`
 /// (1/s) instead of the force sensor when given.
 pub fn stationary_object_with(
+    tool: &ToolParams,
+    fp: &ForceControlParams,
+    gains: &CascadeGainsFor,
+    observer_gain: Option<f64>,
+    duration: f64,
+    operator: Operator,
+    mcap: Option<&Path>,
+) -> Result<ContactRun, ValidationError> {
+    fly(&Scene::plate(), tool, fp, gains, observer_gain, duration, operator, mcap)
+}
+
+/// Fly `operator`'s script on `scene` with the tool, the controller's parameters and gains, and
+/// the optional wrench observer.
+#[allow(clippy::too_many_arguments)]
+pub fn fly(
+    scene: &Scene,
     tool: &ToolParams,
     fp: &ForceControlParams,
     gains: &CascadeGainsFor,
@@ -129,8 +169,11 @@ pub fn stationary_object_with(
     let tool = *tool;
     let quad = Multirotor::new(p.clone()).map_err(perr)?;
     let alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).map_err(perr)?;
-    let plant = ContactTool::new(quad, ContactToolParams { tool, surfaces: vec![plate()], cart: None })
-        .map_err(perr)?;
+    let plant = ContactTool::new(
+        quad,
+        ContactToolParams { tool, surfaces: scene.surfaces.clone(), cart: scene.cart },
+    )
+    .map_err(perr)?;
     let model = VehicleModel::new(p.mass, p.inertia.diagonal()).map_err(perr)?;
     let g = match gains {
         CascadeGainsFor::Default => CascadeGains::for_inertia(&p.inertia.diagonal()),
@@ -151,7 +194,7 @@ pub fn stationary_object_with(
         fp.max_force,
     )
     .map_err(perr)?;
-    let start = Vector3::from(PLATE_FACE) - tool.d - Vector3::new(0.5, 0.0, 0.0);
+    let start = scene.tip_start - tool.d;
     let x0 = plant.hover_state(start, 0.0);
     let disturbances = Disturbances {
         forces: vec![ForceProfile::Sine {
@@ -212,6 +255,61 @@ pub fn stationary_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     })
 }
 
+/// The cart of `contact.movable_cart` (ours: the paper gives none): 1 kg on wheels rolling
+/// along x with a static friction of 0.1 (it breaks away above 0.98 N) and a rolling friction
+/// of 0.03, its push plate (0.15 m × 0.15 m) facing the vehicle 0.5 m ahead of the tip and
+/// 0.9 m up (the paper's cart at 0.5 m and 0.9 m in its z-down frame).
+pub fn cart_scene() -> Scene {
+    let face = Vector3::new(1.0, 0.0, 0.9);
+    Scene {
+        surfaces: vec![Surface {
+            half_extents: Vector3::new(0.01, 0.075, 0.075),
+            pose: Isometry3::from_parts(
+                Translation3::new(face.x + 0.01, face.y, face.z),
+                UnitQuaternion::identity(),
+            ),
+            on_cart: true,
+        }],
+        cart: Some(Cart { mass: 1.0, axis: Vector3::x(), static_friction: 0.1, rolling_friction: 0.03 }),
+        tip_start: face - Vector3::new(0.5, 0.0, 0.0),
+    }
+}
+
+/// The operator of `contact.movable_cart`: in at 0.15 m/s to the cart's plate, a push rising
+/// from 0.5 N to 1.5 N over 3 s and held, the release once the plate has travelled 1 m, home
+/// to the start.
+pub fn cart_operator() -> Operator {
+    let s = cart_scene();
+    let face = s.tip_start + Vector3::new(0.5, 0.0, 0.0);
+    Operator {
+        goal: face.into(),
+        home: s.tip_start.into(),
+        press: vec![
+            hitch_sim::contact::ForceKey { t: 0.0, force: [0.0, 0.0, 0.5] },
+            hitch_sim::contact::ForceKey { t: 3.0, force: [0.0, 0.0, 1.5] },
+        ],
+        release_travel: Some(1.0),
+        ..Operator::default()
+    }
+}
+
+/// `contact.movable_cart`: the paper's Sec. 5.2.2, 40 s.
+pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
+    let tool = ToolParams::mohammadi2021();
+    let fp = force_params(&tool);
+    let out =
+        fly(&cart_scene(), &tool, &fp, &CascadeGainsFor::Default, None, 40.0, cart_operator(), Some(mcap))?;
+    Ok(CaseOutput {
+        metrics: out.run.metrics.clone(),
+        runs: vec![CaseRun { label: "teleoperated push".into(), result: out.run }],
+        details: json!({
+            "cart": {"mass_kg": 1.0, "static_friction": 0.1, "rolling_friction": 0.03, "plate_face_m": [1.0, 0.0, 0.9]},
+            "operator": {"push_N": [0.5, 1.5], "ramp_s": 3.0, "release_after_m": 1.0},
+            "otherwise": "as contact.stationary_object",
+        }),
+    })
+}
+
 /// The wrench observer's gain in `contact.wrench_observer` (1/s): a 0.1 s time constant.
 pub const OBSERVER_GAIN: f64 = 10.0;
 
@@ -255,7 +353,7 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::le(
                     "max_free_flight_pos_err_m",
                     0.07,
-                    "Mohammadi et al., Sec. 5.2.1: the free-flight position error stays below 7 cm (4.6 cm measured)",
+                    "Mohammadi et al., Sec. 5.2.1: the free-flight position error stays below 7 cm (4.0 cm measured)",
                 ),
                 Criterion::le(
                     "contact_bounces",
