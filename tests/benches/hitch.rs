@@ -317,14 +317,22 @@ fn contact(c: &mut Criterion) {
     g.bench_function("plant_rk4_step_free", |b| {
         b.iter(|| rk4_step(0.0, black_box(&free), 1e-3, |t, s| plant.derivative(t, s, &u, &env)))
     });
-    // Pressing with 1.5 N: made by pushing the vehicle into the plate for 1 s.
+    // Pressing: the vehicle pushed into the plate until 20 ms after the touch (uncontrolled,
+    // so no longer: the contact's moment would turn it away).
     let push =
         Environment { ext: Wrench { force: Vector3::new(1.5, 0.0, 0.0), torque: Vector3::zeros() }, ..env };
     let mut x = plant.hover_state(Vector3::new(0.5 - 1e-4, 0.0, 0.65), 0.0);
     let mut ev = Vec::new();
+    let mut touched = None;
     for i in 0..1000 {
         x = rk4_step(i as f64 * 1e-3, &x, 1e-3, |t, s| plant.derivative(t, s, &u, &push));
         plant.handle_events((i + 1) as f64 * 1e-3, &mut x, &u, &push, &mut ev);
+        if x.contact.is_some() && touched.is_none() {
+            touched = Some(i);
+        }
+        if touched.is_some_and(|k| i >= k + 20) {
+            break;
+        }
     }
     assert!(x.contact.is_some(), "the bench's press did not touch");
     g.bench_function("plant_rk4_step_pressing", |b| {

@@ -38,3 +38,36 @@ fn a_steady_press_is_tracked_without_error_and_the_release_lets_go() {
     let home = nalgebra::Vector3::new(0.0, 0.0, 0.65);
     assert!((end - home).norm() < 0.05, "ended at {end:?}");
 }
+
+#[test]
+fn the_shipped_files_reproduce_the_validation_cases_exactly() {
+    // The same plant, controller, operator, sensor, ripple and seed, built from the file by the
+    // scenario loader and by hand in hitch-validation: the same run, to the last bit.
+    use hitch_sim::scenario::{RunOptions, Scenario};
+    use hitch_validation::contact::{CascadeGainsFor, cart_operator, cart_scene, fly, force_params};
+    let tool = hitch_dynamics::contact_tool::ToolParams::mohammadi2021();
+    let fp = force_params(&tool);
+    let by_hand = [
+        ("contact_stationary", stationary_object(40.0, Operator::default(), None).unwrap().run),
+        (
+            "contact_cart",
+            fly(&cart_scene(), &tool, &fp, &CascadeGainsFor::Default, None, 40.0, cart_operator(), None)
+                .unwrap()
+                .run,
+        ),
+    ];
+    for (name, case) in by_hand {
+        let s = Scenario::from_toml(hitch_validation::scenarios::shipped(name).unwrap()).unwrap();
+        let run = s.run(RunOptions::default()).unwrap();
+        for k in [
+            "mean_abs_force_err_n",
+            "max_abs_force_err_n",
+            "max_free_flight_pos_err_m",
+            "slip_distance_m",
+            "cart_displacement_m",
+            "touchdowns",
+        ] {
+            assert_eq!(metric(&run, k), metric(&case, k), "{name}: {k}");
+        }
+    }
+}

@@ -423,3 +423,40 @@ fn slung_files_name_the_bad_field_value_and_range() {
     );
     assert_mentions(&m, &["rates.integrator", "\"rk4\" for the slung plant"]);
 }
+
+#[test]
+fn contact_files_name_the_bad_field_value_and_range() {
+    let good = hitch_validation::scenarios::shipped("contact_stationary").unwrap();
+    assert!(Scenario::from_toml(good).is_ok());
+    // A tool tip inside the plate at the start.
+    let m = err(&good.replace("tip_start = [0.5, 0.0, 0.85]", "tip_start = [1.005, 0.0, 0.85]"));
+    assert_mentions(
+        &m,
+        &["contact.tip_start", "initial tool tip", "inside surface 0", "outside every surface"],
+    );
+    // Negative stiffness and friction.
+    let m =
+        err(&good.replace("d = [0.5, 0.0, 0.2]", "d = [0.5, 0.0, 0.2]\nstiffness = [500.0, -1.0, 200.0]"));
+    assert_mentions(&m, &["contact.tool.stiffness[1]", "-1", "> 0"]);
+    let m = err(&good.replace("d = [0.5, 0.0, 0.2]", "d = [0.5, 0.0, 0.2]\nmu_s = -0.3"));
+    assert_mentions(&m, &["contact.tool.mu_s", "-0.3", "> 0"]);
+    // A press beyond what the controller may command.
+    let m =
+        err(&good.replace("{ t = 3.0, force = [0.0, 0.0, 1.5] }", "{ t = 3.0, force = [0.0, 0.0, 30.0] }"));
+    assert_mentions(&m, &["contact.operator.press[1].force", "30.000 N", "at most 6.000 N"]);
+    // A negative integral gain, a cart-mounted plate without a cart.
+    let m = err(&good.replace("kif = [0.15, 0.15, 0.15]", "kif = [0.15, -0.15, 0.15]"));
+    assert_mentions(&m, &["contact.force.kif[1]", "-0.15"]);
+    let m = err(&good.replace(
+        "half_extents = [0.01, 0.075, 0.075]",
+        "half_extents = [0.01, 0.075, 0.075]\non_cart = true",
+    ));
+    assert_mentions(&m, &["contact.surfaces[0].on_cart", "unless a cart is given"]);
+    // Pairings.
+    let m = err(&good.replace("type = \"parallel_force\"", "type = \"se3\""));
+    assert_mentions(&m, &["controller.type", "\"se3\"", "parallel_force"]);
+    let m = err(&good.replace("kind = \"contact\"", "kind = \"multirotor\""));
+    assert_mentions(&m, &["contact", "absent unless plant.kind = \"contact\""]);
+    let m = err(&format!("{good}\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
+    assert_mentions(&m, &["reference", "absent for the contact plant"]);
+}

@@ -26,6 +26,8 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("slung_circle", include_str!("../scenarios/slung_circle.toml")),
     ("slung_eight_geometric", include_str!("../scenarios/slung_eight_geometric.toml")),
     ("slung_swing_release", include_str!("../scenarios/slung_swing_release.toml")),
+    ("contact_stationary", include_str!("../scenarios/contact_stationary.toml")),
+    ("contact_cart", include_str!("../scenarios/contact_cart.toml")),
 ];
 
 /// The text of a shipped scenario by name.

@@ -154,7 +154,7 @@ impl ControllerSpec {
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
-        let known = ["se3", "cascade", "freyja", "tether_dfl"];
+        let known = ["se3", "cascade", "freyja", "tether_dfl", "parallel_force"];
         if !known.contains(&c.kind.as_str()) && !super::slung::SLUNG_CONTROLLERS.contains(&c.kind.as_str()) {
             let mut valid = known.to_vec();
             valid.extend(super::slung::SLUNG_CONTROLLERS.iter().filter(|k| **k != "se3"));

@@ -22,13 +22,14 @@
 //!
 //! One module per section: [`plant`] (the plant kinds, registered in one place), [`vehicle`],
 //! [`controller`], [`estimator`] (with the aiding sensors), [`mod@reference`], [`disturbances`],
-//! and the attached plants' sections, [`tether`] and [`slung`].
+//! and the attached plants' sections, [`tether`], [`slung`] and [`contact`].
 //! Where a section's fields are those of a parameter struct, the struct itself is read
 //! ([`crate::sensors::ImuParams`], [`crate::sensors::MocapParams`], [`crate::sensors::Gnss`],
 //! [`DivergenceLimits`]) and validated by its own `validate`. Plant signals for aux sensors are
 //! not in scenario files yet: the multirotor has none; the attached plants add theirs with
 //! their kinds.
 
+pub mod contact;
 pub mod controller;
 pub mod disturbances;
 pub mod estimator;
@@ -39,6 +40,7 @@ pub mod slung;
 pub mod tether;
 pub mod vehicle;
 
+pub use contact::{ContactSetup, ContactSpec};
 pub use controller::ControllerSpec;
 pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
 pub use estimator::{CompassSpec, EstimatorSpec, GnssSpec};
@@ -118,6 +120,9 @@ pub struct ScenarioFile {
     /// The slung-load plant (`plant.kind = "slung"`).
     #[serde(default)]
     pub slung: Option<SlungSpec>,
+    /// The contact-tool plant (`plant.kind = "contact"`).
+    #[serde(default)]
+    pub contact: Option<ContactSpec>,
 }
 
 /// `[rates]`.
@@ -182,6 +187,8 @@ pub struct Scenario {
     pub tether: Option<TetherSetup>,
     /// The slung-load plant's setup (`plant.kind = "slung"`).
     pub slung: Option<SlungSetup>,
+    /// The contact-tool plant's setup (`plant.kind = "contact"`).
+    pub contact: Option<ContactSetup>,
 }
 
 /// Options of one run.
@@ -297,7 +304,9 @@ impl Scenario {
         }
         let slung_kind = file.plant.kind == "slung";
         let slung = slung_setup(&file, &params, slung_kind)?;
-        if (tether_kind || slung_kind) && r.integrator != "rk4" {
+        let contact_kind = file.plant.kind == "contact";
+        let contact = contact_setup(&file, &params, contact_kind)?;
+        if (tether_kind || slung_kind || contact_kind) && r.integrator != "rk4" {
             return Err(ParamError::new(
                 "rates.integrator",
                 format!("{:?}", r.integrator),
@@ -316,6 +325,18 @@ impl Scenario {
                 let r0 = s.reference.eval(0.0);
                 let up = nalgebra::Vector3::new(0.0, 0.0, s.plant.params().cable_length);
                 AnyReference::Hover(hitch_trajectory::Hover { p: r0.x[0] + up, yaw: r0.yaw[0] })
+            }
+            (None, None) if contact_kind && file.reference.kind.is_empty() => {
+                let c = contact.as_ref().expect("built for the contact kind");
+                AnyReference::Hover(hitch_trajectory::Hover { p: c.x0.vehicle.body.p_w, yaw: 0.0 })
+            }
+            (None, None) if contact_kind => {
+                return Err(ParamError::new(
+                    "reference",
+                    "given",
+                    "absent for the contact plant: its controller follows the operator ([contact.operator])",
+                )
+                .into());
             }
             (Some(_), _) | (_, Some(_)) => {
                 return Err(ParamError::new(
@@ -363,13 +384,14 @@ impl Scenario {
                 .into());
             }
         }
-        let initial = match (&tether, &slung) {
-            (Some(t), _) => t.initial,
-            (_, Some(s)) => {
+        let initial = match (&tether, &slung, &contact) {
+            (Some(t), _, _) => t.initial,
+            (_, Some(s), _) => {
                 use hitch_core::Plant;
                 s.plant.vehicle(&s.x0)
             }
-            (None, None) => initial_state(&file.initial, &reference, gravity)?,
+            (_, _, Some(c)) => c.x0.vehicle.body,
+            (None, None, None) => initial_state(&file.initial, &reference, gravity)?,
         };
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
@@ -382,7 +404,7 @@ impl Scenario {
             .into());
         }
         let scenario =
-            Self { file, params, reference, config, disturbances, initial, gravity, tether, slung };
+            Self { file, params, reference, config, disturbances, initial, gravity, tether, slung, contact };
         if scenario.file.controller.kind == "freyja" {
             // Design the gain now, so a bad weight fails on load.
             scenario.freyja()?;
@@ -549,6 +571,61 @@ fn slung_setup(
         .into());
     }
     spec.build(params, c).map(Some)
+}
+
+/// The `[contact]` section checked against the plant kind, the controller, the estimator and the
+/// sections that do not apply to it; built when `contact_kind`.
+fn contact_setup(
+    file: &ScenarioFile,
+    params: &MultirotorParams,
+    contact_kind: bool,
+) -> Result<Option<ContactSetup>, SimError> {
+    let c = file.controller.kind.as_str();
+    if !contact_kind {
+        if file.contact.is_some() {
+            return Err(ParamError::new("contact", "given", "absent unless plant.kind = \"contact\"").into());
+        }
+        if c == "parallel_force" {
+            return Err(ParamError::new(
+                "controller.type",
+                format!("{c:?}"),
+                "a controller of the multirotor (\"parallel_force\" needs plant.kind = \"contact\")",
+            )
+            .into());
+        }
+        return Ok(None);
+    }
+    let Some(spec) = &file.contact else {
+        return Err(
+            ParamError::new("contact", "missing", "a [contact] section (plant.kind = \"contact\")").into()
+        );
+    };
+    if c != "parallel_force" {
+        return Err(ParamError::new(
+            "controller.type",
+            format!("{c:?}"),
+            "\"parallel_force\" on the contact plant (other controllers fly it through the Rust API)",
+        )
+        .into());
+    }
+    if file.estimator.kind != "truth" {
+        return Err(ParamError::new(
+            "estimator.type",
+            format!("{:?}", file.estimator.kind),
+            "\"truth\" for the contact plant (the paper's Vicon)",
+        )
+        .into());
+    }
+    let i = &file.initial;
+    if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
+        return Err(ParamError::new(
+            "initial",
+            "given",
+            "absent for the contact plant: the vehicle starts behind contact.tip_start",
+        )
+        .into());
+    }
+    spec.build(params).map(Some)
 }
 
 fn initial_state(i: &InitialSpec, r: &AnyReference, gravity: f64) -> Result<RigidBodyState, SimError> {

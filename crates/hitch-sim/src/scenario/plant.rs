@@ -2,7 +2,8 @@
 //!
 //! `kind = "multirotor"` (the default) flies the rigid-body multirotor of `[vehicle]`;
 //! `kind = "tether"` flies it tethered to a moving platform ([`super::tether`]);
-//! `kind = "slung"` flies it carrying a load on a cable ([`super::slung`]). A new
+//! `kind = "slung"` flies it carrying a load on a cable ([`super::slung`]); `kind = "contact"`
+//! flies it with a contact tool, teleoperated ([`super::contact`]). A new
 //! plant adds its kind to [`PLANT_KINDS`] and an arm to [`Scenario::run`] that builds the plant
 //! and its controller stack from the file (the multirotor's goes through
 //! [`Scenario::run_with`] and `Scenario::with_feedback`; every plant's run takes its
@@ -20,7 +21,7 @@ use hitch_dynamics::Multirotor;
 use serde::{Deserialize, Serialize};
 
 /// Every plant kind a scenario file can name.
-pub const PLANT_KINDS: &[&str] = &["multirotor", "tether", "slung"];
+pub const PLANT_KINDS: &[&str] = &["multirotor", "tether", "slung", "contact"];
 
 /// `[plant]`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -54,6 +55,7 @@ impl Scenario {
         match self.file.plant.kind.as_str() {
             "tether" => self.run_tether(opts),
             "slung" => self.run_slung(opts),
+            "contact" => self.run_contact(opts),
             _ => self.run_with(self.reference.clone(), (), opts),
         }
     }
@@ -74,7 +76,7 @@ impl Scenario {
     {
         match self.file.plant.kind.as_str() {
             "multirotor" => self.run_multirotor(reference, probe, opts),
-            kind @ ("tether" | "slung") => Err(ParamError::new(
+            kind @ ("tether" | "slung" | "contact") => Err(ParamError::new(
                 "plant.kind",
                 format!("{kind:?} with a multirotor reference source"),
                 "the multirotor for `run_with`; the attached plants run with `Scenario::run`",
