@@ -4,8 +4,9 @@
 //! Franchi, Barcelli & Prattichizzo, Applied Sciences 11, 8955, 2021; "the paper").
 //!
 //! - [`ForceTorqueSensor`]: the paper's ATI sensor in the object, the contact wrench with
-//!   Gaussian noise (the propellers' "AC part" of the force error is a physical force on the
-//!   vehicle: a [`crate::disturbance::ForceProfile::Sine`] in the run's disturbances).
+//!   Gaussian noise while the tool touches (out of contact it reads zero: a tared sensor with
+//!   nothing on it); the propellers' "AC part" of the force error is a physical force on the
+//!   vehicle, a [`crate::disturbance::ForceProfile::Sine`] in the run's disturbances.
 //! - [`Teleoperator`]: a reference source with state producing the master's
 //!   [`MasterCommand`]. It integrates the haptic device of eq. (4), `M_m ẍ_m + K_mD ẋ_m = −K_mP
 //!   x_m + f_h − f_c`, under the hand force `f_h` of a scripted [`Operator`] and the haptic
