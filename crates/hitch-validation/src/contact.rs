@@ -401,5 +401,37 @@ pub fn cases() -> Vec<crate::Case> {
             ],
             |c| observer_case(&c.mcap),
         ),
+        Case::code(
+            "contact.movable_cart",
+            "Mohammadi et al. 2021 Sec. 5.2.2 / Figs. 8-10 (right): teleoperated docking on a wheeled cart's plate, a push until the cart has moved 1 m, release and return",
+            vec![
+                Criterion::ge(
+                    "cart_displacement_m",
+                    1.0,
+                    "Mohammadi et al., Sec. 5.2.2: the operator pushes the cart until it passes 1 m",
+                ),
+                Criterion::le(
+                    "contact_losses",
+                    0.0,
+                    "Mohammadi et al., Fig. 8c': the contact is kept during the push",
+                ),
+                Criterion::le(
+                    "peak_undock_pos_err_m",
+                    0.2,
+                    "Mohammadi et al., Sec. 5.2.2, reports 0.75 m after a false contact detection and asks for better; its free-flight command stays frozen where the contact began, a metre behind the pushed cart; hitch re-anchors it at the release and requires under 0.2 m (6.9 cm measured)",
+                ),
+                Criterion::le(
+                    "mean_abs_force_err_n",
+                    1.1,
+                    "hitch requirement (0.91 N measured; the paper: 0.5 N, 20 % of its push): the operator holds 1.5 N while the cart accelerates away, and the force loop's integral lags the cart's travel",
+                ),
+                Criterion::le(
+                    "cone_violations",
+                    0.0,
+                    "Mohammadi et al., eqs. (10)-(11): commands respect eq. (3)",
+                ),
+            ],
+            |c| cart_case(&c.mcap),
+        ),
     ]
 }
