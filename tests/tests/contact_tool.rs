@@ -71,3 +71,26 @@ fn the_shipped_files_reproduce_the_validation_cases_exactly() {
         }
     }
 }
+
+#[test]
+fn the_cases_gains_satisfy_the_papers_stability_conditions() {
+    // Eqs. (34) and (39) for the force loop with the case's cascade and tool, and (41) for the
+    // master device, as the case's report lists them.
+    use hitch_control::force_control::{
+        CascadeGains, ParallelForceControl, PositionCascade, ToolModel, master_stability,
+    };
+    use hitch_control::prelude::VehicleModel;
+    use hitch_sim::contact::MasterDevice;
+    use hitch_validation::contact::{force_params, vehicle};
+    let p = vehicle();
+    let tool = hitch_dynamics::contact_tool::ToolParams::mohammadi2021();
+    let model = VehicleModel::new(p.mass, p.inertia.diagonal()).unwrap();
+    let cascade = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal())).unwrap();
+    let pfc = ParallelForceControl::new(cascade, force_params(&tool)).unwrap();
+    for c in pfc.stability_checks(&ToolModel { stiffness: tool.stiffness }, &nalgebra::Vector3::x()) {
+        assert!(c.holds(), "{c:?}");
+    }
+    let d = MasterDevice::default();
+    let m = master_stability(d.k_p, d.k_d, d.k_hp, d.k_hd, d.mass, d.mass);
+    assert!(m.holds(), "{m:?}");
+}

@@ -13,7 +13,9 @@
 
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
-use hitch_control::force_control::{CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade};
+use hitch_control::force_control::{
+    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ToolModel, master_stability,
+};
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
 use hitch_core::contact::FrictionLimits;
@@ -239,6 +241,20 @@ pub fn stationary_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let tool = ToolParams::mohammadi2021();
     let fp = force_params(&tool);
     let keys: Vec<_> = op.press.iter().map(|k| json!({"t_s": k.t, "force_c_N": k.force})).collect();
+    // The paper's stability conditions for these gains and this tool (eqs. 34, 39, 41).
+    let p = vehicle();
+    let perr = |e: hitch_core::ParamError| ValidationError::Sim { case: "contact".into(), source: e.into() };
+    let model = VehicleModel::new(p.mass, p.inertia.diagonal()).map_err(perr)?;
+    let cascade =
+        PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal())).map_err(perr)?;
+    let pfc = ParallelForceControl::new(cascade, fp).map_err(perr)?;
+    let d = MasterDevice::default();
+    let mut checks = pfc.stability_checks(&ToolModel { stiffness: tool.stiffness }, &Vector3::x());
+    checks.push(master_stability(d.k_p, d.k_d, d.k_hp, d.k_hd, d.mass, d.mass));
+    let stability: Vec<_> = checks
+        .iter()
+        .map(|c| json!({"condition": c.name, "lhs": c.lhs, "rhs": c.rhs, "holds": c.holds()}))
+        .collect();
     Ok(CaseOutput {
         metrics: m,
         runs: vec![CaseRun { label: "teleoperated press".into(), result: out.run }],
@@ -251,6 +267,7 @@ pub fn stationary_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
             "operator": {"speed_m_s": op.speed, "press": keys, "release_force_N": op.release_force},
             "propeller_ripple": {"amplitude_N": 0.05, "frequency_Hz": 25.0},
             "rates_hz": {"control": 100, "physics": 1000},
+            "stability_conditions": stability,
         }),
     })
 }
