@@ -512,7 +512,8 @@ impl Controller for ParallelForceControl {
         if let Some(o) = self.observer.as_mut() {
             o.reset();
         }
-        self.switch = ContactSwitch::new(self.params.epsilon, self.params.zero_band).expect("validated");
+        self.switch.u = false;
+        self.switch.prev_fn = 0.0;
         self.p_p = None;
         self.frame = None;
         self.integral = Vector3::zeros();

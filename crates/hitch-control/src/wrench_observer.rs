@@ -96,7 +96,12 @@ impl MomentumObserver {
 
     /// Forget everything (a new run).
     pub fn reset(&mut self) {
-        *self = Self::new(self.model, self.k_force, self.k_torque).expect("validated gains");
+        self.p0 = None;
+        self.int_f = Vector3::zeros();
+        self.int_t = Vector3::zeros();
+        self.r_f = Vector3::zeros();
+        self.r_t = Vector3::zeros();
+        self.last = None;
     }
 }
 
