@@ -15,8 +15,10 @@
 //! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
 //!   capture (noise, latency), GNSS, compass, [`sensors::TruthSignal`] for any plant signal;
 //! - [`tether`]: the tethered plant's encoders, platform feed and probe (its metrics, log
-//!   channel and scene); [`slung`]: the slung-load plant's probe (swing, tension, slack
-//!   episodes, the cable and load in the scene);
+//!   channel and scene); [`slung`]: the slung-load plant's load markers and probe (swing,
+//!   tension, slack episodes, the cable and load in the scene); [`contact`]: the contact tool's
+//!   force/torque sensor, the haptic master with a scripted operator, and the contact probe
+//!   (force tracking, friction-cone checks, the tool, surfaces, force and cone in the scene);
 //! - [`feedback`]: truth, noisy truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
 //!   any aiding sensors with their own rates, latencies and dropouts);
 //! - [`rng`]: one seeded random stream per component; [`timing`]: periods in physics steps;
