@@ -95,24 +95,7 @@ pub fn stationary_object(
     mcap: Option<&Path>,
 ) -> Result<ContactRun, ValidationError> {
     let tool = ToolParams::mohammadi2021();
-    stationary_object_with(
-        &tool,
-        &force_params(&tool),
-        &CascadeGainsFor::Default,
-        None,
-        duration,
-        operator,
-        mcap,
-    )
-}
-
-/// The cascade's gains of a run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CascadeGainsFor {
-    /// [`CascadeGains::for_inertia`] of the vehicle.
-    Default,
-    /// These.
-    Given(CascadeGains),
+    fly(&Scene::plate(), &tool, &force_params(&tool), None, duration, operator, mcap)
 }
 
 /// What the tool touches: the surfaces, the cart, and where the tip starts (m).
@@ -137,29 +120,13 @@ impl Scene {
     }
 }
 
-/// [`stationary_object`] with the tool `tool`, the force controller's parameters `fp`, the
-/// cascade's gains, and the force loop closed on a wrench observer of gain `observer_gain`
-/// (1/s) instead of the force sensor when given.
-pub fn stationary_object_with(
-    tool: &ToolParams,
-    fp: &ForceControlParams,
-    gains: &CascadeGainsFor,
-    observer_gain: Option<f64>,
-    duration: f64,
-    operator: Operator,
-    mcap: Option<&Path>,
-) -> Result<ContactRun, ValidationError> {
-    fly(&Scene::plate(), tool, fp, gains, observer_gain, duration, operator, mcap)
-}
-
-/// Fly `operator`'s script on `scene` with the tool, the controller's parameters and gains, and
-/// the optional wrench observer.
-#[allow(clippy::too_many_arguments)]
+/// Fly `operator`'s script on `scene` with the tool, the force controller's parameters `fp` (the
+/// cascade's gains are [`CascadeGains::for_inertia`] of the vehicle), and the force loop closed
+/// on a wrench observer of gain `observer_gain` (1/s) instead of the force sensor when given.
 pub fn fly(
     scene: &Scene,
     tool: &ToolParams,
     fp: &ForceControlParams,
-    gains: &CascadeGainsFor,
     observer_gain: Option<f64>,
     duration: f64,
     operator: Operator,
@@ -177,11 +144,8 @@ pub fn fly(
     )
     .map_err(perr)?;
     let model = VehicleModel::new(p.mass, p.inertia.diagonal()).map_err(perr)?;
-    let g = match gains {
-        CascadeGainsFor::Default => CascadeGains::for_inertia(&p.inertia.diagonal()),
-        CascadeGainsFor::Given(g) => *g,
-    };
-    let cascade = PositionCascade::new(model, g).map_err(perr)?;
+    let cascade =
+        PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal())).map_err(perr)?;
     let fp = *fp;
     let mut pfc = ParallelForceControl::new(cascade, fp).map_err(perr)?;
     if let Some(k) = observer_gain {
@@ -314,8 +278,7 @@ pub fn cart_operator() -> Operator {
 pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let tool = ToolParams::mohammadi2021();
     let fp = force_params(&tool);
-    let out =
-        fly(&cart_scene(), &tool, &fp, &CascadeGainsFor::Default, None, 40.0, cart_operator(), Some(mcap))?;
+    let out = fly(&cart_scene(), &tool, &fp, None, 40.0, cart_operator(), Some(mcap))?;
     Ok(CaseOutput {
         metrics: out.run.metrics.clone(),
         runs: vec![CaseRun { label: "teleoperated push".into(), result: out.run }],
@@ -335,15 +298,7 @@ pub const OBSERVER_GAIN: f64 = 10.0;
 pub fn observer_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let tool = ToolParams::mohammadi2021();
     let fp = force_params(&tool);
-    let out = stationary_object_with(
-        &tool,
-        &fp,
-        &CascadeGainsFor::Default,
-        Some(OBSERVER_GAIN),
-        40.0,
-        Operator::default(),
-        Some(mcap),
-    )?;
+    let out = fly(&Scene::plate(), &tool, &fp, Some(OBSERVER_GAIN), 40.0, Operator::default(), Some(mcap))?;
     Ok(CaseOutput {
         metrics: out.run.metrics.clone(),
         runs: vec![CaseRun { label: "force loop on the wrench observer".into(), result: out.run }],

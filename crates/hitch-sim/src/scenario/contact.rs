@@ -294,14 +294,7 @@ impl Scenario {
         let spec = self.file.contact.as_ref().expect("validated on load");
         let p = &self.params;
         let quad = setup.plant.vehicle_model();
-        let actuate = if self.file.vehicle.actuation == "ideal" {
-            Actuate::ideal()
-        } else {
-            Actuate::rotors(
-                Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust())
-                    .map_err(at("vehicle"))?,
-            )
-        };
+        let actuate = self.actuate(quad.layout())?;
         let mut model =
             VehicleModel::new(self.file.controller.model_mass.unwrap_or(p.mass), p.inertia.diagonal())
                 .map_err(at("controller"))?;

@@ -497,6 +497,22 @@ impl Scenario {
         cfg
     }
 
+    /// The stack's last layer for `vehicle.actuation`: ideal, or the allocation to the rotors of
+    /// `layout` within the vehicle's thrust bounds.
+    pub(super) fn actuate(
+        &self,
+        layout: &hitch_core::RotorLayout,
+    ) -> Result<hitch_control::prelude::Actuate, SimError> {
+        use hitch_control::prelude::{Actuate, Allocator};
+        if self.file.vehicle.actuation == "ideal" {
+            return Ok(Actuate::ideal());
+        }
+        let p = &self.params;
+        Ok(Actuate::rotors(
+            Allocator::new(*layout, p.min_rotor_thrust(), p.max_rotor_thrust()).map_err(at("vehicle"))?,
+        ))
+    }
+
     /// The run's log file, interrupt flag and progress callback on a builder of any plant.
     pub(super) fn with_options<P, C, T, F, A, I, Q>(
         &self,
@@ -553,23 +569,11 @@ fn slung_setup(
         )
         .into());
     }
-    if file.estimator.kind != "truth" {
-        return Err(ParamError::new(
-            "estimator.type",
-            format!("{:?}", file.estimator.kind),
-            "\"truth\" for the slung plant (the load controllers read the load through [slung.markers])",
-        )
-        .into());
-    }
-    let i = &file.initial;
-    if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
-        return Err(ParamError::new(
-            "initial",
-            "given",
-            "absent for the slung plant: the vehicle starts above the load's reference (slung.initial_swing_deg, slung.initial_load_position)",
-        )
-        .into());
-    }
+    truth_and_own_start(
+        file,
+        "the load controllers read the load through [slung.markers]",
+        "the vehicle starts above the load's reference (slung.initial_swing_deg, slung.initial_load_position)",
+    )?;
     spec.build(params, c).map(Some)
 }
 
@@ -608,24 +612,29 @@ fn contact_setup(
         )
         .into());
     }
+    truth_and_own_start(file, "the paper's Vicon", "the vehicle starts behind contact.tip_start")?;
+    spec.build(params).map(Some)
+}
+
+/// An attached plant whose section sets the start and whose controller reads the true state:
+/// `estimator.type` must be `"truth"` and `[initial]` absent (`why_truth`, `start` say why).
+fn truth_and_own_start(file: &ScenarioFile, why_truth: &str, start: &str) -> Result<(), SimError> {
+    let kind = &file.plant.kind;
     if file.estimator.kind != "truth" {
         return Err(ParamError::new(
             "estimator.type",
             format!("{:?}", file.estimator.kind),
-            "\"truth\" for the contact plant (the paper's Vicon)",
+            format!("\"truth\" for the {kind} plant ({why_truth})"),
         )
         .into());
     }
     let i = &file.initial;
     if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
-        return Err(ParamError::new(
-            "initial",
-            "given",
-            "absent for the contact plant: the vehicle starts behind contact.tip_start",
-        )
-        .into());
+        return Err(
+            ParamError::new("initial", "given", format!("absent for the {kind} plant: {start}")).into()
+        );
     }
-    spec.build(params).map(Some)
+    Ok(())
 }
 
 fn initial_state(i: &InitialSpec, r: &AnyReference, gravity: f64) -> Result<RigidBodyState, SimError> {

@@ -613,14 +613,7 @@ impl Scenario {
         let p = &self.params;
         let c = &self.file.controller;
         let quad = setup.plant.vehicle_model();
-        let actuate = if self.file.vehicle.actuation == "ideal" {
-            Actuate::ideal()
-        } else {
-            Actuate::rotors(
-                Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust())
-                    .map_err(at("vehicle"))?,
-            )
-        };
+        let actuate = self.actuate(quad.layout())?;
         let (ml, l) = (spec.load_mass, spec.cable_length);
         let model = |default_mass: f64| -> Result<VehicleModel, SimError> {
             let mut m = VehicleModel::new(c.model_mass.unwrap_or(default_mass), p.inertia.diagonal())
