@@ -3,17 +3,19 @@
 //! ```text
 //! hitch run <scenario.toml | shipped-name> [--out FILE.mcap] [--seed N] [--no-log]
 //! hitch list
+//! hitch campaign <campaign.toml | shipped-name> [--out DIR] [--threads N] [--shard i/N] [--logs] [--replay I]
+//! hitch campaign merge <DIR> [--out DIR]
 //! hitch validate [--case ID] [--json] [--out DIR] [--baseline FILE [--accept]]
 //! ```
 //!
 //! Exit status (for scripts and batch systems):
 //!
-//! | status | `hitch run` | `hitch validate` |
-//! |---|---|---|
-//! | 0 | the run completed | every case passes and no metric regressed |
-//! | 1 | the run diverged | a criterion failed, or a metric worsened against the baseline |
-//! | 2 | bad input (the message names the field) or an i/o error | likewise |
-//! | 130 | interrupted (Ctrl-C); the log is still complete | — |
+//! | status | `hitch run` | `hitch validate` | `hitch campaign` |
+//! |---|---|---|---|
+//! | 0 | the run completed | every case passes and no metric regressed | every run has its row (whatever its exit) |
+//! | 1 | the run diverged | a criterion failed, or a metric worsened against the baseline | merge: runs are missing |
+//! | 2 | bad input (the message names the field) or an i/o error | likewise | likewise |
+//! | 130 | interrupted (Ctrl-C); the log is still complete | — | interrupted; the finished rows are kept |
 
 use clap::{Parser, Subcommand};
 use hitch_sim::scenario::{RunOptions, Scenario};
@@ -58,8 +60,36 @@ enum Cmd {
         #[arg(long)]
         trace: Option<PathBuf>,
     },
-    /// List shipped scenarios and validation cases.
+    /// List shipped scenarios, campaigns and validation cases.
     List,
+    /// Fly a campaign: a scenario many times (seeds, perturbations, sweeps) on all cores, one
+    /// CSV row per run, statistics and plots. `hitch campaign merge DIR` joins shards.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Campaign {
+        #[command(subcommand)]
+        action: Option<CampaignCmd>,
+        /// Campaign file or shipped campaign name (see `hitch list`).
+        #[arg(required = true)]
+        campaign: Option<String>,
+        /// Output folder (default: the campaign's name, in the current folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Run only shard i of N (`--shard 3/16`; runs i, i+N, i+2N, …); join with `merge`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Write every run's MCAP log to `<out>/logs/`.
+        #[arg(long)]
+        logs: bool,
+        /// Fly only run I, with a log (`--log`, default `<out>/run-I.mcap`), and print its row.
+        #[arg(long)]
+        replay: Option<u64>,
+        /// The log of `--replay`.
+        #[arg(long, requires = "replay")]
+        log: Option<PathBuf>,
+    },
     /// Run the validation suite. Exit status 0 when every case passes and no metric regressed
     /// against the baseline, 1 otherwise, 2 on an error.
     Validate {
@@ -79,6 +109,18 @@ enum Cmd {
         /// cases run; others are kept).
         #[arg(long, requires = "baseline")]
         accept: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum CampaignCmd {
+    /// Join the shards in DIR (`runs-shard-<i>-of-<n>.csv` and their JSON) into one campaign.
+    Merge {
+        /// The folder the shards wrote to.
+        dir: PathBuf,
+        /// Output folder (default: DIR).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -206,6 +248,13 @@ fn list() {
         let desc = Scenario::from_toml(text).map(|s| s.file.description).unwrap_or_default();
         println!("  {name:<18} {desc}");
     }
+    println!("\nshipped campaigns (hitch campaign <name>):");
+    for (name, text) in hitch_validation::scenarios::CAMPAIGNS {
+        let desc = toml::from_str::<hitch_sim::campaign::CampaignFile>(text)
+            .map(|c| c.description)
+            .unwrap_or_default();
+        println!("  {name:<18} {desc}");
+    }
     println!("\nvalidation cases (hitch validate --case <id>):");
     for c in hitch_validation::cases() {
         println!("  {:<30} {}", c.id, c.title);
@@ -291,6 +340,156 @@ against the baseline: {} of {total} metrics within tolerance",
     Ok(if run.pass() { Outcome::Ok } else { Outcome::Failed })
 }
 
+/// The options of `hitch campaign` besides the file.
+struct CampaignArgs {
+    out: Option<PathBuf>,
+    threads: usize,
+    shard: Option<String>,
+    logs: bool,
+    replay: Option<u64>,
+    log: Option<PathBuf>,
+}
+
+fn parse_shard(s: &str) -> Result<(u64, u64), String> {
+    let bad = || format!("--shard {s:?}: expected i/N with 0 <= i < N, e.g. 0/4");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+fn load_campaign(name: &str) -> Result<hitch_sim::campaign::Campaign, String> {
+    use hitch_sim::campaign::Campaign;
+    let path = std::path::Path::new(name);
+    match hitch_validation::scenarios::campaign(name) {
+        Some(text) if !path.exists() => Campaign::from_toml(text, std::path::Path::new("."), shipped),
+        _ => Campaign::load(path, shipped),
+    }
+    .map_err(|e| e.to_string())
+}
+
+fn campaign(name: &str, args: CampaignArgs) -> Result<Outcome, String> {
+    use hitch_sim::campaign::{CampaignOptions, execute};
+    let c = load_campaign(name)?;
+    let out = args.out.unwrap_or_else(|| PathBuf::from(&c.file.name));
+    if let Some(i) = args.replay {
+        let log = args.log.unwrap_or_else(|| out.join(format!("run-{i}.mcap")));
+        if let Some(d) = log.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+        }
+        let row = c.replay(i, Some(log.clone())).map_err(|e| e.to_string())?;
+        let s = &row.spec;
+        println!(
+            "campaign {} run {i}: grid point {}, replicate {}, seed {}",
+            c.file.name, s.grid, s.replicate, s.seed
+        );
+        for (k, v) in c.input_names().iter().zip(&s.inputs) {
+            println!("  {k:<28} {v}");
+        }
+        println!(
+            "  exit                         {}{}",
+            row.exit.as_str(),
+            if row.reason.is_empty() { String::new() } else { format!(": {}", row.reason) }
+        );
+        for (k, v) in &row.metrics.0 {
+            println!("  {k:<28} {v:.6}");
+        }
+        println!("  log: {}", log.display());
+        return Ok(Outcome::Ok);
+    }
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let s = stop.clone();
+        let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
+    }
+    let planned = match shard {
+        Some((i, n)) => c.shard(i, n).map_err(|e| e.to_string())?.len() as u64,
+        None => c.len(),
+    };
+    let pb = ProgressBar::new(planned);
+    if std::io::stderr().is_terminal() {
+        pb.set_style(
+            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs ({elapsed}, ETA {eta})")
+                .expect("valid template"),
+        );
+        pb.set_message(c.file.name.clone());
+    } else {
+        pb.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let pb2 = pb.clone();
+    let report = execute(
+        &c,
+        CampaignOptions {
+            out: out.clone(),
+            threads: args.threads,
+            shard,
+            logs: args.logs,
+            interrupt: Some(stop.clone()),
+            progress: Some(Box::new(move |p| pb2.set_position(p.done))),
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    pb.finish_and_clear();
+    print_report(&report);
+    Ok(if stop.load(Ordering::Relaxed) && !report.missing.is_empty() {
+        Outcome::Interrupted
+    } else {
+        Outcome::Ok
+    })
+}
+
+fn print_report(r: &hitch_sim::campaign::Report) {
+    let m = &r.meta;
+    if let Some(st) = &r.stats {
+        print!("{}", hitch_sim::campaign::output::markdown(m, st, &r.missing));
+    } else {
+        println!(
+            "campaign {} shard {:?}: {} of {} runs",
+            m.name,
+            m.shard.unwrap_or_default(),
+            m.runs_finished,
+            m.runs_planned
+        );
+        if !r.missing.is_empty() {
+            println!("missing {} runs: {}", r.missing.len(), hitch_sim::campaign::runner::ranges(&r.missing));
+        }
+    }
+    let wall = m.wall_time_s.max(1e-9);
+    println!(
+        "\n{} runs, {} physics steps in {:.3} s on {} threads: {:.3} M steps/s ({:.3} M per thread)",
+        m.runs_finished,
+        m.steps,
+        m.wall_time_s,
+        m.threads,
+        m.steps as f64 / wall / 1e6,
+        m.steps as f64 / wall / 1e6 / m.threads.max(1) as f64
+    );
+    println!("rows: {}", r.rows.display());
+    if r.stats.is_some() {
+        let dir = r.rows.parent().unwrap_or(std::path::Path::new("."));
+        println!(
+            "statistics: {}/summary.md, summary.json; {} figures in {}/plots",
+            dir.display(),
+            r.plots.len(),
+            dir.display()
+        );
+    }
+}
+
+fn campaign_merge(dir: &std::path::Path, out: Option<PathBuf>) -> Result<Outcome, String> {
+    let out = out.unwrap_or_else(|| dir.to_path_buf());
+    let r = hitch_sim::campaign::merge(dir, &out).map_err(|e| e.to_string())?;
+    print_report(&r);
+    if !r.missing.is_empty() {
+        eprintln!("{} runs are missing from the shards (interrupted?): rerun their shards", r.missing.len());
+        return Ok(Outcome::Failed);
+    }
+    Ok(Outcome::Ok)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
@@ -302,6 +501,11 @@ fn main() -> ExitCode {
             Ok(Outcome::Ok)
         }
         Cmd::Validate { case, json, out, baseline, accept } => validate(case, json, out, baseline, accept),
+        Cmd::Campaign { action: Some(CampaignCmd::Merge { dir, out }), .. } => campaign_merge(&dir, out),
+        Cmd::Campaign { action: None, campaign: name, out, threads, shard, logs, replay, log } => campaign(
+            name.as_deref().unwrap_or_default(),
+            CampaignArgs { out, threads, shard, logs, replay, log },
+        ),
     };
     match r {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

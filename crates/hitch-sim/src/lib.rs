@@ -26,6 +26,8 @@
 //! - [`metrics`]: RMS / max / percentile position error, settling time, overshoot;
 //! - [`log`]: MCAP logs with Foxglove schemas;
 //! - [`scenario`]: TOML scenario files, validated on load, and the runner behind `hitch run`.
+//! - [`campaign`]: a scenario flown many times (seeds, perturbations, sweeps) on all cores,
+//!   one CSV row per run, statistics and plots, shards for batch systems (`hitch campaign`).
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -50,6 +52,8 @@
 //! ```
 
 pub mod aux;
+#[cfg(feature = "campaign")]
+pub mod campaign;
 pub mod contact;
 pub mod disturbance;
 pub mod feedback;

@@ -34,3 +34,17 @@ pub const SHIPPED: &[(&str, &str)] = &[
 pub fn shipped(name: &str) -> Option<&'static str> {
     SHIPPED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
 }
+
+/// `(name, TOML text)` of every shipped campaign (files in `crates/hitch-validation/campaigns/`;
+/// their scenarios are shipped names).
+pub const CAMPAIGNS: &[(&str, &str)] = &[
+    ("crazyflie_seeds", include_str!("../campaigns/crazyflie_seeds.toml")),
+    ("tether_patrol", include_str!("../campaigns/tether_patrol.toml")),
+    ("tether_robustness", include_str!("../campaigns/tether_robustness.toml")),
+    ("hover_mass_wind", include_str!("../campaigns/hover_mass_wind.toml")),
+];
+
+/// The text of a shipped campaign by name.
+pub fn campaign(name: &str) -> Option<&'static str> {
+    CAMPAIGNS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}

@@ -46,6 +46,28 @@ fn default_actuation() -> String {
 }
 
 impl VehicleSpec {
+    /// This spec with every parameter the preset supplies written out (`p` from
+    /// [`Self::params`]): the same vehicle, with each field present for a campaign to vary.
+    pub fn resolved(&self, p: &MultirotorParams) -> Self {
+        let d = p.inertia.diagonal();
+        Self {
+            preset: self.preset.clone(),
+            mass: Some(p.mass),
+            inertia: Some([d.x, d.y, d.z]),
+            arm_length: Some(p.arm_length),
+            rotors: Some(p.rotors),
+            k_thrust: Some(p.k_thrust),
+            k_torque: Some(p.k_torque),
+            motor_tau: Some(p.motor_tau),
+            rotor_speed_min: Some(p.rotor_speed_min),
+            rotor_speed_max: Some(p.rotor_speed_max),
+            drag_linear: Some(p.drag_linear.into()),
+            drag_quadratic: Some(p.drag_quadratic.into()),
+            rotor_drag: Some(p.rotor_drag.into()),
+            actuation: self.actuation.clone(),
+        }
+    }
+
     /// The plant parameters: preset, then overrides; validated, and able to lift themselves
     /// under gravity `g`.
     pub fn params(&self, g: f64) -> Result<MultirotorParams, SimError> {
