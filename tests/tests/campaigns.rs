@@ -1,0 +1,335 @@
+//! Campaigns: the rows and logs are the same on one thread or many and in shards; an
+//! interrupted campaign keeps its finished rows and names the missing ones; a run replays from
+//! the campaign file and its index alone; the draws follow their distributions; bad campaign
+//! files are refused by field.
+
+use hitch_sim::campaign::{Campaign, CampaignOptions, Exit, execute, merge, rows::Columns};
+use hitch_sim::scenario::{RunOptions, Scenario};
+use hitch_validation::scenarios::shipped;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hitch-campaigns-{}", std::process::id())).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 1.5 s hover in gusts: fast, and every seed flies differently.
+const SCENARIO: &str = r#"
+[scenario]
+name = "gusty_hover"
+duration = 1.5
+[scenario.vehicle]
+preset = "generic_1kg"
+[scenario.reference]
+type = "hover"
+position = [0.0, 0.0, 2.0]
+[scenario.wind]
+velocity = [3.0, 0.0, 0.0]
+[scenario.wind.dryden]
+height = 2.0
+wind20 = 5.0
+"#;
+
+fn campaign(extra: &str) -> Result<Campaign, hitch_sim::SimError> {
+    let text = format!("name = \"test\"\n{extra}\n{SCENARIO}");
+    Campaign::from_toml(&text, Path::new("."), shipped)
+}
+
+const GRID: &str = r#"
+runs = 6
+seed = 11
+metrics = ["rms_pos_err_m", "max_pos_err_m"]
+[[sweep]]
+path = "wind.velocity[0]"
+values = [0.0, 4.0]
+[[perturb]]
+path = "vehicle.mass"
+relative = 0.1
+[[perturb]]
+path = "wind.velocity[1]"
+normal = [0.0, 1.0]
+"#;
+
+fn fly(
+    c: &Campaign,
+    out: &Path,
+    threads: usize,
+    shard: Option<(u64, u64)>,
+    logs: bool,
+) -> hitch_sim::campaign::Report {
+    execute(c, CampaignOptions { out: out.to_path_buf(), threads, shard, logs, ..Default::default() })
+        .unwrap()
+}
+
+#[test]
+fn rows_are_identical_on_one_thread_or_many_and_across_shards() {
+    let c = campaign(GRID).unwrap();
+    assert_eq!(c.len(), 12);
+    let one = tmp("one");
+    let two = tmp("two");
+    let r1 = fly(&c, &one, 1, None, false);
+    let r2 = fly(&c, &two, 2, None, false);
+    assert!(r1.missing.is_empty() && r2.missing.is_empty());
+    let a = std::fs::read(one.join("runs.csv")).unwrap();
+    assert_eq!(a, std::fs::read(two.join("runs.csv")).unwrap(), "rows differ between 1 and 2 threads");
+    assert_eq!(r1.stats, r2.stats);
+    // Runs differ from each other (the seeds and draws do something), and the header is as documented.
+    let text = String::from_utf8(a.clone()).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0],
+        "run,grid,replicate,seed,wind.velocity[0],vehicle.mass,wind.velocity[1],exit,t_end_s,steps,faults,rms_pos_err_m,max_pos_err_m,reason"
+    );
+    assert_eq!(lines.len(), 13);
+    let distinct: std::collections::BTreeSet<&str> =
+        lines[1..].iter().map(|l| l.split(',').nth(11).unwrap()).collect();
+    assert_eq!(distinct.len(), 12, "every run has its own error");
+
+    // Four shards, one thread each, into one folder (as a job array would), then merged.
+    let sh = tmp("shards");
+    for i in 0..4 {
+        let r = fly(&c, &sh, 1, Some((i, 4)), false);
+        assert!(r.stats.is_none() && r.missing.is_empty());
+        assert_eq!(r.meta.runs_planned, 3);
+    }
+    let merged = merge(&sh, &sh).unwrap();
+    assert!(merged.missing.is_empty());
+    assert_eq!(std::fs::read(sh.join("runs.csv")).unwrap(), a, "merged shards differ from the single run");
+    assert_eq!(merged.stats, r1.stats);
+    assert_eq!(merged.meta.steps, r1.meta.steps);
+
+    // A missing shard is refused by name; a shard of another campaign too.
+    std::fs::remove_file(sh.join("campaign-shard-2-of-4.json")).unwrap();
+    let e = merge(&sh, &tmp("merge_out")).unwrap_err().to_string();
+    assert!(e.contains("shards 2 of 4 are missing"), "{e}");
+    let other = campaign(&GRID.replace("seed = 11", "seed = 12")).unwrap();
+    fly(&other, &sh, 1, Some((2, 4)), false);
+    let e = merge(&sh, &tmp("merge_out")).unwrap_err().to_string();
+    assert!(e.contains("shards of different campaigns"), "{e}");
+}
+
+#[test]
+fn logs_are_byte_identical_on_one_thread_or_many() {
+    // A lone run first: the same scenario and seed write the same bytes.
+    let sc = Scenario::from_toml(shipped("hover_wind").unwrap()).unwrap();
+    let d = tmp("lone");
+    let (p, q) = (d.join("a.mcap"), d.join("b.mcap"));
+    for path in [&p, &q] {
+        sc.run(RunOptions { out: Some(path.clone()), ..Default::default() }).unwrap();
+    }
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        std::fs::read(&q).unwrap(),
+        "two runs of one seed wrote different logs"
+    );
+
+    let c = campaign("runs = 4\nseed = 3\n[[perturb]]\npath = \"vehicle.mass\"\nrelative = 0.1\n").unwrap();
+    let (one, two) = (tmp("logs1"), tmp("logs2"));
+    fly(&c, &one, 1, None, true);
+    fly(&c, &two, 2, None, true);
+    let mut sizes = Vec::new();
+    for i in 0..4 {
+        let name = format!("logs/run-{i:06}.mcap");
+        let a = std::fs::read(one.join(&name)).unwrap();
+        assert_eq!(a, std::fs::read(two.join(&name)).unwrap(), "{name} differs between 1 and 2 threads");
+        sizes.push(a.len());
+    }
+    // Each run's log is its own (a different mass, different gusts).
+    let first = std::fs::read(one.join("logs/run-000000.mcap")).unwrap();
+    assert_ne!(first, std::fs::read(one.join("logs/run-000001.mcap")).unwrap());
+}
+
+#[test]
+fn an_interrupted_campaign_keeps_its_finished_rows_and_names_the_missing_ones() {
+    let c = campaign("runs = 40\nseed = 5\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let full = tmp("full");
+    fly(&c, &full, 2, None, false);
+    let full_rows = std::fs::read_to_string(full.join("runs.csv")).unwrap();
+
+    let cut = tmp("cut");
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    let r = execute(
+        &c,
+        CampaignOptions {
+            out: cut.clone(),
+            threads: 2,
+            interrupt: Some(stop.clone()),
+            progress: Some(Box::new(move |p| {
+                if p.done == 7 {
+                    s2.store(true, Ordering::Relaxed);
+                }
+            })),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(stop.load(Ordering::Relaxed));
+    let rows = std::fs::read_to_string(cut.join("runs.csv")).unwrap();
+    let kept: Vec<&str> = rows.lines().skip(1).collect();
+    assert!(kept.len() >= 7 && kept.len() < 40, "{} rows kept", kept.len());
+    assert_eq!(kept.len() as u64, r.meta.runs_finished);
+    assert!(!r.meta.complete);
+    // Every kept row is exactly the row of the uninterrupted campaign.
+    for line in &kept {
+        assert!(full_rows.lines().any(|l| l == *line), "row not in the full campaign: {line}");
+    }
+    // Kept and missing together are every run, once.
+    let mut all: Vec<u64> = kept.iter().map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert!(all.windows(2).all(|w| w[0] < w[1]), "rows not in run order");
+    all.extend(&r.missing);
+    all.sort();
+    assert_eq!(all, (0..40).collect::<Vec<_>>());
+    let summary = std::fs::read_to_string(cut.join("summary.md")).unwrap();
+    assert!(summary.contains(&format!("**missing {} runs**", r.missing.len())), "{summary}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cut.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["missing"], r.missing.len());
+}
+
+#[test]
+fn a_run_replays_from_the_campaign_and_its_index() {
+    let c = campaign(GRID).unwrap();
+    let out = tmp("replay");
+    fly(&c, &out, 2, None, false);
+    let cols = Columns::read(&out.join("runs.csv"), &[]).unwrap();
+    let rms = cols.column("rms_pos_err_m").unwrap();
+    let mass = cols.column("vehicle.mass").unwrap();
+    for i in [0u64, 7, 11] {
+        let row = c.replay(i, None).unwrap();
+        assert_eq!(row.exit, Exit::Completed);
+        assert_eq!(row.metrics.get("rms_pos_err_m").unwrap().to_bits(), rms[i as usize].to_bits());
+        let m = hitch_sim::campaign::path::as_number(&row.spec.inputs[1]).unwrap();
+        assert_eq!(m.to_bits(), mass[i as usize].to_bits());
+    }
+    // Replicate r sees the same draws at every grid point (common random numbers).
+    let (a, b) = (c.spec(2).unwrap(), c.spec(6 + 2).unwrap());
+    assert_eq!(
+        (a.seed, a.inputs[1].clone(), a.inputs[2].clone()),
+        (b.seed, b.inputs[1].clone(), b.inputs[2].clone())
+    );
+    assert_ne!(a.inputs[0], b.inputs[0]);
+}
+
+#[test]
+fn draws_follow_their_distributions() {
+    let c = campaign(
+        "runs = 4000\n\
+         [[perturb]]\npath = \"vehicle.mass\"\nrelative = 0.1\n\
+         [[perturb]]\npath = \"wind.velocity[0]\"\nnormal = [2.0, 0.5]\n\
+         [[perturb]]\npath = \"wind.velocity[2]\"\nuniform = [-1.0, 3.0]\n\
+         [[perturb]]\npath = \"vehicle.inertia[2]\"\nrelative_normal = 0.2\n",
+    )
+    .unwrap();
+    let base_mass = 1.0; // generic_1kg
+    let base_jz = hitch_dynamics::params::generic_1kg().inertia[(2, 2)];
+    let n = c.len() as usize;
+    let mut cols = vec![Vec::with_capacity(n); 4];
+    for i in 0..c.len() {
+        let s = c.spec(i).unwrap();
+        for (k, v) in s.inputs.iter().enumerate() {
+            cols[k].push(hitch_sim::campaign::path::as_number(v).unwrap());
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let std = |v: &[f64]| {
+        let m = mean(v);
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    // Uniform within ±10 %: bounds hold, mean 1 ± 4σ/√n, std 0.1/√3.
+    let se = |s: f64| 4.0 * s / (n as f64).sqrt();
+    assert!(cols[0].iter().all(|m| (m - base_mass).abs() <= 0.1 * base_mass));
+    assert!((mean(&cols[0]) - base_mass).abs() < se(0.1 / 3f64.sqrt()));
+    assert!((std(&cols[0]) / (0.1 / 3f64.sqrt()) - 1.0).abs() < 0.05);
+    // Normal (2, 0.5).
+    assert!((mean(&cols[1]) - 2.0).abs() < se(0.5));
+    assert!((std(&cols[1]) / 0.5 - 1.0).abs() < 0.05);
+    // Uniform on [-1, 3].
+    assert!(cols[2].iter().all(|x| (-1.0..=3.0).contains(x)));
+    assert!((mean(&cols[2]) - 1.0).abs() < se(4.0 / 12f64.sqrt()));
+    // Relative normal, 20 %.
+    assert!((mean(&cols[3]) / base_jz - 1.0).abs() < se(0.2));
+    assert!((std(&cols[3]) / (0.2 * base_jz) - 1.0).abs() < 0.05);
+    // The fields are drawn independently of each other.
+    let (m0, m1) = (mean(&cols[0]), mean(&cols[1]));
+    let cov: f64 = cols[0].iter().zip(&cols[1]).map(|(a, b)| (a - m0) * (b - m1)).sum::<f64>() / n as f64;
+    assert!((cov / (std(&cols[0]) * std(&cols[1]))).abs() < 4.0 / (n as f64).sqrt());
+}
+
+#[test]
+fn bad_campaign_files_are_refused_by_field() {
+    let err = |extra: &str| campaign(extra).unwrap_err().to_string();
+    let cases: &[(&str, &[&str])] = &[
+        ("runs = 0", &["runs", "0", ">= 1"]),
+        (
+            "[[perturb]]\npath = \"vehicle.mas\"\nuniform = [1.0, 2.0]",
+            &["perturb[0].path", "vehicle.mas", "unknown field `mas`"],
+        ),
+        (
+            "[[perturb]]\npath = \"vehicle.mass\"\nnormal = [1.0, -0.1]",
+            &["perturb[0].normal[1]", "-0.1", ">= 0"],
+        ),
+        ("[[perturb]]\npath = \"vehicle.mass\"\nrelative = -0.1", &["perturb[0].relative", "-0.1", ">= 0"]),
+        ("[[perturb]]\npath = \"vehicle.mass\"\nuniform = [2.0, 1.0]", &["perturb[0].uniform", "lo <= hi"]),
+        (
+            "[[perturb]]\npath = \"vehicle.mass\"\nuniform = [1.0, 2.0]\nrelative = 0.1",
+            &["perturb[0]", "exactly one of"],
+        ),
+        ("[[perturb]]\npath = \"vehicle.preset\"\nrelative = 0.1", &["perturb[0].path", "a numeric field"]),
+        (
+            "[[perturb]]\npath = \"wind.velocity[5]\"\nnormal = [0.0, 1.0]",
+            &["perturb[0].path", "index 5 is past the end"],
+        ),
+        ("[[perturb]]\npath = \"seed\"\nnormal = [0.0, 1.0]", &["perturb[0].path", "other than `seed`"]),
+        ("[[perturb]]\npath = \"vehicle..mass\"\nnormal = [0.0, 1.0]", &["perturb[0].path", "an empty key"]),
+        ("[[sweep]]\npath = \"vehicle.mass\"\nvalues = []", &["sweep[0].values", "at least one value"]),
+        (
+            "[[sweep]]\npath = \"vehicle.mass\"\nvalues = [\"heavy\"]",
+            &["sweep[0].values[0]", "the type of `vehicle.mass`"],
+        ),
+        (
+            "[[sweep]]\npath = \"vehicle.mass\"\nrange = [1.0, 2.0, 2.5]",
+            &["sweep[0].range[2]", "whole count"],
+        ),
+        ("[[sweep]]\npath = \"vehicle.mass\"\nvalues = [-1.0]", &["sweep[0]", "vehicle.mass", "-1"]),
+        ("[[sweep]]\npath = \"rates.physics_dt\"\nvalues = [0.5]", &["sweep[0]", "rates.physics_dt"]),
+        ("runz = 3", &["unknown field `runz`"]),
+    ];
+    for (extra, want) in cases {
+        let e = err(extra);
+        for w in *want {
+            assert!(e.contains(w), "{extra:?}: {e:?} does not mention {w:?}");
+        }
+    }
+    let e = Campaign::from_toml("name = \"x\"\nscenario = \"no_such_scenario\"\n", Path::new("."), shipped)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("scenario") && e.contains("no_such_scenario"), "{e}");
+    let c = campaign("runs = 3").unwrap();
+    let e = c.shard(4, 4).unwrap_err().to_string();
+    assert!(e.contains("--shard") && e.contains("4/4"), "{e}");
+    let e = c.spec(3).unwrap_err().to_string();
+    assert!(e.contains("run") && e.contains("< 3"), "{e}");
+}
+
+#[test]
+fn a_drawn_value_that_makes_the_scenario_invalid_is_a_row_not_an_abort() {
+    // Masses drawn from N(0.2, 1): about 42 % negative, which the scenario refuses.
+    let c = campaign(
+        "runs = 12\nmetrics = [\"rms_pos_err_m\"]\n[[perturb]]\npath = \"vehicle.mass\"\nnormal = [0.2, 1.0]",
+    )
+    .unwrap();
+    let out = tmp("invalid");
+    let r = fly(&c, &out, 2, None, false);
+    let o = &r.stats.unwrap().overall;
+    let invalid = o.exits.get("invalid").copied().unwrap_or(0);
+    assert!(invalid > 0 && invalid < 12, "{:?}", o.exits);
+    assert_eq!(o.runs, 12);
+    assert!((o.failure_rate - (12 - o.exits["completed"]) as f64 / 12.0).abs() < 1e-12);
+    let rows = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(rows.lines().any(|l| l.contains(",invalid,") && l.contains("vehicle.mass")), "{rows}");
+}
