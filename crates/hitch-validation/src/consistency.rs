@@ -32,6 +32,7 @@ use crate::case::{CaseOutput, CaseRun, scenario_details};
 use hitch_core::estimate::state_error;
 use hitch_estimation::chi2;
 use hitch_sim::RunResult;
+use hitch_sim::campaign::{Campaign, CampaignFile, RunError, Runner, ScenarioRef};
 use hitch_sim::metrics::{Metrics, percentile};
 use hitch_sim::scenario::{RunOptions, Scenario};
 use serde_json::json;
@@ -174,36 +175,46 @@ pub fn ekf_consistency(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let sim_err = |e| ValidationError::Sim { case: "estimation.ekf_consistency".into(), source: e };
     let scenario = Scenario::from_toml(text).map_err(sim_err)?;
     let gate = scenario.file.estimator.gate_probability;
-    // Two workers (these machines have two cores); each run is independent and seeded by its
-    // index, so the result does not depend on the split.
-    let run_one = |i: u64| -> Result<(Result<RunSummary, String>, Option<RunResult>), ValidationError> {
-        let opts = RunOptions {
-            out: (i == 0).then(|| mcap.to_path_buf()),
-            seed: Some(SEED0 + i),
-            trace_period: Some(TRACE),
-            ..Default::default()
-        };
-        let run = scenario.run(opts).map_err(sim_err)?;
-        let s = summarise(&run).map_err(|why| format!("seed {}: {why}", SEED0 + i));
-        Ok((s, (i == 0).then_some(run)))
+    // The Monte Carlo is a campaign of RUNS replicates: run i flies with seed SEED0 + i, on all
+    // cores; its result does not depend on the split.
+    let file = CampaignFile {
+        name: "estimation.ekf_consistency".into(),
+        description: String::new(),
+        scenario: ScenarioRef::Named(name.into()),
+        runs: RUNS,
+        seed: SEED0,
+        metrics: vec![],
+        perturb: vec![],
+        sweep: vec![],
     };
-    // Two workers (these machines have two cores); each run is seeded by its index alone, so
-    // the result does not depend on the split.
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 2) as u64;
+    let campaign = Campaign::new(file, name.into(), &scenario.file).map_err(sim_err)?;
     type Out = Result<(Result<RunSummary, String>, Option<RunResult>), ValidationError>;
-    let results: Vec<Out> = std::thread::scope(|sc| {
-        let handles: Vec<_> = (0..workers)
-            .map(|w| {
-                let run_one = &run_one;
-                sc.spawn(move || {
-                    (w..RUNS).step_by(workers as usize).map(|i| (i, run_one(i))).collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        let mut all: Vec<_> = handles.into_iter().flat_map(|h| h.join().expect("worker panicked")).collect();
-        all.sort_by_key(|(i, _)| *i);
-        all.into_iter().map(|(_, r)| r).collect()
-    });
+    let mut results: Vec<Out> = Vec::new();
+    let indices: Vec<u64> = (0..RUNS).collect();
+    campaign
+        .each(
+            &mut Runner::new(0),
+            &indices,
+            |s| RunOptions {
+                out: (s.index == 0).then(|| mcap.to_path_buf()),
+                trace_period: Some(TRACE),
+                ..Default::default()
+            },
+            |s, r| -> Out {
+                let run = match r {
+                    Ok(run) => run,
+                    Err(RunError::Invalid(e) | RunError::Failed(e)) => return Err(sim_err(e)),
+                    Err(RunError::Panicked(m)) => return Err(sim_err(hitch_sim::SimError::Scenario(m))),
+                };
+                let sum = summarise(&run).map_err(|why| format!("seed {}: {why}", s.seed));
+                Ok((sum, (s.index == 0).then_some(run)))
+            },
+            |_, r| {
+                results.push(r);
+                Ok::<(), ()>(())
+            },
+        )
+        .expect("the sink does not fail");
     let mut runs = Vec::new();
     let mut sums = Vec::new();
     let mut failed = Vec::new();

@@ -4,9 +4,10 @@
 //!
 //! The sweep flies the case-b patrol (`tether_case_b`) with every parameter of the
 //! controller's model scaled by `1 + e` (vehicle mass and inertia, winch inertia, radius and
-//! torque), for `e ≥ 0` and for `−e`, on a grid of 0.05 and then bisected to 0.005 at the first
-//! failure. A run *holds* when it completes (no divergence: the harness's over-tilt, speed and
-//! position limits), the link never goes slack, the controller reports no fault, and the
+//! torque), for `e ≥ 0` and for `−e`: the shipped campaign `tether_robustness` flies the grid of
+//! 0.05 on all cores, and a second campaign refines it to 0.005 past the last error that holds.
+//! A run *holds* when it completes (no divergence: the harness's over-tilt, speed and position
+//! limits), the link never goes slack, the controller reports no fault, and the
 //! errors after the 10 s transient stay bounded (the largest length error over the second half
 //! of the scored time is at most twice that over the first half: no growth). `max_stable_param_err_pos` and
 //! `_neg` are the largest `e` below which every run holds in each direction;
@@ -21,101 +22,146 @@
 
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
-use crate::scenarios::shipped;
-use hitch_sim::RunResult;
-use hitch_sim::harness::Termination;
+use crate::scenarios::{campaign, shipped};
+use hitch_sim::campaign::{Campaign, CampaignFile, Exit, Row, Runner, SweepSpec};
 use hitch_sim::metrics::Metrics;
 use hitch_sim::scenario::{RunOptions, Scenario};
 use serde_json::json;
 use std::path::Path;
 
-/// Grid step of the sweep.
+/// Grid step of the sweep (the shipped `tether_robustness` campaign's).
 pub const SWEEP_STEP: f64 = 0.05;
-/// Resolution of the bisection at the first failure.
+/// Resolution of the refinement at the first failure.
 pub const SWEEP_RESOLUTION: f64 = 0.005;
 /// Largest error swept (the paper's limit is 0.5; beyond 1 the model's parameters would change
 /// sign).
 pub const SWEEP_MAX: f64 = 0.95;
 
-/// One run of the sweep.
-fn fly(e: f64, mcap: Option<&Path>) -> Result<(bool, RunResult), ValidationError> {
-    let sim = |s| ValidationError::Sim { case: "tether.robustness_sweep".into(), source: s };
-    let mut file = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?.file;
-    let t = file.tether.as_mut().expect("a tether scenario");
-    t.model_error.all = Some(e);
-    let scenario = Scenario::from_file(file).map_err(sim)?;
-    let run =
-        scenario.run(RunOptions { out: mcap.map(Path::to_path_buf), ..Default::default() }).map_err(sim)?;
-    Ok((holds(&run), run))
+fn sim(e: hitch_sim::SimError) -> ValidationError {
+    ValidationError::Sim { case: "tether.robustness_sweep".into(), source: e }
+}
+
+/// The rows of the shipped `tether_robustness` campaign with the sweep's values replaced by
+/// `values` (`None`: the file's grid), flown on all cores.
+fn sweep(values: Option<Vec<f64>>) -> Result<Vec<Row>, ValidationError> {
+    let text = campaign("tether_robustness").expect("shipped");
+    let mut file: CampaignFile =
+        toml::from_str(text).map_err(|e| sim(hitch_sim::SimError::Scenario(e.to_string())))?;
+    if let Some(v) = values {
+        let path = file.sweep[0].path.clone();
+        file.sweep[0] =
+            SweepSpec { path, values: Some(v.into_iter().map(toml::Value::Float).collect()), range: None };
+    }
+    let scenario = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?;
+    let c = Campaign::new(file, "tether_case_b".into(), &scenario.file).map_err(sim)?;
+    let mut rows = Vec::new();
+    let all: Vec<u64> = (0..c.len()).collect();
+    c.each(
+        &mut Runner::new(0),
+        &all,
+        |_| RunOptions::default(),
+        Row::from_run,
+        |_, r| {
+            rows.push(r);
+            Ok::<(), ()>(())
+        },
+    )
+    .expect("the sink does not fail");
+    Ok(rows)
+}
+
+/// The swept error of a row.
+fn error_of(r: &Row) -> f64 {
+    hitch_sim::campaign::path::as_number(&r.spec.inputs[0]).unwrap_or(f64::NAN)
 }
 
 /// Does a run hold (see the module docs)?
-fn holds(run: &RunResult) -> bool {
-    let m = &run.metrics;
-    let completed = matches!(run.termination, Termination::Completed);
+fn holds(r: &Row) -> bool {
+    let m = &r.metrics;
+    let completed = r.exit == Exit::Completed;
     let taut = m.get("link_slack_steps") == Some(0.0);
-    let no_fault = run.faults.is_empty();
+    let no_fault = r.faults == 0;
     let bounded = m.get("max_l_err_m").is_some_and(|v| v.is_finite())
         && m.get("late_to_early_err_ratio").is_some_and(|r| r <= 2.0);
     completed && taut && no_fault && bounded
 }
 
-/// A run of the sweep: the signed error, whether it held, its largest length error (m).
-type Flown = (f64, bool, f64);
-
-/// The largest `e` in direction `sign` below which every run holds, and the runs flown.
-fn limit(sign: f64) -> Result<(f64, Vec<Flown>), ValidationError> {
-    let mut flown = Vec::new();
+/// In direction `sign`: the largest grid error below which every grid run holds, and the
+/// first that fails (if any).
+fn grid_limit(rows: &[Row], sign: f64) -> (f64, Option<f64>) {
     let mut ok = 0.0;
     let mut k = 1;
-    let mut bad = None;
     while k as f64 * SWEEP_STEP <= SWEEP_MAX + 1e-12 {
         let e = k as f64 * SWEEP_STEP;
-        let (h, run) = fly(sign * e, None)?;
-        flown.push((sign * e, h, run.metrics.get("max_l_err_m").unwrap_or(f64::NAN)));
-        if !h {
-            bad = Some(e);
-            break;
+        let Some(r) = rows.iter().find(|r| (error_of(r) - sign * e).abs() < 1e-9) else { break };
+        if !holds(r) {
+            return (ok, Some(e));
         }
         ok = e;
         k += 1;
     }
-    if let Some(mut hi) = bad {
-        let mut lo = ok;
-        while hi - lo > SWEEP_RESOLUTION {
-            let mid = 0.5 * (lo + hi);
-            let (h, run) = fly(sign * mid, None)?;
-            flown.push((sign * mid, h, run.metrics.get("max_l_err_m").unwrap_or(f64::NAN)));
-            if h {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        ok = lo;
-    }
-    Ok((ok, flown))
+    (ok, None)
 }
 
-/// `tether.robustness_sweep`; see the module docs. The logged run is the last one that holds
-/// in the positive direction.
+/// `tether.robustness_sweep`; see the module docs. The logged run is the one at the positive
+/// limit.
 pub fn robustness_sweep(mcap: &Path) -> Result<CaseOutput, ValidationError> {
-    let (pos, flown_pos) = limit(1.0)?;
-    let (neg, flown_neg) = limit(-1.0)?;
-    let (_, run) = fly(pos, Some(mcap))?;
+    let grid = sweep(None)?;
+    let (pos, bad_pos) = grid_limit(&grid, 1.0);
+    let (neg, bad_neg) = grid_limit(&grid, -1.0);
+    // The refinement: the errors between the last grid point that holds and the first that
+    // fails, every SWEEP_RESOLUTION, both directions in one campaign.
+    let steps = (SWEEP_STEP / SWEEP_RESOLUTION).round() as usize;
+    let mut fine = Vec::new();
+    for (sign, ok, bad) in [(1.0, pos, bad_pos), (-1.0, neg, bad_neg)] {
+        if bad.is_some() {
+            fine.extend((1..steps).map(|j| sign * (ok + j as f64 * SWEEP_RESOLUTION)));
+        }
+    }
+    let refined = if fine.is_empty() { vec![] } else { sweep(Some(fine))? };
+    let limit = |sign: f64, ok: f64| {
+        let mut lim = ok;
+        let mut mine: Vec<&Row> = refined.iter().filter(|r| error_of(r) * sign > 0.0).collect();
+        mine.sort_by(|a, b| (error_of(a) * sign).total_cmp(&(error_of(b) * sign)));
+        for r in mine {
+            if !holds(r) {
+                break;
+            }
+            lim = error_of(r) * sign;
+        }
+        lim
+    };
+    let (pos, neg) = (limit(1.0, pos), limit(-1.0, neg));
+    let run = {
+        let file = {
+            let mut f = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?.file;
+            f.tether.as_mut().expect("a tether scenario").model_error.all = Some(pos);
+            f
+        };
+        Scenario::from_file(file)
+            .map_err(sim)?
+            .run(RunOptions { out: Some(mcap.to_path_buf()), ..Default::default() })
+            .map_err(sim)?
+    };
+    let flown = grid.len() + refined.len() + 1;
     let mut m = Metrics::new();
     m.insert("max_stable_param_err", pos.min(neg));
     m.insert("max_stable_param_err_pos", pos);
     m.insert("max_stable_param_err_neg", neg);
-    m.insert("runs", (flown_pos.len() + flown_neg.len() + 1) as f64);
+    m.insert("runs", flown as f64);
     m.insert("max_l_err_at_limit_m", run.metrics.get("max_l_err_m").unwrap_or(f64::NAN));
-    let table: Vec<_> = flown_pos
+    let mut all: Vec<&Row> = grid.iter().chain(&refined).collect();
+    all.sort_by(|a, b| error_of(a).total_cmp(&error_of(b)));
+    let table: Vec<_> = all
         .iter()
-        .chain(&flown_neg)
-        .map(|(e, h, l)| json!({"param_err": e, "holds": h, "max_l_err_m": l}))
+        .map(|r| {
+            json!({"param_err": error_of(r), "holds": holds(r), "exit": r.exit.as_str(),
+                   "max_l_err_m": r.metrics.get("max_l_err_m").unwrap_or(f64::NAN)})
+        })
         .collect();
     let details = json!({
         "scenario": "tether_case_b",
+        "campaign": "tether_robustness (shipped), then a refinement campaign at the first failure",
         "varied": "every parameter of the controller's model scaled by 1 + e: mass, inertia, winch inertia, radius, torque",
         "grid_step": SWEEP_STEP, "resolution": SWEEP_RESOLUTION, "max": SWEEP_MAX,
         "runs": table,
@@ -162,7 +208,7 @@ pub fn cases() -> Vec<crate::Case> {
         ),
         Case::code(
             "tether.robustness_sweep",
-            "Tognon & Franchi Sec. 5 case b, extended: the patrol with every model parameter off by +e and by -e, e swept until the closed loop fails (grid 0.05, bisected to 0.005)",
+            "Tognon & Franchi Sec. 5 case b, extended: the patrol with every model parameter off by +e and by -e, e swept until the closed loop fails (a campaign on a grid of 0.05, refined to 0.005)",
             vec![
                 Criterion::ge("max_stable_param_err", 0.5, &format!("{paper}, Sec. 5: \"stable showing acceptable tracking errors up to a parametric variation of 50 %\""))
                     .known_deviation("hitch holds +e up to the sweep's end but fails at about -0.07: a model lighter than the vehicle biases the controller's l'' estimate, which the paper's poles turn into a static length error of 5.8 s^2 x the bias, and from the take-off 0.5 m off the winch that pulls the vehicle onto the singular l = 0. The paper does not say which way its parameters varied, nor how it judged stability"),
