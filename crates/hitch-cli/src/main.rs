@@ -467,6 +467,15 @@ fn print_report(r: &hitch_sim::campaign::Report) {
         m.steps as f64 / wall / 1e6,
         m.steps as f64 / wall / 1e6 / m.threads.max(1) as f64
     );
+    if m.loop_time_s > 0.0 {
+        let spent = m.wall_time_s * m.threads as f64;
+        println!(
+            "the runs' simulation loops took {:.3} s of the {:.3} s the threads had: campaign overhead (drawing, building, rows, idle workers) {:.1} %",
+            m.loop_time_s,
+            spent,
+            100.0 * (spent - m.loop_time_s) / m.loop_time_s
+        );
+    }
     println!("rows: {}", r.rows.display());
     if r.stats.is_some() {
         let dir = r.rows.parent().unwrap_or(std::path::Path::new("."));

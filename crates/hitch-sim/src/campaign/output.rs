@@ -63,6 +63,10 @@ pub struct Meta {
     pub wall_time_s: f64,
     /// Physics steps of all rows.
     pub steps: u64,
+    /// The runs' simulation loops' wall times, summed (s): `wall_time_s × threads` minus this
+    /// is what the campaign machinery (drawing, building scenarios, rows) and idle workers cost.
+    #[serde(default)]
+    pub loop_time_s: f64,
 }
 
 /// Options of [`execute`].
@@ -149,6 +153,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         threads: 0,
         wall_time_s: 0.0,
         steps: 0,
+        loop_time_s: 0.0,
     };
     let mut runner = Runner::new(opts.threads);
     meta.threads = runner.threads();
@@ -163,6 +168,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
     let mut writer = RowWriter::create(&rows_path, &meta.inputs, &metrics)?;
     let start = Instant::now();
     let steps = std::cell::Cell::new(0u64);
+    let loop_time = std::cell::Cell::new(Duration::ZERO);
     let completion = c.each(
         &mut runner,
         &indices,
@@ -173,6 +179,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         super::Row::from_run,
         |_, row| {
             steps.set(steps.get() + row.steps);
+            loop_time.set(loop_time.get() + row.loop_time);
             writer.write(&row)
         },
     )?;
@@ -182,6 +189,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
     meta.dropped_metrics = writer.dropped().clone();
     meta.wall_time_s = wall.as_secs_f64();
     meta.steps = steps.get();
+    meta.loop_time_s = loop_time.get().as_secs_f64();
     drop(writer);
     write_json(&out.join(&meta_name), &meta)?;
     let Completion { missing, .. } = completion;
@@ -370,6 +378,7 @@ pub fn merge(dir: &Path, out: &Path) -> Result<Report, SimError> {
         threads: metas.iter().map(|m| m.threads).sum(),
         wall_time_s: metas.iter().map(|m| m.wall_time_s).sum(),
         steps: metas.iter().map(|m| m.steps).sum(),
+        loop_time_s: metas.iter().map(|m| m.loop_time_s).sum(),
         inputs: input_names(&cols),
         metrics: metric_names(&cols),
         ..m0

@@ -70,6 +70,9 @@ pub struct Row {
     pub metrics: Metrics,
     /// Why the run did not complete (empty when it did).
     pub reason: String,
+    /// Wall time of the run's simulation loop (not a column: it differs between machines and
+    /// runs; the campaign sums it to measure its own overhead).
+    pub loop_time: std::time::Duration,
 }
 
 impl Row {
@@ -83,6 +86,7 @@ impl Row {
             faults: 0,
             metrics: Metrics::new(),
             reason,
+            loop_time: Default::default(),
         };
         match r {
             Err(RunError::Invalid(e)) => blank(Exit::Invalid, e.to_string()),
@@ -105,6 +109,7 @@ impl Row {
                     faults: run.faults.len() as u64,
                     metrics: run.metrics,
                     reason,
+                    loop_time: run.wall_time,
                 }
             }
         }
