@@ -93,7 +93,7 @@ enum Cmd {
     /// Run the validation suite. Exit status 0 when every case passes and no metric regressed
     /// against the baseline, 1 otherwise, 2 on an error.
     Validate {
-        /// Run only this case.
+        /// Run only this case, or the cases of this group (`matrix`, `tether`, `matrix.se3`).
         #[arg(long)]
         case: Option<String>,
         /// Print the JSON summary instead of the table.
@@ -257,7 +257,7 @@ fn list() {
     }
     println!("\nvalidation cases (hitch validate --case <id>):");
     for c in hitch_validation::cases() {
-        println!("  {:<30} {}", c.id, c.title);
+        println!("  {:<36} {}", c.id, c.title);
     }
 }
 
@@ -277,7 +277,8 @@ fn validate(
         None => hitch_validation::baseline::Baseline::embedded(),
     }
     .map_err(|e| e.to_string())?;
-    let n = case.as_ref().map(|_| 1).unwrap_or(hitch_validation::cases().len()) as u64;
+    let all = hitch_validation::cases();
+    let n = hitch_validation::case::select(&all, case.as_deref()).map_err(|e| e.to_string())?.len() as u64;
     let pb = progress_bar(n, "validate");
     let run = hitch_validation::run_all_with(&out, case.as_deref(), &baseline, |_| pb.inc(1))
         .map_err(|e| e.to_string())?;
@@ -290,14 +291,14 @@ fn validate(
         );
     } else {
         println!(
-            "{:<30} {:<28} {:>10} {:>4} {:>10}  {:<5} source",
+            "{:<36} {:<28} {:>10} {:>4} {:>10}  {:<5} source",
             "case", "metric", "ours", "op", "criterion", "pass"
         );
         for r in &run.results {
             for c in &r.criteria {
                 let v = r.metrics.get(&c.metric).unwrap_or(f64::NAN);
                 println!(
-                    "{:<30} {:<28} {:>10.5} {:>4} {:>10}  {:<5} {}",
+                    "{:<36} {:<28} {:>10.5} {:>4} {:>10}  {:<5} {}",
                     r.id,
                     c.metric,
                     v,
@@ -307,6 +308,9 @@ fn validate(
                     c.source
                 );
             }
+        }
+        if let Some(t) = hitch_validation::matrix::table(&run.results) {
+            println!("\nthe controller × plant matrix:\n\n{t}");
         }
         let moved = hitch_validation::report::baseline_lines(&run.comparisons);
         let total = run.comparisons.len();

@@ -346,7 +346,26 @@ pub fn run_all(out_dir: &Path, only: Option<&str>) -> Result<SuiteRun, Validatio
     run_all_with(out_dir, only, &Baseline::embedded()?, |_| {})
 }
 
+/// The cases `only` names: all of them for `None`, the case with that id, or else the group it
+/// prefixes (`matrix` or `matrix.se3` selects `matrix.se3.tether`, …).
+///
+/// # Errors
+/// [`ValidationError::UnknownCase`] when no case has that id or lies in that group.
+pub fn select<'a>(all: &'a [Case], only: Option<&str>) -> Result<Vec<&'a Case>, ValidationError> {
+    let Some(id) = only else { return Ok(all.iter().collect()) };
+    if let Some(c) = all.iter().find(|c| c.id == id) {
+        return Ok(vec![c]);
+    }
+    let group = format!("{}.", id.trim_end_matches('.'));
+    let v: Vec<&Case> = all.iter().filter(|c| c.id.starts_with(&group)).collect();
+    if v.is_empty() {
+        return Err(ValidationError::UnknownCase(id.into()));
+    }
+    Ok(v)
+}
+
 /// [`run_all`] against `baseline`, calling `on_case` after each case (for progress display).
+/// `only` selects as [`select`] does.
 pub fn run_all_with(
     out_dir: &Path,
     only: Option<&str>,
@@ -354,13 +373,7 @@ pub fn run_all_with(
     mut on_case: impl FnMut(&CaseResult),
 ) -> Result<SuiteRun, ValidationError> {
     let all = crate::suite::cases();
-    let selected: Vec<&Case> = match only {
-        Some(id) => {
-            let c = all.iter().find(|c| c.id == id).ok_or_else(|| ValidationError::UnknownCase(id.into()))?;
-            vec![c]
-        }
-        None => all.iter().collect(),
-    };
+    let selected = select(&all, only)?;
     let mut results = Vec::new();
     for c in selected {
         let r = run_case(c, out_dir)?;

@@ -27,6 +27,7 @@ pub mod contact;
 pub mod docking;
 pub mod freyja;
 pub mod intercept;
+pub mod matrix;
 pub mod plot;
 pub mod report;
 pub mod scenarios;

@@ -68,7 +68,7 @@ pub fn baseline_lines(comparisons: &[Comparison]) -> Vec<String> {
             let f = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.6}"));
             let change = c.relative_change().map_or(String::new(), |r| format!(" ({:+.1} %)", 100.0 * r));
             format!(
-                "{:<30} {:<32} {} -> {}{} allowed ±{:.3e}  {}",
+                "{:<36} {:<32} {} -> {}{} allowed ±{:.3e}  {}",
                 c.case,
                 c.metric,
                 f(c.baseline),
@@ -118,6 +118,10 @@ pub fn markdown(run: &SuiteRun) -> String {
                 }
             );
         }
+    }
+    if let Some(t) = crate::matrix::table(results) {
+        s.push_str("\n## The controller × plant matrix\n\n");
+        s.push_str(&t);
     }
     s.push_str("\n## Against the baseline\n\n");
     let moved = baseline_lines(&run.comparisons);
