@@ -228,7 +228,7 @@ fn draws_follow_their_distributions() {
     let base_mass = 1.0; // generic_1kg
     let base_jz = hitch_dynamics::params::generic_1kg().inertia[(2, 2)];
     let n = c.len() as usize;
-    let mut cols = vec![Vec::with_capacity(n); 4];
+    let mut cols: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(n)).collect();
     for i in 0..c.len() {
         let s = c.spec(i).unwrap();
         for (k, v) in s.inputs.iter().enumerate() {
