@@ -63,7 +63,7 @@ use hitch_core::command::MAX_ROTORS;
 use hitch_core::manifold::Manifold;
 use hitch_core::tether::{
     LinkCoordinates, PlatformFeed, PlatformMotion, PlatformState, TetherCoordinates, TetherModel,
-    link_direction, link_jacobian,
+    link_jacobian,
 };
 use hitch_core::{
     Actuation, DescribeVehicle, Environment, ParamError, Plant, PlantEvent, Provides, RigidBodyState,
@@ -325,15 +325,19 @@ impl TetheredVehicle {
         self.state(q, Vector3::zeros(), q_wb, f.norm())
     }
 
-    /// The vehicle as a multirotor state (world position and velocity from the link) at `x`.
-    fn multirotor_state(&self, x: &TetherState, pf: &PlatformState) -> MultirotorState {
-        MultirotorState { body: self.body(x, pf), rotor_speeds: x.rotor_speeds }
+    /// The vehicle's rigid-body state at `x` (world position and velocity from the link).
+    fn body(&self, x: &TetherState, pf: &PlatformState) -> RigidBodyState {
+        // One `sin_cos` pair for both: `J_q`'s first column is `d_C`.
+        let jq = link_jacobian(&x.q);
+        let s = jq.column(0) * x.q.x;
+        let s_dot = jq * x.q_dot;
+        Self::body_at(x, pf, &s, &s_dot)
     }
 
-    fn body(&self, x: &TetherState, pf: &PlatformState) -> RigidBodyState {
+    /// The rigid-body state for the link vector `s` and its rate `ṡ` in `F_C`.
+    #[inline]
+    fn body_at(x: &TetherState, pf: &PlatformState, s: &Vector3<f64>, s_dot: &Vector3<f64>) -> RigidBodyState {
         let r_c = pf.q_wc.to_rotation_matrix();
-        let s = link_direction(x.q.y, x.q.z) * x.q.x;
-        let s_dot = link_jacobian(&x.q) * x.q_dot;
         RigidBodyState {
             p_w: pf.p_w[0] + r_c * s,
             v_w: pf.p_w[1] + r_c * (pf.w_c[0].cross(&s) + s_dot),
@@ -356,9 +360,6 @@ impl TetheredVehicle {
     /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
     pub fn link_dynamics(&self, x: &TetherState, u: &Actuation, env: &Environment) -> LinkDynamics {
         let pf = self.platform_state(x.t);
-        let mr = self.multirotor_state(x, &pf);
-        let ua = self.effective(x, u);
-        let (f_w, tau_b) = self.vehicle.loads(&mr, &ua, env);
         let m = self.vehicle.params().mass;
         let (l, phi, delta) = (x.q.x, x.q.y, x.q.z);
         let (ld, phid, deltad) = (x.q_dot.x, x.q_dot.y, x.q_dot.z);
@@ -373,6 +374,10 @@ impl TetheredVehicle {
         let jq = nalgebra::Matrix3::from_columns(&[d, d_phi * l, d_delta * l]);
         let s = d * l;
         let s_dot = jq * x.q_dot;
+        // The vehicle's state from the same trigonometry (one `sin_cos` pair per evaluation).
+        let mr = MultirotorState { body: Self::body_at(x, &pf, &s, &s_dot), rotor_speeds: x.rotor_speeds };
+        let ua = self.effective(x, u);
+        let (f_w, tau_b) = self.vehicle.loads(&mr, &ua, env);
         let jdot_qdot = (d_phi * phid + d_delta * deltad) * (2.0 * ld)
             + (d_pp * (phid * phid) + d_pd * (2.0 * phid * deltad) + d_dd * (deltad * deltad)) * l;
         let r_c = pf.q_wc.to_rotation_matrix();

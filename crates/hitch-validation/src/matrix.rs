@@ -51,6 +51,12 @@
 //! 4.75 kg radial inertia is the farthest, 1.5 mm), and on the plants without a steady force
 //! the step tracked within 1 cm RMS (ours; measured 0.1–6.6 mm).
 //!
+//! One pairing loses stability: Santos's hierarchical controller on the tether, where the
+//! link's pull takes 73 % of the 1 kg vehicle's thrust at rest ([`saturates`] says why). Its
+//! criteria are marked as a known deviation, and the case also flies the same runs on rotors
+//! with thrust to spare (`roomy_*` metrics, logged as the case's run; the failing step is
+//! logged beside it as `<case>.saturating.mcap`), where the law holds the closed-form offsets.
+//!
 //! The plant-specific controllers fly where their plant's signals allow: the tether's
 //! linearising controller on the tether (`tether.*`), the load controllers on the slung load
 //! (`slung.*`), the parallel force controller on the contact tool (`contact.*`). Elsewhere the
