@@ -336,7 +336,12 @@ impl TetheredVehicle {
 
     /// The rigid-body state for the link vector `s` and its rate `ṡ` in `F_C`.
     #[inline]
-    fn body_at(x: &TetherState, pf: &PlatformState, s: &Vector3<f64>, s_dot: &Vector3<f64>) -> RigidBodyState {
+    fn body_at(
+        x: &TetherState,
+        pf: &PlatformState,
+        s: &Vector3<f64>,
+        s_dot: &Vector3<f64>,
+    ) -> RigidBodyState {
         let r_c = pf.q_wc.to_rotation_matrix();
         RigidBodyState {
             p_w: pf.p_w[0] + r_c * s,
