@@ -345,7 +345,7 @@ impl TetheredVehicle {
         let r_c = pf.q_wc.to_rotation_matrix();
         RigidBodyState {
             p_w: pf.p_w[0] + r_c * s,
-            v_w: pf.p_w[1] + r_c * (pf.w_c[0].cross(&s) + s_dot),
+            v_w: pf.p_w[1] + r_c * (pf.w_c[0].cross(s) + s_dot),
             q_wb: x.q_wb,
             w_b: x.w_b,
         }
