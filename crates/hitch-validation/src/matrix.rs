@@ -38,11 +38,14 @@
 //! (`hover_offset_dev_m`, `step_offset_dev_m`: |final error − predicted|). At rest, the
 //! controller's stiffness balances `F` less what the controller compensates:
 //! `m̂ k_p ∘ e = −(F − m̂ c(F/m̂))`, with `m̂` the controller's mass, `k_p` its position gains
-//! (SE(3) and the PD: `(6, 6, 8)` s⁻²; the Euler cascade: 4 s⁻²; Santos's two: 8 s⁻²; Freyja's LQR on a double
-//! integrator: `√(q_p / r)` per axis = `(1.118, 1.118, 3.162)` s⁻²) and `c` Freyja's bias
-//! estimate, which converges to the disturbance acceleration clamped to its limits `±(2, 2, 3)`
-//! m/s² (zero for the others). `F` is zero on the multirotor and the contact tool in free flight,
-//! the load's weight `−m_L g e₃` under the slung load, and the winch's steady pull
+//! (SE(3) and the PD: `(6, 6, 8)` s⁻²; the Euler cascade: 4 s⁻²; Santos's two: 8 s⁻²;
+//! Freyja's LQR on a double integrator: `√(q_p / r)` per axis = `(1.118, 1.118, 3.162)` s⁻²)
+//! and `c` Freyja's bias estimate, which converges to the disturbance acceleration clamped to
+//! its limits `±(2, 2, 3)` m/s² (zero for the others). The backstepping law also feeds its
+//! thrust model's acceleration into `ṙ_d` (eq. 31), which at rest under a force across the
+//! thrust axis leans `r_d` off the thrust axis: its offset solves that balance too
+//! (`K_Ω r × r_d = (K_v/n) r_d × a`). `F` is zero on the multirotor and the contact tool in free
+//! flight, the load's weight `−m_L g e₃` under the slung load, and the winch's steady pull
 //! `−(−τ_W / r_W) d` = 5 N toward the winch on the tether, whose direction `d` depends on where
 //! the offset puts the vehicle (solved by bisection on the link's elevation).
 //!
