@@ -1,6 +1,6 @@
 //! Property tests of every plant (proptest): random parameters within their valid ranges and
-//! random initial conditions, flown for a second under the generic SE(3) controller, give
-//! finite states at every physics step and keep the plant's invariants:
+//! random initial conditions, flown for 1 s (2 s against a wall) under the generic SE(3)
+//! controller, give finite states at every physics step and keep the plant's invariants:
 //!
 //! - multirotor: a unit attitude quaternion, rotor speeds within their limits;
 //! - tether: the vehicle at distance `l` from the winch on a moving platform (the link's
