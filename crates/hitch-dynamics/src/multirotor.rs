@@ -80,6 +80,32 @@ pub struct Multirotor {
     inv_mass: f64,
     inv_k_thrust: f64,
     inv_motor_tau: f64,
+    // The torque of a unit thrust on rotor i, `(y_i, −x_i, σ_i κ)` (the allocation matrix's
+    // rows 1–3), and which drag terms are present: what the fused vector field reads.
+    rotors: RotorTable,
+    body_drag: bool,
+    rotor_drag: bool,
+}
+
+/// The rotor layout as columns (structure of arrays), for the vector field's rotor pass: with
+/// the rotor count a constant the pass unrolls and runs two rotors per vector instruction.
+#[derive(Debug, Clone, Copy)]
+struct RotorTable {
+    /// Positions `r_i` (body frame, m).
+    r: [[f64; 3]; MAX_ROTORS],
+    /// Torque of a unit thrust on rotor `i`: `(y_i, −x_i, σ_i κ)` (the allocation matrix's rows
+    /// 1–3).
+    torque: [[f64; 3]; MAX_ROTORS],
+}
+
+/// What the rotors do in one state: thrust, torque, rotor drag force and moment (body frame),
+/// rotor-speed rates.
+struct RotorLoads {
+    thrust: f64,
+    torque: Vector3<f64>,
+    drag_f: Vector3<f64>,
+    drag_m: Vector3<f64>,
+    rates: [f64; MAX_ROTORS],
 }
 
 impl Multirotor {
@@ -94,7 +120,26 @@ impl Multirotor {
         let inv_mass = 1.0 / params.mass;
         let inv_k_thrust = 1.0 / params.k_thrust;
         let inv_motor_tau = if params.motor_tau > 0.0 { 1.0 / params.motor_tau } else { 0.0 };
-        Ok(Self { params, layout, inertia_inv, inv_mass, inv_k_thrust, inv_motor_tau })
+        let a = layout.allocation_matrix();
+        let pos = |i: usize| layout.positions_b().get(i).copied().unwrap_or_else(Vector3::zeros);
+        let rotors = RotorTable {
+            r: std::array::from_fn(|i| pos(i).into()),
+            torque: std::array::from_fn(|i| [a[(1, i)], a[(2, i)], a[(3, i)]]),
+        };
+        let nonzero = |v: &Vector3<f64>| v.iter().any(|c| *c != 0.0);
+        let body_drag = nonzero(&params.drag_linear) || nonzero(&params.drag_quadratic);
+        let rotor_drag = nonzero(&params.rotor_drag);
+        Ok(Self {
+            params,
+            layout,
+            inertia_inv,
+            inv_mass,
+            inv_k_thrust,
+            inv_motor_tau,
+            rotors,
+            body_drag,
+            rotor_drag,
+        })
     }
 
     /// The parameters.
@@ -236,6 +281,111 @@ impl Multirotor {
         (rot * f_b + env.ext.force, prop.torque_b + m_h + env.ext.torque)
     }
 
+    /// [`Self::loads`] and [`Self::rotor_rates`] in one pass over the rotors, skipping the drag
+    /// terms whose coefficients are zero: the vector field's hot path. The test
+    /// `fused_loads_agree_with_their_parts` holds it to the separate functions.
+    #[inline]
+    pub fn loads_and_rates(
+        &self,
+        x: &MultirotorState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> (Vector3<f64>, Vector3<f64>, [f64; MAX_ROTORS]) {
+        let b = &x.body;
+        let rot = b.q_wb.to_rotation_matrix();
+        let drag = self.rotor_drag && matches!(u, Actuation::Rotors(_));
+        let v_r = if self.body_drag || drag {
+            rot.inverse_transform_vector(&(b.v_w - env.wind_w))
+        } else {
+            Vector3::zeros()
+        };
+        let (mut f_b, tau, rates) = match u {
+            Actuation::ThrustTorque(c) => (Vector3::new(0.0, 0.0, c.thrust), c.torque_b, [0.0; MAX_ROTORS]),
+            Actuation::Rotors(cmd) => {
+                let c = cmd.as_slice();
+                let l = match (self.layout.len(), c.len()) {
+                    (4, 4) => self.rotor_pass::<4>(x, c, &v_r),
+                    (6, 6) => self.rotor_pass::<6>(x, c, &v_r),
+                    (8, 8) => self.rotor_pass::<8>(x, c, &v_r),
+                    _ => self.rotor_pass_any(x, c, &v_r),
+                };
+                (Vector3::new(0.0, 0.0, l.thrust) + l.drag_f, l.torque + l.drag_m, l.rates)
+            }
+        };
+        if self.body_drag {
+            f_b += self.drag_b(&v_r);
+        }
+        (rot * f_b + env.ext.force, tau + env.ext.torque, rates)
+    }
+
+    /// The rotor pass for `N` rotors, each with a command (`cmd.len() == N`).
+    #[inline(always)]
+    fn rotor_pass<const N: usize>(&self, x: &MultirotorState, cmd: &[f64], v_r: &Vector3<f64>) -> RotorLoads {
+        let t = &self.rotors;
+        let kf = self.params.k_thrust;
+        let lag = self.params.motor_tau > 0.0;
+        let mut rates = [0.0; MAX_ROTORS];
+        let mut f = [0.0; N];
+        for (i, fi) in f.iter_mut().enumerate() {
+            let c = self.commanded_speed(cmd[i]);
+            let wi = x.rotor_speeds[i];
+            let w_thrust = if lag {
+                rates[i] = (c - wi) * self.inv_motor_tau;
+                wi
+            } else {
+                c
+            };
+            *fi = kf * w_thrust * w_thrust;
+        }
+        let (mut thrust, mut tau) = (0.0, [0.0; 3]);
+        for (fi, a) in f.iter().zip(&t.torque) {
+            thrust += fi;
+            for (tc, ac) in tau.iter_mut().zip(a) {
+                *tc += ac * fi;
+            }
+        }
+        let (mut drag_f, mut drag_m) = (Vector3::zeros(), Vector3::zeros());
+        if self.rotor_drag {
+            // H_i = −ω_i K_r (v_r + w × r_i), Σ H_i and Σ r_i × H_i: `rotor_drag_b`'s sums.
+            let (w, k) = (&x.body.w_b, &self.params.rotor_drag);
+            for (wi, &[rx, ry, rz]) in x.rotor_speeds[..N].iter().zip(&t.r) {
+                let hx = -((v_r.x + (w.y * rz - w.z * ry)) * k.x) * wi;
+                let hy = -((v_r.y + (w.z * rx - w.x * rz)) * k.y) * wi;
+                let hz = -((v_r.z + (w.x * ry - w.y * rx)) * k.z) * wi;
+                drag_f += Vector3::new(hx, hy, hz);
+                drag_m += Vector3::new(ry * hz - rz * hy, rz * hx - rx * hz, rx * hy - ry * hx);
+            }
+        }
+        RotorLoads { thrust, torque: Vector3::from(tau), drag_f, drag_m, rates }
+    }
+
+    /// The rotor pass for any rotor and command count (rotors without a command have no lag
+    /// rate, and no thrust without lag).
+    fn rotor_pass_any(&self, x: &MultirotorState, cmd: &[f64], v_r: &Vector3<f64>) -> RotorLoads {
+        let n = self.layout.len();
+        let mut rates = [0.0; MAX_ROTORS];
+        let mut f = [0.0; MAX_ROTORS];
+        let kf = self.params.k_thrust;
+        let lag = self.params.motor_tau > 0.0;
+        for i in 0..n {
+            let wi = x.rotor_speeds[i];
+            let w_thrust = match (lag, cmd.get(i)) {
+                (true, Some(c)) => {
+                    rates[i] = (self.commanded_speed(*c) - wi) * self.inv_motor_tau;
+                    wi
+                }
+                (true, None) => wi,
+                (false, Some(c)) => self.commanded_speed(*c),
+                (false, None) => 0.0,
+            };
+            f[i] = kf * w_thrust * w_thrust;
+        }
+        let w = self.layout.wrench(&f[..n]);
+        let u = Actuation::Rotors(RotorThrusts::zeros(n));
+        let (drag_f, drag_m) = self.rotor_drag_b(x, &u, v_r);
+        RotorLoads { thrust: w.thrust, torque: w.torque_b, drag_f, drag_m, rates }
+    }
+
     /// Euler's equation `J ẇ = τ − w × J w`, solved for `ẇ`.
     #[inline]
     pub fn angular_acceleration(&self, w_b: &Vector3<f64>, tau_b: &Vector3<f64>) -> Vector3<f64> {
@@ -283,17 +433,15 @@ impl Plant for Multirotor {
         env: &Environment,
     ) -> MultirotorTangent {
         let b = &x.body;
-        let (f_w, tau) = self.loads(x, u, env);
+        let (f_w, tau, rates) = self.loads_and_rates(x, u, env);
         let a_w = f_w * self.inv_mass - Vector3::new(0.0, 0.0, env.gravity);
+        let dw = self.angular_acceleration(&b.w_b, &tau);
         let mut d = MultirotorTangent::zeros();
         d.fixed_rows_mut::<3>(0).copy_from(&b.v_w);
         d.fixed_rows_mut::<3>(3).copy_from(&a_w);
         d.fixed_rows_mut::<3>(6).copy_from(&b.w_b);
-        d.fixed_rows_mut::<3>(9).copy_from(&self.angular_acceleration(&b.w_b, &tau));
-        let rates = self.rotor_rates(x, u);
-        for (o, r) in d.as_mut_slice()[12..].iter_mut().zip(rates) {
-            *o = r;
-        }
+        d.fixed_rows_mut::<3>(9).copy_from(&dw);
+        d.fixed_rows_mut::<MAX_ROTORS>(12).copy_from_slice(&rates);
         d
     }
 
@@ -323,7 +471,7 @@ mod tests {
     use crate::params;
     use approx::assert_relative_eq;
     use hitch_core::integrate::{rk4_step, semi_implicit_euler_step};
-    use hitch_core::{GRAVITY, Wrench};
+    use hitch_core::{GRAVITY, RotorThrusts, Wrench};
     use nalgebra::UnitQuaternion;
 
     fn simulate(
@@ -444,6 +592,56 @@ mod tests {
         let d = quad.derivative(0.0, &x0, &u, &env);
         assert_relative_eq!(d[4], 2.0, epsilon = 1e-12);
         assert_relative_eq!(d[11], 0.3 / 0.03, epsilon = 1e-12);
+    }
+
+    /// The fused vector field (one pass over the rotors, drag terms only when present) against the separate, per-rotor functions, for 4, 6 and 8 rotors, with and without motor
+    /// lag and drag, a command list shorter than the layout, and ideal actuation.
+    #[test]
+    fn fused_loads_agree_with_their_parts() {
+        let mut cases = Vec::new();
+        for (n, lag) in [(4, 0.05), (6, 0.02), (8, 0.0), (4, 0.0)] {
+            let mut p = params::crazyflie();
+            p.rotors = n;
+            p.motor_tau = lag;
+            p.drag_linear = Vector3::new(0.01, 0.02, 0.03);
+            p.drag_quadratic = Vector3::new(0.001, 0.002, 0.004);
+            p.rotor_drag = Vector3::new(9e-7, 1.1e-6, 7e-7);
+            cases.push(p);
+        }
+        let env = Environment {
+            wind_w: Vector3::new(1.0, -2.0, 0.5),
+            ext: hitch_core::Wrench {
+                force: Vector3::new(0.1, 0.0, -0.2),
+                torque: Vector3::new(0.0, 1e-3, 0.0),
+            },
+            ..Environment::default()
+        };
+        for p in cases {
+            let quad = Multirotor::new(p.clone()).unwrap();
+            let n = quad.layout().len();
+            let mut x = quad.hover_state(Vector3::new(0.0, 0.0, 1.0));
+            x.body.v_w = Vector3::new(2.0, -1.0, 0.3);
+            x.body.w_b = Vector3::new(0.7, -1.3, 2.1);
+            x.body.q_wb = UnitQuaternion::from_euler_angles(0.2, -0.3, 0.9);
+            for (i, w) in x.rotor_speeds[..n].iter_mut().enumerate() {
+                *w = 1500.0 + 100.0 * i as f64;
+            }
+            let f: Vec<f64> = (0..n).map(|i| 0.1 + 0.02 * i as f64).collect();
+            for u in [
+                Actuation::Rotors(RotorThrusts::from_slice(&f).unwrap()),
+                Actuation::Rotors(RotorThrusts::from_slice(&f[..3]).unwrap()),
+                Actuation::ThrustTorque(ThrustTorqueCmd {
+                    thrust: 0.3,
+                    torque_b: Vector3::new(1e-3, 0.0, -2e-3),
+                }),
+            ] {
+                let (fw, tau, rates) = quad.loads_and_rates(&x, &u, &env);
+                let (fw0, tau0) = quad.loads(&x, &u, &env);
+                assert_relative_eq!(fw, fw0, max_relative = 1e-13, epsilon = 1e-15);
+                assert_relative_eq!(tau, tau0, max_relative = 1e-12, epsilon = 1e-15);
+                assert_eq!(rates, quad.rotor_rates(&x, &u), "{n} rotors, lag {}", p.motor_tau);
+            }
+        }
     }
 
     #[test]

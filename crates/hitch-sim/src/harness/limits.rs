@@ -116,9 +116,9 @@ impl DivergenceLimits {
         if !finite {
             return Some(DivergenceReason::NonFinite);
         }
-        let speed = x.v_w.norm();
-        if speed > self.max_speed {
-            return Some(DivergenceReason::OverSpeed { speed, limit: self.max_speed });
+        // Squared norms on every step; the square root only for the report.
+        if x.v_w.norm_squared() > self.max_speed * self.max_speed {
+            return Some(DivergenceReason::OverSpeed { speed: x.v_w.norm(), limit: self.max_speed });
         }
         // cos(tilt) = R₃₃ = 1 − 2(q_x² + q_y²): compare without an acos on every step.
         let q = x.q_wb.quaternion();
@@ -132,9 +132,9 @@ impl DivergenceLimits {
             return Some(DivergenceReason::GroundImpact { z: x.p_w.z, ground: g });
         }
         if let Some(p_ref) = p_ref {
-            let err = (x.p_w - p_ref).norm();
-            if err > self.max_pos_err {
-                return Some(DivergenceReason::PositionError { err, limit: self.max_pos_err });
+            let e = x.p_w - p_ref;
+            if e.norm_squared() > self.max_pos_err * self.max_pos_err {
+                return Some(DivergenceReason::PositionError { err: e.norm(), limit: self.max_pos_err });
             }
         }
         None

@@ -9,7 +9,7 @@ use crate::metrics::{Metrics, TrackingRecorder};
 use crate::probe::{Probe, ProbeContext, ProbeLog};
 use crate::reference::{LoggableReference, ReferenceContext, ReferenceSource};
 use crate::rng::Stream;
-use crate::timing::due;
+use crate::timing::Ticker;
 use hitch_core::{
     Actuation, Controller, Diagnostics, Environment, FlatReference, Health, Manifold, Plant, SensorContext,
     SignalSet, VehicleCommand,
@@ -88,6 +88,9 @@ where
         // What the log shows as the reference (the vehicle's, or a load's).
         let mut lr: Option<FlatReference> = None;
         let cos_max_tilt = cfg.limits.max_tilt.cos();
+        let mut control_ticker = Ticker::new(self.control_every);
+        let mut log_ticker = self.log_every.map(Ticker::new);
+        let mut trace_ticker = self.trace_every.map(Ticker::new);
         while k < n_steps {
             let t = k as f64 * dt;
             let body = self.plant.vehicle(&x);
@@ -95,9 +98,9 @@ where
             let sc = SensorContext { t, plant: &self.plant, x: &x, u: &u, env: &env };
             self.feedback.on_step(k, &sc, &mut rng_fb);
             self.aux.step(k, &sc, &mut rng_fb);
-            let control_tick = due(k, self.control_every);
-            let log_tick = self.log_every.is_some_and(|n| due(k, n));
-            let trace_tick = self.trace_every.is_some_and(|n| due(k, n));
+            let control_tick = control_ticker.tick();
+            let log_tick = log_ticker.as_mut().is_some_and(Ticker::tick);
+            let trace_tick = trace_ticker.as_mut().is_some_and(Ticker::tick);
             if control_tick || log_tick || trace_tick || r.is_none() {
                 x_hat = self.feedback.state();
             }
