@@ -91,9 +91,10 @@ where
         let mut control_ticker = Ticker::new(self.control_every);
         let mut log_ticker = self.log_every.map(Ticker::new);
         let mut trace_ticker = self.trace_every.map(Ticker::new);
+        // The vehicle's view of `x`, carried from the end of one step to the start of the next.
+        let mut body = self.plant.vehicle(&x);
         while k < n_steps {
             let t = k as f64 * dt;
-            let body = self.plant.vehicle(&x);
             env = self.common.disturbances.environment(t, dt, &body, &mut rng_dist);
             let sc = SensorContext { t, plant: &self.plant, x: &x, u: &u, env: &env };
             self.feedback.on_step(k, &sc, &mut rng_fb);
@@ -204,9 +205,9 @@ where
                 }
                 events.push((t1, ev));
             }
-            let b1 = plant.vehicle(&x);
+            body = plant.vehicle(&x);
             let p_ref = fr.as_ref().map(|f| &f.p);
-            if let Some(reason) = cfg.limits.check_with_cos(&b1, x.is_finite(), p_ref, cos_max_tilt) {
+            if let Some(reason) = cfg.limits.check_with_cos(&body, x.is_finite(), p_ref, cos_max_tilt) {
                 termination = Termination::Diverged { t: t1, reason };
                 break;
             }
@@ -239,7 +240,6 @@ where
         self.probes.finish(t_end, &mut metrics);
         if let Some(mut l) = log.take() {
             // Log the final state so the file ends where the run ended.
-            let body = self.plant.vehicle(&x);
             if body.p_w.iter().all(|v| v.is_finite()) {
                 let sample = LogSample {
                     t: t_end,
