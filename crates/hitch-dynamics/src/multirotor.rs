@@ -80,15 +80,15 @@ pub struct Multirotor {
     inv_mass: f64,
     inv_k_thrust: f64,
     inv_motor_tau: f64,
-    // The torque of a unit thrust on rotor i, `(y_i, −x_i, σ_i κ)` (the allocation matrix's
-    // rows 1–3), and which drag terms are present: what the fused vector field reads.
+    // The rotor layout per rotor and which drag terms are present: what the fused vector field
+    // reads.
     rotors: RotorTable,
     body_drag: bool,
     rotor_drag: bool,
 }
 
-/// The rotor layout as columns (structure of arrays), for the vector field's rotor pass: with
-/// the rotor count a constant the pass unrolls and runs two rotors per vector instruction.
+/// The rotor layout as plain arrays, one entry per rotor, for the vector field's rotor pass
+/// (which the rotor count, a constant there, unrolls).
 #[derive(Debug, Clone, Copy)]
 struct RotorTable {
     /// Positions `r_i` (body frame, m).
@@ -281,8 +281,9 @@ impl Multirotor {
         (rot * f_b + env.ext.force, prop.torque_b + m_h + env.ext.torque)
     }
 
-    /// [`Self::loads`] and [`Self::rotor_rates`] in one pass over the rotors, skipping the drag
-    /// terms whose coefficients are zero: the vector field's hot path. The test
+    /// [`Self::loads`] and [`Self::rotor_rates`] in one pass over the rotors: the force (world
+    /// frame), the torque (body frame) and the rotor-speed rates, skipping the drag terms whose
+    /// coefficients are zero. The vector field's hot path; the test
     /// `fused_loads_agree_with_their_parts` holds it to the separate functions.
     #[inline]
     pub fn loads_and_rates(
@@ -594,8 +595,9 @@ mod tests {
         assert_relative_eq!(d[11], 0.3 / 0.03, epsilon = 1e-12);
     }
 
-    /// The fused vector field (one pass over the rotors, drag terms only when present) against the separate, per-rotor functions, for 4, 6 and 8 rotors, with and without motor
-    /// lag and drag, a command list shorter than the layout, and ideal actuation.
+    /// The fused vector field (one pass over the rotors, drag terms only when present) against
+    /// the separate, per-rotor functions, for 4, 6 and 8 rotors, with and without motor lag, with
+    /// every drag term, a command list shorter than the layout, and ideal actuation.
     #[test]
     fn fused_loads_agree_with_their_parts() {
         let mut cases = Vec::new();
@@ -610,10 +612,7 @@ mod tests {
         }
         let env = Environment {
             wind_w: Vector3::new(1.0, -2.0, 0.5),
-            ext: hitch_core::Wrench {
-                force: Vector3::new(0.1, 0.0, -0.2),
-                torque: Vector3::new(0.0, 1e-3, 0.0),
-            },
+            ext: Wrench { force: Vector3::new(0.1, 0.0, -0.2), torque: Vector3::new(0.0, 1e-3, 0.0) },
             ..Environment::default()
         };
         for p in cases {
