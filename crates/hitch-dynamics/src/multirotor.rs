@@ -308,7 +308,7 @@ impl Multirotor {
                     (4, 4) => self.rotor_pass::<4>(x, c, &v_r),
                     (6, 6) => self.rotor_pass::<6>(x, c, &v_r),
                     (8, 8) => self.rotor_pass::<8>(x, c, &v_r),
-                    _ => self.rotor_pass_any(x, c, &v_r),
+                    _ => self.rotor_pass_any(x, u, &v_r),
                 };
                 (Vector3::new(0.0, 0.0, l.thrust) + l.drag_f, l.torque + l.drag_m, l.rates)
             }
@@ -360,31 +360,18 @@ impl Multirotor {
         RotorLoads { thrust, torque: Vector3::from(tau), drag_f, drag_m, rates }
     }
 
-    /// The rotor pass for any rotor and command count (rotors without a command have no lag
-    /// rate, and no thrust without lag).
-    fn rotor_pass_any(&self, x: &MultirotorState, cmd: &[f64], v_r: &Vector3<f64>) -> RotorLoads {
-        let n = self.layout.len();
-        let mut rates = [0.0; MAX_ROTORS];
-        let mut f = [0.0; MAX_ROTORS];
-        let kf = self.params.k_thrust;
-        let lag = self.params.motor_tau > 0.0;
-        for i in 0..n {
-            let wi = x.rotor_speeds[i];
-            let w_thrust = match (lag, cmd.get(i)) {
-                (true, Some(c)) => {
-                    rates[i] = (self.commanded_speed(*c) - wi) * self.inv_motor_tau;
-                    wi
-                }
-                (true, None) => wi,
-                (false, Some(c)) => self.commanded_speed(*c),
-                (false, None) => 0.0,
-            };
-            f[i] = kf * w_thrust * w_thrust;
+    /// The rotor pass for any other rotor and command count: the separate functions
+    /// (rotors without a command have no lag rate, and no thrust without lag).
+    fn rotor_pass_any(&self, x: &MultirotorState, u: &Actuation, v_r: &Vector3<f64>) -> RotorLoads {
+        let prop = self.propulsion(x, u);
+        let (drag_f, drag_m) = self.rotor_drag_b(x, u, v_r);
+        RotorLoads {
+            thrust: prop.thrust,
+            torque: prop.torque_b,
+            drag_f,
+            drag_m,
+            rates: self.rotor_rates(x, u),
         }
-        let w = self.layout.wrench(&f[..n]);
-        let u = Actuation::Rotors(RotorThrusts::zeros(n));
-        let (drag_f, drag_m) = self.rotor_drag_b(x, &u, v_r);
-        RotorLoads { thrust: w.thrust, torque: w.torque_b, drag_f, drag_m, rates }
     }
 
     /// Euler's equation `J ẇ = τ − w × J w`, solved for `ẇ`.
@@ -597,7 +584,8 @@ mod tests {
 
     /// The fused vector field (one pass over the rotors, drag terms only when present) against
     /// the separate, per-rotor functions, for 4, 6 and 8 rotors, with and without motor lag, with
-    /// every drag term, a command list shorter than the layout, and ideal actuation.
+    /// every drag term, and ideal actuation; a command list shorter than the layout takes the
+    /// fallback through the separate functions (checked here to reach it).
     #[test]
     fn fused_loads_agree_with_their_parts() {
         let mut cases = Vec::new();
