@@ -56,8 +56,8 @@
 
 use hitch_core::jet::Jet;
 use hitch_core::tether::{
-    LinkCoordinates, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel, TetherReference,
-    thrust_sensitivity, thrust_vector,
+    FrameJet, LinkCoordinates, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
+    TetherReference, thrust_sensitivity, thrust_vector,
 };
 use hitch_core::{Controller, Diagnostics, Fault, ParamError, RigidBodyState, Sampled, ThrustTorqueCmd};
 use nalgebra::{Matrix3, Vector3};
@@ -206,7 +206,9 @@ impl TetherDfl {
     ) -> ThrustTorqueCmd {
         let m = &self.model;
         let p_c = pf.position_jet();
-        let r_c = pf.rotation_jet();
+        // The platform's attitude along time as `R_C` and `ω_C`'s coefficients: carrying the
+        // link's direction to the world by recursion on ω costs under half of R_C's own jet.
+        let r_c = pf.attitude_jet::<ORDER>();
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let w = x.w_b;
         let e3 = Vector3::z();
@@ -222,6 +224,10 @@ impl TetherDfl {
             ));
         };
         let phi = |q: [Vector3<f64>; ORDER]| thrust_vector(m, &Jet::from_derivatives(q), &p_c, &r_c);
+        // Φ itself needs q to the 2nd derivative, Φ̇ to the 3rd: jets of 3 and 4 coefficients
+        // for those (each product of jets costs ∝ N², so this is a third of the work).
+        let (p_c3, r_c3) = (p_c.truncate::<3>(), pf.attitude_jet::<3>());
+        let (p_c4, r_c4) = (p_c.truncate::<4>(), pf.attitude_jet::<4>());
         let z = Vector3::zeros();
         // The dynamic extension: advance (T, Ṫ) over the last period with its T̈.
         match self.last_t {
@@ -247,10 +253,12 @@ impl TetherDfl {
         }
         // q̈ and q⃛ of the model at the current state.
         let f = rot * e3 * tt;
-        let q_dd = a_inv * (f - phi([c.q, c.q_dot, z, z, z]).thrust.value());
+        let phi0 = thrust_vector(m, &Jet::from_derivatives([c.q, c.q_dot, z]), &p_c3, &r_c3);
+        let q_dd = a_inv * (f - phi0.thrust.value());
         let wxe3 = w.cross(&e3);
         let f_dot = rot * (e3 * td + wxe3 * tt);
-        let q_ddd = a_inv * (f_dot - phi([c.q, c.q_dot, q_dd, z, z]).thrust.derivative(1));
+        let phi1 = thrust_vector(m, &Jet::from_derivatives([c.q, c.q_dot, q_dd, z]), &p_c4, &r_c4);
+        let q_ddd = a_inv * (f_dot - phi1.thrust.derivative(1));
         let f_dd0 = phi([c.q, c.q_dot, q_dd, q_ddd, z]).thrust.derivative(2);
         // Outer loop (eq. 13).
         let xi = [r.q[0] - c.q, r.q[1] - c.q_dot, r.q[2] - q_dd, r.q[3] - q_ddd];

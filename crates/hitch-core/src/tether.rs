@@ -81,10 +81,91 @@ impl PlatformState {
         Jet33::rotation(&self.q_wc.to_rotation_matrix().into_inner(), &Jet::from_derivatives(w))
     }
 
+    /// The attitude along time as an [`AttitudeJet`] of `N` coefficients: what carries a jet
+    /// of vectors in `F_C` to the world at a fraction of the cost of [`Self::rotation_jet`].
+    pub fn attitude_jet<const N: usize>(&self) -> AttitudeJet<N> {
+        let mut w = [Vector3::zeros(); N];
+        let mut f = 1.0;
+        for (k, wk) in w.iter_mut().enumerate().take(ORDER - 1) {
+            if k > 0 {
+                f *= k as f64;
+            }
+            *wk = self.w_c[k] * (1.0 / f);
+        }
+        AttitudeJet { r0: self.q_wc.to_rotation_matrix().into_inner(), w }
+    }
+
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
         self.p_w.iter().chain(self.w_c.iter()).all(|v| v.iter().all(|c| c.is_finite()))
             && self.q_wc.coords.iter().all(|c| c.is_finite())
+    }
+}
+
+/// A frame's attitude along time, as the jets of this module use it: what turns the jet of a
+/// vector `v(t)` given in the frame into the jet of `R(t) v(t)` in the world.
+pub trait FrameJet<const N: usize> {
+    /// The attitude `R` at the jet's time.
+    fn value(&self) -> Matrix3<f64>;
+    /// The jet of `R(t) v(t)` from the jet of `v(t)`.
+    fn to_world(&self, v: &Jet3<N>) -> Jet3<N>;
+}
+
+/// The attitude's own jet (its coefficients `R⁽ᵏ⁾/k!`): the product of two jets.
+impl<const N: usize> FrameJet<N> for Jet33<N> {
+    #[inline]
+    fn value(&self) -> Matrix3<f64> {
+        self.0[0]
+    }
+    #[inline]
+    fn to_world(&self, v: &Jet3<N>) -> Jet3<N> {
+        self.mul::<Vector3<f64>, Vector3<f64>>(v)
+    }
+}
+
+/// A frame's attitude along time held as `R(t₀)` and the Taylor coefficients of its angular
+/// velocity `ω` (in the frame): [`FrameJet::to_world`] then differentiates `R v` without
+/// forming `R`'s jet. With `u = R v`, `u̇ = R (ω × v + v̇)`, so `u⁽ᵏ⁾ = R vₖ` with `v₀ = v`,
+/// `vₖ₊₁ = ω × vₖ + v̇ₖ`: the recursion runs on jets of decreasing length (20 cross products for
+/// 5 coefficients, against 10 products of 3 × 3 matrices and 15 matrix-vector products through
+/// [`PlatformState::rotation_jet`]). Both give the same derivatives (a test holds them to each
+/// other).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeJet<const N: usize> {
+    /// `R(t₀)`.
+    pub r0: Matrix3<f64>,
+    /// Taylor coefficients of `ω(t)` (rad/s, in the frame); the last is unused.
+    pub w: [Vector3<f64>; N],
+}
+
+impl<const N: usize> FrameJet<N> for AttitudeJet<N> {
+    #[inline]
+    fn value(&self) -> Matrix3<f64> {
+        self.r0
+    }
+
+    fn to_world(&self, v: &Jet3<N>) -> Jet3<N> {
+        // `c` holds the Taylor coefficients of vₖ (the first N − k are valid).
+        let mut c = v.0;
+        let mut out = [Vector3::zeros(); N];
+        let mut fact = 1.0;
+        for (k, ok) in out.iter_mut().enumerate() {
+            if k > 0 {
+                fact *= k as f64;
+            }
+            *ok = self.r0 * c[0] * (1.0 / fact);
+            // vₖ₊₁'s coefficient i: Σⱼ ωⱼ × vₖ,ᵢ₋ⱼ + (i + 1) vₖ,ᵢ₊₁, for i < N − k − 1.
+            let mut next = [Vector3::zeros(); N];
+            for i in 0..N - k - 1 {
+                let mut s = c[i + 1] * (i + 1) as f64;
+                for j in 0..=i {
+                    s += self.w[j].cross(&c[i - j]);
+                }
+                next[i] = s;
+            }
+            c = next;
+        }
+        Jet(out)
     }
 }
 
@@ -287,47 +368,63 @@ pub fn thrust_attitude(f: &Vector3<f64>, yaw: f64) -> Option<UnitQuaternion<f64>
     Some(UnitQuaternion::from_rotation_matrix(&r))
 }
 
-/// The thrust vector `Φ` and the link force along time, as jets (see the module docs).
+/// The thrust vector `Φ` and the link force along time, as jets of `N` coefficients (see the
+/// module docs; [`ORDER`] unless asked for fewer).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ThrustJets {
+pub struct ThrustJets<const N: usize = ORDER> {
     /// `Φ = T R_R e₃` (N, world) and its derivatives; valid to order `k` when `q` is given to
     /// order `k + 2` (the higher coefficients are NaN or meaningless).
-    pub thrust: Jet3<ORDER>,
+    pub thrust: Jet3<N>,
     /// The link force `f_L = J̄_W l̈ − τ̄_W` (N), valid to the same order.
-    pub link_force: Jet<f64, ORDER>,
-    /// The link direction in the world, `R_C d_C`, valid to order 4.
-    pub direction_w: Jet3<ORDER>,
-    /// The vehicle's position `p_R`, valid to order 4.
-    pub position_w: Jet3<ORDER>,
+    pub link_force: Jet<f64, N>,
+    /// The link direction in the world, `R_C d_C`, valid to order `N − 1`.
+    pub direction_w: Jet3<N>,
+    /// The vehicle's position `p_R`, valid to order `N − 1`.
+    pub position_w: Jet3<N>,
 }
 
-/// The link direction `d_C(φ(t), δ(t))` (in `F_C`) and the vehicle's world position
-/// `p_R = p_C + R_C l d_C` as jets, from the jets of `q` and of the platform.
-pub fn link_position_jets(
-    q: &Jet3<ORDER>,
-    p_c: &Jet3<ORDER>,
-    r_c: &Jet33<ORDER>,
-) -> (Jet3<ORDER>, Jet3<ORDER>) {
+/// The link direction `d_C(φ(t), δ(t))` (in `F_C`), the same direction in the world `R_C d_C`
+/// and the vehicle's world position `p_R = p_C + l R_C d_C` as jets, from the jets of `q` and
+/// of the platform.
+fn link_jets<const N: usize>(
+    q: &Jet3<N>,
+    p_c: &Jet3<N>,
+    r_c: &impl FrameJet<N>,
+) -> (Jet3<N>, Jet3<N>, Jet3<N>) {
     let l = q.component(0);
     let (sp, cp) = q.component(1).sin_cos();
     let (sd, cd) = q.component(2).sin_cos();
     let d = Jet3::from_components(&cd.mul(&cp), &(-sd), &cd.mul(&sp));
-    let s = l.mul::<Vector3<f64>, Vector3<f64>>(&d);
-    (d, *p_c + r_c.mul::<Vector3<f64>, Vector3<f64>>(&s))
+    // One product with the rotation's jet (the costly one) serves both outputs.
+    let d_w = r_c.to_world(&d);
+    let p_r = *p_c + l.mul::<Vector3<f64>, Vector3<f64>>(&d_w);
+    (d, d_w, p_r)
+}
+
+/// The link direction `d_C(φ(t), δ(t))` (in `F_C`) and the vehicle's world position
+/// `p_R = p_C + R_C l d_C` as jets, from the jets of `q` and of the platform.
+pub fn link_position_jets<const N: usize>(
+    q: &Jet3<N>,
+    p_c: &Jet3<N>,
+    r_c: &impl FrameJet<N>,
+) -> (Jet3<N>, Jet3<N>) {
+    let (d, _, p_r) = link_jets(q, p_c, r_c);
+    (d, p_r)
 }
 
 /// `Φ(q, q̇, q̈, t)` and its derivatives from the jet of `q` (coefficients beyond what is known
 /// set to zero: the result then holds with those derivatives zero, which is how the controller
 /// separates the part that does not depend on the highest derivative) and the platform's jets.
-pub fn thrust_vector(
+/// `N` is the number of coefficients: `Φ` is valid to order `N − 3` (a controller that needs
+/// only `Φ` itself asks for 3, which costs under half of the full [`ORDER`]).
+pub fn thrust_vector<const N: usize>(
     model: &TetherModel,
-    q: &Jet3<ORDER>,
-    p_c: &Jet3<ORDER>,
-    r_c: &Jet33<ORDER>,
-) -> ThrustJets {
-    let (d, p_r) = link_position_jets(q, p_c, r_c);
+    q: &Jet3<N>,
+    p_c: &Jet3<N>,
+    r_c: &impl FrameJet<N>,
+) -> ThrustJets<N> {
+    let (_, d_w, p_r) = link_jets(q, p_c, r_c);
     let acc = p_r.dt().dt();
-    let d_w = r_c.mul::<Vector3<f64>, Vector3<f64>>(&d);
     let f_l = q.component(0).dt().dt().scale(model.jbar()) - Jet::constant(model.taubar());
     let thrust = acc.scale(model.mass)
         + Jet::constant(Vector3::new(0.0, 0.0, model.mass * model.gravity))
@@ -370,7 +467,7 @@ impl TetherReference {
         let (_, p) = link_position_jets(
             &Jet::from_derivatives(self.q),
             &platform.position_jet(),
-            &platform.rotation_jet(),
+            &platform.attitude_jet::<ORDER>(),
         );
         let p = p.derivatives();
         crate::FlatReference {
@@ -490,6 +587,57 @@ mod tests {
         assert!((tj.thrust.value() - at(0.0)).norm() < 1e-12);
         assert!((tj.thrust.derivative(1) - d1).norm() < 1e-5, "{:e}", (tj.thrust.derivative(1) - d1).norm());
         assert!((tj.thrust.derivative(2) - d2).norm() < 1e-4, "{:e}", (tj.thrust.derivative(2) - d2).norm());
+    }
+
+    #[test]
+    fn the_attitude_jet_carries_vectors_to_the_world_like_the_rotations_own_jet() {
+        // Two derivations of the jet of R_C(t) v(t): the product with R_C's jet (built from
+        // Ṙ = R [ω]×) and the recursion u⁽ᵏ⁾ = R vₖ, vₖ₊₁ = ω × vₖ + v̇ₖ. Then Φ through either,
+        // and Φ from fewer coefficients: the same to round-off.
+        let pf = platform_moving();
+        let v = Jet3::from_derivatives([
+            Vector3::new(0.4, -1.2, 2.0),
+            Vector3::new(0.3, 0.2, -0.1),
+            Vector3::new(-0.5, 0.1, 0.2),
+            Vector3::new(0.2, -0.4, 0.6),
+            Vector3::new(-0.3, 0.7, 0.1),
+        ]);
+        let by_matrix = pf.rotation_jet().to_world(&v).derivatives();
+        let by_recursion = pf.attitude_jet::<ORDER>().to_world(&v).derivatives();
+        for k in 0..ORDER {
+            let e = (by_matrix[k] - by_recursion[k]).norm();
+            assert!(e < 1e-13 * (1.0 + by_matrix[k].norm()), "order {k}: {e:e}");
+        }
+        assert_eq!(pf.attitude_jet::<ORDER>().value(), pf.rotation_jet().value());
+        let m = TetherModel::paper();
+        let q = [
+            Vector3::new(2.0, 1.1, 0.3),
+            Vector3::new(0.2, -0.1, 0.05),
+            Vector3::new(-0.1, 0.2, 0.1),
+            Vector3::new(0.05, -0.3, 0.02),
+            Vector3::new(0.3, 0.1, -0.2),
+        ];
+        let full = thrust_vector(&m, &Jet::from_derivatives(q), &pf.position_jet(), &pf.rotation_jet());
+        let fast = thrust_vector(&m, &Jet::from_derivatives(q), &pf.position_jet(), &pf.attitude_jet());
+        let three = thrust_vector(
+            &m,
+            &Jet::from_derivatives([q[0], q[1], q[2]]),
+            &pf.position_jet().truncate::<3>(),
+            &pf.attitude_jet::<3>(),
+        );
+        let four = thrust_vector(
+            &m,
+            &Jet::from_derivatives([q[0], q[1], q[2], q[3]]),
+            &pf.position_jet().truncate::<4>(),
+            &pf.attitude_jet::<4>(),
+        );
+        for k in 0..3 {
+            let e = (full.thrust.derivative(k) - fast.thrust.derivative(k)).norm();
+            assert!(e < 1e-12, "order {k}: {e:e}");
+        }
+        assert!((full.thrust.value() - three.thrust.value()).norm() < 1e-12);
+        assert!((full.thrust.derivative(1) - four.thrust.derivative(1)).norm() < 1e-12);
+        assert!((full.position_w.derivative(4) - fast.position_w.derivative(4)).norm() < 1e-12);
     }
 
     #[test]

@@ -63,14 +63,13 @@ use hitch_core::command::MAX_ROTORS;
 use hitch_core::manifold::Manifold;
 use hitch_core::tether::{
     LinkCoordinates, PlatformFeed, PlatformMotion, PlatformState, TetherCoordinates, TetherModel,
-    link_jacobian,
 };
 use hitch_core::{
     Actuation, DescribeVehicle, Environment, ParamError, Plant, PlantEvent, Provides, RigidBodyState,
     ThrustTorqueCmd, VehicleDescription, so3,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3, Vector4};
-use std::cell::Cell;
+use std::cell::{Cell, Ref, RefCell};
 use std::sync::Arc;
 
 /// Size of the tethered plant's tangent: time, `q`, `q̇`, attitude, body rate, rotor speeds and the
@@ -226,6 +225,8 @@ pub struct TetheredVehicle {
     /// platform's state can cost more than the plant's own derivative. The same time gives the
     /// same state, so the cache changes no result.
     cache: Cell<Option<(f64, PlatformState)>>,
+    /// The link geometry at the last state asked for ([`Self::link_dynamics`]).
+    geometry: RefCell<Option<LinkGeometry>>,
 }
 
 impl TetheredVehicle {
@@ -238,7 +239,15 @@ impl TetheredVehicle {
         params.validate()?;
         let jbar = params.winch_inertia / (params.winch_radius * params.winch_radius);
         let taubar = params.winch_torque / params.winch_radius;
-        Ok(Self { vehicle, params, platform, jbar, taubar, cache: Cell::new(None) })
+        Ok(Self {
+            vehicle,
+            params,
+            platform,
+            jbar,
+            taubar,
+            cache: Cell::new(None),
+            geometry: RefCell::new(None),
+        })
     }
 
     /// The vehicle.
@@ -326,29 +335,9 @@ impl TetheredVehicle {
     }
 
     /// The vehicle's rigid-body state at `x` (world position and velocity from the link).
-    fn body(&self, x: &TetherState, pf: &PlatformState) -> RigidBodyState {
-        // One `sin_cos` pair for both: `J_q`'s first column is `d_C`.
-        let jq = link_jacobian(&x.q);
-        let s = jq.column(0) * x.q.x;
-        let s_dot = jq * x.q_dot;
-        Self::body_at(x, pf, &s, &s_dot)
-    }
-
-    /// The rigid-body state for the link vector `s` and its rate `ṡ` in `F_C`.
-    #[inline]
-    fn body_at(
-        x: &TetherState,
-        pf: &PlatformState,
-        s: &Vector3<f64>,
-        s_dot: &Vector3<f64>,
-    ) -> RigidBodyState {
-        let r_c = pf.q_wc.to_rotation_matrix();
-        RigidBodyState {
-            p_w: pf.p_w[0] + r_c * s,
-            v_w: pf.p_w[1] + r_c * (pf.w_c[0].cross(s) + s_dot),
-            q_wb: x.q_wb,
-            w_b: x.w_b,
-        }
+    fn body(&self, x: &TetherState) -> RigidBodyState {
+        let g = self.geometry(x);
+        RigidBodyState { p_w: g.p_w, v_w: g.v_w, q_wb: x.q_wb, w_b: x.w_b }
     }
 
     /// The actuation the vehicle sees: rotor commands as given, ideal commands through the lag.
@@ -362,8 +351,22 @@ impl TetheredVehicle {
         }
     }
 
-    /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
-    pub fn link_dynamics(&self, x: &TetherState, u: &Actuation, env: &Environment) -> LinkDynamics {
+    /// The part of the link dynamics that depends on `(t, q, q̇)` alone: the link's
+    /// trigonometry and Jacobian, the platform's terms, the vehicle's world position and
+    /// velocity. A physics step asks for it at the same state up to four times (the slack check
+    /// and the probes at the end of a step, the next step's first integrator stage, the vehicle's
+    /// view), so the last one is kept; the same state gives the same geometry, so the cache
+    /// changes no result.
+    fn geometry(&self, x: &TetherState) -> Ref<'_, LinkGeometry> {
+        let key = LinkGeometry::key_of(x);
+        if self.geometry.borrow().as_ref().is_none_or(|g| g.key != key) {
+            let g = self.compute_geometry(x, key);
+            *self.geometry.borrow_mut() = Some(g);
+        }
+        Ref::map(self.geometry.borrow(), |g| g.as_ref().expect("filled above"))
+    }
+
+    fn compute_geometry(&self, x: &TetherState, key: [u64; 7]) -> LinkGeometry {
         let pf = self.platform_state(x.t);
         let m = self.vehicle.params().mass;
         let (l, phi, delta) = (x.q.x, x.q.y, x.q.z);
@@ -379,38 +382,93 @@ impl TetheredVehicle {
         let jq = nalgebra::Matrix3::from_columns(&[d, d_phi * l, d_delta * l]);
         let s = d * l;
         let s_dot = jq * x.q_dot;
-        // The vehicle's state from the same trigonometry (one `sin_cos` pair per evaluation).
-        let mr = MultirotorState { body: Self::body_at(x, &pf, &s, &s_dot), rotor_speeds: x.rotor_speeds };
-        let ua = self.effective(x, u);
-        let (f_w, tau_b) = self.vehicle.loads(&mr, &ua, env);
+        let r_c = pf.q_wc.to_rotation_matrix();
         let jdot_qdot = (d_phi * phid + d_delta * deltad) * (2.0 * ld)
             + (d_pp * (phid * phid) + d_pd * (2.0 * phid * deltad) + d_dd * (deltad * deltad)) * l;
-        let r_c = pf.q_wc.to_rotation_matrix();
         let (w_c, wd_c) = (pf.w_c[0], pf.w_c[1]);
         let jt = jq.transpose();
         let c = jt * (jdot_qdot + w_c.cross(&s_dot) * 2.0 + w_c.cross(&w_c.cross(&s))) * m;
-        let g = jt * r_c.inverse_transform_vector(&Vector3::z()) * (m * env.gravity);
+        let up = jt * r_c.inverse_transform_vector(&Vector3::z());
         let n = jt * (r_c.inverse_transform_vector(&pf.p_w[2]) + wd_c.cross(&s)) * m;
-        let w = Vector3::new(-self.taubar, 0.0, 0.0);
-        let qu = jt * r_c.inverse_transform_vector(&f_w);
         // M, with the entries that vanish at the singularities floored (never a division by 0).
         let floor = m * self.params.min_length * self.params.min_length * 1e-6;
         let mm = Vector3::new(m + self.jbar, (m * l * l * cd * cd).max(floor), (m * l * l).max(floor));
-        let q_ddot = (qu - c - g - n - w).component_div(&mm);
+        let acc_c = wd_c.cross(&s) + w_c.cross(&w_c.cross(&s)) + w_c.cross(&s_dot) * 2.0 + jdot_qdot;
+        LinkGeometry {
+            key,
+            p_w: pf.p_w[0] + r_c * s,
+            v_w: pf.p_w[1] + r_c * (pf.w_c[0].cross(&s) + s_dot),
+            a_c: pf.p_w[2],
+            jq,
+            jt,
+            r_c: r_c.into_inner(),
+            c,
+            up,
+            n,
+            mm,
+            acc_c,
+        }
+    }
+
+    /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
+    pub fn link_dynamics(&self, x: &TetherState, u: &Actuation, env: &Environment) -> LinkDynamics {
+        let g = self.geometry(x);
+        let m = self.vehicle.params().mass;
+        let body = RigidBodyState { p_w: g.p_w, v_w: g.v_w, q_wb: x.q_wb, w_b: x.w_b };
+        let mr = MultirotorState { body, rotor_speeds: x.rotor_speeds };
+        let ua = self.effective(x, u);
+        let (f_w, tau_b) = self.vehicle.loads(&mr, &ua, env);
+        let r_c = nalgebra::Rotation3::from_matrix_unchecked(g.r_c);
+        let gr = g.up * (m * env.gravity);
+        let w = Vector3::new(-self.taubar, 0.0, 0.0);
+        let qu = g.jt * r_c.inverse_transform_vector(&f_w);
+        let q_ddot = (qu - g.c - gr - g.n - w).component_div(&g.mm);
         let link_force = self.jbar * q_ddot.x - self.taubar;
         // The vehicle's world acceleration, for the accelerometer.
-        let acc_c =
-            wd_c.cross(&s) + w_c.cross(&w_c.cross(&s)) + w_c.cross(&s_dot) * 2.0 + jdot_qdot + jq * q_ddot;
-        let a_w = pf.p_w[2] + r_c * acc_c;
-        LinkDynamics {
-            q_ddot,
-            link_force,
-            force_w: f_w,
-            torque_b: tau_b,
-            accel_w: a_w,
-            actuation: ua,
-            body: mr.body,
-        }
+        let a_w = g.a_c + r_c * (g.acc_c + g.jq * q_ddot);
+        LinkDynamics { q_ddot, link_force, force_w: f_w, torque_b: tau_b, accel_w: a_w, actuation: ua, body }
+    }
+}
+
+/// The part of the link dynamics that depends on the time, `q` and `q̇` alone (see
+/// [`TetheredVehicle::link_dynamics`]).
+#[derive(Debug, Clone, Copy)]
+struct LinkGeometry {
+    /// The bits of `t`, `q`, `q̇` it was computed for.
+    key: [u64; 7],
+    /// The vehicle's world position and velocity.
+    p_w: Vector3<f64>,
+    v_w: Vector3<f64>,
+    /// The platform's acceleration `p̈_C` (world).
+    a_c: Vector3<f64>,
+    /// `J_q` and its transpose.
+    jq: nalgebra::Matrix3<f64>,
+    jt: nalgebra::Matrix3<f64>,
+    /// `R_C`.
+    r_c: nalgebra::Matrix3<f64>,
+    /// The Coriolis and centrifugal term `c`.
+    c: Vector3<f64>,
+    /// `J_qᵀ R_Cᵀ e₃` (times `m g`: the gravity term).
+    up: Vector3<f64>,
+    /// The platform-acceleration term `n`.
+    n: Vector3<f64>,
+    /// `M`'s diagonal (floored at the singularities).
+    mm: Vector3<f64>,
+    /// The vehicle's acceleration in `F_C` less `J_q q̈`.
+    acc_c: Vector3<f64>,
+}
+
+impl LinkGeometry {
+    fn key_of(x: &TetherState) -> [u64; 7] {
+        [
+            x.t.to_bits(),
+            x.q.x.to_bits(),
+            x.q.y.to_bits(),
+            x.q.z.to_bits(),
+            x.q_dot.x.to_bits(),
+            x.q_dot.y.to_bits(),
+            x.q_dot.z.to_bits(),
+        ]
     }
 }
 
@@ -456,7 +514,7 @@ impl Plant for TetheredVehicle {
     }
 
     fn vehicle(&self, x: &TetherState) -> RigidBodyState {
-        self.body(x, &self.platform_state(x.t))
+        self.body(x)
     }
 
     fn specific_force_b(&self, _t: f64, x: &TetherState, u: &Actuation, env: &Environment) -> Vector3<f64> {
