@@ -56,8 +56,8 @@
 
 use hitch_core::jet::Jet;
 use hitch_core::tether::{
-    FrameJet, LinkCoordinates, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
-    TetherReference, thrust_sensitivity, thrust_vector,
+    FrameJet, LinkCoordinates, LinkTrig, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
+    TetherReference, thrust_sensitivity_at, thrust_vector_at,
 };
 use hitch_core::{Controller, Diagnostics, Fault, ParamError, RigidBodyState, Sampled, ThrustTorqueCmd};
 use nalgebra::{Matrix3, Vector3};
@@ -212,10 +212,12 @@ impl TetherDfl {
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let w = x.w_b;
         let e3 = Vector3::z();
-        let a = thrust_sensitivity(m, &c.q, &r_c.value());
+        // φ's and δ's sines and cosines, shared by the sensitivity and the four jets below.
+        let trig = LinkTrig::new(&c.q);
+        let a = thrust_sensitivity_at(m, c.q.x, &trig, &r_c.value());
         // J_q's columns have norms 1, l cos δ, l: singular (in any useful sense) when l cos δ or l
         // is tiny.
-        let conditioned = c.q.x > 1e-6 && (c.q.x * c.q.z.cos()).abs() > 1e-6;
+        let conditioned = c.q.x > 1e-6 && (c.q.x * trig.delta.1).abs() > 1e-6;
         let Some(a_inv) = a.try_inverse().filter(|ai| conditioned && ai.iter().all(|v| v.is_finite())) else {
             return self.singular(format!(
                 "dPhi/dq'' singular at l = {:.3} m, delta = {:.1} deg (l = 0 or |delta| = 90 deg)",
@@ -223,7 +225,8 @@ impl TetherDfl {
                 c.q.z.to_degrees()
             ));
         };
-        let phi = |q: [Vector3<f64>; ORDER]| thrust_vector(m, &Jet::from_derivatives(q), &p_c, &r_c);
+        let phi =
+            |q: [Vector3<f64>; ORDER]| thrust_vector_at(m, &Jet::from_derivatives(q), &trig, &p_c, &r_c);
         // Φ itself needs q to the 2nd derivative, Φ̇ to the 3rd: jets of 3 and 4 coefficients
         // for those (each product of jets costs ∝ N², so this is a third of the work).
         let (p_c3, r_c3) = (p_c.truncate::<3>(), pf.attitude_jet::<3>());
@@ -253,11 +256,11 @@ impl TetherDfl {
         }
         // q̈ and q⃛ of the model at the current state.
         let f = rot * e3 * tt;
-        let phi0 = thrust_vector(m, &Jet::from_derivatives([c.q, c.q_dot, z]), &p_c3, &r_c3);
+        let phi0 = thrust_vector_at(m, &Jet::from_derivatives([c.q, c.q_dot, z]), &trig, &p_c3, &r_c3);
         let q_dd = a_inv * (f - phi0.thrust.value());
         let wxe3 = w.cross(&e3);
         let f_dot = rot * (e3 * td + wxe3 * tt);
-        let phi1 = thrust_vector(m, &Jet::from_derivatives([c.q, c.q_dot, q_dd, z]), &p_c4, &r_c4);
+        let phi1 = thrust_vector_at(m, &Jet::from_derivatives([c.q, c.q_dot, q_dd, z]), &trig, &p_c4, &r_c4);
         let q_ddd = a_inv * (f_dot - phi1.thrust.derivative(1));
         let f_dd0 = phi([c.q, c.q_dot, q_dd, q_ddd, z]).thrust.derivative(2);
         // Outer loop (eq. 13).

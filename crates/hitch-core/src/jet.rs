@@ -216,9 +216,16 @@ pub type Jet33<const N: usize> = Jet<Matrix3<f64>, N>;
 impl<const N: usize> Jet<f64, N> {
     /// `sin` and `cos` together (one recurrence).
     pub fn sin_cos(&self) -> (Self, Self) {
+        self.sin_cos_from(self.0[0].sin_cos())
+    }
+
+    /// [`Self::sin_cos`] with the value's sine and cosine given (`sc` must be
+    /// `self.value().sin_cos()`): for several jets sharing a value, whose `sin_cos` then runs
+    /// once.
+    pub fn sin_cos_from(&self, sc: (f64, f64)) -> (Self, Self) {
         let u = &self.0;
         let (mut s, mut c) = ([0.0; N], [0.0; N]);
-        (s[0], c[0]) = u[0].sin_cos();
+        (s[0], c[0]) = sc;
         for k in 1..N {
             let (mut a, mut b) = (0.0, 0.0);
             for j in 1..=k {

@@ -224,14 +224,37 @@ pub fn link_angles(d: &Vector3<f64>) -> (f64, f64) {
 /// The link's Jacobian `J_q = ∂(l d_C)/∂q = [d_C, l ∂d_C/∂φ, l ∂d_C/∂δ]`: orthogonal columns of
 /// norms `1, l cos δ, l`.
 pub fn link_jacobian(q: &Vector3<f64>) -> Matrix3<f64> {
-    let (l, phi, delta) = (q.x, q.y, q.z);
-    let (sp, cp) = phi.sin_cos();
-    let (sd, cd) = delta.sin_cos();
-    Matrix3::from_columns(&[
-        Vector3::new(cd * cp, -sd, cd * sp),
-        Vector3::new(-cd * sp, 0.0, cd * cp) * l,
-        Vector3::new(-sd * cp, -cd, -sd * sp) * l,
-    ])
+    LinkTrig::new(q).jacobian(q.x)
+}
+
+/// The sines and cosines of the link angles at one `q`: computed once where several jets and
+/// Jacobians are evaluated at the same link coordinates (a step of the tether controller
+/// evaluates four, and a `sin_cos` costs more than the rest of a Jacobian).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkTrig {
+    /// `(sin φ, cos φ)`.
+    pub phi: (f64, f64),
+    /// `(sin δ, cos δ)`.
+    pub delta: (f64, f64),
+}
+
+impl LinkTrig {
+    /// At `q = [l, φ, δ]`.
+    #[inline]
+    pub fn new(q: &Vector3<f64>) -> Self {
+        Self { phi: q.y.sin_cos(), delta: q.z.sin_cos() }
+    }
+
+    /// [`link_jacobian`] at the link length `l`.
+    #[inline]
+    pub fn jacobian(&self, l: f64) -> Matrix3<f64> {
+        let ((sp, cp), (sd, cd)) = (self.phi, self.delta);
+        Matrix3::from_columns(&[
+            Vector3::new(cd * cp, -sd, cd * sp),
+            Vector3::new(-cd * sp, 0.0, cd * cp) * l,
+            Vector3::new(-sd * cp, -cd, -sd * sp) * l,
+        ])
+    }
 }
 
 /// Mass and inertia of the vehicle and the passive winch: what the model-based tether
@@ -388,12 +411,13 @@ pub struct ThrustJets<const N: usize = ORDER> {
 /// of the platform.
 fn link_jets<const N: usize>(
     q: &Jet3<N>,
+    trig: &LinkTrig,
     p_c: &Jet3<N>,
     r_c: &impl FrameJet<N>,
 ) -> (Jet3<N>, Jet3<N>, Jet3<N>) {
     let l = q.component(0);
-    let (sp, cp) = q.component(1).sin_cos();
-    let (sd, cd) = q.component(2).sin_cos();
+    let (sp, cp) = q.component(1).sin_cos_from(trig.phi);
+    let (sd, cd) = q.component(2).sin_cos_from(trig.delta);
     let d = Jet3::from_components(&cd.mul(&cp), &(-sd), &cd.mul(&sp));
     // One product with the rotation's jet (the costly one) serves both outputs.
     let d_w = r_c.to_world(&d);
@@ -408,7 +432,7 @@ pub fn link_position_jets<const N: usize>(
     p_c: &Jet3<N>,
     r_c: &impl FrameJet<N>,
 ) -> (Jet3<N>, Jet3<N>) {
-    let (d, _, p_r) = link_jets(q, p_c, r_c);
+    let (d, _, p_r) = link_jets(q, &LinkTrig::new(&q.value()), p_c, r_c);
     (d, p_r)
 }
 
@@ -423,7 +447,19 @@ pub fn thrust_vector<const N: usize>(
     p_c: &Jet3<N>,
     r_c: &impl FrameJet<N>,
 ) -> ThrustJets<N> {
-    let (_, d_w, p_r) = link_jets(q, p_c, r_c);
+    thrust_vector_at(model, q, &LinkTrig::new(&q.value()), p_c, r_c)
+}
+
+/// [`thrust_vector`] with the sines and cosines of `q`'s angles given (`trig` must be
+/// [`LinkTrig::new`] of `q.value()`): for several jets at the same link coordinates.
+pub fn thrust_vector_at<const N: usize>(
+    model: &TetherModel,
+    q: &Jet3<N>,
+    trig: &LinkTrig,
+    p_c: &Jet3<N>,
+    r_c: &impl FrameJet<N>,
+) -> ThrustJets<N> {
+    let (_, d_w, p_r) = link_jets(q, trig, p_c, r_c);
     let acc = p_r.dt().dt();
     let f_l = q.component(0).dt().dt().scale(model.jbar()) - Jet::constant(model.taubar());
     let thrust = acc.scale(model.mass)
@@ -435,8 +471,18 @@ pub fn thrust_vector<const N: usize>(
 /// `∂Φ/∂q̈ = R_C J_q diag(m + J̄_W, m, m)`: the coefficient of the highest derivative of `q` in
 /// every derivative of `Φ` (invertible unless `l = 0` or `cos δ = 0`).
 pub fn thrust_sensitivity(model: &TetherModel, q: &Vector3<f64>, r_c: &Matrix3<f64>) -> Matrix3<f64> {
+    thrust_sensitivity_at(model, q.x, &LinkTrig::new(q), r_c)
+}
+
+/// [`thrust_sensitivity`] at the link length `l` with the angles' sines and cosines given.
+pub fn thrust_sensitivity_at(
+    model: &TetherModel,
+    l: f64,
+    trig: &LinkTrig,
+    r_c: &Matrix3<f64>,
+) -> Matrix3<f64> {
     let m = model.mass;
-    r_c * link_jacobian(q) * Matrix3::from_diagonal(&Vector3::new(m + model.jbar(), m, m))
+    r_c * trig.jacobian(l) * Matrix3::from_diagonal(&Vector3::new(m + model.jbar(), m, m))
 }
 
 /// What a tether controller tracks: the link coordinates `y_q = [l, φ, δ]` with derivatives to

@@ -117,6 +117,28 @@ pub struct RectanglePatrol {
     /// Clenshaw sum instead of a quadrature per call (the harness asks for the platform's state
     /// several times per physics step).
     cheb: Vec<[f64; 2]>,
+    /// The four sides in the order flown, and the lap time (s): fixed when built, so a call
+    /// does no trigonometry on a straight.
+    sides: [Side; 4],
+    lap_time: f64,
+    /// Time from the start of side 0 to its middle, where the patrol starts (s).
+    t_start: f64,
+}
+
+/// One side of the patrol: its straight part, then the quarter turn at its end.
+#[derive(Debug, Clone, Copy)]
+struct Side {
+    /// Heading `ψ_k` (rad) and as a rotation about `z` and a quaternion.
+    psi: f64,
+    rz: Rotation3<f64>,
+    q: UnitQuaternion<f64>,
+    /// Direction of the straight part (world).
+    u: Vector3<f64>,
+    /// Where the straight part and the turn start (m, world).
+    start: Vector3<f64>,
+    turn_start: Vector3<f64>,
+    /// Duration of the straight part (s).
+    t_straight: f64,
 }
 
 /// Degree of the Chebyshev expansion of a turn's displacement (its error is at round-off:
@@ -180,8 +202,43 @@ impl RectanglePatrol {
                 c
             })
             .collect();
-        let mut s = Self { corner, length_x, length_y, speed, corner_time, corner_cut: 0.0, cheb };
-        s.corner_cut = turn_integral(&nodes, speed, corner_time, corner_time)[0];
+        let corner_cut = turn_integral(&nodes, speed, corner_time, corner_time)[0];
+        let d = 2.0 * corner_cut;
+        let straights = [length_x - d, length_y - d, length_x - d, length_y - d];
+        let mut p = corner + Vector3::new(corner_cut, 0.0, 0.0);
+        let mut psi = 0.0;
+        let sides = straights.map(|len| {
+            let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), psi);
+            let u = rz * Vector3::x();
+            let start = p;
+            p += u * len;
+            let side = Side {
+                psi,
+                rz,
+                q: UnitQuaternion::from_rotation_matrix(&rz),
+                u,
+                start,
+                turn_start: p,
+                t_straight: len / speed,
+            };
+            p += rz * Vector3::new(corner_cut, corner_cut, 0.0);
+            psi += FRAC_PI_2;
+            side
+        });
+        let lap_time = straights.iter().sum::<f64>() / speed + 4.0 * corner_time;
+        let t_start = 0.5 * straights[0] / speed;
+        let s = Self {
+            corner,
+            length_x,
+            length_y,
+            speed,
+            corner_time,
+            corner_cut,
+            cheb,
+            sides,
+            lap_time,
+            t_start,
+        };
         let shortest = length_x.min(length_y);
         if 2.0 * s.corner_cut > shortest {
             return Err(ParamError::new(
@@ -220,55 +277,37 @@ impl RectanglePatrol {
         Vector3::new(x * b1[0] - b2[0] + c0[0], x * b1[1] - b2[1] + c0[1], 0.0)
     }
 
-    /// Lengths of the straight parts of the four sides (m).
-    fn straights(&self) -> [f64; 4] {
-        let d = 2.0 * self.corner_cut;
-        [self.length_x - d, self.length_y - d, self.length_x - d, self.length_y - d]
-    }
-
     /// Duration of one lap (s).
     pub fn lap_time(&self) -> f64 {
-        self.straights().iter().sum::<f64>() / self.speed + 4.0 * self.corner_time
+        self.lap_time
     }
 }
 
 impl PlatformMotion for RectanglePatrol {
     fn state(&self, t: f64) -> PlatformState {
         let v = self.speed;
-        let straights = self.straights();
         // Start in the middle of side 0 (along +x from the corner).
-        let t_lap = self.lap_time();
-        let mut tau = (t + 0.5 * straights[0] / v).rem_euclid(t_lap);
-        let mut p = self.corner + Vector3::new(self.corner_cut, 0.0, 0.0);
-        let mut psi0 = 0.0;
-        for (k, len) in straights.iter().enumerate() {
-            let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), psi0);
-            let t_straight = len / v;
-            if tau < t_straight {
+        let mut tau = (t + self.t_start).rem_euclid(self.lap_time);
+        for (k, side) in self.sides.iter().enumerate() {
+            if tau < side.t_straight {
                 // On the straight: heading constant.
-                let u = rz * Vector3::x();
                 let mut pw = [Vector3::zeros(); ORDER];
-                pw[0] = p + u * (v * tau);
-                pw[1] = u * v;
-                return PlatformState {
-                    p_w: pw,
-                    q_wc: UnitQuaternion::from_rotation_matrix(&rz),
-                    w_c: [Vector3::zeros(); ORDER - 1],
-                };
+                pw[0] = side.start + side.u * (v * tau);
+                pw[1] = side.u * v;
+                return PlatformState { p_w: pw, q_wc: side.q, w_c: [Vector3::zeros(); ORDER - 1] };
             }
-            tau -= t_straight;
-            p += rz * Vector3::x() * *len;
+            tau -= side.t_straight;
             if tau < self.corner_time || k == 3 {
                 let tau = tau.min(self.corner_time);
                 let x =
                     Jet::from_derivatives([tau / self.corner_time, 1.0 / self.corner_time, 0.0, 0.0, 0.0]);
-                let psi = smooth_step9(&x).scale(FRAC_PI_2) + Jet::constant(psi0);
+                let psi = smooth_step9(&x).scale(FRAC_PI_2) + Jet::constant(side.psi);
                 let (s, c) = psi.sin_cos();
                 let u = Jet3::from_components(&c, &s, &Jet::constant(0.0));
                 let du = u.derivatives();
                 let dpsi = psi.derivatives();
                 let mut pw = [Vector3::zeros(); ORDER];
-                pw[0] = p + rz * self.corner_integral(tau);
+                pw[0] = side.turn_start + side.rz * self.corner_integral(tau);
                 for k in 1..ORDER {
                     pw[k] = du[k - 1] * v;
                 }
@@ -280,8 +319,6 @@ impl PlatformMotion for RectanglePatrol {
                 };
             }
             tau -= self.corner_time;
-            p += rz * Vector3::new(self.corner_cut, self.corner_cut, 0.0);
-            psi0 += FRAC_PI_2;
         }
         unreachable!("the lap covers every time")
     }

@@ -117,6 +117,15 @@ impl PiecewisePolynomial1 {
         out
     }
 
+    /// True when segment `i` of `self` and of `other` span the same interval and both have as
+    /// many segments: `locate` then gives both the same segment and local time at any `t`
+    /// that it gives `other` segment `i` for.
+    #[inline]
+    fn shares_segment(&self, other: &Self, i: usize) -> bool {
+        let (a, b) = (&self.knots, &other.knots);
+        a.len() == b.len() && a[i] == b[i] && a[i + 1] == b[i + 1]
+    }
+
     /// Value at `t`.
     pub fn value(&self, t: f64) -> f64 {
         self.eval_derivs::<1>(t)[0]
@@ -153,7 +162,14 @@ impl PiecewisePolynomial {
 impl Trajectory for PiecewisePolynomial {
     type Output = FlatReference;
     fn eval(&self, t: f64) -> FlatReference {
-        let d: [[f64; 5]; 3] = std::array::from_fn(|k| self.axes[k].eval_derivs::<5>(t));
+        // The axes (and the yaw) of one trajectory usually share their knots: the segment found
+        // for the first serves them all (the same segment and local time `locate` would give).
+        let (i0, tau0) = self.axes[0].locate(t);
+        let first = &self.axes[0];
+        let d: [[f64; 5]; 3] = std::array::from_fn(|k| {
+            let a = &self.axes[k];
+            if a.shares_segment(first, i0) { a.eval_segment::<5>(i0, tau0) } else { a.eval_derivs::<5>(t) }
+        });
         let v = |i: usize| Vector3::new(d[0][i], d[1][i], d[2][i]);
         let mut r = FlatReference { p: v(0), v: v(1), a: v(2), j: v(3), s: v(4), ..Default::default() };
         if t < self.start() || t > self.end() {
@@ -164,7 +180,11 @@ impl Trajectory for PiecewisePolynomial {
             r.s = Vector3::zeros();
         }
         if let Some(y) = &self.yaw {
-            let yd = y.eval_derivs::<3>(t);
+            let yd = if y.shares_segment(first, i0) {
+                y.eval_segment::<3>(i0, tau0)
+            } else {
+                y.eval_derivs::<3>(t)
+            };
             r.yaw = yd[0];
             if t >= self.start() && t <= self.end() {
                 r.yaw_rate = yd[1];
@@ -197,6 +217,39 @@ mod tests {
         assert_eq!(p.locate(2.0), (1, 0.0));
         assert_eq!(p.locate(-1.0), (0, 0.0));
         assert_eq!(p.locate(9.0).0, 1);
+    }
+
+    #[test]
+    fn axes_sharing_their_knots_evaluate_as_each_alone() {
+        // The axes share knots (one segment search serves them); the yaw has its own knots.
+        let knots = vec![0.0, 1.0, 2.5];
+        let axis = |c: f64| {
+            PiecewisePolynomial1::new(
+                knots.clone(),
+                vec![vec![c, 1.0, -2.0, 0.5, 0.1], vec![c + 1.0, 0.5, 0.2, -0.1, 0.03]],
+            )
+            .unwrap()
+        };
+        let yaw =
+            PiecewisePolynomial1::new(vec![0.0, 0.7, 2.5], vec![vec![0.1, 0.2, 0.3], vec![0.4, -0.2, 0.1]])
+                .unwrap();
+        let p = PiecewisePolynomial { axes: [axis(1.0), axis(2.0), axis(-1.0)], yaw: Some(yaw.clone()) };
+        for t in [-0.5, 0.0, 0.3, 0.7, 1.0, 1.7, 2.5, 3.0] {
+            let r = p.eval(t);
+            let inside = (0.0..=2.5).contains(&t);
+            for (k, a) in p.axes.iter().enumerate() {
+                let d = a.eval_derivs::<5>(t);
+                assert_eq!(r.p[k], d[0], "t = {t}");
+                if inside {
+                    assert_eq!([r.v[k], r.a[k], r.j[k], r.s[k]], [d[1], d[2], d[3], d[4]], "t = {t}");
+                }
+            }
+            let y = yaw.eval_derivs::<3>(t);
+            assert_eq!(r.yaw, y[0], "t = {t}");
+            if inside {
+                assert_eq!([r.yaw_rate, r.yaw_acc], [y[1], y[2]], "t = {t}");
+            }
+        }
     }
 
     #[test]
