@@ -26,7 +26,7 @@ fn reference(t: f64) -> TetherReference {
     });
     let wy = 0.2;
     let yaw = [0.3 * (wy * t).sin(), 0.3 * wy * (wy * t).cos(), -0.3 * wy * wy * (wy * t).sin()];
-    TetherReference { q, yaw, vehicle: None }
+    TetherReference { q, yaw, platform: None }
 }
 
 /// `ξ(t)` of `ξ⁽⁴⁾ + k₃ ξ⁽³⁾ + k₂ ξ̈ + k₁ ξ̇ + k₀ ξ = 0` with distinct real poles `p`, from

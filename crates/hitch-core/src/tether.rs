@@ -488,15 +488,17 @@ pub fn thrust_sensitivity_at(
 /// What a tether controller tracks: the link coordinates `y_q = [l, φ, δ]` with derivatives to
 /// the 4th order and the vehicle's yaw `ψ` to the 2nd (paper eq. 13 needs `y_q` in `C⁴` for its
 /// feedforward and `ψ` in `C²`), plus, when the source knows the platform's motion, the
-/// vehicle's world position they put it at (for logs and the standard metrics).
+/// platform's state at the reference's time, from which the vehicle's world reference follows
+/// ([`Self::vehicle`], [`Self::vehicle_position`]: for logs and the standard metrics, computed
+/// when asked, since a run without a log needs only the position).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TetherReference {
     /// `[y_q, ẏ_q, ÿ_q, y_q⁽³⁾, y_q⁽⁴⁾]`.
     pub q: [Vector3<f64>; ORDER],
     /// `[ψ, ψ̇, ψ̈]` (rad, rad/s, rad/s²).
     pub yaw: [f64; 3],
-    /// The vehicle's world reference these give on the platform's motion, if known.
-    pub vehicle: Option<crate::FlatReference>,
+    /// The platform's state at the reference's time, if the source knows its motion.
+    pub platform: Option<PlatformState>,
 }
 
 impl TetherReference {
@@ -504,7 +506,21 @@ impl TetherReference {
     pub fn hold(q: Vector3<f64>, yaw: f64) -> Self {
         let mut qq = [Vector3::zeros(); ORDER];
         qq[0] = q;
-        Self { q: qq, yaw: [yaw, 0.0, 0.0], vehicle: None }
+        Self { q: qq, yaw: [yaw, 0.0, 0.0], platform: None }
+    }
+
+    /// The vehicle's world reference on the platform's motion, if known
+    /// ([`Self::vehicle_reference`] on [`Self::platform`]).
+    pub fn vehicle(&self) -> Option<crate::FlatReference> {
+        self.platform.as_ref().map(|p| self.vehicle_reference(p))
+    }
+
+    /// The vehicle's reference position `p_C + R_C l d_C(φ, δ)` on the platform's motion, if
+    /// known: the value of [`Self::vehicle`]'s position without its derivatives.
+    pub fn vehicle_position(&self) -> Option<Vector3<f64>> {
+        let p = self.platform.as_ref()?;
+        let q = &self.q[0];
+        Some(p.p_w[0] + p.q_wc.to_rotation_matrix() * (link_direction(q.y, q.z) * q.x))
     }
 
     /// The vehicle's flat reference (position to snap, yaw to its second derivative) that this

@@ -10,6 +10,7 @@
 
 use crate::rng::SimRng;
 use hitch_core::{FlatReference, Plant, RigidBodyState, Trajectory};
+use nalgebra::Vector3;
 
 /// What a reference source sees when the harness steps it.
 #[derive(Debug)]
@@ -72,6 +73,20 @@ pub trait LoggableReference {
     fn logged(&self) -> Option<FlatReference> {
         self.flat()
     }
+
+    /// The position of [`Self::flat`], all that the harness's tracking metrics and divergence
+    /// limit need: a reference whose flat reference costs more than its position (the tether's,
+    /// a jet through the platform's motion) gives it directly.
+    #[inline]
+    fn position(&self) -> Option<Vector3<f64>> {
+        self.flat().map(|f| f.p)
+    }
+
+    /// The yaw of [`Self::flat`] (rad).
+    #[inline]
+    fn heading(&self) -> Option<f64> {
+        self.flat().map(|f| f.yaw)
+    }
 }
 
 impl LoggableReference for FlatReference {
@@ -82,10 +97,20 @@ impl LoggableReference for FlatReference {
 }
 
 impl LoggableReference for hitch_core::tether::TetherReference {
-    /// The vehicle's world reference, when the source filled it in from the platform's motion.
+    /// The vehicle's world reference, when the source knows the platform's motion.
     #[inline]
     fn flat(&self) -> Option<FlatReference> {
-        self.vehicle
+        self.vehicle()
+    }
+
+    #[inline]
+    fn position(&self) -> Option<Vector3<f64>> {
+        self.vehicle_position()
+    }
+
+    #[inline]
+    fn heading(&self) -> Option<f64> {
+        self.platform.map(|_| self.yaw[0])
     }
 }
 

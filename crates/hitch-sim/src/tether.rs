@@ -278,9 +278,9 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
                     Entity::new("winch", c.t).sphere(&winch, 0.06, Color(0.2, 0.3, 0.8, 1.0)),
                     Entity::new("link", c.t).line(&[winch, body.p_w], 0.015, link_color),
                 ];
-                if let Some(v) = &r.vehicle {
+                if let Some(p) = r.vehicle_position() {
                     ents.push(Entity::new("tether_reference", c.t).sphere(
-                        &v.p,
+                        &p,
                         0.05,
                         Color(0.1, 0.7, 0.2, 0.8),
                     ));

@@ -81,8 +81,8 @@ impl<P: Plant, R: LoggableReference> Tracked<P, R> for VehiclePosition {
         &["x", "y", "z"]
     }
     fn error(&self, _t: f64, plant: &P, x: &P::State, r: &R, err: &mut [f64]) -> bool {
-        let Some(f) = r.flat() else { return false };
-        let e = plant.vehicle(x).p_w - f.p;
+        let Some(p) = r.position() else { return false };
+        let e = plant.vehicle(x).p_w - p;
         err.copy_from_slice(e.as_slice());
         true
     }
@@ -104,8 +104,8 @@ impl<P: Plant, R: LoggableReference> Tracked<P, R> for VehicleYaw {
         &["yaw"]
     }
     fn error(&self, _t: f64, plant: &P, x: &P::State, r: &R, err: &mut [f64]) -> bool {
-        let Some(f) = r.flat() else { return false };
-        err[0] = wrap_angle(plant.vehicle(x).yaw() - f.yaw);
+        let Some(yaw) = r.heading() else { return false };
+        err[0] = wrap_angle(plant.vehicle(x).yaw() - yaw);
         true
     }
 }

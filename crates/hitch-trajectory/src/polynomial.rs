@@ -101,10 +101,12 @@ impl PiecewisePolynomial1 {
         if D == 0 {
             return out;
         }
+        // Each sweep may run over all D entries: an entry above the derivatives that the
+        // coefficients so far reach is 0 and stays 0 (0·τ + 0), so the fixed-length loop gives
+        // the same numbers as one that stops there, and unrolls.
         out[0] = c[c.len() - 1];
-        for (k, ck) in c.iter().enumerate().rev().skip(1) {
-            let top = (D - 1).min(c.len() - 1 - k);
-            for j in (1..=top).rev() {
+        for ck in c.iter().rev().skip(1) {
+            for j in (1..D).rev() {
                 out[j] = out[j] * tau + out[j - 1];
             }
             out[0] = out[0] * tau + ck;

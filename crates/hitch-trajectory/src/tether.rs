@@ -107,15 +107,11 @@ impl Trajectory for TetherTrajectory {
     type Output = TetherReference;
     fn eval(&self, t: f64) -> TetherReference {
         let f = self.path.eval(t);
-        let mut r = TetherReference {
+        TetherReference {
             q: [f.p, f.v, f.a, f.j, f.s],
             yaw: [f.yaw, f.yaw_rate, f.yaw_acc],
-            vehicle: None,
-        };
-        if let Some(p) = &self.platform {
-            r.vehicle = Some(r.vehicle_reference(&p.state(t)));
+            platform: self.platform.as_ref().map(|p| p.state(t)),
         }
-        r
     }
     fn duration(&self) -> f64 {
         self.path.end()
@@ -306,6 +302,48 @@ mod tests {
                 Vector3::new(0.001, 0.0, 0.0),
             ],
         }
+    }
+
+    #[test]
+    fn the_vehicle_reference_follows_the_platform_and_its_position_alone_agrees() {
+        // On a patrolling platform the trajectory's reference carries the platform's state; the
+        // vehicle's world reference from it (jets to the snap) and the position computed alone
+        // are the same point, p_C + R_C l d_C, and the velocity is the derivative of the position.
+        /// Moving ahead at 0.4 m/s and turning at 0.2 rad/s about its z axis.
+        #[derive(Debug)]
+        struct Turning;
+        impl PlatformMotion for Turning {
+            fn state(&self, t: f64) -> PlatformState {
+                let mut s = PlatformState::at_rest(
+                    Vector3::new(0.4 * t, 1.0, 0.2),
+                    UnitQuaternion::from_euler_angles(0.0, 0.0, 0.2 * t),
+                );
+                s.p_w[1] = Vector3::new(0.4, 0.0, 0.0);
+                s.w_c[0] = Vector3::new(0.0, 0.0, 0.2);
+                s
+            }
+            fn name(&self) -> &'static str {
+                "turning"
+            }
+        }
+        let patrol: Arc<dyn PlatformMotion> = Arc::new(Turning);
+        let traj = patrol_reference(PatrolTimes::paper(), 0.3, Some(patrol.clone())).unwrap();
+        for t in [3.0, 15.5, 27.0, 44.0] {
+            let r = traj.eval(t);
+            let pf = r.platform.expect("the trajectory knows the platform");
+            assert_eq!(pf, patrol.state(t));
+            let v = r.vehicle().unwrap();
+            let p = r.vehicle_position().unwrap();
+            let q = r.q[0];
+            let expect = pf.p_w[0] + pf.q_wc * (link_direction(q.y, q.z) * q.x);
+            assert!((v.p - expect).norm() < 1e-12 && (p - expect).norm() < 1e-12, "t = {t}");
+            let h = 1e-5;
+            let fd = (traj.eval(t + h).vehicle_position().unwrap()
+                - traj.eval(t - h).vehicle_position().unwrap())
+                / (2.0 * h);
+            assert!((fd - v.v).norm() < 1e-7, "t = {t}: {:e}", (fd - v.v).norm());
+        }
+        assert!(patrol_reference(PatrolTimes::paper(), 0.3, None).unwrap().eval(3.0).vehicle().is_none());
     }
 
     #[test]

@@ -84,7 +84,8 @@ where
         let mut cov = None;
         let mut health = Health::Ok;
         let mut r: Option<C::Reference> = None;
-        let mut fr: Option<FlatReference> = None;
+        // The vehicle's reference position (what the tracking metrics and the limits need).
+        let mut p_ref: Option<Vector3<f64>> = None;
         // What the log shows as the reference (the vehicle's, or a load's).
         let mut lr: Option<FlatReference> = None;
         let cos_max_tilt = cfg.limits.max_tilt.cos();
@@ -108,8 +109,10 @@ where
             if control_tick || r.is_none() {
                 let rc = ReferenceContext { t, plant: &self.plant, x: &x, estimate: &x_hat };
                 let rr = self.reference.reference(&rc, &mut rng_ref);
-                fr = rr.flat();
-                lr = rr.logged();
+                p_ref = rr.position();
+                if log.is_some() {
+                    lr = rr.logged();
+                }
                 aux_data = self.aux.gather();
                 let out = self.controller.update(t, &x_hat, &aux_data, &rr);
                 u = out.into();
@@ -139,14 +142,14 @@ where
                     }
                     health = h;
                 }
-                if let Some(f) = &fr {
-                    recorder.record(t, &body.p_w, &f.p, &body.v_w);
+                if let Some(p) = &p_ref {
+                    recorder.record(t, &body.p_w, p, &body.v_w);
                 }
                 r = Some(rr);
             }
             let rr = r.as_ref().expect("set on the first step");
             if trace_tick {
-                let p_ref = fr.map(|f| f.p).unwrap_or_else(|| Vector3::repeat(f64::NAN));
+                let p_ref = p_ref.unwrap_or_else(|| Vector3::repeat(f64::NAN));
                 let c = if self.feedback.is_estimate() { self.feedback.covariance() } else { None };
                 trace.push(TraceRow { t, x: body, x_hat, p_ref, cov: c });
                 let mut values = diag.values.clone();
@@ -206,8 +209,9 @@ where
                 events.push((t1, ev));
             }
             body = plant.vehicle(&x);
-            let p_ref = fr.as_ref().map(|f| &f.p);
-            if let Some(reason) = cfg.limits.check_with_cos(&body, x.is_finite(), p_ref, cos_max_tilt) {
+            if let Some(reason) =
+                cfg.limits.check_with_cos(&body, x.is_finite(), p_ref.as_ref(), cos_max_tilt)
+            {
                 termination = Termination::Diverged { t: t1, reason };
                 break;
             }
