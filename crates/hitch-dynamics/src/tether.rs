@@ -220,10 +220,10 @@ pub struct TetheredVehicle {
     platform: Arc<dyn PlatformMotion>,
     jbar: f64,
     taubar: f64,
-    /// The platform's state at the last time asked for: a physics step asks for it about ten
-    /// times at three distinct times (the RK4 stages, the vehicle's view, the probes), and a
-    /// platform's state can cost more than the plant's own derivative. The same time gives the
-    /// same state, so the cache changes no result.
+    /// The platform's state at the last time asked for: a physics step asks for it at two
+    /// distinct times (the RK4 stages at `t + h/2` and `t + h`, then the end state's geometry and
+    /// the platform feed at `t + h`), and a platform's state can cost as much as the plant's own
+    /// derivative. The same time gives the same state, so the cache changes no result.
     cache: Cell<Option<(f64, PlatformState)>>,
     /// The link geometry at the last state asked for ([`Self::link_dynamics`]).
     geometry: RefCell<Option<LinkGeometry>>,
