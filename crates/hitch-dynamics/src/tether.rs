@@ -69,7 +69,7 @@ use hitch_core::{
     ThrustTorqueCmd, VehicleDescription, so3,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3, Vector4};
-use std::cell::{Cell, Ref, RefCell};
+use std::cell::{Ref, RefCell};
 use std::sync::Arc;
 
 /// Size of the tethered plant's tangent: time, `q`, `q̇`, attitude, body rate, rotor speeds and the
@@ -224,9 +224,9 @@ pub struct TetheredVehicle {
     /// distinct times (the RK4 stages at `t + h/2` and `t + h`, then the end state's geometry and
     /// the platform feed at `t + h`), and a platform's state can cost as much as the plant's own
     /// derivative. The same time gives the same state, so the cache changes no result.
-    cache: Cell<Option<(f64, PlatformState)>>,
+    cache: RefCell<Option<(f64, PlatformState)>>,
     /// The link geometry at the last state asked for ([`Self::link_dynamics`]).
-    geometry: RefCell<Option<LinkGeometry>>,
+    geometry: RefCell<LinkGeometry>,
 }
 
 impl TetheredVehicle {
@@ -245,8 +245,8 @@ impl TetheredVehicle {
             platform,
             jbar,
             taubar,
-            cache: Cell::new(None),
-            geometry: RefCell::new(None),
+            cache: RefCell::new(None),
+            geometry: RefCell::new(LinkGeometry::default()),
         })
     }
 
@@ -267,14 +267,16 @@ impl TetheredVehicle {
 
     /// The platform's state at time `t` (cached for the last time asked).
     pub fn platform_state(&self, t: f64) -> PlatformState {
-        if let Some((tc, s)) = self.cache.get()
-            && tc.to_bits() == t.to_bits()
-        {
-            return s;
+        *self.platform_at(t)
+    }
+
+    /// [`Self::platform_state`] without copying it out of the cache.
+    fn platform_at(&self, t: f64) -> Ref<'_, PlatformState> {
+        let hit = self.cache.borrow().as_ref().is_some_and(|(tc, _)| tc.to_bits() == t.to_bits());
+        if !hit {
+            *self.cache.borrow_mut() = Some((t, self.platform.state(t)));
         }
-        let s = self.platform.state(t);
-        self.cache.set(Some((t, s)));
-        s
+        Ref::map(self.cache.borrow(), |c| &c.as_ref().expect("filled above").1)
     }
 
     /// The model the tether controller and flatness map use, with this plant's true values.
@@ -359,15 +361,18 @@ impl TetheredVehicle {
     /// changes no result.
     fn geometry(&self, x: &TetherState) -> Ref<'_, LinkGeometry> {
         let key = LinkGeometry::key_of(x);
-        if self.geometry.borrow().as_ref().is_none_or(|g| g.key != key) {
-            let g = self.compute_geometry(x, key);
-            *self.geometry.borrow_mut() = Some(g);
+        {
+            let mut g = self.geometry.borrow_mut();
+            if g.key != Some(key) {
+                self.fill_geometry(x, key, &mut g);
+            }
         }
-        Ref::map(self.geometry.borrow(), |g| g.as_ref().expect("filled above"))
+        self.geometry.borrow()
     }
 
-    fn compute_geometry(&self, x: &TetherState, key: [u64; 7]) -> LinkGeometry {
-        let pf = self.platform_state(x.t);
+    /// Compute the geometry at `x` into `g` (in place: it is a few hundred bytes).
+    fn fill_geometry(&self, x: &TetherState, key: [u64; 7], g: &mut LinkGeometry) {
+        let pf = self.platform_at(x.t);
         let m = self.vehicle.params().mass;
         let (l, phi, delta) = (x.q.x, x.q.y, x.q.z);
         let (ld, phid, deltad) = (x.q_dot.x, x.q_dot.y, x.q_dot.z);
@@ -394,20 +399,18 @@ impl TetheredVehicle {
         let floor = m * self.params.min_length * self.params.min_length * 1e-6;
         let mm = Vector3::new(m + self.jbar, (m * l * l * cd * cd).max(floor), (m * l * l).max(floor));
         let acc_c = wd_c.cross(&s) + w_c.cross(&w_c.cross(&s)) + w_c.cross(&s_dot) * 2.0 + jdot_qdot;
-        LinkGeometry {
-            key,
-            p_w: pf.p_w[0] + r_c * s,
-            v_w: pf.p_w[1] + r_c * (pf.w_c[0].cross(&s) + s_dot),
-            a_c: pf.p_w[2],
-            jq,
-            jt,
-            r_c: r_c.into_inner(),
-            c,
-            up,
-            n,
-            mm,
-            acc_c,
-        }
+        g.key = Some(key);
+        g.p_w = pf.p_w[0] + r_c * s;
+        g.v_w = pf.p_w[1] + r_c * (pf.w_c[0].cross(&s) + s_dot);
+        g.a_c = pf.p_w[2];
+        g.jq = jq;
+        g.jt = jt;
+        g.r_c = r_c.into_inner();
+        g.c = c;
+        g.up = up;
+        g.n = n;
+        g.mm = mm;
+        g.acc_c = acc_c;
     }
 
     /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
@@ -432,10 +435,10 @@ impl TetheredVehicle {
 
 /// The part of the link dynamics that depends on the time, `q` and `q̇` alone (see
 /// [`TetheredVehicle::link_dynamics`]).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct LinkGeometry {
-    /// The bits of `t`, `q`, `q̇` it was computed for.
-    key: [u64; 7],
+    /// The bits of `t`, `q`, `q̇` it was computed for (`None`: not computed yet).
+    key: Option<[u64; 7]>,
     /// The vehicle's world position and velocity.
     p_w: Vector3<f64>,
     v_w: Vector3<f64>,
