@@ -413,23 +413,45 @@ impl TetheredVehicle {
         g.acc_c = acc_c;
     }
 
-    /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
-    pub fn link_dynamics(&self, x: &TetherState, u: &Actuation, env: &Environment) -> LinkDynamics {
-        let g = self.geometry(x);
+    /// `q̈`, the vehicle's force (world) and torque (body) and its rotor-speed rates at `x` under
+    /// the actuation `ua` the vehicle sees, from the geometry `g` at `x`: what the vector field
+    /// needs of [`Self::link_dynamics`].
+    #[inline]
+    fn accelerations(
+        &self,
+        g: &LinkGeometry,
+        x: &TetherState,
+        ua: &Actuation,
+        env: &Environment,
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, [f64; MAX_ROTORS]) {
         let m = self.vehicle.params().mass;
         let body = RigidBodyState { p_w: g.p_w, v_w: g.v_w, q_wb: x.q_wb, w_b: x.w_b };
         let mr = MultirotorState { body, rotor_speeds: x.rotor_speeds };
-        let ua = self.effective(x, u);
-        let (f_w, tau_b) = self.vehicle.loads(&mr, &ua, env);
-        let r_c = nalgebra::Rotation3::from_matrix_unchecked(g.r_c);
+        let (f_w, tau_b, rates) = self.vehicle.loads_and_rates(&mr, ua, env);
         let gr = g.up * (m * env.gravity);
         let w = Vector3::new(-self.taubar, 0.0, 0.0);
-        let qu = g.jt * r_c.inverse_transform_vector(&f_w);
+        let qu = g.jt * g.r_c.tr_mul(&f_w);
         let q_ddot = (qu - g.c - gr - g.n - w).component_div(&g.mm);
+        (q_ddot, f_w, tau_b, rates)
+    }
+
+    /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
+    pub fn link_dynamics(&self, x: &TetherState, u: &Actuation, env: &Environment) -> LinkDynamics {
+        let g = self.geometry(x);
+        let ua = self.effective(x, u);
+        let (q_ddot, f_w, tau_b, _) = self.accelerations(&g, x, &ua, env);
         let link_force = self.jbar * q_ddot.x - self.taubar;
         // The vehicle's world acceleration, for the accelerometer.
-        let a_w = g.a_c + r_c * (g.acc_c + g.jq * q_ddot);
+        let a_w = g.a_c + g.r_c * (g.acc_c + g.jq * q_ddot);
+        let body = RigidBodyState { p_w: g.p_w, v_w: g.v_w, q_wb: x.q_wb, w_b: x.w_b };
         LinkDynamics { q_ddot, link_force, force_w: f_w, torque_b: tau_b, accel_w: a_w, actuation: ua, body }
+    }
+
+    /// The link force `f_L = J̄_W l̈ − τ̄_W` at `x` under `u` (N).
+    pub fn link_force(&self, x: &TetherState, u: &Actuation, env: &Environment) -> f64 {
+        let g = self.geometry(x);
+        let (q_ddot, ..) = self.accelerations(&g, x, &self.effective(x, u), env);
+        self.jbar * q_ddot.x - self.taubar
     }
 }
 
@@ -498,15 +520,16 @@ impl Plant for TetheredVehicle {
     type State = TetherState;
 
     fn derivative(&self, _t: f64, x: &TetherState, u: &Actuation, env: &Environment) -> TetherTangent {
-        let ld = self.link_dynamics(x, u, env);
+        // The rotor-speed rates come with the loads: rotor commands reach the vehicle as given
+        // (the lag is on ideal commands only, whose rotor rates are zero).
+        let (q_ddot, _, tau_b, rates) = self.accelerations(&self.geometry(x), x, &self.effective(x, u), env);
         let mut d = TetherTangent::zeros();
         d[I_T] = 1.0;
         d.fixed_rows_mut::<3>(I_Q).copy_from(&x.q_dot);
-        d.fixed_rows_mut::<3>(I_QD).copy_from(&ld.q_ddot);
+        d.fixed_rows_mut::<3>(I_QD).copy_from(&q_ddot);
         d.fixed_rows_mut::<3>(I_TH).copy_from(&x.w_b);
-        d.fixed_rows_mut::<3>(I_W).copy_from(&self.vehicle.angular_acceleration(&x.w_b, &ld.torque_b));
-        let mr = MultirotorState { body: ld.body, rotor_speeds: x.rotor_speeds };
-        for (i, r) in self.vehicle.rotor_rates(&mr, u).iter().enumerate() {
+        d.fixed_rows_mut::<3>(I_W).copy_from(&self.vehicle.angular_acceleration(&x.w_b, &tau_b));
+        for (i, r) in rates.iter().enumerate() {
             d[I_ROT + i] = *r;
         }
         if let (Actuation::ThrustTorque(c), true) = (u, self.params.wrench_lag > 0.0) {
@@ -533,7 +556,7 @@ impl Plant for TetheredVehicle {
         env: &Environment,
         events: &mut Vec<PlantEvent>,
     ) {
-        let f = self.link_dynamics(x, u, env).link_force;
+        let f = self.link_force(x, u, env);
         if f <= 0.0 && !x.flags.slack {
             x.flags.slack = true;
             events.push(
