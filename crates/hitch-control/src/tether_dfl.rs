@@ -212,7 +212,7 @@ impl TetherDfl {
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let w = x.w_b;
         let e3 = Vector3::z();
-        // φ's and δ's sines and cosines, shared by the sensitivity and the four jets below.
+        // φ's and δ's sines and cosines, shared by the sensitivity and every jet below.
         let trig = LinkTrig::new(&c.q);
         let a = thrust_sensitivity_at(m, c.q.x, &trig, &r_c.value());
         // J_q's columns have norms 1, l cos δ, l: singular (in any useful sense) when l cos δ or l
@@ -228,7 +228,7 @@ impl TetherDfl {
         let phi =
             |q: [Vector3<f64>; ORDER]| thrust_vector_at(m, &Jet::from_derivatives(q), &trig, &p_c, &r_c);
         // Φ itself needs q to the 2nd derivative, Φ̇ to the 3rd: jets of 3 and 4 coefficients
-        // for those (each product of jets costs ∝ N², so this is a third of the work).
+        // for those (a product of jets of N coefficients costs ∝ N²: 9 and 16 against 25).
         let (p_c3, r_c3) = (p_c.truncate::<3>(), pf.attitude_jet::<3>());
         let (p_c4, r_c4) = (p_c.truncate::<4>(), pf.attitude_jet::<4>());
         let z = Vector3::zeros();
@@ -298,20 +298,25 @@ impl TetherDfl {
     }
 }
 
-/// `ψ = atan2(R₁₀, R₀₀)`, `ψ̇ = h·ω`, `ψ̈` with `ω̇ = 0`, and `h = ∂ψ̇/∂ω` (body rates), from the
-/// attitude's jet with a constant rate.
+/// `ψ = atan2(R₁₀, R₀₀)`, `ψ̇ = h·ω`, `ψ̈` with `ω̇ = 0`, and `h = ∂ψ̇/∂ω` (body rates). With
+/// `a = R₀₀`, `b = R₁₀` and a constant rate, `Ṙe₁ = R (ω × e₁)` and `R̈e₁ = R (ω × (ω × e₁))` give
+/// `ȧ, ḃ, ä, b̈`; then `ψ̇ = (a ḃ − b ȧ)/n` and `ψ̈ = (a b̈ − b ä)/n − ψ̇ ṅ/n` with `n = a² + b²`,
+/// `ṅ = 2 (a ȧ + b ḃ)` (the test holds this to the attitude's jet and to finite differences).
 fn yaw_terms(rot: &Matrix3<f64>, w: &Vector3<f64>) -> (f64, f64, f64, Vector3<f64>) {
-    let rj = Jet::<Matrix3<f64>, 3>::rotation(rot, &Jet::constant(*w));
-    let r10 = Jet::<f64, 3>(rj.0.map(|m| m[(1, 0)]));
-    let r00 = Jet::<f64, 3>(rj.0.map(|m| m[(0, 0)]));
-    let psi = r10.atan2(&r00).derivatives();
-    let n = rot[(0, 0)].powi(2) + rot[(1, 0)].powi(2);
+    let (a, b) = (rot[(0, 0)], rot[(1, 0)]);
+    let we1 = Vector3::new(0.0, w.z, -w.y);
+    let wwe1 = Vector3::new(-(w.y * w.y + w.z * w.z), w.x * w.y, w.x * w.z);
+    let (ad, bd) = (rot.row(0).dot(&we1.transpose()), rot.row(1).dot(&we1.transpose()));
+    let (add, bdd) = (rot.row(0).dot(&wwe1.transpose()), rot.row(1).dot(&wwe1.transpose()));
+    let n = a * a + b * b;
+    let rate = (a * bd - b * ad) / n;
+    let acc = (a * bdd - b * add) / n - rate * 2.0 * (a * ad + b * bd) / n;
     let h = Vector3::new(
         0.0,
         (rot[(1, 0)] * rot[(0, 2)] - rot[(0, 0)] * rot[(1, 2)]) / n,
         (rot[(0, 0)] * rot[(1, 1)] - rot[(1, 0)] * rot[(0, 1)]) / n,
     );
-    (psi[0], psi[1], psi[2], h)
+    (b.atan2(a), rate, acc, h)
 }
 
 /// Wrap an angle to `(−π, π]`.
@@ -394,7 +399,7 @@ mod tests {
     }
 
     #[test]
-    fn yaw_terms_match_finite_differences() {
+    fn yaw_terms_match_the_attitude_jet_and_finite_differences() {
         let rot = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 1.1).into_inner();
         let w = Vector3::new(0.4, -0.7, 0.9);
         let (psi, rate, acc, h) = yaw_terms(&rot, &w);
@@ -405,6 +410,13 @@ mod tests {
         assert!((rate - (yaw(&at(dt)) - yaw(&at(-dt))) / (2.0 * dt)).abs() < 1e-7);
         assert!((acc - (yaw(&at(dt)) - 2.0 * psi + yaw(&at(-dt))) / (dt * dt)).abs() < 1e-5);
         assert!((h.dot(&w) - rate).abs() < 1e-14);
+        // The same from the attitude's jet (Ṙ = R [ω]×) through the jet of atan2.
+        let rj = Jet::<Matrix3<f64>, 3>::rotation(&rot, &Jet::constant(w));
+        let r10 = Jet::<f64, 3>(rj.0.map(|m| m[(1, 0)]));
+        let r00 = Jet::<f64, 3>(rj.0.map(|m| m[(0, 0)]));
+        let by_jet = r10.atan2(&r00).derivatives();
+        assert!((psi - by_jet[0]).abs() < 1e-15);
+        assert!((rate - by_jet[1]).abs() < 1e-14 && (acc - by_jet[2]).abs() < 1e-13, "{acc} {}", by_jet[2]);
     }
 
     #[test]
