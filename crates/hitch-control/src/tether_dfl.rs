@@ -54,9 +54,9 @@
 //! assert!((u.thrust - f.norm()).abs() < 1e-9 && u.torque_b.norm() < 1e-9);
 //! ```
 
-use hitch_core::jet::Jet;
+use hitch_core::jet::{FrameJet, Jet};
 use hitch_core::tether::{
-    FrameJet, LinkCoordinates, LinkTrig, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
+    LinkCoordinates, LinkTrig, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
     TetherReference, thrust_sensitivity_at, thrust_vector_at,
 };
 use hitch_core::{Controller, Diagnostics, Fault, ParamError, RigidBodyState, Sampled, ThrustTorqueCmd};

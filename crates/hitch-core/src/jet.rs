@@ -355,6 +355,74 @@ impl<const N: usize> Jet<Matrix3<f64>, N> {
     }
 }
 
+/// A frame's attitude along time as jets use it: what turns the jet of a vector `v(t)` given in
+/// the frame into the jet of `R(t) v(t)` in the world (the tether's platform frame:
+/// `crate::tether::PlatformState::attitude_jet`).
+pub trait FrameJet<const N: usize> {
+    /// The attitude `R` at the jet's time.
+    fn value(&self) -> Matrix3<f64>;
+    /// The jet of `R(t) v(t)` from the jet of `v(t)`.
+    fn to_world(&self, v: &Jet3<N>) -> Jet3<N>;
+}
+
+/// The attitude's own jet (its coefficients `R⁽ᵏ⁾/k!`): the product of two jets.
+impl<const N: usize> FrameJet<N> for Jet33<N> {
+    #[inline]
+    fn value(&self) -> Matrix3<f64> {
+        self.0[0]
+    }
+    #[inline]
+    fn to_world(&self, v: &Jet3<N>) -> Jet3<N> {
+        self.mul::<Vector3<f64>, Vector3<f64>>(v)
+    }
+}
+
+/// A frame's attitude along time held as `R(t₀)` and the Taylor coefficients of its angular
+/// velocity `ω` (in the frame): [`FrameJet::to_world`] then differentiates `R v` without
+/// forming `R`'s jet. With `u = R v`, `u̇ = R (ω × v + v̇)`, so `u⁽ᵏ⁾ = R vₖ` with `v₀ = v`,
+/// `vₖ₊₁ = ω × vₖ + v̇ₖ`: the recursion runs on jets of decreasing length (20 cross products for
+/// 5 coefficients, against 10 products of 3 × 3 matrices for [`Jet::rotation`] and 15
+/// matrix-vector products for the product). Both give the same derivatives (a test holds them
+/// to each other).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeJet<const N: usize> {
+    /// `R(t₀)`.
+    pub r0: Matrix3<f64>,
+    /// Taylor coefficients of `ω(t)` (rad/s, in the frame); the last is unused.
+    pub w: [Vector3<f64>; N],
+}
+
+impl<const N: usize> FrameJet<N> for AttitudeJet<N> {
+    #[inline]
+    fn value(&self) -> Matrix3<f64> {
+        self.r0
+    }
+
+    fn to_world(&self, v: &Jet3<N>) -> Jet3<N> {
+        // `c` holds the Taylor coefficients of vₖ (the first N − k are valid).
+        let mut c = v.0;
+        let mut out = [Vector3::zeros(); N];
+        let mut fact = 1.0;
+        for (k, ok) in out.iter_mut().enumerate() {
+            if k > 0 {
+                fact *= k as f64;
+            }
+            *ok = self.r0 * c[0] * (1.0 / fact);
+            // vₖ₊₁'s coefficient i: Σⱼ ωⱼ × vₖ,ᵢ₋ⱼ + (i + 1) vₖ,ᵢ₊₁, for i < N − k − 1.
+            let mut next = [Vector3::zeros(); N];
+            for i in 0..N - k - 1 {
+                let mut s = c[i + 1] * (i + 1) as f64;
+                for j in 0..=i {
+                    s += self.w[j].cross(&c[i - j]);
+                }
+                next[i] = s;
+            }
+            c = next;
+        }
+        Jet(out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -41,7 +41,7 @@
 //! feedback linearisation uses `k ≤ 2`, hence the platform's motion to the 4th order.
 
 use crate::error::ParamError;
-use crate::jet::{Jet, Jet3, Jet33};
+use crate::jet::{AttitudeJet, FrameJet, Jet, Jet3, Jet33};
 use crate::signals::Signal;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
@@ -99,73 +99,6 @@ impl PlatformState {
     pub fn is_finite(&self) -> bool {
         self.p_w.iter().chain(self.w_c.iter()).all(|v| v.iter().all(|c| c.is_finite()))
             && self.q_wc.coords.iter().all(|c| c.is_finite())
-    }
-}
-
-/// A frame's attitude along time, as the jets of this module use it: what turns the jet of a
-/// vector `v(t)` given in the frame into the jet of `R(t) v(t)` in the world.
-pub trait FrameJet<const N: usize> {
-    /// The attitude `R` at the jet's time.
-    fn value(&self) -> Matrix3<f64>;
-    /// The jet of `R(t) v(t)` from the jet of `v(t)`.
-    fn to_world(&self, v: &Jet3<N>) -> Jet3<N>;
-}
-
-/// The attitude's own jet (its coefficients `R⁽ᵏ⁾/k!`): the product of two jets.
-impl<const N: usize> FrameJet<N> for Jet33<N> {
-    #[inline]
-    fn value(&self) -> Matrix3<f64> {
-        self.0[0]
-    }
-    #[inline]
-    fn to_world(&self, v: &Jet3<N>) -> Jet3<N> {
-        self.mul::<Vector3<f64>, Vector3<f64>>(v)
-    }
-}
-
-/// A frame's attitude along time held as `R(t₀)` and the Taylor coefficients of its angular
-/// velocity `ω` (in the frame): [`FrameJet::to_world`] then differentiates `R v` without
-/// forming `R`'s jet. With `u = R v`, `u̇ = R (ω × v + v̇)`, so `u⁽ᵏ⁾ = R vₖ` with `v₀ = v`,
-/// `vₖ₊₁ = ω × vₖ + v̇ₖ`: the recursion runs on jets of decreasing length (20 cross products for
-/// 5 coefficients, against 10 products of 3 × 3 matrices and 15 matrix-vector products through
-/// [`PlatformState::rotation_jet`]). Both give the same derivatives (a test holds them to each
-/// other).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AttitudeJet<const N: usize> {
-    /// `R(t₀)`.
-    pub r0: Matrix3<f64>,
-    /// Taylor coefficients of `ω(t)` (rad/s, in the frame); the last is unused.
-    pub w: [Vector3<f64>; N],
-}
-
-impl<const N: usize> FrameJet<N> for AttitudeJet<N> {
-    #[inline]
-    fn value(&self) -> Matrix3<f64> {
-        self.r0
-    }
-
-    fn to_world(&self, v: &Jet3<N>) -> Jet3<N> {
-        // `c` holds the Taylor coefficients of vₖ (the first N − k are valid).
-        let mut c = v.0;
-        let mut out = [Vector3::zeros(); N];
-        let mut fact = 1.0;
-        for (k, ok) in out.iter_mut().enumerate() {
-            if k > 0 {
-                fact *= k as f64;
-            }
-            *ok = self.r0 * c[0] * (1.0 / fact);
-            // vₖ₊₁'s coefficient i: Σⱼ ωⱼ × vₖ,ᵢ₋ⱼ + (i + 1) vₖ,ᵢ₊₁, for i < N − k − 1.
-            let mut next = [Vector3::zeros(); N];
-            for i in 0..N - k - 1 {
-                let mut s = c[i + 1] * (i + 1) as f64;
-                for j in 0..=i {
-                    s += self.w[j].cross(&c[i - j]);
-                }
-                next[i] = s;
-            }
-            c = next;
-        }
-        Jet(out)
     }
 }
 
@@ -568,6 +501,17 @@ mod tests {
         }
     }
 
+    /// `[q, q̇, q̈, q⃛, q⁗]` of a link in motion.
+    fn q_moving() -> [Vector3<f64>; ORDER] {
+        [
+            Vector3::new(2.0, 1.1, 0.3),
+            Vector3::new(0.2, -0.1, 0.05),
+            Vector3::new(-0.1, 0.2, 0.1),
+            Vector3::new(0.05, -0.3, 0.02),
+            Vector3::new(0.3, 0.1, -0.2),
+        ]
+    }
+
     #[test]
     fn direction_is_unit_its_angles_invert_and_the_jacobian_is_its_derivative() {
         let q = Vector3::new(1.7, 0.9, -0.4);
@@ -613,13 +557,7 @@ mod tests {
         // derivatives from the jets against central differences of Φ evaluated at nearby times.
         let m = TetherModel::paper();
         let pf0 = platform_moving();
-        let qd = [
-            Vector3::new(2.0, 1.1, 0.3),
-            Vector3::new(0.2, -0.1, 0.05),
-            Vector3::new(-0.1, 0.2, 0.1),
-            Vector3::new(0.05, -0.3, 0.02),
-            Vector3::new(0.3, 0.1, -0.2),
-        ];
+        let qd = q_moving();
         let at = |s: f64| {
             // Shift every jet by s (Taylor), then evaluate Φ at order 0.
             let shift = |c: &[Vector3<f64>; ORDER]| -> [Vector3<f64>; ORDER] {
@@ -672,13 +610,7 @@ mod tests {
         }
         assert_eq!(pf.attitude_jet::<ORDER>().value(), pf.rotation_jet().value());
         let m = TetherModel::paper();
-        let q = [
-            Vector3::new(2.0, 1.1, 0.3),
-            Vector3::new(0.2, -0.1, 0.05),
-            Vector3::new(-0.1, 0.2, 0.1),
-            Vector3::new(0.05, -0.3, 0.02),
-            Vector3::new(0.3, 0.1, -0.2),
-        ];
+        let q = q_moving();
         let full = thrust_vector(&m, &Jet::from_derivatives(q), &pf.position_jet(), &pf.rotation_jet());
         let fast = thrust_vector(&m, &Jet::from_derivatives(q), &pf.position_jet(), &pf.attitude_jet());
         let three = thrust_vector(
@@ -707,13 +639,7 @@ mod tests {
         // Φ⁽ᵏ⁾ is affine in q⁽ᵏ⁺²⁾ with the coefficient ∂Φ/∂q̈, for k = 0, 1, 2.
         let m = TetherModel::paper();
         let pf = platform_moving();
-        let base = [
-            Vector3::new(2.0, 1.1, 0.3),
-            Vector3::new(0.2, -0.1, 0.05),
-            Vector3::new(-0.1, 0.2, 0.1),
-            Vector3::new(0.05, -0.3, 0.02),
-            Vector3::new(0.3, 0.1, -0.2),
-        ];
+        let base = q_moving();
         let a = thrust_sensitivity(&m, &base[0], &pf.q_wc.to_rotation_matrix().into_inner());
         let eval = |q: [Vector3<f64>; ORDER]| {
             thrust_vector(&m, &Jet::from_derivatives(q), &pf.position_jet(), &pf.rotation_jet()).thrust

@@ -404,7 +404,6 @@ impl TetheredVehicle {
         g.v_w = pf.p_w[1] + r_c * (pf.w_c[0].cross(&s) + s_dot);
         g.a_c = pf.p_w[2];
         g.jq = jq;
-        g.jt = jt;
         g.r_c = r_c.into_inner();
         g.c = c;
         g.up = up;
@@ -430,7 +429,7 @@ impl TetheredVehicle {
         let (f_w, tau_b, rates) = self.vehicle.loads_and_rates(&mr, ua, env);
         let gr = g.up * (m * env.gravity);
         let w = Vector3::new(-self.taubar, 0.0, 0.0);
-        let qu = g.jt * g.r_c.tr_mul(&f_w);
+        let qu = g.jq.tr_mul(&g.r_c.tr_mul(&f_w));
         let q_ddot = (qu - g.c - gr - g.n - w).component_div(&g.mm);
         (q_ddot, f_w, tau_b, rates)
     }
@@ -466,9 +465,8 @@ struct LinkGeometry {
     v_w: Vector3<f64>,
     /// The platform's acceleration `p̈_C` (world).
     a_c: Vector3<f64>,
-    /// `J_q` and its transpose.
+    /// `J_q`.
     jq: nalgebra::Matrix3<f64>,
-    jt: nalgebra::Matrix3<f64>,
     /// `R_C`.
     r_c: nalgebra::Matrix3<f64>,
     /// The Coriolis and centrifugal term `c`.
