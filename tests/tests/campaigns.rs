@@ -98,6 +98,7 @@ fn rows_are_identical_on_one_thread_or_many_and_across_shards() {
     }
     let merged = merge(&sh, &sh).unwrap();
     assert!(merged.missing.is_empty());
+    // Unsharded, the runs flew four side by side in lanes; a shard's three flew one by one.
     assert_eq!(std::fs::read(sh.join("runs.csv")).unwrap(), a, "merged shards differ from the single run");
     assert_eq!(merged.stats, r1.stats);
     assert_eq!(merged.meta.steps, r1.meta.steps);
@@ -141,6 +142,36 @@ fn logs_are_byte_identical_on_one_thread_or_many() {
     // Each run's log is its own (a different mass, different gusts).
     let first = std::fs::read(one.join("logs/run-000000.mcap")).unwrap();
     assert_ne!(first, std::fs::read(one.join("logs/run-000001.mcap")).unwrap());
+    // The campaign flew its four runs side by side in lanes; run 2 flown alone (a replay) writes
+    // the same bytes.
+    let alone = one.join("alone.mcap");
+    c.replay(2, Some(alone.clone())).unwrap();
+    assert_eq!(
+        std::fs::read(&alone).unwrap(),
+        std::fs::read(one.join("logs/run-000002.mcap")).unwrap(),
+        "a run flown in lanes wrote another log than alone"
+    );
+}
+
+#[test]
+fn runs_flown_side_by_side_are_each_the_run_alone() {
+    // Four multirotors of one kind with their own masses and gusts: one batched integrator step
+    // moves all four (hitch_core::lanes), and each gives exactly its lone run: trace, metrics,
+    // steps.
+    let c = campaign("runs = 4\nseed = 5\n[[perturb]]\npath = \"vehicle.mass\"\nrelative = 0.1\n").unwrap();
+    let opts = || RunOptions { trace_period: Some(0.01), ..Default::default() };
+    let prep = |i: u64| c.scenario(i).unwrap().1.unwrap().prepare(opts()).unwrap();
+    let alone: Vec<_> = (0..4).map(|i| prep(i).run().unwrap()).collect();
+    let beside = prep(0).run_beside((1..4).map(prep).collect());
+    assert_eq!(beside.len(), 4);
+    for (i, (a, b)) in alone.iter().zip(beside).enumerate() {
+        let b = b.unwrap();
+        assert_eq!(a.trace, b.trace, "run {i}: trace");
+        // (by their text: a metric may be NaN)
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "run {i}: metrics");
+        assert_eq!((a.steps, &a.termination), (b.steps, &b.termination), "run {i}");
+    }
+    assert_ne!(alone[0].trace, alone[1].trace, "the runs differ");
 }
 
 #[test]

@@ -30,6 +30,39 @@ where
     x.retract(&sum.scaled(h / 6.0))
 }
 
+/// [`rk4_step`] for `L` states at once, with a vector field that evaluates all of them together
+/// (a batched plant, [`crate::lanes`]). Lane `l`'s stages, maps and sums are [`rk4_step`]'s
+/// for `xs[l]` alone, operation for operation, so when `f` is lane-exact so is the step. `None`
+/// when `f` declines (an actuation its batch cannot take); `f` decides at the first stage.
+pub fn rk4_step_lanes<X, F, const L: usize>(t: f64, xs: &[X; L], h: f64, mut f: F) -> Option<[X; L]>
+where
+    X: Manifold,
+    F: FnMut(f64, &[X; L]) -> Option<[X::Tangent; L]>,
+{
+    let stage = |k: &[X::Tangent; L], a: f64| -> ([X::Tangent; L], [X; L]) {
+        let d: [X::Tangent; L] = std::array::from_fn(|l| k[l].scaled(a));
+        let x = std::array::from_fn(|l| xs[l].retract(&d[l]));
+        (d, x)
+    };
+    let back = |d: &[X::Tangent; L], v: [X::Tangent; L]| -> [X::Tangent; L] {
+        std::array::from_fn(|l| xs[l].dexp_inv(&d[l], &v[l]))
+    };
+    let k1 = f(t, xs)?;
+    let (d2, x2) = stage(&k1, 0.5 * h);
+    let k2 = back(&d2, f(t + 0.5 * h, &x2)?);
+    let (d3, x3) = stage(&k2, 0.5 * h);
+    let k3 = back(&d3, f(t + 0.5 * h, &x3)?);
+    let (d4, x4) = stage(&k3, h);
+    let k4 = back(&d4, f(t + h, &x4)?);
+    Some(std::array::from_fn(|l| {
+        let mut sum = k1[l].clone();
+        sum.axpy(2.0, &k2[l]);
+        sum.axpy(2.0, &k3[l]);
+        sum.axpy(1.0, &k4[l]);
+        xs[l].retract(&sum.scaled(h / 6.0))
+    }))
+}
+
 /// One semi-implicit Euler step: `x' = x ⊕ h·dyn(f(x))`, then `x₁ = x' ⊕ h·kin(f(x'))`.
 pub fn semi_implicit_euler_step<X, F>(t: f64, x: &X, h: f64, mut f: F) -> X
 where
@@ -60,6 +93,32 @@ mod tests {
         };
         let ratio = err(20) / err(40);
         assert!((ratio - 16.0).abs() < 1.0, "ratio {ratio}");
+    }
+
+    #[test]
+    fn rk4_in_lanes_is_rk4_lane_by_lane_bit_for_bit() {
+        // A nonlinear field on SO(3) × R³ (a spinning, tumbling body with a position-dependent
+        // force), evaluated per lane inside the batched step.
+        use crate::RigidBodyState;
+        use nalgebra::{UnitQuaternion, Vector3};
+        let field = |t: f64, s: &RigidBodyState| {
+            let a = Vector3::new(-s.p_w.x.sin(), t.cos(), -s.v_w.z * s.v_w.z.abs());
+            let dw = s.w_b.cross(&Vector3::new(0.3, -0.2, 0.1)) + Vector3::new(0.0, 0.0, t);
+            RigidBodyState::tangent(&s.v_w, &a, &s.w_b, &dw)
+        };
+        let xs: [RigidBodyState; 3] = std::array::from_fn(|l| RigidBodyState {
+            p_w: Vector3::new(l as f64, 1.0, -0.5),
+            v_w: Vector3::new(0.2, -(l as f64), 3.0),
+            q_wb: UnitQuaternion::from_euler_angles(0.1 * l as f64, -0.4, 2.0),
+            w_b: Vector3::new(1.0, -2.0, 0.5 * l as f64),
+        });
+        let h = 0.01;
+        let batched =
+            rk4_step_lanes(0.3, &xs, h, |t, s| Some(std::array::from_fn(|l| field(t, &s[l])))).unwrap();
+        for (l, x) in xs.iter().enumerate() {
+            assert_eq!(batched[l], rk4_step(0.3, x, h, field), "lane {l}");
+        }
+        assert!(rk4_step_lanes(0.3, &xs, h, |_, _| None::<[crate::RigidBodyTangent; 3]>).is_none());
     }
 
     #[test]

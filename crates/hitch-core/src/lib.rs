@@ -17,6 +17,8 @@
 //!   RK4 in Runge–Kutta–Munthe-Kaas form (4th order on SO(3)) and semi-implicit Euler;
 //! - rotor layouts and the allocation matrix ([`rotors`]), the quadrotor flatness map
 //!   ([`flatness`]) and parameter errors that name field, value and range ([`ParamError`]);
+//! - lanes ([`lanes`]): a vector field written once over [`lanes::Real`], evaluated for one
+//!   vehicle or for four at a time in vector lanes, bit for bit the same (campaigns);
 //! - jets ([`jet`]): truncated Taylor series in time, for exact time derivatives of composed
 //!   expressions (the tether controller's and flatness maps' chain rules);
 //! - the tethered vehicle's vocabulary ([`tether`]): platform motion, link coordinates and their
@@ -50,6 +52,7 @@ pub mod flatness;
 pub mod frames;
 pub mod integrate;
 pub mod jet;
+pub mod lanes;
 pub mod manifold;
 pub mod reference;
 pub mod rotors;

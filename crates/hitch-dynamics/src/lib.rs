@@ -41,5 +41,5 @@ pub mod platform;
 pub mod slung_load;
 pub mod tether;
 
-pub use multirotor::{Multirotor, MultirotorState};
+pub use multirotor::{Multirotor, MultirotorBatch, MultirotorState};
 pub use params::MultirotorParams;

@@ -23,6 +23,10 @@ use hitch_core::{
 };
 use nalgebra::{Matrix3, SVector, Vector3};
 
+mod field;
+pub use field::MultirotorBatch;
+use field::{FieldInputs, FieldParams, FieldShape, FieldState};
+
 /// Size of the multirotor tangent: 12 rigid-body components + one per rotor slot.
 pub const MULTIROTOR_TANGENT: usize = 12 + MAX_ROTORS;
 
@@ -75,37 +79,10 @@ impl SecondOrderState for MultirotorState {
 pub struct Multirotor {
     params: MultirotorParams,
     layout: RotorLayout,
-    inertia_inv: Matrix3<f64>,
-    // Reciprocals used on every derivative evaluation.
-    inv_mass: f64,
-    inv_k_thrust: f64,
-    inv_motor_tau: f64,
-    // The rotor layout per rotor and which drag terms are present: what the fused vector field
-    // reads.
-    rotors: RotorTable,
-    body_drag: bool,
-    rotor_drag: bool,
-}
-
-/// The rotor layout as plain arrays, one entry per rotor, for the vector field's rotor pass
-/// (which the rotor count, a constant there, unrolls).
-#[derive(Debug, Clone, Copy)]
-struct RotorTable {
-    /// Positions `r_i` (body frame, m).
-    r: [[f64; 3]; MAX_ROTORS],
-    /// Torque of a unit thrust on rotor `i`: `(y_i, −x_i, σ_i κ)` (the allocation matrix's rows
-    /// 1–3).
-    torque: [[f64; 3]; MAX_ROTORS],
-}
-
-/// What the rotors do in one state: thrust, torque, rotor drag force and moment (body frame),
-/// rotor-speed rates.
-struct RotorLoads {
-    thrust: f64,
-    torque: Vector3<f64>,
-    drag_f: Vector3<f64>,
-    drag_m: Vector3<f64>,
-    rates: [f64; MAX_ROTORS],
+    // What the vector field reads (reciprocals, the layout per rotor as plain arrays) and which
+    // of its terms are present.
+    field: FieldParams<f64>,
+    shape: FieldShape,
 }
 
 impl Multirotor {
@@ -117,29 +94,32 @@ impl Multirotor {
             .inertia
             .try_inverse()
             .ok_or_else(|| ParamError::new("inertia", "singular", "an invertible matrix"))?;
-        let inv_mass = 1.0 / params.mass;
-        let inv_k_thrust = 1.0 / params.k_thrust;
-        let inv_motor_tau = if params.motor_tau > 0.0 { 1.0 / params.motor_tau } else { 0.0 };
         let a = layout.allocation_matrix();
         let pos = |i: usize| layout.positions_b().get(i).copied().unwrap_or_else(Vector3::zeros);
-        let rotors = RotorTable {
+        let rows = |m: &Matrix3<f64>| std::array::from_fn(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]]);
+        let field = FieldParams {
+            inv_mass: 1.0 / params.mass,
+            k_thrust: params.k_thrust,
+            inv_k_thrust: 1.0 / params.k_thrust,
+            rotor_speed_min: params.rotor_speed_min,
+            rotor_speed_max: params.rotor_speed_max,
+            inv_motor_tau: if params.motor_tau > 0.0 { 1.0 / params.motor_tau } else { 0.0 },
+            rotor_drag: params.rotor_drag.into(),
+            drag_linear: params.drag_linear.into(),
+            drag_quadratic: params.drag_quadratic.into(),
+            inertia: rows(&params.inertia),
+            inertia_inv: rows(&inertia_inv),
             r: std::array::from_fn(|i| pos(i).into()),
             torque: std::array::from_fn(|i| [a[(1, i)], a[(2, i)], a[(3, i)]]),
         };
         let nonzero = |v: &Vector3<f64>| v.iter().any(|c| *c != 0.0);
-        let body_drag = nonzero(&params.drag_linear) || nonzero(&params.drag_quadratic);
-        let rotor_drag = nonzero(&params.rotor_drag);
-        Ok(Self {
-            params,
-            layout,
-            inertia_inv,
-            inv_mass,
-            inv_k_thrust,
-            inv_motor_tau,
-            rotors,
-            body_drag,
-            rotor_drag,
-        })
+        let shape = FieldShape {
+            rotors: layout.len(),
+            lag: params.motor_tau > 0.0,
+            body_drag: nonzero(&params.drag_linear) || nonzero(&params.drag_quadratic),
+            rotor_drag: nonzero(&params.rotor_drag),
+        };
+        Ok(Self { params, layout, field, shape })
     }
 
     /// The parameters.
@@ -186,10 +166,8 @@ impl Multirotor {
     /// Rotor speed that a thrust command asks for, after saturation (rad/s).
     #[inline]
     fn commanded_speed(&self, f: f64) -> f64 {
-        let p = &self.params;
-        let w = if f > 0.0 { (f * self.inv_k_thrust).sqrt() } else { 0.0 };
         // NaN commands map to the minimum speed rather than poisoning the state.
-        if w.is_nan() { p.rotor_speed_min } else { w.clamp(p.rotor_speed_min, p.rotor_speed_max) }
+        field::commanded_speed(&self.field, f)
     }
 
     /// Propulsive thrust and torque in the state `x` under actuation `u`.
@@ -292,92 +270,73 @@ impl Multirotor {
         u: &Actuation,
         env: &Environment,
     ) -> (Vector3<f64>, Vector3<f64>, [f64; MAX_ROTORS]) {
+        if let Actuation::Rotors(cmd) = u {
+            let c = cmd.as_slice();
+            match (self.layout.len(), c.len()) {
+                (4, 4) => return self.rotor_field::<4>(x, c, env),
+                (6, 6) => return self.rotor_field::<6>(x, c, env),
+                (8, 8) => return self.rotor_field::<8>(x, c, env),
+                _ => {}
+            }
+        }
+        // Ideal actuation, or a command count other than the rotor count: the separate
+        // functions (rotors without a command have no lag rate, and no thrust without lag).
         let b = &x.body;
         let rot = b.q_wb.to_rotation_matrix();
-        let drag = self.rotor_drag && matches!(u, Actuation::Rotors(_));
-        let v_r = if self.body_drag || drag {
+        let drag = self.shape.rotor_drag && matches!(u, Actuation::Rotors(_));
+        let v_r = if self.shape.body_drag || drag {
             rot.inverse_transform_vector(&(b.v_w - env.wind_w))
         } else {
             Vector3::zeros()
         };
         let (mut f_b, tau, rates) = match u {
             Actuation::ThrustTorque(c) => (Vector3::new(0.0, 0.0, c.thrust), c.torque_b, [0.0; MAX_ROTORS]),
-            Actuation::Rotors(cmd) => {
-                let c = cmd.as_slice();
-                let l = match (self.layout.len(), c.len()) {
-                    (4, 4) => self.rotor_pass::<4>(x, c, &v_r),
-                    (6, 6) => self.rotor_pass::<6>(x, c, &v_r),
-                    (8, 8) => self.rotor_pass::<8>(x, c, &v_r),
-                    _ => self.rotor_pass_any(x, u, &v_r),
-                };
-                (Vector3::new(0.0, 0.0, l.thrust) + l.drag_f, l.torque + l.drag_m, l.rates)
+            Actuation::Rotors(_) => {
+                let prop = self.propulsion(x, u);
+                let (drag_f, drag_m) = self.rotor_drag_b(x, u, &v_r);
+                (Vector3::new(0.0, 0.0, prop.thrust) + drag_f, prop.torque_b + drag_m, self.rotor_rates(x, u))
             }
         };
-        if self.body_drag {
+        if self.shape.body_drag {
             f_b += self.drag_b(&v_r);
         }
         (rot * f_b + env.ext.force, tau + env.ext.torque, rates)
     }
 
-    /// The rotor pass for `N` rotors, each with a command (`cmd.len() == N`).
+    /// The vector field's loads for `N` rotors, each with a command (`cmd.len() == N`): the
+    /// field written for lanes ([`field::loads`]), evaluated for this one vehicle.
     #[inline(always)]
-    fn rotor_pass<const N: usize>(&self, x: &MultirotorState, cmd: &[f64], v_r: &Vector3<f64>) -> RotorLoads {
-        let t = &self.rotors;
-        let kf = self.params.k_thrust;
-        let lag = self.params.motor_tau > 0.0;
+    fn rotor_field<const N: usize>(
+        &self,
+        x: &MultirotorState,
+        cmd: &[f64],
+        env: &Environment,
+    ) -> (Vector3<f64>, Vector3<f64>, [f64; MAX_ROTORS]) {
+        let b = &x.body;
+        let speeds: [f64; N] = std::array::from_fn(|i| x.rotor_speeds[i]);
+        let cmd: [f64; N] = std::array::from_fn(|i| cmd[i]);
+        let xs = FieldState {
+            q: b.q_wb.coords.into(),
+            v_w: b.v_w.into(),
+            w_b: b.w_b.into(),
+            rotor_speeds: &speeds,
+        };
+        let us = FieldInputs {
+            cmd: &cmd,
+            wind_w: env.wind_w.into(),
+            f_ext: env.ext.force.into(),
+            tau_ext: env.ext.torque.into(),
+        };
+        let (f_w, tau, r) = field::loads(&self.field, self.shape, &xs, &us);
         let mut rates = [0.0; MAX_ROTORS];
-        let mut f = [0.0; N];
-        for (i, fi) in f.iter_mut().enumerate() {
-            let c = self.commanded_speed(cmd[i]);
-            let wi = x.rotor_speeds[i];
-            let w_thrust = if lag {
-                rates[i] = (c - wi) * self.inv_motor_tau;
-                wi
-            } else {
-                c
-            };
-            *fi = kf * w_thrust * w_thrust;
-        }
-        let (mut thrust, mut tau) = (0.0, [0.0; 3]);
-        for (fi, a) in f.iter().zip(&t.torque) {
-            thrust += fi;
-            for (tc, ac) in tau.iter_mut().zip(a) {
-                *tc += ac * fi;
-            }
-        }
-        let (mut drag_f, mut drag_m) = (Vector3::zeros(), Vector3::zeros());
-        if self.rotor_drag {
-            // H_i = −ω_i K_r (v_r + w × r_i), Σ H_i and Σ r_i × H_i: `rotor_drag_b`'s sums.
-            let (w, k) = (&x.body.w_b, &self.params.rotor_drag);
-            for (wi, &[rx, ry, rz]) in x.rotor_speeds[..N].iter().zip(&t.r) {
-                let hx = -((v_r.x + (w.y * rz - w.z * ry)) * k.x) * wi;
-                let hy = -((v_r.y + (w.z * rx - w.x * rz)) * k.y) * wi;
-                let hz = -((v_r.z + (w.x * ry - w.y * rx)) * k.z) * wi;
-                drag_f += Vector3::new(hx, hy, hz);
-                drag_m += Vector3::new(ry * hz - rz * hy, rz * hx - rx * hz, rx * hy - ry * hx);
-            }
-        }
-        RotorLoads { thrust, torque: Vector3::from(tau), drag_f, drag_m, rates }
-    }
-
-    /// The rotor pass for any other rotor and command count: the separate functions
-    /// (rotors without a command have no lag rate, and no thrust without lag).
-    fn rotor_pass_any(&self, x: &MultirotorState, u: &Actuation, v_r: &Vector3<f64>) -> RotorLoads {
-        let prop = self.propulsion(x, u);
-        let (drag_f, drag_m) = self.rotor_drag_b(x, u, v_r);
-        RotorLoads {
-            thrust: prop.thrust,
-            torque: prop.torque_b,
-            drag_f,
-            drag_m,
-            rates: self.rotor_rates(x, u),
-        }
+        rates[..N].copy_from_slice(&r);
+        (f_w.into(), tau.into(), rates)
     }
 
     /// Euler's equation `J ẇ = τ − w × J w`, solved for `ẇ`.
     #[inline]
     pub fn angular_acceleration(&self, w_b: &Vector3<f64>, tau_b: &Vector3<f64>) -> Vector3<f64> {
-        self.inertia_inv * (tau_b - w_b.cross(&(self.params.inertia * w_b)))
+        field::angular_acceleration(&self.field, &(*w_b).into(), &(*tau_b).into()).into()
     }
 
     /// Rotor-speed rates of the first-order motor model (zero with ideal actuation or without
@@ -388,7 +347,7 @@ impl Multirotor {
         if let (Actuation::Rotors(cmd), true) = (u, self.params.motor_tau > 0.0) {
             let n = self.layout.len().min(cmd.len());
             for ((o, c), w) in d.iter_mut().zip(&cmd.as_slice()[..n]).zip(&x.rotor_speeds) {
-                *o = (self.commanded_speed(*c) - w) * self.inv_motor_tau;
+                *o = (self.commanded_speed(*c) - w) * self.field.inv_motor_tau;
             }
         }
         d
@@ -420,17 +379,10 @@ impl Plant for Multirotor {
         u: &Actuation,
         env: &Environment,
     ) -> MultirotorTangent {
-        let b = &x.body;
         let (f_w, tau, rates) = self.loads_and_rates(x, u, env);
-        let a_w = f_w * self.inv_mass - Vector3::new(0.0, 0.0, env.gravity);
-        let dw = self.angular_acceleration(&b.w_b, &tau);
-        let mut d = MultirotorTangent::zeros();
-        d.fixed_rows_mut::<3>(0).copy_from(&b.v_w);
-        d.fixed_rows_mut::<3>(3).copy_from(&a_w);
-        d.fixed_rows_mut::<3>(6).copy_from(&b.w_b);
-        d.fixed_rows_mut::<3>(9).copy_from(&dw);
-        d.fixed_rows_mut::<MAX_ROTORS>(12).copy_from_slice(&rates);
-        d
+        let (a_w, dw) =
+            field::accelerations(&self.field, &f_w.into(), &tau.into(), &x.body.w_b.into(), env.gravity);
+        field::tangent(x, &a_w, &dw, &rates)
     }
 
     #[inline]

@@ -67,6 +67,18 @@ pub use runner::{Completion, Outcome, Progress, Runner};
 use crate::SimError;
 use crate::harness::{RunResult, Termination};
 use crate::scenario::{RunOptions, Scenario, ScenarioFile};
+use hitch_core::lanes::LANES;
+
+/// A run built and ready to fly.
+type Prepared = Box<dyn crate::scenario::PreparedRun>;
+
+/// Fly a prepared run alone; a panic is the run's.
+fn fly(p: Prepared) -> Result<RunResult, RunError> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| p.run())) {
+        Ok(r) => r.map_err(RunError::Failed),
+        Err(p) => Err(RunError::Panicked(panic_message(p.as_ref()))),
+    }
+}
 use hitch_core::ParamError;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
@@ -468,39 +480,86 @@ impl Campaign {
         T: Send,
     {
         let flag = runner.interrupt_flag();
-        runner.run(
+        let outcome = |spec: &RunSpec, r: Result<RunResult, RunError>| {
+            if let Ok(run) = &r
+                && matches!(run.termination, Termination::Interrupted { .. })
+            {
+                return Outcome::Interrupted;
+            }
+            Outcome::Done(extract(spec, r))
+        };
+        // Runs `ix`, each built (`prepare`) then flown: side by side when all of them are of one
+        // kind ([`crate::scenario::PreparedRun`]), one by one otherwise. Lane-exact, so the rows
+        // do not depend on how the runs are grouped.
+        runner.run_grouped(
             indices,
-            |i| {
-                let (spec, sc) = match self.scenario(i) {
-                    Ok(x) => x,
-                    Err(e) => {
-                        let spec = RunSpec { index: i, grid: 0, replicate: 0, seed: 0, inputs: vec![] };
-                        return Outcome::Done(extract(&spec, Err(RunError::Invalid(e))));
-                    }
-                };
-                let r = match sc {
-                    Err(e) => Err(RunError::Invalid(e)),
-                    Ok(sc) => {
-                        let mut o = opts(&spec);
-                        if o.interrupt.is_none() {
-                            o.interrupt = flag.clone();
+            LANES,
+            |ix| {
+                let built: Vec<(RunSpec, Result<Prepared, RunError>)> =
+                    ix.iter().map(|&i| self.prepared(i, &opts, &flag)).collect();
+                if built.len() == LANES && built.iter().all(|(_, p)| p.is_ok()) {
+                    let (specs, mut runs): (Vec<RunSpec>, Vec<Prepared>) =
+                        built.into_iter().map(|(s, p)| (s, p.expect("checked"))).unzip();
+                    let first = runs.remove(0);
+                    let together =
+                        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| first.run_beside(runs)));
+                    match together {
+                        Ok(results) => {
+                            return specs
+                                .iter()
+                                .zip(results)
+                                .map(|(spec, r)| outcome(spec, r.map_err(RunError::Failed)))
+                                .collect();
                         }
-                        let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| sc.run(o)));
-                        match run {
-                            Ok(r) => r.map_err(RunError::Failed),
-                            Err(p) => Err(RunError::Panicked(panic_message(p.as_ref()))),
+                        // One of them panicked: fly each again alone, so the panic is that run's
+                        // and the others give their rows.
+                        Err(_) => {
+                            return ix
+                                .iter()
+                                .map(|&i| {
+                                    let (spec, p) = self.prepared(i, &opts, &flag);
+                                    let r = p.and_then(fly);
+                                    outcome(&spec, r)
+                                })
+                                .collect();
                         }
                     }
-                };
-                if let Ok(run) = &r
-                    && matches!(run.termination, Termination::Interrupted { .. })
-                {
-                    return Outcome::Interrupted;
                 }
-                Outcome::Done(extract(&spec, r))
+                built.into_iter().map(|(spec, p)| outcome(&spec, p.and_then(fly))).collect()
             },
             sink,
         )
+    }
+
+    /// Run `index` built and ready to fly with the options `opts` gives it (and the runner's
+    /// interrupt flag), or why it cannot fly.
+    fn prepared(
+        &self,
+        index: u64,
+        opts: &(impl Fn(&RunSpec) -> RunOptions + Sync),
+        flag: &Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    ) -> (RunSpec, Result<Prepared, RunError>) {
+        let (spec, sc) = match self.scenario(index) {
+            Ok(x) => x,
+            Err(e) => {
+                let spec = RunSpec { index, grid: 0, replicate: 0, seed: 0, inputs: vec![] };
+                return (spec, Err(RunError::Invalid(e)));
+            }
+        };
+        let p = match sc {
+            Err(e) => Err(RunError::Invalid(e)),
+            Ok(sc) => {
+                let mut o = opts(&spec);
+                if o.interrupt.is_none() {
+                    o.interrupt = flag.clone();
+                }
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| sc.prepare(o))) {
+                    Ok(p) => p.map_err(RunError::Failed),
+                    Err(p) => Err(RunError::Panicked(panic_message(p.as_ref()))),
+                }
+            }
+        };
+        (spec, p)
     }
 
     /// Fly the runs `indices` and write one row each to `writer`, in index order. With

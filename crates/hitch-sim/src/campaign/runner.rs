@@ -108,17 +108,36 @@ impl Runner {
         &mut self,
         indices: &[u64],
         job: impl Fn(u64) -> Outcome<T> + Sync,
+        sink: impl FnMut(u64, T) -> Result<(), E>,
+    ) -> Result<Completion, E>
+    where
+        T: Send,
+    {
+        self.run_grouped(indices, 1, |ix| vec![job(ix[0])], sink)
+    }
+
+    /// [`Runner::run`] with jobs that take `group` consecutive indices of `indices` at once (the
+    /// last group may be shorter) and give one outcome per index, in order: runs flown side by
+    /// side in vector lanes. The sink, the order, the progress (per index) and the interrupt
+    /// behave as in [`Runner::run`]; a group that panics loses all its indices.
+    pub fn run_grouped<T, E>(
+        &mut self,
+        indices: &[u64],
+        group: usize,
+        job: impl Fn(&[u64]) -> Vec<Outcome<T>> + Sync,
         mut sink: impl FnMut(u64, T) -> Result<(), E>,
     ) -> Result<Completion, E>
     where
         T: Send,
     {
+        let group = group.max(1);
         let total = indices.len();
+        let groups = total.div_ceil(group);
         let next = AtomicUsize::new(0);
         let stop = AtomicBool::new(false);
         let start = Instant::now();
-        let workers = self.threads.min(total).max(1);
-        let (tx, rx) = mpsc::channel::<(usize, std::thread::Result<Outcome<T>>)>();
+        let workers = self.threads.min(groups).max(1);
+        let (tx, rx) = mpsc::channel::<(usize, std::thread::Result<Vec<Outcome<T>>>)>();
         let mut finished = vec![false; total];
         let mut done = 0u64;
         let mut sink_error = None;
@@ -143,10 +162,11 @@ impl Runner {
                             break;
                         }
                         let k = next.fetch_add(1, Ordering::Relaxed);
-                        if k >= total {
+                        if k >= groups {
                             break;
                         }
-                        let r = catch_unwind(AssertUnwindSafe(|| job(indices[k])));
+                        let span = &indices[k * group..((k + 1) * group).min(total)];
+                        let r = catch_unwind(AssertUnwindSafe(|| job(span)));
                         if tx.send((k, r)).is_err() {
                             break;
                         }
@@ -177,14 +197,23 @@ impl Runner {
             };
             // Jobs that will never deliver (interrupted, panicked): the buffer skips them.
             let mut gone = vec![false; total];
-            for (k, r) in rx.iter() {
+            for (g, r) in rx.iter() {
+                let span = g * group..((g + 1) * group).min(total);
                 match r {
-                    Ok(Outcome::Done(t)) => {
-                        held.insert(k, t);
+                    Ok(outcomes) => {
+                        let mut outcomes = outcomes.into_iter();
+                        for k in span {
+                            // A job that gave fewer outcomes than indices lost the rest.
+                            match outcomes.next() {
+                                Some(Outcome::Done(t)) => {
+                                    held.insert(k, t);
+                                }
+                                Some(Outcome::Interrupted) | None => gone[k] = true,
+                            }
+                        }
                     }
-                    Ok(Outcome::Interrupted) => gone[k] = true,
                     Err(p) => {
-                        gone[k] = true;
+                        span.for_each(|k| gone[k] = true);
                         stop.store(true, Ordering::Relaxed);
                         panic.get_or_insert(p);
                     }

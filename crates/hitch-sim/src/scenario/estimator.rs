@@ -283,7 +283,8 @@ impl EstimatorSpec {
 impl Scenario {
     /// Build the feedback the file asks for and go on to the integrator.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn with_feedback<C, R, Q>(
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn with_feedback<C, R, Q, K: super::prepared::Launch>(
         &self,
         quad: Multirotor,
         x0: MultirotorState,
@@ -291,16 +292,17 @@ impl Scenario {
         reference: R,
         probe: Q,
         opts: super::RunOptions,
-    ) -> Result<crate::RunResult, SimError>
+        k: K,
+    ) -> Result<K::Out, SimError>
     where
-        C: Controller<Reference = FlatReference, Aux = ()>,
+        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference>,
-        Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
+        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference> + 'static,
+        Q: crate::probe::Probe<Multirotor, FlatReference, ()> + 'static,
     {
         let e = &self.file.estimator;
         if e.kind == "truth" {
-            return self.with_integrator(quad, x0, ctrl, Truth::default(), reference, probe, opts);
+            return self.with_integrator(quad, x0, ctrl, Truth::default(), reference, probe, opts, k);
         }
         if e.kind == "eskf" {
             let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
@@ -318,6 +320,7 @@ impl Scenario {
                     reference,
                     probe,
                     opts,
+                    k,
                 ),
                 Some(c) => {
                     let compass = c.scheduled()?;
@@ -329,6 +332,7 @@ impl Scenario {
                         reference,
                         probe,
                         opts,
+                        k,
                     )
                 }
             };
@@ -351,6 +355,7 @@ impl Scenario {
                     reference,
                     probe,
                     opts,
+                    k,
                 )
             }
             Some(g) => {
@@ -365,7 +370,16 @@ impl Scenario {
                     Scheduled::new(*r, "estimator.gnss", g.period, g.latency, g.dropout)?,
                 );
                 let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.with_integrator(quad, x0, ctrl, Aided::new(filter, imu, aiding), reference, probe, opts)
+                self.with_integrator(
+                    quad,
+                    x0,
+                    ctrl,
+                    Aided::new(filter, imu, aiding),
+                    reference,
+                    probe,
+                    opts,
+                    k,
+                )
             }
         }
     }

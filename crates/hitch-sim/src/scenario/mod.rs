@@ -35,6 +35,7 @@ pub mod disturbances;
 pub mod estimator;
 mod fields;
 pub mod plant;
+pub mod prepared;
 pub mod reference;
 pub mod slung;
 pub mod tether;
@@ -45,6 +46,7 @@ pub use controller::ControllerSpec;
 pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
 pub use estimator::{CompassSpec, EstimatorSpec, GnssSpec};
 pub use plant::{PLANT_KINDS, PlantSpec};
+pub use prepared::PreparedRun;
 pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
 pub use slung::{SlungSetup, SlungSpec};
 pub use tether::{TetherSetup, TetherSpec};
@@ -53,9 +55,7 @@ pub use vehicle::VehicleSpec;
 use crate::SimError;
 use crate::disturbance::Disturbances;
 use crate::feedback::Feedback;
-use crate::harness::{
-    DivergenceLimits, Integrator, Rk4, RunResult, SemiImplicitEuler, SimConfig, Simulation,
-};
+use crate::harness::{DivergenceLimits, Integrator, Rk4, SemiImplicitEuler, SimConfig, Simulation};
 use fields::{at, v3};
 use hitch_core::error::{check_finite, check_non_negative, check_positive, check_range, check_vec3};
 use hitch_core::flatness::flat_attitude;
@@ -413,7 +413,7 @@ impl Scenario {
     }
 
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn with_integrator<C, F, R, Q>(
+    pub(super) fn with_integrator<C, F, R, Q, K: prepared::Launch>(
         &self,
         quad: Multirotor,
         x0: hitch_dynamics::MultirotorState,
@@ -422,23 +422,25 @@ impl Scenario {
         reference: R,
         probe: Q,
         opts: RunOptions,
-    ) -> Result<RunResult, SimError>
+        k: K,
+    ) -> Result<K::Out, SimError>
     where
-        C: Controller<Reference = FlatReference, Aux = ()>,
+        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        F: Feedback<Multirotor>,
-        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference>,
-        Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
+        F: Feedback<Multirotor> + 'static,
+        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference> + 'static,
+        Q: crate::probe::Probe<Multirotor, FlatReference, ()> + 'static,
     {
         if self.file.rates.integrator == "semi_implicit_euler" {
-            self.finish::<C, F, R, Q, SemiImplicitEuler>(quad, x0, ctrl, fb, reference, probe, opts)
+            self.finish::<C, F, R, Q, SemiImplicitEuler, K>(quad, x0, ctrl, fb, reference, probe, opts, k)
         } else {
-            self.finish::<C, F, R, Q, Rk4>(quad, x0, ctrl, fb, reference, probe, opts)
+            self.finish::<C, F, R, Q, Rk4, K>(quad, x0, ctrl, fb, reference, probe, opts, k)
         }
     }
 
+    /// Build the simulation and hand it to `k` (fly it now, or prepare it for a campaign).
     #[allow(clippy::too_many_arguments)]
-    fn finish<C, F, R, Q, I>(
+    fn finish<C, F, R, Q, I, K: prepared::Launch>(
         &self,
         quad: Multirotor,
         x0: hitch_dynamics::MultirotorState,
@@ -447,14 +449,15 @@ impl Scenario {
         reference: R,
         probe: Q,
         opts: RunOptions,
-    ) -> Result<RunResult, SimError>
+        k: K,
+    ) -> Result<K::Out, SimError>
     where
-        C: Controller<Reference = FlatReference, Aux = ()>,
+        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        F: Feedback<Multirotor>,
-        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference>,
-        Q: crate::probe::Probe<Multirotor, FlatReference, ()>,
-        I: Integrator<hitch_dynamics::MultirotorState>,
+        F: Feedback<Multirotor> + 'static,
+        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference> + 'static,
+        Q: crate::probe::Probe<Multirotor, FlatReference, ()> + 'static,
+        I: Integrator<hitch_dynamics::MultirotorState> + 'static,
     {
         let cfg = self.run_config(&opts);
         let b = Simulation::builder(quad, ctrl, reference)
@@ -463,22 +466,8 @@ impl Scenario {
             .probe(probe)
             .disturbances(self.disturbances.clone())
             .config(cfg);
-        let mut out = self.with_options(b, opts).build()?.run(x0)?;
-        if let AnyReference::Waypoints(plan) = &self.reference {
-            for (k, v) in &plan.metrics.0 {
-                out.metrics.insert(k, *v);
-            }
-        }
-        if let AnyReference::Step(s) = &self.reference {
-            // Step-response metrics against the step's end point, from the step's onset.
-            let p = out.recorder.positions();
-            let overshoot = crate::metrics::step_overshoot(p, &s.from, &s.to);
-            out.metrics.insert("overshoot_pct", 100.0 * overshoot);
-            let band = 0.05 * (s.to - s.from).norm().max(1e-9);
-            let ts = out.recorder.settling_time_to(&s.to, s.t0, band).unwrap_or(f64::NAN);
-            out.metrics.insert("settling_time_5pct_s", ts);
-        }
-        Ok(out)
+        let sim = self.with_options(b, opts).build()?;
+        k.launch(prepared::Armed { sim, x0 }, prepared::Post::of(&self.reference))
     }
 }
 

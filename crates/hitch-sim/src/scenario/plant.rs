@@ -12,6 +12,7 @@
 
 use super::Scenario;
 use super::fields::{at, v3};
+use super::prepared::{Launch, RunNow};
 use crate::probe::Probe;
 use crate::reference::ReferenceSource;
 use crate::{RunResult, SimError};
@@ -71,11 +72,11 @@ impl Scenario {
         opts: super::RunOptions,
     ) -> Result<RunResult, SimError>
     where
-        R: ReferenceSource<Multirotor, Output = FlatReference>,
-        Q: Probe<Multirotor, FlatReference, ()>,
+        R: ReferenceSource<Multirotor, Output = FlatReference> + 'static,
+        Q: Probe<Multirotor, FlatReference, ()> + 'static,
     {
         match self.file.plant.kind.as_str() {
-            "multirotor" => self.run_multirotor(reference, probe, opts),
+            "multirotor" => self.run_multirotor(reference, probe, opts, RunNow),
             kind @ ("tether" | "slung" | "contact") => Err(ParamError::new(
                 "plant.kind",
                 format!("{kind:?} with a multirotor reference source"),
@@ -93,15 +94,16 @@ impl Scenario {
     /// (position PD → acceleration inversion → attitude → rate), or Freyja's LQG over the same
     /// inversion, attitude and rate layers; then the allocation unless
     /// `vehicle.actuation = "ideal"`.
-    fn run_multirotor<R, Q>(
+    pub(super) fn run_multirotor<R, Q, K: Launch>(
         &self,
         reference: R,
         probe: Q,
         opts: super::RunOptions,
-    ) -> Result<RunResult, SimError>
+        k: K,
+    ) -> Result<K::Out, SimError>
     where
-        R: ReferenceSource<Multirotor, Output = FlatReference>,
-        Q: Probe<Multirotor, FlatReference, ()>,
+        R: ReferenceSource<Multirotor, Output = FlatReference> + 'static,
+        Q: Probe<Multirotor, FlatReference, ()> + 'static,
     {
         let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
         let x0 = quad.state_with_rotors_at_hover_under(self.initial, self.gravity);
@@ -116,9 +118,9 @@ impl Scenario {
                 let mut se3 = Se3Controller::new(model, self.se3_gains()?);
                 se3.rate_feedforward = c.rate_feedforward;
                 if ideal {
-                    self.with_feedback(quad, x0, se3, reference, probe, opts)
+                    self.with_feedback(quad, x0, se3, reference, probe, opts, k)
                 } else {
-                    self.with_feedback(quad, x0, se3.then(alloc), reference, probe, opts)
+                    self.with_feedback(quad, x0, se3.then(alloc), reference, probe, opts, k)
                 }
             }
             "freyja" => {
@@ -128,9 +130,9 @@ impl Scenario {
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
                 if ideal {
-                    self.with_feedback(quad, x0, freyja, reference, probe, opts)
+                    self.with_feedback(quad, x0, freyja, reference, probe, opts, k)
                 } else {
-                    self.with_feedback(quad, x0, freyja.then(alloc), reference, probe, opts)
+                    self.with_feedback(quad, x0, freyja.then(alloc), reference, probe, opts, k)
                 }
             }
             _ => {
@@ -140,9 +142,9 @@ impl Scenario {
                     .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
                     .then(RateController { model, k: v3(c.rate_gain) });
                 if ideal {
-                    self.with_feedback(quad, x0, cascade, reference, probe, opts)
+                    self.with_feedback(quad, x0, cascade, reference, probe, opts, k)
                 } else {
-                    self.with_feedback(quad, x0, cascade.then(alloc), reference, probe, opts)
+                    self.with_feedback(quad, x0, cascade.then(alloc), reference, probe, opts, k)
                 }
             }
         }

@@ -1,0 +1,411 @@
+//! The multirotor's vector field, written once over [`Real`]: for one vehicle (`f64`, what
+//! [`Multirotor::derivative`] and [`Multirotor::loads_and_rates`] evaluate) and for a batch of
+//! [`LANES`] vehicles in vector lanes ([`BatchPlant`], what campaigns fly).
+//!
+//! The equations are the module's (`super`): rotor thrust and torque from the rotor speeds,
+//! rotor drag `H_i = −ω_i K_r (v_r + w × r_i)`, body drag, Newton and Euler. Every operation is
+//! written in the order nalgebra performs it in the vector forms ([`lanes::rotation`],
+//! [`lanes::mat_vec`], ...), so the scalar evaluation is bit for bit the one the plant had
+//! before the field was written for lanes, and lane `l` of a batch is bit for bit vehicle `l`
+//! alone (the tests below hold both).
+
+use super::{Multirotor, MultirotorState, MultirotorTangent};
+use hitch_core::lanes::{self, BatchPlant, LANES, Lanes, Real, V3};
+use hitch_core::{Actuation, Environment, MAX_ROTORS};
+
+/// What the vector field reads of one vehicle (`S = f64`) or of a batch's lanes.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct FieldParams<S> {
+    pub inv_mass: S,
+    pub k_thrust: S,
+    pub inv_k_thrust: S,
+    pub rotor_speed_min: S,
+    pub rotor_speed_max: S,
+    /// `1/τ_m`, zero without motor lag.
+    pub inv_motor_tau: S,
+    /// `K_r` (diagonal).
+    pub rotor_drag: V3<S>,
+    pub drag_linear: V3<S>,
+    pub drag_quadratic: V3<S>,
+    /// `J` and `J⁻¹`, row-major.
+    pub inertia: [V3<S>; 3],
+    pub inertia_inv: [V3<S>; 3],
+    /// Rotor positions `r_i` (body frame, m); zero beyond the rotor count.
+    pub r: [V3<S>; MAX_ROTORS],
+    /// Torque of a unit thrust on rotor `i`: `(y_i, −x_i, σ_i κ)` (the allocation matrix's rows
+    /// 1–3).
+    pub torque: [V3<S>; MAX_ROTORS],
+}
+
+/// Which terms the vector field has; a batch's lanes share it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct FieldShape {
+    pub rotors: usize,
+    /// First-order motor lag (`τ_m > 0`): thrust from the rotor speeds, which lag the command.
+    pub lag: bool,
+    pub body_drag: bool,
+    pub rotor_drag: bool,
+}
+
+/// The state the vector field reads: attitude `[i, j, k, w]`, velocity, body rates, rotor
+/// speeds.
+pub(super) struct FieldState<'a, S, const N: usize> {
+    pub q: [S; 4],
+    pub v_w: V3<S>,
+    pub w_b: V3<S>,
+    pub rotor_speeds: &'a [S; N],
+}
+
+/// The exogenous inputs: rotor thrust commands, wind, the external force (world) and torque
+/// (body), gravity.
+pub(super) struct FieldInputs<'a, S, const N: usize> {
+    pub cmd: &'a [S; N],
+    pub wind_w: V3<S>,
+    pub f_ext: V3<S>,
+    pub tau_ext: V3<S>,
+}
+
+/// The rotor speed a thrust command asks for, saturated: `√(f / k_f)` clamped to
+/// `[ω_min, ω_max]`, the minimum for a command that is not positive (or NaN).
+#[inline(always)]
+pub(super) fn commanded_speed<S: Real>(p: &FieldParams<S>, f: S) -> S {
+    let zero = S::splat(0.0);
+    S::select_positive(f, (f * p.inv_k_thrust).sqrt(), zero).max(p.rotor_speed_min).min(p.rotor_speed_max)
+}
+
+/// The non-gravitational force (world frame), the torque about the centre of mass (body frame)
+/// and the rotor-speed rates of `N` commanded rotors: the module's equations.
+#[inline(always)]
+pub(super) fn loads<S: Real, const N: usize>(
+    p: &FieldParams<S>,
+    shape: FieldShape,
+    x: &FieldState<'_, S, N>,
+    u: &FieldInputs<'_, S, N>,
+) -> (V3<S>, V3<S>, [S; N]) {
+    let zero = S::splat(0.0);
+    let rot = lanes::rotation(&x.q);
+    let v_r = if shape.body_drag || shape.rotor_drag {
+        let v = [x.v_w[0] - u.wind_w[0], x.v_w[1] - u.wind_w[1], x.v_w[2] - u.wind_w[2]];
+        lanes::mat_tr_vec(&rot, &v)
+    } else {
+        [zero; 3]
+    };
+    let mut rates = [zero; N];
+    let mut f = [zero; N];
+    for i in 0..N {
+        let c = commanded_speed(p, u.cmd[i]);
+        let w_thrust = if shape.lag {
+            rates[i] = (c - x.rotor_speeds[i]) * p.inv_motor_tau;
+            x.rotor_speeds[i]
+        } else {
+            c
+        };
+        f[i] = p.k_thrust * w_thrust * w_thrust;
+    }
+    let (mut thrust, mut tau) = (zero, [zero; 3]);
+    for (fi, a) in f.iter().zip(&p.torque) {
+        thrust += *fi;
+        for (t, ac) in tau.iter_mut().zip(a) {
+            *t += *ac * *fi;
+        }
+    }
+    let (mut df, mut dm) = ([zero; 3], [zero; 3]);
+    if shape.rotor_drag {
+        // H_i = −ω_i K_r (v_r + w × r_i), Σ H_i and Σ r_i × H_i.
+        let (w, k) = (&x.w_b, &p.rotor_drag);
+        for i in 0..N {
+            let ([rx, ry, rz], wi) = (p.r[i], x.rotor_speeds[i]);
+            let hx = -((v_r[0] + (w[1] * rz - w[2] * ry)) * k[0]) * wi;
+            let hy = -((v_r[1] + (w[2] * rx - w[0] * rz)) * k[1]) * wi;
+            let hz = -((v_r[2] + (w[0] * ry - w[1] * rx)) * k[2]) * wi;
+            df = [df[0] + hx, df[1] + hy, df[2] + hz];
+            dm = [dm[0] + (ry * hz - rz * hy), dm[1] + (rz * hx - rx * hz), dm[2] + (rx * hy - ry * hx)];
+        }
+    }
+    let mut f_b = [zero + df[0], zero + df[1], thrust + df[2]];
+    if shape.body_drag {
+        let n = (zero + (v_r[0] * v_r[0] + v_r[1] * v_r[1] + v_r[2] * v_r[2])).sqrt();
+        for (c, fc) in f_b.iter_mut().enumerate() {
+            *fc += -(p.drag_linear[c] * v_r[c]) - p.drag_quadratic[c] * v_r[c] * n;
+        }
+    }
+    let f_w = lanes::mat_vec(&rot, &f_b);
+    let f_w = [f_w[0] + u.f_ext[0], f_w[1] + u.f_ext[1], f_w[2] + u.f_ext[2]];
+    let tau = [tau[0] + dm[0] + u.tau_ext[0], tau[1] + dm[1] + u.tau_ext[1], tau[2] + dm[2] + u.tau_ext[2]];
+    (f_w, tau, rates)
+}
+
+/// Newton and Euler: `v̇ = f/m − g e₃`, `ẇ = J⁻¹(τ − w × J w)`.
+#[inline(always)]
+pub(super) fn accelerations<S: Real>(
+    p: &FieldParams<S>,
+    f_w: &V3<S>,
+    tau: &V3<S>,
+    w_b: &V3<S>,
+    g: S,
+) -> (V3<S>, V3<S>) {
+    let zero = S::splat(0.0);
+    let a_w = [f_w[0] * p.inv_mass - zero, f_w[1] * p.inv_mass - zero, f_w[2] * p.inv_mass - g];
+    (a_w, angular_acceleration(p, w_b, tau))
+}
+
+/// Euler's equation `J ẇ = τ − w × J w`, solved for `ẇ`.
+#[inline(always)]
+pub(super) fn angular_acceleration<S: Real>(p: &FieldParams<S>, w_b: &V3<S>, tau: &V3<S>) -> V3<S> {
+    let c = lanes::cross(w_b, &lanes::mat_vec(&p.inertia, w_b));
+    lanes::mat_vec(&p.inertia_inv, &[tau[0] - c[0], tau[1] - c[1], tau[2] - c[2]])
+}
+
+/// The tangent `[v, v̇, w, ẇ, ω̇]` of one vehicle.
+#[inline(always)]
+pub(super) fn tangent(x: &MultirotorState, a_w: &V3<f64>, dw: &V3<f64>, rates: &[f64]) -> MultirotorTangent {
+    let b = &x.body;
+    let mut d = MultirotorTangent::zeros();
+    let head =
+        [b.v_w.x, b.v_w.y, b.v_w.z, a_w[0], a_w[1], a_w[2], b.w_b.x, b.w_b.y, b.w_b.z, dw[0], dw[1], dw[2]];
+    d.as_mut_slice()[..12].copy_from_slice(&head);
+    d.as_mut_slice()[12..12 + rates.len()].copy_from_slice(rates);
+    d
+}
+
+/// [`LANES`] multirotors' field parameters side by side, and the shape they share.
+#[derive(Debug, Clone)]
+pub struct MultirotorBatch {
+    p: FieldParams<Lanes>,
+    shape: FieldShape,
+}
+
+impl MultirotorBatch {
+    /// The lanes' vector field for `N` commanded rotors.
+    #[inline(always)]
+    fn field<const N: usize>(
+        &self,
+        xs: &[MultirotorState; LANES],
+        cmds: [&[f64]; LANES],
+        envs: [&Environment; LANES],
+    ) -> [MultirotorTangent; LANES] {
+        let speeds: [Lanes; N] = lanes::gather(|l| std::array::from_fn(|i| xs[l].rotor_speeds[i]));
+        let cmd: [Lanes; N] = lanes::gather(|l| std::array::from_fn(|i| cmds[l][i]));
+        let v_w = lanes::gather(|l| xs[l].body.v_w.into());
+        let w_b = lanes::gather(|l| xs[l].body.w_b.into());
+        let x = FieldState {
+            q: lanes::gather(|l| xs[l].body.q_wb.coords.into()),
+            v_w,
+            w_b,
+            rotor_speeds: &speeds,
+        };
+        let u = FieldInputs {
+            cmd: &cmd,
+            wind_w: lanes::gather(|l| envs[l].wind_w.into()),
+            f_ext: lanes::gather(|l| envs[l].ext.force.into()),
+            tau_ext: lanes::gather(|l| envs[l].ext.torque.into()),
+        };
+        let (f_w, tau, rates) = loads(&self.p, self.shape, &x, &u);
+        let g = Lanes::new(std::array::from_fn(|l| envs[l].gravity));
+        let (a_w, dw) = accelerations(&self.p, &f_w, &tau, &x.w_b, g);
+        let (rates, a_w, dw) = (lanes::scatter(&rates), lanes::scatter(&a_w), lanes::scatter(&dw));
+        std::array::from_fn(|l| tangent(&xs[l], &a_w[l], &dw[l], &rates[l]))
+    }
+}
+
+impl BatchPlant for Multirotor {
+    type Batch = MultirotorBatch;
+
+    fn batch(plants: [&Self; LANES]) -> Option<MultirotorBatch> {
+        let shape = plants[0].shape;
+        if plants.iter().any(|p| p.shape != shape) {
+            return None;
+        }
+        let f: [&FieldParams<f64>; LANES] = plants.map(|p| &p.field);
+        let s = |g: fn(&FieldParams<f64>) -> f64| Lanes::new(std::array::from_fn(|l| g(f[l])));
+        let v = |g: fn(&FieldParams<f64>) -> V3<f64>| lanes::gather(|l| g(f[l]));
+        let m = |g: fn(&FieldParams<f64>) -> [V3<f64>; 3]| -> [V3<Lanes>; 3] {
+            std::array::from_fn(|r| lanes::gather(|l| g(f[l])[r]))
+        };
+        let per_rotor = |g: fn(&FieldParams<f64>) -> [V3<f64>; MAX_ROTORS]| -> [V3<Lanes>; MAX_ROTORS] {
+            std::array::from_fn(|i| lanes::gather(|l| g(f[l])[i]))
+        };
+        let p = FieldParams {
+            inv_mass: s(|p| p.inv_mass),
+            k_thrust: s(|p| p.k_thrust),
+            inv_k_thrust: s(|p| p.inv_k_thrust),
+            rotor_speed_min: s(|p| p.rotor_speed_min),
+            rotor_speed_max: s(|p| p.rotor_speed_max),
+            inv_motor_tau: s(|p| p.inv_motor_tau),
+            rotor_drag: v(|p| p.rotor_drag),
+            drag_linear: v(|p| p.drag_linear),
+            drag_quadratic: v(|p| p.drag_quadratic),
+            inertia: m(|p| p.inertia),
+            inertia_inv: m(|p| p.inertia_inv),
+            r: per_rotor(|p| p.r),
+            torque: per_rotor(|p| p.torque),
+        };
+        Some(MultirotorBatch { p, shape })
+    }
+
+    fn derivative_lanes(
+        batch: &MultirotorBatch,
+        _t: f64,
+        xs: &[MultirotorState; LANES],
+        us: [&Actuation; LANES],
+        envs: [&Environment; LANES],
+    ) -> Option<[MultirotorTangent; LANES]> {
+        let n = batch.shape.rotors;
+        let mut cmds: [&[f64]; LANES] = [&[]; LANES];
+        for (c, u) in cmds.iter_mut().zip(us) {
+            match u {
+                Actuation::Rotors(r) if r.len() == n => *c = r.as_slice(),
+                _ => return None,
+            }
+        }
+        match n {
+            4 => Some(batch.field::<4>(xs, cmds, envs)),
+            6 => Some(batch.field::<6>(xs, cmds, envs)),
+            8 => Some(batch.field::<8>(xs, cmds, envs)),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params;
+    use hitch_core::{Plant, RotorThrusts, ThrustTorqueCmd, Wrench};
+    use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+    /// A small deterministic generator (the tests' only randomness): xorshift64*, in [-1, 1).
+    struct Draw(u64);
+    impl Draw {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let v = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11;
+            2.0 * (v as f64 / (1u64 << 53) as f64) - 1.0
+        }
+        fn v3(&mut self, s: f64) -> Vector3<f64> {
+            Vector3::new(self.next() * s, self.next() * s, self.next() * s)
+        }
+    }
+
+    /// Four vehicles of one shape with their own parameters, states, commands and environments.
+    fn lanes_of(
+        d: &mut Draw,
+        n: usize,
+        lag: f64,
+        drag: bool,
+    ) -> ([Multirotor; LANES], [MultirotorState; LANES], [Actuation; LANES], [Environment; LANES]) {
+        let quads = std::array::from_fn(|_| {
+            let mut p = params::crazyflie();
+            p.rotors = n;
+            p.motor_tau = lag * (1.0 + 0.2 * d.next());
+            p.mass *= 1.0 + 0.1 * d.next();
+            p.k_thrust *= 1.0 + 0.05 * d.next();
+            let j = Vector3::new(1.4e-5, 1.4e-5, 2.2e-5).component_mul(&(Vector3::repeat(1.0) + d.v3(0.1)));
+            p.inertia =
+                Matrix3::from_diagonal(&j) + Matrix3::new(0.0, 1e-7, 0.0, 1e-7, 0.0, -2e-7, 0.0, -2e-7, 0.0);
+            if drag {
+                p.drag_linear = Vector3::new(0.01, 0.02, 0.03) * (1.0 + 0.3 * d.next());
+                p.drag_quadratic = Vector3::new(0.001, 0.002, 0.004);
+                p.rotor_drag = Vector3::new(9e-7, 1.1e-6, 7e-7) * (1.0 + 0.3 * d.next());
+            } else {
+                p.drag_linear = Vector3::zeros();
+                p.drag_quadratic = Vector3::zeros();
+                p.rotor_drag = Vector3::zeros();
+            }
+            Multirotor::new(p).unwrap()
+        });
+        let xs = std::array::from_fn(|l: usize| {
+            let q: &Multirotor = &quads[l];
+            let mut x = q.hover_state(d.v3(3.0));
+            x.body.v_w = d.v3(4.0);
+            x.body.w_b = d.v3(5.0);
+            x.body.q_wb = UnitQuaternion::from_euler_angles(d.next() * 3.0, d.next() * 1.5, d.next() * 3.0);
+            for w in &mut x.rotor_speeds[..n] {
+                *w = 1500.0 + 1000.0 * d.next();
+            }
+            x
+        });
+        let us = std::array::from_fn(|_| {
+            // Commands in and beyond the rotors' range, including non-positive ones.
+            let f: Vec<f64> = (0..n).map(|_| 0.2 * d.next() + 0.05).collect();
+            Actuation::Rotors(RotorThrusts::from_slice(&f).unwrap())
+        });
+        let envs = std::array::from_fn(|_| Environment {
+            gravity: 9.80665 + 0.01 * d.next(),
+            wind_w: d.v3(3.0),
+            ext: Wrench { force: d.v3(0.1), torque: d.v3(1e-3) },
+        });
+        (quads, xs, us, envs)
+    }
+
+    #[test]
+    fn each_lane_of_a_batch_is_its_vehicle_alone_bit_for_bit() {
+        let mut d = Draw(0x9e37_79b9_7f4a_7c15);
+        for (n, lag, drag) in
+            [(4, 0.05, true), (4, 0.0, true), (6, 0.02, false), (8, 0.03, true), (4, 0.0, false)]
+        {
+            for _ in 0..50 {
+                let (quads, xs, us, envs) = lanes_of(&mut d, n, lag, drag);
+                let batch = Multirotor::batch(std::array::from_fn(|l| &quads[l])).expect("one shape");
+                let t = d.next();
+                let got = Multirotor::derivative_lanes(
+                    &batch,
+                    t,
+                    &xs,
+                    std::array::from_fn(|l| &us[l]),
+                    std::array::from_fn(|l| &envs[l]),
+                )
+                .expect("rotor commands");
+                for l in 0..LANES {
+                    let want = quads[l].derivative(t, &xs[l], &us[l], &envs[l]);
+                    let (g, w): (Vec<u64>, Vec<u64>) =
+                        got[l].iter().zip(want.iter()).map(|(a, b)| (a.to_bits(), b.to_bits())).unzip();
+                    assert_eq!(g, w, "{n} rotors, lag {lag}, drag {drag}, lane {l}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_batch_takes_one_shape_and_rotor_commands_only() {
+        let mut d = Draw(7);
+        let (mut quads, xs, mut us, envs) = lanes_of(&mut d, 4, 0.05, true);
+        let refs = |q: &[Multirotor; LANES]| -> Option<MultirotorBatch> {
+            Multirotor::batch(std::array::from_fn(|l| &q[l]))
+        };
+        let batch = refs(&quads).unwrap();
+        // A command of another length, or ideal actuation, is not the batch's.
+        us[2] = Actuation::Rotors(RotorThrusts::from_slice(&[0.1, 0.1, 0.1]).unwrap());
+        let field = |us: &[Actuation; LANES]| {
+            Multirotor::derivative_lanes(
+                &batch,
+                0.0,
+                &xs,
+                std::array::from_fn(|l| &us[l]),
+                std::array::from_fn(|l| &envs[l]),
+            )
+        };
+        assert!(field(&us).is_none());
+        us[2] = Actuation::ThrustTorque(ThrustTorqueCmd::default());
+        assert!(field(&us).is_none());
+        // A vehicle without motor lag, or without drag, or with six rotors, has another field.
+        for change in [
+            (|p: &mut crate::MultirotorParams| p.motor_tau = 0.0) as fn(&mut crate::MultirotorParams),
+            |p| p.rotor_drag = Vector3::zeros(),
+            |p| {
+                p.drag_linear = Vector3::zeros();
+                p.drag_quadratic = Vector3::zeros()
+            },
+            |p| p.rotors = 6,
+        ] {
+            let mut p = quads[1].params().clone();
+            change(&mut p);
+            let saved = std::mem::replace(&mut quads[1], Multirotor::new(p).unwrap());
+            assert!(refs(&quads).is_none());
+            quads[1] = saved;
+        }
+        assert!(refs(&quads).is_some());
+    }
+}
