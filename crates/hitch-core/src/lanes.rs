@@ -177,6 +177,22 @@ pub trait BatchPlant: Plant {
         us: [&Actuation; LANES],
         envs: [&Environment; LANES],
     ) -> Option<[<Self::State as Manifold>::Tangent; LANES]>;
+
+    /// One RK4 step of every lane with its actuation and environment held: lane `l` is
+    /// `rk4_step(t, &xs[l], h, |t, x| derivative(t, x, us[l], envs[l]))` bit for bit; `None`
+    /// when [`BatchPlant::derivative_lanes`] declines. The default is
+    /// [`crate::integrate::rk4_step_lanes`] over the batched field; a plant may keep the whole
+    /// step in lanes (the multirotor does: its stages never leave them).
+    fn rk4_step_lanes(
+        batch: &Self::Batch,
+        t: f64,
+        xs: &[Self::State; LANES],
+        h: f64,
+        us: [&Actuation; LANES],
+        envs: [&Environment; LANES],
+    ) -> Option<[Self::State; LANES]> {
+        crate::integrate::rk4_step_lanes(t, xs, h, |tt, x| Self::derivative_lanes(batch, tt, x, us, envs))
+    }
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 //! Formulas: Barfoot, *State Estimation for Robotics* (2017), §7.1; Solà, Deray & Atchuthan,
 //! *A micro Lie theory for state estimation in robotics* (2018), eqs. (143)–(146).
 
+use crate::lanes::Real;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// Below this angle (rad) the closed forms switch to their Taylor series.
@@ -28,7 +29,60 @@ pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
 /// Below this angle (rad) [`exp`] and [`right_jacobian_inv_mul`] use truncated series whose first
 /// omitted term is below 1e-17 relative (integrator steps rotate by ~1e-3 rad, so this is the
 /// hot path).
-const SERIES_ANGLE: f64 = 0.02;
+pub const SERIES_ANGLE: f64 = 0.02;
+
+/// `|v|²` in nalgebra's order of operations (`Vector3::norm_squared`), for one value or lanes.
+#[inline(always)]
+pub fn norm_squared3<S: Real>(v: &[S; 3]) -> S {
+    S::splat(0.0) + (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+}
+
+/// `cos(|θ|/2)` and `sin(|θ|/2)/|θ|` by their Taylor series to `x⁶` (`x = |θ|/2`; next terms
+/// ~1e-20 below [`SERIES_ANGLE`]), from `a2 = |θ|²`: [`exp`]'s hot path, for one value or lanes.
+#[inline(always)]
+fn exp_series<S: Real>(a2: S) -> (S, S) {
+    // In Horner form with the reciprocals folded into constants: multiplications only (a chain
+    // of six divisions cost about a quarter of the closed-loop simulation).
+    const C: [f64; 3] = [1.0 / 2.0, 1.0 / 12.0, 1.0 / 30.0];
+    const S_: [f64; 3] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0];
+    let one = S::splat(1.0);
+    let k = |c: f64| S::splat(c);
+    let x2 = k(0.25) * a2;
+    let c = one - x2 * k(C[0]) * (one - x2 * k(C[1]) * (one - x2 * k(C[2])));
+    let sinc = one - x2 * k(S_[0]) * (one - x2 * k(S_[1]) * (one - x2 * k(S_[2])));
+    (c, k(0.5) * sinc)
+}
+
+/// [`compose`] for a rotation vector below [`SERIES_ANGLE`] (`a2 = |θ|²`), on quaternions as
+/// `[i, j, k, w]`: for one value or lanes, the same operations as [`compose`].
+#[inline(always)]
+pub fn compose_series<S: Real>(q: &[S; 4], theta: &[S; 3], a2: S) -> [S; 4] {
+    let (w, s) = exp_series(a2);
+    let e = [theta[0] * s, theta[1] * s, theta[2] * s, w];
+    // nalgebra's quaternion product, term by term.
+    let p = [
+        q[3] * e[0] + q[0] * e[3] + q[1] * e[2] - q[2] * e[1],
+        q[3] * e[1] - q[0] * e[2] + q[1] * e[3] + q[2] * e[0],
+        q[3] * e[2] + q[0] * e[1] - q[1] * e[0] + q[2] * e[3],
+        q[3] * e[3] - q[0] * e[0] - q[1] * e[1] - q[2] * e[2],
+    ];
+    // |p|² as nalgebra sums four terms: (p₀² + p₂²) + (p₁² + p₃²).
+    let n2 = S::splat(0.0) + ((p[0] * p[0] + p[2] * p[2]) + (p[1] * p[1] + p[3] * p[3]));
+    let f = S::splat(1.5) - S::splat(0.5) * n2;
+    [p[0] * f, p[1] * f, p[2] * f, p[3] * f]
+}
+
+/// [`right_jacobian_inv_mul`] for `θ` below [`SERIES_ANGLE`] (`a2 = |θ|²`): for one value or
+/// lanes, the same operations.
+#[inline(always)]
+pub fn right_jacobian_inv_mul_series<S: Real>(theta: &[S; 3], w: &[S; 3], a2: S) -> [S; 3] {
+    let tw = crate::lanes::cross(theta, w);
+    let ttw = crate::lanes::cross(theta, &tw);
+    // 1/a² − (1 + cos a)/(2a sin a) = 1/12 + a²/720 + a⁴/30240 + O(a⁶).
+    let c = S::splat(1.0 / 12.0) + a2 * (S::splat(1.0 / 720.0) + a2 * S::splat(1.0 / 30240.0));
+    let h = S::splat(0.5);
+    [w[0] + h * tw[0] + c * ttw[0], w[1] + h * tw[1] + c * ttw[1], w[2] + h * tw[2] + c * ttw[2]]
+}
 
 /// Exponential map from a rotation vector to a unit quaternion:
 /// `exp(θ) = [cos(|θ|/2), sin(|θ|/2) θ/|θ|]`.
@@ -36,15 +90,7 @@ const SERIES_ANGLE: f64 = 0.02;
 pub fn exp(theta: &Vector3<f64>) -> UnitQuaternion<f64> {
     let a2 = theta.norm_squared();
     let (w, s) = if a2 < SERIES_ANGLE * SERIES_ANGLE {
-        // x = |θ|/2: cos x and sin(x)/(2x) by Taylor series to x⁶ (next terms ~ 1e-20), in
-        // Horner form with the reciprocals folded into constants: multiplications only (a chain
-        // of six divisions cost about a quarter of the closed-loop simulation).
-        const C: [f64; 3] = [1.0 / 2.0, 1.0 / 12.0, 1.0 / 30.0];
-        const S: [f64; 3] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0];
-        let x2 = 0.25 * a2;
-        let c = 1.0 - x2 * C[0] * (1.0 - x2 * C[1] * (1.0 - x2 * C[2]));
-        let sinc = 1.0 - x2 * S[0] * (1.0 - x2 * S[1] * (1.0 - x2 * S[2]));
-        (c, 0.5 * sinc)
+        exp_series(a2)
     } else {
         let a = a2.sqrt();
         let (sn, cs) = (0.5 * a).sin_cos();
@@ -102,16 +148,14 @@ pub fn right_jacobian_inv(theta: &Vector3<f64>) -> Matrix3<f64> {
 #[inline]
 pub fn right_jacobian_inv_mul(theta: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
     let a2 = theta.norm_squared();
+    if a2 < SERIES_ANGLE * SERIES_ANGLE {
+        return right_jacobian_inv_mul_series(&(*theta).into(), &(*w).into(), a2).into();
+    }
     let tw = theta.cross(w);
     let ttw = theta.cross(&tw);
-    let c = if a2 < SERIES_ANGLE * SERIES_ANGLE {
-        // 1/a² − (1 + cos a)/(2a sin a) = 1/12 + a²/720 + a⁴/30240 + O(a⁶).
-        1.0 / 12.0 + a2 * (1.0 / 720.0 + a2 * (1.0 / 30240.0))
-    } else {
-        let a = a2.sqrt();
-        let (sn, cs) = a.sin_cos();
-        1.0 / a2 - (1.0 + cs) / (2.0 * a * sn)
-    };
+    let a = a2.sqrt();
+    let (sn, cs) = a.sin_cos();
+    let c = 1.0 / a2 - (1.0 + cs) / (2.0 * a * sn);
     w + 0.5 * tw + c * ttw
 }
 
@@ -130,6 +174,11 @@ pub fn integrate_body_rate(q_wb: &UnitQuaternion<f64>, w_b: &Vector3<f64>, h: f6
 /// integration scheme itself never leaves the group.
 #[inline]
 pub fn compose(q: &UnitQuaternion<f64>, theta: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let a2 = theta.norm_squared();
+    if a2 < SERIES_ANGLE * SERIES_ANGLE {
+        let c = compose_series(&q.coords.into(), &(*theta).into(), a2);
+        return UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(c[3], c[0], c[1], c[2]));
+    }
     let p = q.quaternion() * exp(theta).quaternion();
     let n2 = p.norm_squared();
     UnitQuaternion::new_unchecked(p * (1.5 - 0.5 * n2))
@@ -169,6 +218,35 @@ pub fn heading(q_wb: &UnitQuaternion<f64>) -> f64 {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn the_series_forms_are_the_nalgebra_expressions_bit_for_bit() {
+        // What `compose` and `right_jacobian_inv_mul` computed before their series branches were
+        // written over `Real` (for lanes): the quaternion product of nalgebra, its norm, and the
+        // vector expression.
+        let q = UnitQuaternion::from_euler_angles(0.4, -1.2, 2.5);
+        for k in 0..200 {
+            let a = 0.019 * (k as f64 / 200.0);
+            let th = Vector3::new(a * (k as f64).sin(), -a * 0.6, a * 0.3 * (k as f64).cos());
+            let w = Vector3::new(1.3, -0.7, 2.9 - k as f64 * 0.01);
+            if th.norm_squared() >= SERIES_ANGLE * SERIES_ANGLE {
+                continue;
+            }
+            let p = q.quaternion() * exp(&th).quaternion();
+            let old = p * (1.5 - 0.5 * p.norm_squared());
+            assert_eq!(
+                compose(&q, &th).coords.map(f64::to_bits),
+                old.coords.map(f64::to_bits),
+                "compose {k}"
+            );
+            let (tw, c) = (
+                th.cross(&w),
+                1.0 / 12.0 + th.norm_squared() * (1.0 / 720.0 + th.norm_squared() * (1.0 / 30240.0)),
+            );
+            let old = w + 0.5 * tw + c * th.cross(&tw);
+            assert_eq!(right_jacobian_inv_mul(&th, &w).map(f64::to_bits), old.map(f64::to_bits), "J⁻¹ {k}");
+        }
+    }
 
     #[test]
     fn heading_inverts_the_projected_heading_construction() {

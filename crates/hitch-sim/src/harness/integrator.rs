@@ -1,20 +1,26 @@
 //! Fixed-step integration schemes the harness can use.
 
-use hitch_core::integrate::{rk4_step, rk4_step_lanes, semi_implicit_euler_step};
+use hitch_core::integrate::{rk4_step, semi_implicit_euler_step};
+use hitch_core::lanes::{BatchPlant, LANES};
+use hitch_core::{Actuation, Environment};
 use hitch_core::{Manifold, SecondOrderState};
 
 /// A fixed-step integration scheme usable by the harness.
 pub trait Integrator<X: Manifold> {
     /// One step of `h` from `(t, x)` along `f`.
     fn step<F: FnMut(f64, &X) -> X::Tangent>(t: f64, x: &X, h: f64, f: F) -> X;
-    /// One step of `L` states at once along a batched field, each lane bit for bit
-    /// [`Integrator::step`] of its state alone when the field is lane-exact; `None` when the
-    /// scheme has no batched form or the field declines. The default has none.
-    fn step_lanes<F, const L: usize>(t: f64, xs: &[X; L], h: f64, f: F) -> Option<[X; L]>
-    where
-        F: FnMut(f64, &[X; L]) -> Option<[X::Tangent; L]>,
-    {
-        let _ = (t, xs, h, f);
+    /// One step of a batch of plants ([`BatchPlant`]), each lane bit for bit [`Integrator::step`]
+    /// of its plant alone; `None` when the scheme has no batched form or the plants decline.
+    /// The default has none.
+    fn step_lanes<P: BatchPlant<State = X>>(
+        batch: &P::Batch,
+        t: f64,
+        xs: &[X; LANES],
+        h: f64,
+        us: [&Actuation; LANES],
+        envs: [&Environment; LANES],
+    ) -> Option<[X; LANES]> {
+        let _ = (batch, t, xs, h, us, envs);
         None
     }
 }
@@ -28,11 +34,15 @@ impl<X: Manifold> Integrator<X> for Rk4 {
         rk4_step(t, x, h, f)
     }
     #[inline]
-    fn step_lanes<F, const L: usize>(t: f64, xs: &[X; L], h: f64, f: F) -> Option<[X; L]>
-    where
-        F: FnMut(f64, &[X; L]) -> Option<[X::Tangent; L]>,
-    {
-        rk4_step_lanes(t, xs, h, f)
+    fn step_lanes<P: BatchPlant<State = X>>(
+        batch: &P::Batch,
+        t: f64,
+        xs: &[X; LANES],
+        h: f64,
+        us: [&Actuation; LANES],
+        envs: [&Environment; LANES],
+    ) -> Option<[X; LANES]> {
+        P::rk4_step_lanes(batch, t, xs, h, us, envs)
     }
 }
 

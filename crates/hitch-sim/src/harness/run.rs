@@ -436,7 +436,7 @@ where
     ///
     /// Each physics step, every run senses, controls, probes and logs on its own; then, when
     /// all of them are still running at the same time step, one batched integrator step
-    /// ([`Integrator::step_lanes`] over [`BatchPlant::derivative_lanes`]) moves all plants;
+    /// ([`Integrator::step_lanes`], [`BatchPlant::rk4_step_lanes`]) moves all plants;
     /// otherwise (a run ended early, the plants or their actuations do not batch, another step
     /// length) each moves alone. A run's `wall_time` is its share of the batch's.
     pub fn run_lanes(
@@ -476,7 +476,7 @@ where
                         let xs: [P::State; LANES] = std::array::from_fn(|l| s[l].x.clone());
                         let us: [&Actuation; LANES] = std::array::from_fn(|l| &s[l].u);
                         let envs: [&Environment; LANES] = std::array::from_fn(|l| &s[l].env);
-                        I::step_lanes(s0.t(), &xs, dt, |tt, x| P::derivative_lanes(b, tt, x, us, envs))
+                        I::step_lanes::<P>(b, s0.t(), &xs, dt, us, envs)
                     } else {
                         None
                     }
