@@ -3,7 +3,8 @@
 //! tethered plant's step and its controller's update, the slung-load plant's step and the
 //! quadrotor and load backstepping updates, the contact tool's step (free, with its parry
 //! query, and pressing) and its force controller's update, and the closed-loop `circle_crazyflie`
-//! (log off and on), `freyja_hover_wind` and tether patrol (`tether_case_a`) runs.
+//! (log off and on, and four runs side by side in lanes), `freyja_hover_wind` and tether patrol
+//! (`tether_case_a`) runs; the multirotor's RK4 step alone and four in lanes.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hitch_control::prelude::*;
@@ -28,6 +29,18 @@ fn plant(c: &mut Criterion) {
         b.iter(|| rk4_step(0.0, black_box(&x0), 1e-3, |t, s| quad.derivative(t, s, &u, &env)))
     });
     g.bench_function("multirotor_derivative", |b| b.iter(|| quad.derivative(0.0, black_box(&x0), &u, &env)));
+    // Four vehicles' RK4 step in AVX2 lanes (hitch_core::lanes): compare with four of the above.
+    use hitch_core::lanes::{BatchPlant, LANES};
+    let quads: [Multirotor; LANES] = std::array::from_fn(|l| {
+        let mut p = params::crazyflie();
+        p.mass *= 1.0 + 0.01 * l as f64;
+        Multirotor::new(p).unwrap()
+    });
+    let batch = Multirotor::batch(std::array::from_fn(|l| &quads[l])).unwrap();
+    let xs = [x0; LANES];
+    g.bench_function("multirotor_rk4_step_4_lanes", |b| {
+        b.iter(|| Multirotor::rk4_step_lanes(&batch, 0.0, black_box(&xs), 1e-3, [&u; LANES], [&env; LANES]))
+    });
     g.finish();
 }
 
@@ -209,6 +222,12 @@ fn closed_loop(c: &mut Criterion) {
     let mut g = c.benchmark_group("loop");
     g.sample_size(20);
     g.bench_function("circle_crazyflie_10s_log_off", |b| b.iter(|| sc.run(RunOptions::default()).unwrap()));
+    // Four runs of it side by side in lanes, as a campaign flies them: compare with four of the
+    // above.
+    let prep = || sc.clone().prepare(RunOptions::default()).unwrap();
+    g.bench_function("circle_crazyflie_10s_4_runs_in_lanes", |b| {
+        b.iter(|| prep().run_beside((1..4).map(|_| prep()).collect()))
+    });
     let out = std::env::temp_dir().join("hitch_bench_circle_crazyflie.mcap");
     g.bench_function("circle_crazyflie_10s_log_on", |b| {
         b.iter(|| sc.run(RunOptions { out: Some(out.clone()), ..Default::default() }).unwrap())

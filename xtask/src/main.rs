@@ -83,6 +83,7 @@ fn bench(args: &[String]) -> Result<bool, String> {
     let rows = [
         ("plant/multirotor_derivative", "multirotor derivative (one evaluation)"),
         ("plant/multirotor_rk4_step", "multirotor RK4 step (1 ms)"),
+        ("plant/multirotor_rk4_step_4_lanes", "four multirotors' RK4 step in lanes (1 ms)"),
         ("control/se3_update", "SE(3) controller update"),
         ("control/position_pd_update", "position PD update"),
         ("control/acceleration_inversion_update", "acceleration inversion update"),
@@ -98,6 +99,7 @@ fn bench(args: &[String]) -> Result<bool, String> {
         ("trajectory/flatness_map", "flatness map, one evaluation"),
         ("trajectory/piecewise_eval_100_segments", "piecewise polynomial eval (100 segments)"),
         ("loop/circle_crazyflie_10s_log_off", "circle_crazyflie 10 s loop, log off"),
+        ("loop/circle_crazyflie_10s_4_runs_in_lanes", "four circle_crazyflie 10 s loops in lanes, log off"),
         ("loop/circle_crazyflie_10s_log_on", "circle_crazyflie 10 s loop, log on"),
     ];
     println!("\n| benchmark | median |\n|---|---|");

@@ -39,6 +39,14 @@
 //! noise's). The run's row is the same on one thread or many, in one process or in shards
 //! ([`Campaign::shard`]), and `hitch campaign <file> --replay i` flies it again with a log.
 //!
+//! **Lanes.** A worker takes four consecutive runs at a time ([`Runner::run_grouped`]), builds
+//! them ([`Scenario::prepare`]) and, when they are simulations of one kind (a multirotor plant
+//! with the same stack: their numbers may differ), flies them in lock step with one batched
+//! integrator step for the four plants ([`crate::Simulation::run_lanes`],
+//! [`hitch_core::lanes`]); otherwise one by one. Lane `l` is bit for bit the run alone, so
+//! grouping changes the speed only: measured on `crazyflie_seeds`, 1 774 instructions per
+//! simulated step against 4 250 alone.
+//!
 //! Rows are CSV rather than Parquet: a row is written and flushed as its run finishes, so an
 //! interrupted or killed campaign leaves a readable file with every finished run (a Parquet
 //! file is unreadable until its footer is written), shards join by concatenation, and every
@@ -491,9 +499,13 @@ impl Campaign {
         // Runs `ix`, each built (`prepare`) then flown: side by side when all of them are of one
         // kind ([`crate::scenario::PreparedRun`]), one by one otherwise. Lane-exact, so the rows
         // do not depend on how the runs are grouped.
+        // Plants without a batched vector field fly one by one: no groups (which would only
+        // hold runs back from idle workers).
+        let batches =
+            matches!(indices.first().map(|&i| self.scenario(i)), Some(Ok((_, Ok(sc)))) if sc.batches());
         runner.run_grouped(
             indices,
-            LANES,
+            if batches { LANES } else { 1 },
             |ix| {
                 let built: Vec<(RunSpec, Result<Prepared, RunError>)> =
                     ix.iter().map(|&i| self.prepared(i, &opts, &flag)).collect();

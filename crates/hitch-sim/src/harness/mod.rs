@@ -10,7 +10,8 @@
 //!
 //! - [`limits`]: divergence limits and reasons;
 //! - [`integrator`]: RK4 (Munthe-Kaas, the default) and semi-implicit Euler;
-//! - `run`: the loop itself.
+//! - `run`: the loop itself, for one run ([`Simulation::run`]) or for four side by side with
+//!   one batched integrator step for their plants ([`Simulation::run_lanes`], campaigns).
 
 mod builder;
 pub mod integrator;

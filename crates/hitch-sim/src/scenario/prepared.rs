@@ -200,11 +200,16 @@ impl PreparedRun for Alone {
 }
 
 impl Scenario {
+    /// Whether runs of this scenario can fly side by side in lanes (the multirotor's can).
+    pub fn batches(&self) -> bool {
+        self.file.plant.kind == "multirotor"
+    }
+
     /// Build the run `opts` describes without flying it: to fly it alone or beside others of
     /// its kind ([`PreparedRun`]). The errors are [`Scenario::run`]'s, found when building;
     /// plants without a batched vector field (all but the multirotor) are built when they fly.
     pub fn prepare(self, opts: RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
-        if self.file.plant.kind == "multirotor" {
+        if self.batches() {
             self.run_multirotor(self.reference.clone(), (), opts, Prepare)
         } else {
             Ok(Box::new(Alone(self, opts)))
