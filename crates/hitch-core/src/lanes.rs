@@ -43,7 +43,9 @@ pub trait Real:
     /// Square root, lane by lane.
     fn sqrt(self) -> Self;
     /// The larger of the two, lane by lane: a NaN operand gives the other, and of two equal
-    /// values (`±0`) the second (the vector instruction's rule, which `f64` follows too).
+    /// values (`±0`) the second (the x86 vector instruction's rule, which `f64` follows too;
+    /// other architectures' vector units may pick `+0` of `±0`, which the vector fields here
+    /// never compare).
     fn max(self, o: Self) -> Self;
     /// The smaller of the two, by the same rules as [`Real::max`].
     fn min(self, o: Self) -> Self;
