@@ -23,8 +23,9 @@ use hitch_core::{
 };
 use nalgebra::{Matrix3, SVector, Vector3};
 
+mod batch;
 mod field;
-pub use field::MultirotorBatch;
+pub use batch::MultirotorBatch;
 use field::{FieldInputs, FieldParams, FieldShape, FieldState};
 
 /// Size of the multirotor tangent: 12 rigid-body components + one per rotor slot.
