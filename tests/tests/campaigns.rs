@@ -170,6 +170,8 @@ fn runs_flown_side_by_side_are_each_the_run_alone() {
         // (by their text: a metric may be NaN)
         assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "run {i}: metrics");
         assert_eq!((a.steps, &a.termination), (b.steps, &b.termination), "run {i}");
+        // ... and they did fly in lanes, every step (alone: none).
+        assert_eq!((a.lane_steps, b.lane_steps), (0, b.steps), "run {i}: steps in lanes");
     }
     assert_ne!(alone[0].trace, alone[1].trace, "the runs differ");
 }

@@ -8,7 +8,7 @@
 use super::field::{FieldInputs, FieldParams, FieldShape, FieldState, accelerations, loads, tangent};
 use super::{Multirotor, MultirotorState, MultirotorTangent};
 use hitch_core::lanes::{self, BatchPlant, LANES, Lanes, V3};
-use hitch_core::{Actuation, Environment, MAX_ROTORS, RigidBodyState, so3};
+use hitch_core::{Actuation, Environment, RigidBodyState, so3};
 use nalgebra::{Quaternion, UnitQuaternion};
 
 /// [`LANES`] multirotors' field parameters side by side, and the shape they share.
@@ -251,6 +251,15 @@ impl MultirotorBatch {
     }
 }
 
+/// An array of 3-vectors of the four lanes' parameters, in lanes (the inertias' rows, the rotors'
+/// positions and torques).
+fn rows<const M: usize>(
+    f: &[&FieldParams<f64>; LANES],
+    g: fn(&FieldParams<f64>) -> [V3<f64>; M],
+) -> [V3<Lanes>; M] {
+    std::array::from_fn(|i| lanes::gather(|l| g(f[l])[i]))
+}
+
 impl BatchPlant for Multirotor {
     type Batch = MultirotorBatch;
 
@@ -262,12 +271,6 @@ impl BatchPlant for Multirotor {
         let f: [&FieldParams<f64>; LANES] = plants.map(|p| &p.field);
         let s = |g: fn(&FieldParams<f64>) -> f64| Lanes::new(std::array::from_fn(|l| g(f[l])));
         let v = |g: fn(&FieldParams<f64>) -> V3<f64>| lanes::gather(|l| g(f[l]));
-        let m = |g: fn(&FieldParams<f64>) -> [V3<f64>; 3]| -> [V3<Lanes>; 3] {
-            std::array::from_fn(|r| lanes::gather(|l| g(f[l])[r]))
-        };
-        let per_rotor = |g: fn(&FieldParams<f64>) -> [V3<f64>; MAX_ROTORS]| -> [V3<Lanes>; MAX_ROTORS] {
-            std::array::from_fn(|i| lanes::gather(|l| g(f[l])[i]))
-        };
         let p = FieldParams {
             inv_mass: s(|p| p.inv_mass),
             k_thrust: s(|p| p.k_thrust),
@@ -278,10 +281,10 @@ impl BatchPlant for Multirotor {
             rotor_drag: v(|p| p.rotor_drag),
             drag_linear: v(|p| p.drag_linear),
             drag_quadratic: v(|p| p.drag_quadratic),
-            inertia: m(|p| p.inertia),
-            inertia_inv: m(|p| p.inertia_inv),
-            r: per_rotor(|p| p.r),
-            torque: per_rotor(|p| p.torque),
+            inertia: rows(&f, |p| p.inertia),
+            inertia_inv: rows(&f, |p| p.inertia_inv),
+            r: rows(&f, |p| p.r),
+            torque: rows(&f, |p| p.torque),
         };
         Some(MultirotorBatch { p, shape })
     }

@@ -145,6 +145,9 @@ pub struct RunResult {
     pub faults: Vec<(f64, Fault)>,
     /// Physics steps taken.
     pub steps: u64,
+    /// Of those, the steps taken in one batched integrator step with other runs
+    /// ([`Simulation::run_lanes`]); 0 for a run flown alone.
+    pub lane_steps: u64,
     /// Wall-clock time of the loop.
     pub wall_time: Duration,
 }

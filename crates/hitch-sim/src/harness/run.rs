@@ -47,6 +47,8 @@ struct Stepper<'s, P: Plant, C: Controller, T, F, A, I, Q, X> {
     step_events: Vec<hitch_core::PlantEvent>,
     termination: Termination,
     stopped: bool,
+    // Steps moved by a batched integrator step (`run_lanes`).
+    lane_steps: u64,
     next_progress: u64,
     progress_step: u64,
     start: Instant,
@@ -124,6 +126,7 @@ where
             step_events: Vec::new(),
             termination: Termination::Completed,
             stopped: false,
+            lane_steps: 0,
             next_progress: 0,
             progress_step: (sim.n_steps / 100).max(1),
             start: Instant::now(),
@@ -340,6 +343,7 @@ where
             have_cmd,
             cmd,
             env,
+            lane_steps,
             ..
         } = self;
         let wall_time = start.elapsed();
@@ -386,6 +390,7 @@ where
             events,
             faults,
             steps: k,
+            lane_steps,
             wall_time,
         })
     }
@@ -484,7 +489,10 @@ where
                 _ => None,
             };
             let mut x1: [Option<P::State>; LANES] = match together {
-                Some(xs) => xs.map(Some),
+                Some(xs) => {
+                    st.iter_mut().flatten().for_each(|s| s.lane_steps += 1);
+                    xs.map(Some)
+                }
                 None => {
                     std::array::from_fn(|l| st[l].as_ref().filter(|s| s.running()).map(|s| s.integrate()))
                 }
