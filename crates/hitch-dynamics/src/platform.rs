@@ -22,7 +22,7 @@
 use hitch_core::ParamError;
 use hitch_core::jet::{Jet, Jet1, Jet3, Jet33};
 use hitch_core::tether::{ORDER, PlatformMotion, PlatformState};
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::f64::consts::FRAC_PI_2;
 
 /// A platform at rest at `p_w` with attitude `q_wc`.
@@ -51,16 +51,33 @@ impl PlatformMotion for AtRest {
 
 /// The degree-9 smooth step `S(x) = 126x⁵ − 420x⁶ + 540x⁷ − 315x⁸ + 70x⁹` on `[0, 1]`: `S(0) = 0`,
 /// `S(1) = 1`, its first four derivatives zero at both ends (C⁴ when joined to constants).
-fn smooth_step9(x: &Jet1<ORDER>) -> Jet1<ORDER> {
-    // Horner in jets: x⁵ (126 + x (−420 + x (540 + x (−315 + 70 x)))).
-    let c = |v: f64| Jet::<f64, ORDER>::constant(v);
-    let mut p = c(70.0);
-    for a in [-315.0, 540.0, -420.0, 126.0] {
-        p = x.mul::<f64, f64>(&p) + c(a);
+/// Coefficients of `x⁰ … x⁹`.
+const SMOOTH_STEP9: [f64; 10] = [0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0];
+
+/// The turn's heading `(π/2) S(τ / T_c)` and its first four derivatives in `τ`, each as the
+/// coefficients of a polynomial in `y = τ / T_c − 1/2` (`y⁰ … y⁹`): row `j` is
+/// `(π/2) S⁽ʲ⁾(1/2 + y) / T_cʲ`. About the turn's middle the terms are small (`|y| ≤ 1/2`, `S` odd
+/// about it), where in `x` they are up to a hundred times their sum and cancel. The shifted
+/// coefficients are exact: integers times powers of two.
+fn heading_polynomials(corner_time: f64) -> [[f64; 10]; ORDER] {
+    let binomial = |k: usize, j: usize| (0..j).fold(1.0, |b, i| b * (k - i) as f64 / (i + 1) as f64);
+    let shifted: [f64; 10] = std::array::from_fn(|j| {
+        (j..10).map(|k| SMOOTH_STEP9[k] * binomial(k, j) * 0.5f64.powi((k - j) as i32)).sum()
+    });
+    let mut rows = [[0.0; 10]; ORDER];
+    let mut c = shifted.map(|v| v * FRAC_PI_2);
+    for row in &mut rows {
+        *row = c;
+        // d/dτ of Σ c_k y^k with y = τ / T_c − 1/2.
+        c = std::array::from_fn(|k| if k < 9 { c[k + 1] * (k + 1) as f64 / corner_time } else { 0.0 });
     }
-    let x2 = x.mul::<f64, f64>(x);
-    let x5 = x2.mul::<f64, f64>(&x2).mul::<f64, f64>(x);
-    x5.mul::<f64, f64>(&p)
+    rows
+}
+
+/// `Σ c_k x^k` by Horner's rule.
+#[inline]
+fn horner(c: &[f64; 10], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &ck| acc * x + ck)
 }
 
 /// Gauss–Legendre nodes and weights on `[−1, 1]` (Newton on the Legendre polynomial).
@@ -112,11 +129,15 @@ pub struct RectanglePatrol {
     pub corner_time: f64,
     /// The local displacement of one corner along each of its two edges, `D` (m).
     corner_cut: f64,
-    /// Chebyshev coefficients of the turn's displacement on `[0, corner_time]` (x and y), from
-    /// Gauss–Legendre quadrature at the Chebyshev nodes when built: evaluating it is then a
-    /// Clenshaw sum instead of a quadrature per call (the harness asks for the platform's state
-    /// several times per physics step).
-    cheb: Vec<[f64; 2]>,
+    /// Chebyshev coefficients of the turn's displacement (x and y) on each of
+    /// [`TURN_PIECES`] equal pieces of `[0, corner_time]`, from Gauss–Legendre quadrature at the
+    /// Chebyshev nodes when built: evaluating it is then a short Clenshaw sum instead of a
+    /// quadrature per call (the harness asks for the platform's state twice per physics step).
+    /// One expansion over the whole turn needs degree 40 to reach round-off (its coefficients
+    /// shrink by about 0.42 per degree); a quarter of it needs 16.
+    cheb: [[[f64; 2]; CHEB_DEGREE + 1]; TURN_PIECES],
+    /// [`heading_polynomials`] of `corner_time`.
+    heading: [[f64; 10]; ORDER],
     /// The four sides in the order flown, and the lap time (s): fixed when built, so a call
     /// does no trigonometry on a straight.
     sides: [Side; 4],
@@ -141,9 +162,12 @@ struct Side {
     t_straight: f64,
 }
 
-/// Degree of the Chebyshev expansion of a turn's displacement (its error is at round-off:
-/// tested against the quadrature).
-const CHEB_DEGREE: usize = 40;
+/// Degree of the Chebyshev expansion of a turn's displacement on each piece (its error is at
+/// round-off: tested against the quadrature).
+const CHEB_DEGREE: usize = 16;
+
+/// Pieces of a turn with their own Chebyshev expansion.
+const TURN_PIECES: usize = 4;
 
 /// `v ∫₀^τ (cos, sin)(π/2 S(s/T)) ds` by `n`-point Gauss–Legendre quadrature.
 fn turn_integral(nodes: &[(f64, f64)], speed: f64, corner_time: f64, tau: f64) -> [f64; 2] {
@@ -181,17 +205,16 @@ impl RectanglePatrol {
             }
         }
         let nodes = gauss_legendre(24);
-        // Chebyshev interpolation on [0, T]: values at the n + 1 Chebyshev points of the first
+        // Chebyshev interpolation on each piece: values at the n Chebyshev points of the first
         // kind, coefficients by the discrete cosine transform.
         let n = CHEB_DEGREE + 1;
-        let vals: Vec<[f64; 2]> = (0..n)
-            .map(|j| {
+        let piece = corner_time / TURN_PIECES as f64;
+        let cheb = std::array::from_fn(|i| {
+            let vals: [[f64; 2]; CHEB_DEGREE + 1] = std::array::from_fn(|j| {
                 let x = (std::f64::consts::PI * (j as f64 + 0.5) / n as f64).cos();
-                turn_integral(&nodes, speed, corner_time, 0.5 * corner_time * (x + 1.0))
-            })
-            .collect();
-        let cheb = (0..n)
-            .map(|k| {
+                turn_integral(&nodes, speed, corner_time, piece * (i as f64 + 0.5 * (x + 1.0)))
+            });
+            std::array::from_fn(|k| {
                 let f = if k == 0 { 1.0 } else { 2.0 } / n as f64;
                 let mut c = [0.0; 2];
                 for (j, v) in vals.iter().enumerate() {
@@ -201,7 +224,7 @@ impl RectanglePatrol {
                 }
                 c
             })
-            .collect();
+        });
         let corner_cut = turn_integral(&nodes, speed, corner_time, corner_time)[0];
         let d = 2.0 * corner_cut;
         let straights = [length_x - d, length_y - d, length_x - d, length_y - d];
@@ -235,6 +258,7 @@ impl RectanglePatrol {
             corner_time,
             corner_cut,
             cheb,
+            heading: heading_polynomials(corner_time),
             sides,
             lap_time,
             t_start,
@@ -266,14 +290,18 @@ impl RectanglePatrol {
     /// The displacement `v ∫₀^τ (cos, sin)(π/2 S(s/T_c)) ds` after `τ` of a turn, in the local
     /// frame of the turn's first edge (Clenshaw on the Chebyshev expansion).
     fn corner_integral(&self, tau: f64) -> Vector3<f64> {
-        let x = 2.0 * tau / self.corner_time - 1.0;
+        // The piece holding τ, and τ on it mapped to [−1, 1].
+        let u = tau / self.corner_time * TURN_PIECES as f64;
+        let i = (u.max(0.0) as usize).min(TURN_PIECES - 1);
+        let x = 2.0 * (u - i as f64) - 1.0;
+        let cheb = &self.cheb[i];
         let (mut b1, mut b2) = ([0.0; 2], [0.0; 2]);
-        for c in self.cheb.iter().skip(1).rev() {
+        for c in cheb.iter().skip(1).rev() {
             let b0 = [2.0 * x * b1[0] - b2[0] + c[0], 2.0 * x * b1[1] - b2[1] + c[1]];
             b2 = b1;
             b1 = b0;
         }
-        let c0 = self.cheb[0];
+        let c0 = cheb[0];
         Vector3::new(x * b1[0] - b2[0] + c0[0], x * b1[1] - b2[1] + c0[1], 0.0)
     }
 
@@ -287,7 +315,16 @@ impl PlatformMotion for RectanglePatrol {
     fn state(&self, t: f64) -> PlatformState {
         let v = self.speed;
         // Start in the middle of side 0 (along +x from the corner).
-        let mut tau = (t + self.t_start).rem_euclid(self.lap_time);
+        // rem_euclid, without its fmod in the first two laps (where it is exact: `x` itself, or
+        // `x − L` by Sterbenz's lemma).
+        let x = t + self.t_start;
+        let mut tau = if (0.0..self.lap_time).contains(&x) {
+            x
+        } else if (self.lap_time..2.0 * self.lap_time).contains(&x) {
+            x - self.lap_time
+        } else {
+            x.rem_euclid(self.lap_time)
+        };
         for (k, side) in self.sides.iter().enumerate() {
             if tau < side.t_straight {
                 // On the straight: heading constant.
@@ -299,13 +336,16 @@ impl PlatformMotion for RectanglePatrol {
             tau -= side.t_straight;
             if tau < self.corner_time || k == 3 {
                 let tau = tau.min(self.corner_time);
-                let x =
-                    Jet::from_derivatives([tau / self.corner_time, 1.0 / self.corner_time, 0.0, 0.0, 0.0]);
-                let psi = smooth_step9(&x).scale(FRAC_PI_2) + Jet::constant(side.psi);
-                let (s, c) = psi.sin_cos();
+                let y = tau / self.corner_time - 0.5;
+                let mut dpsi: [f64; ORDER] = std::array::from_fn(|j| horner(&self.heading[j], y));
+                dpsi[0] += side.psi;
+                // One sine and cosine, of ψ/2: the attitude's quaternion takes them, and ψ's
+                // follow by the double-angle formulas.
+                let (sh, ch) = (0.5 * dpsi[0]).sin_cos();
+                let psi = Jet::from_derivatives(dpsi);
+                let (s, c) = psi.sin_cos_from((2.0 * sh * ch, (ch - sh) * (ch + sh)));
                 let u = Jet3::from_components(&c, &s, &Jet::constant(0.0));
                 let du = u.derivatives();
-                let dpsi = psi.derivatives();
                 let mut pw = [Vector3::zeros(); ORDER];
                 pw[0] = side.turn_start + side.rz * self.corner_integral(tau);
                 for k in 1..ORDER {
@@ -314,7 +354,7 @@ impl PlatformMotion for RectanglePatrol {
                 let w_c = std::array::from_fn(|k| Vector3::new(0.0, 0.0, dpsi[k + 1]));
                 return PlatformState {
                     p_w: pw,
-                    q_wc: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dpsi[0]),
+                    q_wc: UnitQuaternion::new_unchecked(Quaternion::new(ch, 0.0, 0.0, sh)),
                     w_c,
                 };
             }
@@ -521,15 +561,84 @@ mod tests {
     fn the_turn_expansion_equals_the_quadrature() {
         let p = RectanglePatrol::paper();
         let nodes = gauss_legendre(24);
-        for i in 0..=50 {
-            let tau = p.corner_time * i as f64 / 50.0;
+        let mut worst: f64 = 0.0;
+        for i in 0..=200 {
+            let tau = p.corner_time * i as f64 / 200.0;
             let q = turn_integral(&nodes, p.speed, p.corner_time, tau);
             let c = p.corner_integral(tau);
-            assert!((c.x - q[0]).abs() < 1e-14 && (c.y - q[1]).abs() < 1e-14, "tau {tau}: {c:?} vs {q:?}");
+            worst = worst.max((c.x - q[0]).abs()).max((c.y - q[1]).abs());
         }
+        // The displacement is about 1 m; one expansion of degree 40 over the whole turn was off
+        // by up to 9.9e-15 at these points, the pieces of degree 16 by 8.0e-15.
+        assert!(worst < 1e-14, "worst {worst:e}");
         // A quarter turn's two displacements are equal (the turn is symmetric).
         let d = p.corner_integral(p.corner_time);
         assert!((d.x - d.y).abs() < 1e-14);
+    }
+
+    #[test]
+    fn the_turns_heading_is_the_smooth_step_composed_in_jets() {
+        // An independent derivation of the heading's derivatives: S composed with the jet of
+        // x = τ / T_c by Horner's rule in jets, then sin and cos of the jet; against the
+        // derivative tables and the half-angle sine and cosine of `state`.
+        let p = RectanglePatrol::paper();
+        let side = p.sides[1];
+        let t_turn0 = p.sides[0].t_straight + p.corner_time + side.t_straight - p.t_start;
+        for i in 0..=40 {
+            let tau = p.corner_time * i as f64 / 40.0;
+            let x = Jet::<f64, ORDER>::from_derivatives([
+                tau / p.corner_time,
+                1.0 / p.corner_time,
+                0.0,
+                0.0,
+                0.0,
+            ]);
+            let c = |v: f64| Jet::<f64, ORDER>::constant(v);
+            let mut poly = c(70.0);
+            for a in [-315.0, 540.0, -420.0, 126.0] {
+                poly = x.mul::<f64, f64>(&poly) + c(a);
+            }
+            let x2 = x.mul::<f64, f64>(&x);
+            let psi = x2.mul::<f64, f64>(&x2).mul::<f64, f64>(&x).mul::<f64, f64>(&poly).scale(FRAC_PI_2)
+                + c(side.psi);
+            let st = p.state(t_turn0 + tau);
+            let d = psi.derivatives();
+            for k in 0..ORDER - 1 {
+                let w = st.w_c[k].z;
+                assert!(
+                    (w - d[k + 1]).abs() < 1e-13 * (1.0 + d[k + 1].abs()),
+                    "tau {tau}: order {k}: {w} vs {}",
+                    d[k + 1]
+                );
+            }
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), d[0]);
+            // Horner's rule in x (here) loses two digits to cancellation late in the turn (S off
+            // by up to 6.3e-14 on a grid of 1000 points, against exact rational arithmetic; 1.9e-16
+            // in y = x − 1/2, as `state` sums it), and the state recovers τ from t ≈ 20 s.
+            assert!((st.q_wc.coords - q.coords).norm() < 1e-13, "tau {tau}");
+            let (s, co) = psi.sin_cos();
+            let v = [co.derivatives(), s.derivatives()];
+            for k in 1..ORDER {
+                for (j, vj) in v.iter().enumerate() {
+                    let e = st.p_w[k][j] - p.speed * vj[k - 1];
+                    assert!(e.abs() < 1e-13 * (1.0 + vj[k - 1].abs()), "tau {tau}: p order {k}: {e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_heading_polynomials_start_and_end_the_turn_exactly() {
+        let h = heading_polynomials(6.0);
+        assert_eq!(horner(&h[0], -0.5), 0.0);
+        assert_eq!(horner(&h[0], 0.0), 0.5 * FRAC_PI_2);
+        assert_eq!(horner(&h[0], 0.5), FRAC_PI_2);
+        // The first four derivatives vanish at both ends (C⁴), to round-off of their terms.
+        for row in &h[1..] {
+            for y in [-0.5, 0.5] {
+                assert!(horner(row, y).abs() < 1e-13, "{}", horner(row, y));
+            }
+        }
     }
 
     #[test]

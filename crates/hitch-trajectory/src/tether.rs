@@ -103,15 +103,19 @@ pub struct TetherTrajectory {
     pub platform: Option<Arc<dyn PlatformMotion>>,
 }
 
+impl TetherTrajectory {
+    /// The reference at `t` without the platform's state ([`TetherReference::platform`] `None`):
+    /// [`Trajectory::eval`] for a caller that holds the platform's state already.
+    pub fn link_reference(&self, t: f64) -> TetherReference {
+        let f = self.path.eval(t);
+        TetherReference { q: [f.p, f.v, f.a, f.j, f.s], yaw: [f.yaw, f.yaw_rate, f.yaw_acc], platform: None }
+    }
+}
+
 impl Trajectory for TetherTrajectory {
     type Output = TetherReference;
     fn eval(&self, t: f64) -> TetherReference {
-        let f = self.path.eval(t);
-        TetherReference {
-            q: [f.p, f.v, f.a, f.j, f.s],
-            yaw: [f.yaw, f.yaw_rate, f.yaw_acc],
-            platform: self.platform.as_ref().map(|p| p.state(t)),
-        }
+        TetherReference { platform: self.platform.as_ref().map(|p| p.state(t)), ..self.link_reference(t) }
     }
     fn duration(&self) -> f64 {
         self.path.end()

@@ -53,6 +53,8 @@ use super::fields::{at, v3};
 use crate::SimError;
 use crate::feedback::{Feedback, NoisyTruth, Truth};
 use crate::harness::{RunResult, Simulation};
+use crate::reference::{ReferenceContext, ReferenceSource};
+use crate::rng::SimRng;
 use crate::tether::{LinkEncoders, PlatformFeedSensor, TetherProbe};
 use hitch_control::prelude::*;
 use hitch_control::tether_dfl::{TetherDfl, TetherGains};
@@ -330,6 +332,35 @@ impl Default for ScoreSpec {
     }
 }
 
+/// A [`TetherTrajectory`] as the reference of a [`TetheredVehicle`] on the same platform: each
+/// reference carries the platform's state that the plant holds at its own clock (`x.t`, the
+/// step's time up to the rounding of the clock's sums) instead of evaluating the platform's
+/// motion a second time at the step's time; a moving platform's state costs about as much as the
+/// plant's derivative. Only the world-frame reference that the harness scores, checks and draws
+/// reads it (the controller has its own platform feed). On another platform than the plant's it
+/// is the trajectory itself.
+#[derive(Debug, Clone)]
+pub struct OnPlantPlatform(pub TetherTrajectory);
+
+impl ReferenceSource<TetheredVehicle> for OnPlantPlatform {
+    type Output = TetherReference;
+    fn reference(&mut self, c: &ReferenceContext<'_, TetheredVehicle>, _rng: &mut SimRng) -> TetherReference {
+        match &self.0.platform {
+            Some(p) if Arc::ptr_eq(p, c.plant.platform()) => TetherReference {
+                platform: Some(c.plant.platform_state(c.x.t)),
+                ..self.0.link_reference(c.t)
+            },
+            _ => self.0.eval(c.t),
+        }
+    }
+    fn preview(&self, t: f64) -> Option<TetherReference> {
+        Some(self.0.eval(t))
+    }
+    fn duration(&self) -> f64 {
+        Trajectory::duration(&self.0)
+    }
+}
+
 /// A validated `[tether]` section: what a run needs.
 #[derive(Debug, Clone)]
 pub struct TetherSetup {
@@ -581,7 +612,8 @@ impl Scenario {
         let spec = self.file.tether.as_ref().expect("validated on load");
         let cfg = self.run_config(&opts);
         let enc_period = spec.encoder_period.unwrap_or(cfg.control_period);
-        let b = Simulation::builder(plant, ctrl, setup.reference.clone())
+        let reference = OnPlantPlatform(setup.reference.clone());
+        let b = Simulation::builder(plant, ctrl, reference)
             .feedback(fb)
             .aux_every(spec.platform_feed, cfg.control_period)
             .aux_every(spec.encoders, enc_period)
@@ -589,5 +621,37 @@ impl Scenario {
             .disturbances(self.disturbances.clone())
             .config(cfg);
         self.with_options(b, opts).build()?.run(x0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn a_reference_on_the_plants_platform_is_the_trajectorys_with_the_plants_platform_state() {
+        let platform: Arc<dyn PlatformMotion> = Arc::new(RectanglePatrol::paper());
+        let quad = Multirotor::new(hitch_dynamics::params::tognon_tether()).unwrap();
+        let plant = TetheredVehicle::new(quad, TetherParams::paper(), platform.clone()).unwrap();
+        let traj = patrol_reference(PatrolTimes::paper(), 0.3, Some(platform.clone())).unwrap();
+        let mut rng = SimRng::seed_from_u64(7);
+        let estimate = RigidBodyState::default();
+        let mut x = plant.holding_state(Vector3::new(1.0, 1.2, 0.1), 0.3, 9.81);
+        for t in [0.0, 3.7, 12.25, 27.0, 41.5] {
+            // The plant's clock is the step's time up to the rounding of its sums.
+            x.t = t * (1.0 + 1e-15);
+            let c = ReferenceContext { t, plant: &plant, x: &x, estimate: &estimate };
+            let r = OnPlantPlatform(traj.clone()).reference(&c, &mut rng);
+            let e = traj.eval(t);
+            assert_eq!((r.q, r.yaw), (e.q, e.yaw), "t = {t}");
+            assert_eq!(r.platform, Some(plant.platform_state(x.t)));
+            let (pr, pe) = (r.vehicle_position().unwrap(), e.vehicle_position().unwrap());
+            assert!((pr - pe).norm() < 1e-12, "t = {t}: {:e}", (pr - pe).norm());
+            // On another platform than the plant's (even an equal motion), the trajectory's own.
+            let other = patrol_reference(PatrolTimes::paper(), 0.3, Some(Arc::new(RectanglePatrol::paper())))
+                .unwrap();
+            assert_eq!(OnPlantPlatform(other.clone()).reference(&c, &mut rng), other.eval(t));
+        }
     }
 }
