@@ -39,7 +39,17 @@ fn plant(c: &mut Criterion) {
     let batch = Multirotor::batch(std::array::from_fn(|l| &quads[l])).unwrap();
     let xs = [x0; LANES];
     g.bench_function("multirotor_rk4_step_4_lanes", |b| {
-        b.iter(|| Multirotor::rk4_step_lanes(&batch, 0.0, black_box(&xs), 1e-3, [&u; LANES], [&env; LANES]))
+        b.iter(|| {
+            Multirotor::rk4_step_lanes(
+                &batch,
+                std::array::from_fn(|l| &quads[l]),
+                0.0,
+                black_box(&xs),
+                1e-3,
+                [&u; LANES],
+                [&env; LANES],
+            )
+        })
     });
     g.finish();
 }

@@ -170,10 +170,13 @@ pub trait BatchPlant: Plant {
     /// Gather `plants` into one batch; `None` when their vector fields differ in shape (another
     /// rotor count, a drag term one has and another lacks): they then fly one by one.
     fn batch(plants: [&Self; LANES]) -> Option<Self::Batch>;
-    /// Lane `l` is `derivative(t, &xs[l], us[l], envs[l])`, bit for bit; `None` when an
-    /// actuation is one the batch does not take (the step then runs one vehicle at a time).
+    /// Lane `l` is `plants[l].derivative(t, &xs[l], us[l], envs[l])`, bit for bit; `None` when
+    /// an actuation is one the batch does not take (the step then runs one vehicle at a time).
+    /// `plants` are the batch's plants, for what they keep between calls (the tethered plant's
+    /// platform state); a plant whose parameters are all in the batch ignores them.
     fn derivative_lanes(
         batch: &Self::Batch,
+        plants: [&Self; LANES],
         t: f64,
         xs: &[Self::State; LANES],
         us: [&Actuation; LANES],
@@ -181,19 +184,22 @@ pub trait BatchPlant: Plant {
     ) -> Option<[<Self::State as Manifold>::Tangent; LANES]>;
 
     /// One RK4 step of every lane with its actuation and environment held: lane `l` is
-    /// `rk4_step(t, &xs[l], h, |t, x| derivative(t, x, us[l], envs[l]))` bit for bit; `None`
+    /// `rk4_step(t, &xs[l], h, |t, x| plants[l].derivative(t, x, us[l], envs[l]))` bit for bit; `None`
     /// when [`BatchPlant::derivative_lanes`] declines. The default is
     /// [`crate::integrate::rk4_step_lanes`] over the batched field; a plant may keep the whole
     /// step in lanes (the multirotor does: its stages never leave them).
     fn rk4_step_lanes(
         batch: &Self::Batch,
+        plants: [&Self; LANES],
         t: f64,
         xs: &[Self::State; LANES],
         h: f64,
         us: [&Actuation; LANES],
         envs: [&Environment; LANES],
     ) -> Option<[Self::State; LANES]> {
-        crate::integrate::rk4_step_lanes(t, xs, h, |tt, x| Self::derivative_lanes(batch, tt, x, us, envs))
+        crate::integrate::rk4_step_lanes(t, xs, h, |tt, x| {
+            Self::derivative_lanes(batch, plants, tt, x, us, envs)
+        })
     }
 }
 

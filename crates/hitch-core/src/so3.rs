@@ -84,6 +84,51 @@ pub fn right_jacobian_inv_mul_series<S: Real>(theta: &[S; 3], w: &[S; 3], a2: S)
     [w[0] + h * tw[0] + c * ttw[0], w[1] + h * tw[1] + c * ttw[1], w[2] + h * tw[2] + c * ttw[2]]
 }
 
+/// True when every lane of `|θ|²` takes the series branch of the SO(3) maps.
+#[inline(always)]
+fn all_series(a2: crate::lanes::Lanes) -> bool {
+    a2.to_array().iter().all(|&v| v < SERIES_ANGLE * SERIES_ANGLE)
+}
+
+/// [`compose`] of [`crate::lanes::LANES`] attitudes (quaternions as `[i, j, k, w]`) by their
+/// rotation vectors: the series in lanes when every rotation is below [`SERIES_ANGLE`] (an
+/// integrator's stages), else each lane by [`compose`]. Lane by lane bit for bit [`compose`].
+#[inline(always)]
+pub fn compose_lanes(
+    q: &[crate::lanes::Lanes; 4],
+    theta: &[crate::lanes::Lanes; 3],
+) -> [crate::lanes::Lanes; 4] {
+    use crate::lanes::{self, LANES};
+    let a2 = norm_squared3(theta);
+    if all_series(a2) {
+        return compose_series(q, theta, a2);
+    }
+    let (q, th) = (lanes::scatter(q), lanes::scatter(theta));
+    let out: [[f64; 4]; LANES] = std::array::from_fn(|l| {
+        let q = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(q[l][3], q[l][0], q[l][1], q[l][2]));
+        compose(&q, &th[l].into()).coords.into()
+    });
+    lanes::gather(|l| out[l])
+}
+
+/// [`right_jacobian_inv_mul`] of [`crate::lanes::LANES`] pairs: the series in lanes when every
+/// `θ` is below [`SERIES_ANGLE`], else each lane alone. Lane by lane bit for bit.
+#[inline(always)]
+pub fn right_jacobian_inv_mul_lanes(
+    theta: &[crate::lanes::Lanes; 3],
+    w: &[crate::lanes::Lanes; 3],
+) -> [crate::lanes::Lanes; 3] {
+    use crate::lanes::{self, LANES};
+    let a2 = norm_squared3(theta);
+    if all_series(a2) {
+        return right_jacobian_inv_mul_series(theta, w, a2);
+    }
+    let (th, w) = (lanes::scatter(theta), lanes::scatter(w));
+    let out: [[f64; 3]; LANES] =
+        std::array::from_fn(|l| right_jacobian_inv_mul(&th[l].into(), &w[l].into()).into());
+    lanes::gather(|l| out[l])
+}
+
 /// Exponential map from a rotation vector to a unit quaternion:
 /// `exp(θ) = [cos(|θ|/2), sin(|θ|/2) θ/|θ|]`.
 #[inline]

@@ -39,6 +39,8 @@ pub mod multirotor;
 pub mod params;
 pub mod platform;
 pub mod slung_load;
+#[cfg(test)]
+mod test_draw;
 pub mod tether;
 
 pub use multirotor::{Multirotor, MultirotorBatch, MultirotorState};

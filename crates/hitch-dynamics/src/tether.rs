@@ -628,5 +628,8 @@ impl Provides<PlatformFeed> for TetheredVehicle {
     }
 }
 
+mod batch;
+pub use batch::TetherBatch;
+
 #[cfg(test)]
 mod tests;

@@ -88,12 +88,6 @@ fn axpy<const M: usize>(x: &[Lanes; M], k: Lanes, y: &[Lanes; M]) -> [Lanes; M] 
     std::array::from_fn(|i| x[i] + y[i] * k)
 }
 
-/// True when every lane of `|θ|²` takes the series branch of the SO(3) maps.
-#[inline(always)]
-fn all_series(a2: Lanes) -> bool {
-    a2.to_array().iter().all(|&v| v < so3::SERIES_ANGLE * so3::SERIES_ANGLE)
-}
-
 impl<const N: usize> TangentLanes<N> {
     #[inline(always)]
     fn scaled(&self, k: Lanes) -> Self {
@@ -121,15 +115,7 @@ impl<const N: usize> TangentLanes<N> {
     /// `MultirotorState::dexp_inv`.
     #[inline(always)]
     fn dexp_inv(&self, mut v: Self) -> Self {
-        let a2 = so3::norm_squared3(&self.dth);
-        v.dth = if all_series(a2) {
-            so3::right_jacobian_inv_mul_series(&self.dth, &v.dth, a2)
-        } else {
-            let (th, w) = (lanes::scatter(&self.dth), lanes::scatter(&v.dth));
-            let out: [V3<f64>; LANES] =
-                std::array::from_fn(|l| so3::right_jacobian_inv_mul(&th[l].into(), &w[l].into()).into());
-            lanes::gather(|l| out[l])
-        };
+        v.dth = so3::right_jacobian_inv_mul_lanes(&self.dth, &v.dth);
         v
     }
 }
@@ -149,17 +135,7 @@ impl<const N: usize> StateLanes<N> {
     /// `x ⊕ δ`, as `MultirotorState::retract`.
     #[inline(always)]
     fn retract(&self, d: &TangentLanes<N>) -> Self {
-        let a2 = so3::norm_squared3(&d.dth);
-        let q = if all_series(a2) {
-            so3::compose_series(&self.q, &d.dth, a2)
-        } else {
-            let (q, th) = (lanes::scatter(&self.q), lanes::scatter(&d.dth));
-            let out: [[f64; 4]; LANES] = std::array::from_fn(|l| {
-                let q = UnitQuaternion::new_unchecked(Quaternion::new(q[l][3], q[l][0], q[l][1], q[l][2]));
-                so3::compose(&q, &th[l].into()).coords.into()
-            });
-            lanes::gather(|l| out[l])
-        };
+        let q = so3::compose_lanes(&self.q, &d.dth);
         Self {
             p: add3(&self.p, &d.dp),
             v: add3(&self.v, &d.dv),
@@ -238,6 +214,19 @@ impl MultirotorBatch {
         })
     }
 
+    /// Euler's equation `J ẇ = τ − w × J w` of the lanes' vehicles, solved for `ẇ`
+    /// ([`Multirotor::angular_acceleration`] lane by lane, bit for bit).
+    #[inline(always)]
+    pub(crate) fn angular_acceleration(&self, w_b: &V3<Lanes>, tau: &V3<Lanes>) -> V3<Lanes> {
+        super::field::angular_acceleration(&self.p, w_b, tau)
+    }
+
+    /// Whether the vehicles have body drag (with ideal actuation, the only term of their loads
+    /// besides the commanded thrust and torque and the external wrench).
+    pub(crate) fn body_drag(&self) -> bool {
+        self.shape.body_drag
+    }
+
     /// The rotor commands of every lane when all are for the batch's `n` rotors.
     fn commands<'a>(&self, us: [&'a Actuation; LANES]) -> Option<[&'a [f64]; LANES]> {
         let mut cmds: [&[f64]; LANES] = [&[]; LANES];
@@ -291,6 +280,7 @@ impl BatchPlant for Multirotor {
 
     fn derivative_lanes(
         batch: &MultirotorBatch,
+        _plants: [&Self; LANES],
         _t: f64,
         xs: &[MultirotorState; LANES],
         us: [&Actuation; LANES],
@@ -307,6 +297,7 @@ impl BatchPlant for Multirotor {
 
     fn rk4_step_lanes(
         batch: &MultirotorBatch,
+        _plants: [&Self; LANES],
         _t: f64,
         xs: &[MultirotorState; LANES],
         h: f64,
@@ -330,20 +321,7 @@ mod tests {
     use hitch_core::{Plant, RotorThrusts, ThrustTorqueCmd, Wrench};
     use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-    /// A small deterministic generator (the tests' only randomness): xorshift64*, in [-1, 1).
-    struct Draw(u64);
-    impl Draw {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            let v = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11;
-            2.0 * (v as f64 / (1u64 << 53) as f64) - 1.0
-        }
-        fn v3(&mut self, s: f64) -> Vector3<f64> {
-            Vector3::new(self.next() * s, self.next() * s, self.next() * s)
-        }
-    }
+    use crate::test_draw::Draw;
 
     /// Four vehicles of one shape with their own parameters, states, commands and environments.
     fn lanes_of(
@@ -408,6 +386,7 @@ mod tests {
                 let t = d.next();
                 let got = Multirotor::derivative_lanes(
                     &batch,
+                    std::array::from_fn(|l| &quads[l]),
                     t,
                     &xs,
                     std::array::from_fn(|l| &us[l]),
@@ -438,6 +417,7 @@ mod tests {
                 let batch = Multirotor::batch(std::array::from_fn(|l| &quads[l])).unwrap();
                 let got = Multirotor::rk4_step_lanes(
                     &batch,
+                    std::array::from_fn(|l| &quads[l]),
                     0.0,
                     &xs,
                     h,
@@ -466,6 +446,7 @@ mod tests {
         let field = |us: &[Actuation; LANES]| {
             Multirotor::derivative_lanes(
                 &batch,
+                std::array::from_fn(|l| &quads[l]),
                 0.0,
                 &xs,
                 std::array::from_fn(|l| &us[l]),

@@ -14,13 +14,14 @@ pub trait Integrator<X: Manifold> {
     /// The default has none.
     fn step_lanes<P: BatchPlant<State = X>>(
         batch: &P::Batch,
+        plants: [&P; LANES],
         t: f64,
         xs: &[X; LANES],
         h: f64,
         us: [&Actuation; LANES],
         envs: [&Environment; LANES],
     ) -> Option<[X; LANES]> {
-        let _ = (batch, t, xs, h, us, envs);
+        let _ = (batch, plants, t, xs, h, us, envs);
         None
     }
 }
@@ -36,13 +37,14 @@ impl<X: Manifold> Integrator<X> for Rk4 {
     #[inline]
     fn step_lanes<P: BatchPlant<State = X>>(
         batch: &P::Batch,
+        plants: [&P; LANES],
         t: f64,
         xs: &[X; LANES],
         h: f64,
         us: [&Actuation; LANES],
         envs: [&Environment; LANES],
     ) -> Option<[X; LANES]> {
-        P::rk4_step_lanes(batch, t, xs, h, us, envs)
+        P::rk4_step_lanes(batch, plants, t, xs, h, us, envs)
     }
 }
 

@@ -481,7 +481,8 @@ where
                         let xs: [P::State; LANES] = std::array::from_fn(|l| s[l].x.clone());
                         let us: [&Actuation; LANES] = std::array::from_fn(|l| &s[l].u);
                         let envs: [&Environment; LANES] = std::array::from_fn(|l| &s[l].env);
-                        I::step_lanes::<P>(b, s0.t(), &xs, dt, us, envs)
+                        let plants: [&P; LANES] = std::array::from_fn(|l| &s[l].sim.plant);
+                        I::step_lanes::<P>(b, plants, s0.t(), &xs, dt, us, envs)
                     } else {
                         None
                     }

@@ -1,0 +1,519 @@
+//! Four tethered vehicles side by side in vector lanes ([`BatchPlant`]): the link's Lagrangian
+//! field of the module docs and the whole RK4 step in lanes, as the multirotor's batch does
+//! (`crate::multirotor::MultirotorBatch`). A step gathers the four states once and keeps every
+//! stage in lanes; per lane stay only what is not arithmetic: the platform's state at the
+//! stage's time (each plant's own motion, through its cache) and the sines and cosines of `φ`
+//! and `δ` (libm's, as alone). Every operation is the scalar field's, in nalgebra's order, so
+//! lane `l` is bit for bit plant `l` alone (the tests below).
+//!
+//! The batch takes ideal thrust-and-torque commands (with or without the plants' first-order
+//! lag) on vehicles without body drag: the tether cases' actuation. Rotor commands, and drag,
+//! fly one plant at a time.
+
+use super::{I_LAG, I_Q, I_QD, I_ROT, I_T, I_TH, I_W, TetherState, TetherTangent, TetheredVehicle};
+use crate::multirotor::{Multirotor, MultirotorBatch};
+use hitch_core::command::MAX_ROTORS;
+use hitch_core::lanes::{self, BatchPlant, LANES, Lanes, Real, V3};
+use hitch_core::{Actuation, Environment, so3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
+
+/// [`LANES`] tethered plants' parameters side by side.
+#[derive(Debug, Clone)]
+pub struct TetherBatch {
+    vehicle: MultirotorBatch,
+    mass: Lanes,
+    jbar: Lanes,
+    taubar: Lanes,
+    /// `m l_min² 10⁻⁶`: the floor of `M`'s vanishing entries.
+    floor: Lanes,
+    /// The lag's time constant, when every plant has one.
+    lag: Option<Lanes>,
+}
+
+/// A batch's state in lanes: time, `q`, `q̇`, attitude `[i, j, k, w]`, body rate, the lagged
+/// wrench. The rotor speeds do not move under ideal commands and stay per plant.
+#[derive(Clone, Copy)]
+struct StateLanes {
+    t: Lanes,
+    q: V3<Lanes>,
+    qd: V3<Lanes>,
+    att: [Lanes; 4],
+    w: V3<Lanes>,
+    wrench: [Lanes; 4],
+}
+
+/// A batch's tangent in lanes: the blocks of [`TetherTangent`] but the rotor speeds' (zero
+/// under ideal commands).
+#[derive(Clone, Copy)]
+struct TangentLanes {
+    dt: Lanes,
+    dq: V3<Lanes>,
+    dqd: V3<Lanes>,
+    dth: V3<Lanes>,
+    dw: V3<Lanes>,
+    dwrench: [Lanes; 4],
+}
+
+#[inline(always)]
+fn add<const M: usize>(a: &[Lanes; M], b: &[Lanes; M]) -> [Lanes; M] {
+    std::array::from_fn(|i| a[i] + b[i])
+}
+
+#[inline(always)]
+fn sub<const M: usize>(a: &[Lanes; M], b: &[Lanes; M]) -> [Lanes; M] {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+#[inline(always)]
+fn scale<const M: usize>(a: &[Lanes; M], k: Lanes) -> [Lanes; M] {
+    a.map(|x| x * k)
+}
+
+/// `x + k y`, as `TangentVector::axpy` (`x + (y k)`).
+#[inline(always)]
+fn axpy<const M: usize>(x: &[Lanes; M], k: Lanes, y: &[Lanes; M]) -> [Lanes; M] {
+    std::array::from_fn(|i| x[i] + y[i] * k)
+}
+
+/// Lanes of one per-lane scalar.
+#[inline(always)]
+fn each(f: impl Fn(usize) -> f64) -> Lanes {
+    Lanes::new(std::array::from_fn(f))
+}
+
+impl TangentLanes {
+    #[inline(always)]
+    fn scaled(&self, k: Lanes) -> Self {
+        Self {
+            dt: self.dt * k,
+            dq: scale(&self.dq, k),
+            dqd: scale(&self.dqd, k),
+            dth: scale(&self.dth, k),
+            dw: scale(&self.dw, k),
+            dwrench: scale(&self.dwrench, k),
+        }
+    }
+
+    #[inline(always)]
+    fn axpy(&self, k: Lanes, o: &Self) -> Self {
+        Self {
+            dt: self.dt + o.dt * k,
+            dq: axpy(&self.dq, k, &o.dq),
+            dqd: axpy(&self.dqd, k, &o.dqd),
+            dth: axpy(&self.dth, k, &o.dth),
+            dw: axpy(&self.dw, k, &o.dw),
+            dwrench: axpy(&self.dwrench, k, &o.dwrench),
+        }
+    }
+
+    /// `dexp⁻¹`, as `TetherState::dexp_inv`: the attitude block of `v` mapped by `J_r⁻¹(δθ)`.
+    #[inline(always)]
+    fn dexp_inv(&self, mut v: Self) -> Self {
+        v.dth = so3::right_jacobian_inv_mul_lanes(&self.dth, &v.dth);
+        v
+    }
+}
+
+impl StateLanes {
+    fn of(xs: &[TetherState; LANES]) -> Self {
+        Self {
+            t: each(|l| xs[l].t),
+            q: lanes::gather(|l| xs[l].q.into()),
+            qd: lanes::gather(|l| xs[l].q_dot.into()),
+            att: lanes::gather(|l| xs[l].q_wb.coords.into()),
+            w: lanes::gather(|l| xs[l].w_b.into()),
+            wrench: lanes::gather(|l| xs[l].wrench.into()),
+        }
+    }
+
+    /// `x ⊕ δ`, as `TetherState::retract`.
+    #[inline(always)]
+    fn retract(&self, d: &TangentLanes) -> Self {
+        Self {
+            t: self.t + d.dt,
+            q: add(&self.q, &d.dq),
+            qd: add(&self.qd, &d.dqd),
+            att: so3::compose_lanes(&self.att, &d.dth),
+            w: add(&self.w, &d.dw),
+            wrench: add(&self.wrench, &d.dwrench),
+        }
+    }
+}
+
+/// The exogenous inputs of a batched step: the commanded wrench `[T, τ]`, the external force
+/// (world) and torque (body), gravity.
+struct Inputs {
+    cmd: [Lanes; 4],
+    f_ext: V3<Lanes>,
+    tau_ext: V3<Lanes>,
+    g: Lanes,
+}
+
+impl TetherBatch {
+    /// The commanded wrenches when every lane's actuation is ideal.
+    fn commands(us: [&Actuation; LANES]) -> Option<[Lanes; 4]> {
+        let mut c = [[0.0; 4]; LANES];
+        for (cl, u) in c.iter_mut().zip(us) {
+            match u {
+                Actuation::ThrustTorque(t) => *cl = [t.thrust, t.torque_b.x, t.torque_b.y, t.torque_b.z],
+                Actuation::Rotors(_) => return None,
+            }
+        }
+        Some(lanes::gather(|l| c[l]))
+    }
+
+    fn inputs(us: [&Actuation; LANES], envs: [&Environment; LANES]) -> Option<Inputs> {
+        Some(Inputs {
+            cmd: Self::commands(us)?,
+            f_ext: lanes::gather(|l| envs[l].ext.force.into()),
+            tau_ext: lanes::gather(|l| envs[l].ext.torque.into()),
+            g: each(|l| envs[l].gravity),
+        })
+    }
+
+    /// The vector field at `x`: `TetheredVehicle::derivative` (its `fill_geometry` and
+    /// `accelerations`) operation for operation, the rotor speeds' rates left out (zero).
+    #[inline(always)]
+    fn field(&self, plants: [&TetheredVehicle; LANES], x: &StateLanes, u: &Inputs) -> TangentLanes {
+        // Per lane: the platform at the lane's clock, the link angles' sines and cosines.
+        let ts = x.t.to_array();
+        let (mut a_c, mut w_c, mut wd_c, mut q_c) =
+            ([[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 4]; LANES]);
+        for l in 0..LANES {
+            let pf = plants[l].platform_at(ts[l]);
+            a_c[l] = pf.p_w[2].into();
+            w_c[l] = pf.w_c[0].into();
+            wd_c[l] = pf.w_c[1].into();
+            q_c[l] = pf.q_wc.coords.into();
+        }
+        let (a_c, w_c, wd_c) =
+            (lanes::gather(|l| a_c[l]), lanes::gather(|l| w_c[l]), lanes::gather(|l| wd_c[l]));
+        let r_c = lanes::rotation(&lanes::gather(|l| q_c[l]));
+        let (phi, delta) = (x.q[1].to_array(), x.q[2].to_array());
+        let (sc_p, sc_d) = (phi.map(f64::sin_cos), delta.map(f64::sin_cos));
+        let (sp, cp) = (each(|l| sc_p[l].0), each(|l| sc_p[l].1));
+        let (sd, cd) = (each(|l| sc_d[l].0), each(|l| sc_d[l].1));
+        let (l, ld, phid, deltad) = (x.q[0], x.qd[0], x.qd[1], x.qd[2]);
+        let (m, zero, two) = (self.mass, Lanes::splat(0.0), Lanes::splat(2.0));
+        let d = [cd * cp, -sd, cd * sp];
+        let d_phi = [-cd * sp, zero, cd * cp];
+        let d_delta = [-sd * cp, -cd, -sd * sp];
+        let d_pp = [-cd * cp, zero, -cd * sp];
+        let d_pd = [sd * sp, zero, -sd * cp];
+        let d_dd = d.map(|v| -v);
+        // J_q's columns, and so Jᵀ's rows; J_q's rows.
+        let jt = [d, scale(&d_phi, l), scale(&d_delta, l)];
+        let jq: [V3<Lanes>; 3] = std::array::from_fn(|r| [jt[0][r], jt[1][r], jt[2][r]]);
+        let s = scale(&d, l);
+        let s_dot = lanes::mat_vec(&jq, &x.qd);
+        let jdot_qdot = add(
+            &scale(&add(&scale(&d_phi, phid), &scale(&d_delta, deltad)), two * ld),
+            &scale(
+                &add(
+                    &add(&scale(&d_pp, phid * phid), &scale(&d_pd, two * phid * deltad)),
+                    &scale(&d_dd, deltad * deltad),
+                ),
+                l,
+            ),
+        );
+        let inner = add(
+            &add(&jdot_qdot, &scale(&lanes::cross(&w_c, &s_dot), two)),
+            &lanes::cross(&w_c, &lanes::cross(&w_c, &s)),
+        );
+        let c = scale(&lanes::mat_vec(&jt, &inner), m);
+        let up = lanes::mat_vec(&jt, &lanes::mat_tr_vec(&r_c, &[zero, zero, Lanes::splat(1.0)]));
+        let n =
+            scale(&lanes::mat_vec(&jt, &add(&lanes::mat_tr_vec(&r_c, &a_c), &lanes::cross(&wd_c, &s))), m);
+        let mm =
+            [m + self.jbar, Real::max(m * l * l * cd * cd, self.floor), Real::max(m * l * l, self.floor)];
+        // The vehicle's loads under the wrench it sees (the lag's state, or the command).
+        let wrench = if self.lag.is_some() { x.wrench } else { u.cmd };
+        let rot = lanes::rotation(&x.att);
+        let f_w = add(&lanes::mat_vec(&rot, &[zero, zero, wrench[0]]), &u.f_ext);
+        let tau = add(&[wrench[1], wrench[2], wrench[3]], &u.tau_ext);
+        let gr = scale(&up, m * u.g);
+        let w = [-self.taubar, zero, zero];
+        let qu = lanes::mat_tr_vec(&jq, &lanes::mat_tr_vec(&r_c, &f_w));
+        let num = sub(&sub(&sub(&sub(&qu, &c), &gr), &n), &w);
+        let q_ddot = [num[0] / mm[0], num[1] / mm[1], num[2] / mm[2]];
+        let dwrench = match self.lag {
+            Some(tau_lag) => sub(&u.cmd, &x.wrench).map(|v| v / tau_lag),
+            None => [zero; 4],
+        };
+        TangentLanes {
+            dt: Lanes::splat(1.0),
+            dq: x.qd,
+            dqd: q_ddot,
+            dth: x.w,
+            dw: self.vehicle.angular_acceleration(&x.w, &tau),
+            dwrench,
+        }
+    }
+
+    /// `rk4_step` of the lanes, every stage in lanes: the operations of
+    /// [`hitch_core::integrate::rk4_step`] on `TetherState`, lane by lane.
+    fn rk4(
+        &self,
+        plants: [&TetheredVehicle; LANES],
+        xs: &[TetherState; LANES],
+        h: f64,
+        u: &Inputs,
+    ) -> [TetherState; LANES] {
+        let x = StateLanes::of(xs);
+        let f = |s: &StateLanes| self.field(plants, s, u);
+        let (half, full) = (Lanes::splat(0.5 * h), Lanes::splat(h));
+        let k1 = f(&x);
+        let d2 = k1.scaled(half);
+        let k2 = d2.dexp_inv(f(&x.retract(&d2)));
+        let d3 = k2.scaled(half);
+        let k3 = d3.dexp_inv(f(&x.retract(&d3)));
+        let d4 = k3.scaled(full);
+        let k4 = d4.dexp_inv(f(&x.retract(&d4)));
+        let (two, one) = (Lanes::splat(2.0), Lanes::splat(1.0));
+        let sum = k1.axpy(two, &k2).axpy(two, &k3).axpy(one, &k4);
+        let x1 = x.retract(&sum.scaled(Lanes::splat(h / 6.0)));
+        let (t, q, qd, att, w, wrench) = (
+            x1.t.to_array(),
+            lanes::scatter(&x1.q),
+            lanes::scatter(&x1.qd),
+            lanes::scatter(&x1.att),
+            lanes::scatter(&x1.w),
+            lanes::scatter(&x1.wrench),
+        );
+        std::array::from_fn(|l| TetherState {
+            t: t[l],
+            q: q[l].into(),
+            q_dot: qd[l].into(),
+            q_wb: UnitQuaternion::new_unchecked(Quaternion::new(att[l][3], att[l][0], att[l][1], att[l][2])),
+            w_b: w[l].into(),
+            // Their rates are zero: the retraction adds a zero (which turns a −0 into +0).
+            rotor_speeds: xs[l].rotor_speeds.map(|r| r + 0.0),
+            wrench: Vector4::from(wrench[l]),
+            flags: xs[l].flags,
+        })
+    }
+}
+
+impl BatchPlant for TetheredVehicle {
+    type Batch = TetherBatch;
+
+    fn batch(plants: [&Self; LANES]) -> Option<TetherBatch> {
+        let vehicle = Multirotor::batch(plants.map(|p| &p.vehicle))?;
+        let lagged = plants.map(|p| p.params.wrench_lag > 0.0);
+        if vehicle.body_drag() || lagged.iter().any(|&g| g != lagged[0]) {
+            return None;
+        }
+        let s = |f: fn(&TetheredVehicle) -> f64| each(|l| f(plants[l]));
+        Some(TetherBatch {
+            vehicle,
+            mass: s(|p| p.vehicle.params().mass),
+            jbar: s(|p| p.jbar),
+            taubar: s(|p| p.taubar),
+            floor: s(|p| p.vehicle.params().mass * p.params.min_length * p.params.min_length * 1e-6),
+            lag: lagged[0].then(|| s(|p| p.params.wrench_lag)),
+        })
+    }
+
+    fn derivative_lanes(
+        batch: &TetherBatch,
+        plants: [&Self; LANES],
+        _t: f64,
+        xs: &[TetherState; LANES],
+        us: [&Actuation; LANES],
+        envs: [&Environment; LANES],
+    ) -> Option<[TetherTangent; LANES]> {
+        let d = batch.field(plants, &StateLanes::of(xs), &TetherBatch::inputs(us, envs)?);
+        let (dq, dqd, dth, dw, dwr) = (
+            lanes::scatter(&d.dq),
+            lanes::scatter(&d.dqd),
+            lanes::scatter(&d.dth),
+            lanes::scatter(&d.dw),
+            lanes::scatter(&d.dwrench),
+        );
+        let dt = d.dt.to_array();
+        Some(std::array::from_fn(|l| {
+            let mut t = TetherTangent::zeros();
+            t[I_T] = dt[l];
+            t.fixed_rows_mut::<3>(I_Q).copy_from(&Vector3::from(dq[l]));
+            t.fixed_rows_mut::<3>(I_QD).copy_from(&Vector3::from(dqd[l]));
+            t.fixed_rows_mut::<3>(I_TH).copy_from(&Vector3::from(dth[l]));
+            t.fixed_rows_mut::<3>(I_W).copy_from(&Vector3::from(dw[l]));
+            debug_assert!((I_ROT..I_ROT + MAX_ROTORS).all(|i| t[i] == 0.0));
+            t.fixed_rows_mut::<4>(I_LAG).copy_from(&Vector4::from(dwr[l]));
+            t
+        }))
+    }
+
+    fn rk4_step_lanes(
+        batch: &TetherBatch,
+        plants: [&Self; LANES],
+        _t: f64,
+        xs: &[TetherState; LANES],
+        h: f64,
+        us: [&Actuation; LANES],
+        envs: [&Environment; LANES],
+    ) -> Option<[TetherState; LANES]> {
+        Some(batch.rk4(plants, xs, h, &TetherBatch::inputs(us, envs)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params;
+    use crate::platform::{RectanglePatrol, ShipDeck};
+    use crate::test_draw::Draw;
+    use crate::tether::TetherParams;
+    use hitch_core::tether::PlatformMotion;
+    use hitch_core::{Plant, RotorThrusts, ThrustTorqueCmd, Wrench};
+    use std::sync::Arc;
+
+    /// Four tethered vehicles with their own parameters and platforms (patrols and ship decks),
+    /// states at their own times (so each lane's platform is somewhere else), ideal commands and
+    /// environments.
+    fn lanes_of(
+        d: &mut Draw,
+        lag: f64,
+    ) -> ([TetheredVehicle; LANES], [TetherState; LANES], [Actuation; LANES], [Environment; LANES]) {
+        let plants = std::array::from_fn(|l| {
+            let mut p = params::tognon_tether();
+            p.mass *= 1.0 + 0.1 * d.next();
+            p.inertia *= 1.0 + 0.1 * d.next();
+            let tp = TetherParams {
+                winch_inertia: 0.15 * (1.0 + 0.2 * d.next()),
+                winch_radius: 0.2 * (1.0 + 0.1 * d.next()),
+                winch_torque: -1.0 + 0.3 * d.next(),
+                wrench_lag: lag * (1.0 + 0.5 * d.next()),
+                ..TetherParams::paper()
+            };
+            let platform: Arc<dyn PlatformMotion> = if l % 2 == 0 {
+                Arc::new(RectanglePatrol::paper())
+            } else {
+                Arc::new(ShipDeck { speed: 1.0 + d.next(), heading: d.next(), ..ShipDeck::moderate_sea() })
+            };
+            TetheredVehicle::new(Multirotor::new(p).unwrap(), tp, platform).unwrap()
+        });
+        let xs = std::array::from_fn(|l: usize| {
+            let v: &TetheredVehicle = &plants[l];
+            let q = Vector3::new(2.0 + d.next(), 1.0 + 0.5 * d.next(), 0.6 * d.next());
+            let mut x = v.state(
+                q,
+                d.v3(0.5),
+                UnitQuaternion::from_euler_angles(0.3 * d.next(), 0.3 * d.next(), 3.0 * d.next()),
+                15.0,
+            );
+            x.t = 30.0 * (1.0 + d.next());
+            x.w_b = d.v3(2.0);
+            x.wrench = Vector4::new(14.0 + d.next(), 0.1 * d.next(), 0.1 * d.next(), 0.05 * d.next());
+            x
+        });
+        let us = std::array::from_fn(|_| {
+            Actuation::ThrustTorque(ThrustTorqueCmd { thrust: 15.0 + 3.0 * d.next(), torque_b: d.v3(0.2) })
+        });
+        let envs = std::array::from_fn(|_| Environment {
+            gravity: 9.80665 + 0.01 * d.next(),
+            wind_w: d.v3(3.0),
+            ext: Wrench { force: d.v3(0.5), torque: d.v3(1e-2) },
+        });
+        (plants, xs, us, envs)
+    }
+
+    /// Every number of a state, as bits (so that −0 and +0 differ).
+    fn state_bits(x: &TetherState) -> Vec<u64> {
+        std::iter::once(x.t)
+            .chain(x.q.iter().chain(&x.q_dot).chain(x.q_wb.coords.iter()).chain(&x.w_b).copied())
+            .chain(x.rotor_speeds)
+            .chain(x.wrench.iter().copied())
+            .map(f64::to_bits)
+            .collect()
+    }
+
+    fn refs<T>(a: &[T; LANES]) -> [&T; LANES] {
+        std::array::from_fn(|l| &a[l])
+    }
+
+    #[test]
+    fn each_lane_of_a_batch_is_its_plant_alone_bit_for_bit() {
+        let mut d = Draw(0x7e7e_0123_4567_89ab);
+        for lag in [0.0, 0.2] {
+            for _ in 0..100 {
+                let (plants, xs, us, envs) = lanes_of(&mut d, lag);
+                let batch = TetheredVehicle::batch(refs(&plants)).expect("ideal, drag-free vehicles");
+                let got = TetheredVehicle::derivative_lanes(
+                    &batch,
+                    refs(&plants),
+                    0.0,
+                    &xs,
+                    refs(&us),
+                    refs(&envs),
+                )
+                .expect("ideal commands");
+                for l in 0..LANES {
+                    let want = plants[l].derivative(0.0, &xs[l], &us[l], &envs[l]);
+                    let bits = |v: &TetherTangent| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&got[l]), bits(&want), "lag {lag}, lane {l}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_batched_rk4_step_is_each_plants_step_alone_bit_for_bit() {
+        use hitch_core::integrate::rk4_step;
+        let mut d = Draw(0x0b1a_57ed);
+        // Steps small and large enough for the SO(3) maps' series and closed forms (body rates
+        // to 2 rad/s: 0.02 rad per step above h = 10 ms).
+        for (lag, h) in [(0.0, 1e-3), (0.2, 1e-3), (0.0, 2e-2), (0.2, 1.5e-2)] {
+            for _ in 0..50 {
+                let (plants, xs, us, envs) = lanes_of(&mut d, lag);
+                let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
+                let got = TetheredVehicle::rk4_step_lanes(
+                    &batch,
+                    refs(&plants),
+                    0.0,
+                    &xs,
+                    h,
+                    refs(&us),
+                    refs(&envs),
+                )
+                .unwrap();
+                for l in 0..LANES {
+                    let want = rk4_step(0.0, &xs[l], h, |t, x| plants[l].derivative(t, x, &us[l], &envs[l]));
+                    assert_eq!(state_bits(&got[l]), state_bits(&want), "lag {lag}, h {h}, lane {l}");
+                    assert_eq!(got[l].flags, want.flags);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_batch_takes_ideal_commands_on_drag_free_vehicles_of_one_lag_only() {
+        let mut d = Draw(11);
+        let (mut plants, xs, mut us, envs) = lanes_of(&mut d, 0.0);
+        let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
+        us[3] = Actuation::Rotors(RotorThrusts::from_slice(&[3.0; 4]).unwrap());
+        assert!(
+            TetheredVehicle::derivative_lanes(&batch, refs(&plants), 0.0, &xs, refs(&us), refs(&envs))
+                .is_none()
+        );
+        assert!(
+            TetheredVehicle::rk4_step_lanes(&batch, refs(&plants), 0.0, &xs, 1e-3, refs(&us), refs(&envs))
+                .is_none()
+        );
+        // One lagged plant among unlagged ones, or a vehicle with body drag, fly alone.
+        let rebuild = |v: &TetheredVehicle, p: crate::MultirotorParams, tp: TetherParams| {
+            TetheredVehicle::new(Multirotor::new(p).unwrap(), tp, v.platform().clone()).unwrap()
+        };
+        let lagged = rebuild(
+            &plants[1],
+            plants[1].vehicle_model().params().clone(),
+            TetherParams { wrench_lag: 0.1, ..*plants[1].params() },
+        );
+        let saved = std::mem::replace(&mut plants[1], lagged);
+        assert!(TetheredVehicle::batch(refs(&plants)).is_none());
+        let mut p = saved.vehicle_model().params().clone();
+        p.drag_linear = Vector3::new(0.1, 0.1, 0.2);
+        plants[1] = rebuild(&saved, p, *saved.params());
+        assert!(TetheredVehicle::batch(refs(&plants)).is_none());
+    }
+}
