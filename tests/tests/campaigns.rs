@@ -176,6 +176,62 @@ fn runs_flown_side_by_side_are_each_the_run_alone() {
     assert_ne!(alone[0].trace, alone[1].trace, "the runs differ");
 }
 
+/// Tognon & Franchi's case c (encoder and state noise) cut to 2 s, the patrolling platform
+/// mid-turn by then.
+const TETHER: &str = r#"
+name = "tether"
+runs = 4
+seed = 3
+[[perturb]]
+path = "tether.model_error.all"
+uniform = [-0.03, 0.03]
+[scenario]
+name = "tether_c_short"
+duration = 2.0
+[scenario.rates]
+physics_dt = 0.001
+control_period = 0.001
+[scenario.plant]
+kind = "tether"
+[scenario.vehicle]
+preset = "tognon_tether"
+actuation = "ideal"
+[scenario.controller]
+type = "tether_dfl"
+[scenario.tether.platform]
+type = "patrol"
+[scenario.tether.reference]
+type = "patrol"
+[scenario.tether.encoders]
+length_std = 0.001
+angle_std = 0.0017
+length_rate_std = 0.01
+angle_rate_std = 0.017
+[scenario.tether.state_noise]
+attitude_std = 0.0087
+rate_std = 0.01
+"#;
+
+#[test]
+fn tethered_runs_flown_side_by_side_are_each_the_run_alone() {
+    // Four tethered vehicles with their own model errors and noise: the link's field in lanes
+    // moves all four, each platform at its own plant's clock, and each run is exactly its lone
+    // run.
+    let c = Campaign::from_toml(TETHER, Path::new("."), shipped).unwrap();
+    let opts = || RunOptions { trace_period: Some(0.01), ..Default::default() };
+    let prep = |i: u64| c.scenario(i).unwrap().1.unwrap().prepare(opts()).unwrap();
+    let alone: Vec<_> = (0..4).map(|i| prep(i).run().unwrap()).collect();
+    let beside = prep(0).run_beside((1..4).map(prep).collect());
+    for (i, (a, b)) in alone.iter().zip(beside).enumerate() {
+        let b = b.unwrap();
+        assert_eq!(a.trace, b.trace, "run {i}: trace");
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "run {i}: metrics");
+        assert_eq!((a.steps, &a.termination), (b.steps, &b.termination), "run {i}");
+        assert_eq!((a.lane_steps, b.lane_steps, b.steps), (0, 2000, 2000), "run {i}: steps in lanes");
+    }
+    assert_ne!(alone[0].trace, alone[1].trace, "the runs differ");
+}
+
 #[test]
 fn an_interrupted_campaign_keeps_its_finished_rows_and_names_the_missing_ones() {
     let c = campaign("runs = 40\nseed = 5\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();

@@ -54,7 +54,7 @@ impl Scenario {
     /// Run the scenario.
     pub fn run(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
         match self.file.plant.kind.as_str() {
-            "tether" => self.run_tether(opts),
+            "tether" => self.run_tether(opts, super::prepared::RunNow),
             "slung" => self.run_slung(opts),
             "contact" => self.run_contact(opts),
             _ => self.run_with(self.reference.clone(), (), opts),

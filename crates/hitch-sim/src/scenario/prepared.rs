@@ -6,8 +6,8 @@
 //! kind of simulation (the same plant, stack, feedback and integrator types; their numbers may
 //! differ) they fly in lock step with one batched integrator step for all
 //! ([`crate::Simulation::run_lanes`]), and every result is exactly the one each gives alone.
-//! Other plants than the multirotor have no batched field yet; they prepare lazily and fly
-//! one by one.
+//! The multirotor and the tethered vehicle have batched fields; the other plants prepare lazily
+//! and fly one by one.
 
 use super::{AnyReference, RunOptions, Scenario};
 use crate::aux::{AuxSet, Gather};
@@ -44,6 +44,11 @@ impl Post {
             matches!(reference, AnyReference::Waypoints(_) | AnyReference::Step(_))
                 .then(|| reference.clone()),
         )
+    }
+
+    /// Nothing to add (the attached plants score themselves with their probes).
+    pub(crate) fn none() -> Self {
+        Self(None)
     }
 
     pub(crate) fn apply(&self, out: &mut RunResult) {
@@ -200,19 +205,21 @@ impl PreparedRun for Alone {
 }
 
 impl Scenario {
-    /// Whether runs of this scenario can fly side by side in lanes (the multirotor's can).
+    /// Whether runs of this scenario can fly side by side in lanes: the multirotor's and the
+    /// tethered vehicle's can (each step then batches when the plants and their actuation do).
     pub fn batches(&self) -> bool {
-        self.file.plant.kind == "multirotor"
+        matches!(self.file.plant.kind.as_str(), "multirotor" | "tether")
     }
 
     /// Build the run `opts` describes without flying it: to fly it alone or beside others of
     /// its kind ([`PreparedRun`]). The errors are [`Scenario::run`]'s, found when building;
-    /// plants without a batched vector field (all but the multirotor) are built when they fly.
+    /// plants without a batched vector field (the slung load, the contact tool) are built when
+    /// they fly.
     pub fn prepare(self, opts: RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
-        if self.batches() {
-            self.run_multirotor(self.reference.clone(), (), opts, Prepare)
-        } else {
-            Ok(Box::new(Alone(self, opts)))
+        match self.file.plant.kind.as_str() {
+            "multirotor" => self.run_multirotor(self.reference.clone(), (), opts, Prepare),
+            "tether" => self.run_tether(opts, Prepare),
+            _ => Ok(Box::new(Alone(self, opts))),
         }
     }
 }

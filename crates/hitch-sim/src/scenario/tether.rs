@@ -50,9 +50,10 @@
 
 use super::Scenario;
 use super::fields::{at, v3};
+use super::prepared::{Armed, Launch, Post};
 use crate::SimError;
 use crate::feedback::{Feedback, NoisyTruth, Truth};
-use crate::harness::{RunResult, Simulation};
+use crate::harness::Simulation;
 use crate::reference::{ReferenceContext, ReferenceSource};
 use crate::rng::SimRng;
 use crate::tether::{LinkEncoders, PlatformFeedSensor, TetherProbe};
@@ -525,7 +526,8 @@ fn check_link(field: &str, q: &Vector3<f64>) -> Result<(), SimError> {
 impl Scenario {
     /// The tethered vehicle under the tether controller, with its encoders and platform feed,
     /// truth or noisy feedback, and the tether probe.
-    pub(super) fn run_tether(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
+    /// Built, then handed to `k` (flown now, or prepared for a campaign).
+    pub(super) fn run_tether<K: Launch>(&self, opts: super::RunOptions, k: K) -> Result<K::Out, SimError> {
         let setup = self.tether.as_ref().expect("validated on load: a tether scenario has its setup");
         let spec = self.file.tether.as_ref().expect("validated on load");
         let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
@@ -560,17 +562,18 @@ impl Scenario {
                 };
                 let filter = hitch_estimation::mocap_imu::MocapImuFilter::with_initial(params, &self.initial);
                 let fb = crate::feedback::Estimated::new(filter, imu, mocap);
-                self.tether_stack(plant, x0, dfl, fb, probe, opts)
+                self.tether_stack(plant, x0, dfl, fb, probe, opts, k)
             }
             _ => match &spec.state_noise {
-                Some(n) => self.tether_stack(plant, x0, dfl, *n, probe, opts),
-                None => self.tether_stack(plant, x0, dfl, Truth::default(), probe, opts),
+                Some(n) => self.tether_stack(plant, x0, dfl, *n, probe, opts, k),
+                None => self.tether_stack(plant, x0, dfl, Truth::default(), probe, opts, k),
             },
         }
     }
 
     /// The controller alone (ideal actuation) or followed by the allocation (rotors).
-    fn tether_stack<F: Feedback<TetheredVehicle>>(
+    #[allow(clippy::too_many_arguments)]
+    fn tether_stack<F: Feedback<TetheredVehicle> + 'static, K: Launch>(
         &self,
         plant: TetheredVehicle,
         x0: TetherState,
@@ -578,9 +581,10 @@ impl Scenario {
         fb: F,
         probe: TetherProbe,
         opts: super::RunOptions,
-    ) -> Result<RunResult, SimError> {
+        k: K,
+    ) -> Result<K::Out, SimError> {
         if self.file.vehicle.actuation == "ideal" {
-            return self.tether_sim(plant, x0, dfl, fb, probe, opts);
+            return self.tether_sim(plant, x0, dfl, fb, probe, opts, k);
         }
         let alloc = Allocator::new(
             *plant.vehicle_model().layout(),
@@ -588,10 +592,11 @@ impl Scenario {
             self.params.max_rotor_thrust(),
         )
         .map_err(at("vehicle"))?;
-        self.tether_sim(plant, x0, dfl.then(alloc), fb, probe, opts)
+        self.tether_sim(plant, x0, dfl.then(alloc), fb, probe, opts, k)
     }
 
-    fn tether_sim<C, F>(
+    #[allow(clippy::too_many_arguments)]
+    fn tether_sim<C, F, K: Launch>(
         &self,
         plant: TetheredVehicle,
         x0: TetherState,
@@ -599,14 +604,15 @@ impl Scenario {
         fb: F,
         probe: TetherProbe,
         opts: super::RunOptions,
-    ) -> Result<RunResult, SimError>
+        k: K,
+    ) -> Result<K::Out, SimError>
     where
         C: hitch_core::Controller<
                 Reference = TetherReference,
                 Aux = (hitch_core::tether::TetherCoordinates, hitch_core::tether::PlatformFeed),
-            >,
+            > + 'static,
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        F: Feedback<TetheredVehicle>,
+        F: Feedback<TetheredVehicle> + 'static,
     {
         let setup = self.tether.as_ref().expect("validated on load");
         let spec = self.file.tether.as_ref().expect("validated on load");
@@ -620,7 +626,8 @@ impl Scenario {
             .probe(probe)
             .disturbances(self.disturbances.clone())
             .config(cfg);
-        self.with_options(b, opts).build()?.run(x0)
+        let sim = self.with_options(b, opts).build()?;
+        k.launch(Armed { sim, x0 }, Post::none())
     }
 }
 
