@@ -51,6 +51,72 @@ pub trait Real:
     fn min(self, o: Self) -> Self;
     /// `if c > 0 { a } else { b }`, lane by lane (a NaN `c` picks `b`).
     fn select_positive(c: Self, a: Self, b: Self) -> Self;
+    /// The largest integer not above, lane by lane (IEEE's, exact).
+    fn floor(self) -> Self;
+    /// `(sin x, cos x)`, lane by lane, by one algorithm for one value and for lanes
+    /// ([`sin_cos_reduced`]), so that a vector field written once gives the same bits both
+    /// ways; beyond [`SIN_COS_RANGE`] (and for NaN and infinities) libm's, lane by lane.
+    fn sin_cos(self) -> (Self, Self);
+}
+
+/// [`Real::sin_cos`] of two values at once, in one vector operation: `((sin a, cos a), (sin b,
+/// cos b))`, the bits of each alone.
+#[inline(always)]
+pub fn sin_cos2(a: f64, b: f64) -> ((f64, f64), (f64, f64)) {
+    let (s, c) = Real::sin_cos(Lanes::new([a, b, 0.0, 0.0]));
+    let (s, c) = (s.to_array(), c.to_array());
+    ((s[0], c[0]), (s[1], c[1]))
+}
+
+/// Where [`Real::sin_cos`] reduces its argument itself (rad): the reduction's products
+/// `y·C₁`, `y·C₂` are exact there.
+pub const SIN_COS_RANGE: f64 = 1.0e6;
+
+/// `(sin x, cos x)` for `|x| ≤` [`SIN_COS_RANGE`], with additions, subtractions,
+/// multiplications and `floor` only (no fused multiply-add, so every x86-64 target computes the
+/// same bits): `x` reduced by `y π/2` (`y` the nearest integer to `2x/π`) in the three parts of
+/// Cody & Waite (*Software Manual for the Elementary Functions*, 1980), `π/2 = C₁ + C₂ + C₃`
+/// with `C₁`, `C₂` of 26 and 27 significant bits; on `|r| ≤ π/4` the minimax polynomials of
+/// Moshier's Cephes library (`sin.c`: `sin r = r + r³ P(r²)`, `cos r = 1 − r²/2 + r⁴ Q(r²)`);
+/// the quadrant `y mod 4` picks and signs them. Within two units in the last place of libm's on
+/// the tested ranges, mostly one (`the_sine_and_cosine_are_libms_to_two_units_in_the_last_place`);
+/// about a third of libm's instructions for one value, and four at once in lanes.
+#[inline(always)]
+pub fn sin_cos_reduced<S: Real>(x: S) -> (S, S) {
+    const C: [f64; 3] = [2.0 * 0.7853981256484985, 2.0 * 3.774894707930798e-08, 2.0 * 2.6951514290790595e-15];
+    const SIN: [f64; 6] = [
+        1.5896230157654656e-10,
+        -2.5050747762857807e-08,
+        2.7557313621385722e-06,
+        -0.0001984126982958954,
+        0.008333333333322118,
+        -0.1666666666666663,
+    ];
+    const COS: [f64; 6] = [
+        -1.1358536521387682e-11,
+        2.087570084197473e-09,
+        -2.755731417929674e-07,
+        2.4801587288851704e-05,
+        -0.0013888888888873056,
+        0.041666666666666595,
+    ];
+    let k = S::splat;
+    let y = (x * k(std::f64::consts::FRAC_2_PI) + k(0.5)).floor();
+    let r = ((x - y * k(C[0])) - y * k(C[1])) - y * k(C[2]);
+    let z = r * r;
+    let horner = |c: &[f64; 6]| c[1..].iter().fold(k(c[0]), |acc, &ci| acc * z + k(ci));
+    let sn = r + r * z * horner(&SIN);
+    let cs = k(1.0) - k(0.5) * z + z * z * horner(&COS);
+    // The quadrant j = y mod 4 (exact): sin x = (sin r, cos r, −sin r, −cos r)[j], cos x =
+    // (cos r, −sin r, −cos r, sin r)[j].
+    let j = y - k(4.0) * (y * k(0.25)).floor();
+    let odd = j - k(2.0) * (j * k(0.5)).floor();
+    let (s1, c1) = (S::select_positive(odd - k(0.5), cs, sn), S::select_positive(odd - k(0.5), sn, cs));
+    let sign_s = S::select_positive(j - k(1.5), k(-1.0), k(1.0));
+    let sign_c = S::select_positive((j - k(0.5)) * (k(2.5) - j), k(-1.0), k(1.0));
+    // sin(±0) = ±0 (the sum above gives +0 for −0).
+    let s1 = S::select_positive(x.max(-x), s1 * sign_s, x);
+    (s1, c1 * sign_c)
 }
 
 impl Real for f64 {
@@ -73,6 +139,14 @@ impl Real for f64 {
     #[inline(always)]
     fn select_positive(c: Self, a: Self, b: Self) -> Self {
         if c > 0.0 { a } else { b }
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        f64::floor(self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        if self.abs() <= SIN_COS_RANGE { sin_cos_reduced(self) } else { f64::sin_cos(self) }
     }
 }
 
@@ -101,6 +175,18 @@ impl Real for Lanes {
     #[inline(always)]
     fn select_positive(c: Self, a: Self, b: Self) -> Self {
         c.simd_gt(wide::f64x4::ZERO).select(a, b)
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        wide::f64x4::floor(self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        if self.to_array().iter().all(|v| v.abs() <= SIN_COS_RANGE) {
+            return sin_cos_reduced(self);
+        }
+        let sc = self.to_array().map(Real::sin_cos);
+        (Lanes::new(sc.map(|v| v.0)), Lanes::new(sc.map(|v| v.1)))
     }
 }
 
@@ -225,6 +311,45 @@ mod tests {
         assert_eq!(bits((m * a).into()), bits(mat_vec(&rows(&m), &a.into())));
         assert_eq!(bits(m.tr_mul(&a).into()), bits(mat_tr_vec(&rows(&m), &a.into())));
         assert_eq!(bits(a.cross(&b).into()), bits(cross(&a.into(), &b.into())));
+    }
+
+    #[test]
+    fn the_sine_and_cosine_are_libms_to_two_units_in_the_last_place() {
+        // Against libm on a dense grid of [-50, 50] rad, near the multiples of π/4 (the
+        // reduction's and the polynomials' edges) and at large arguments: the difference in
+        // units of ε·max(|sin x|, |cos x|) (both are computed to that absolute precision), and
+        // one value and lanes alike bit for bit.
+        let ulp = |v: f64| f64::EPSILON * v.abs().max(f64::MIN_POSITIVE);
+        let mut xs: Vec<f64> = (0..200_001).map(|i| -50.0 + 5e-4 * i as f64).collect();
+        for k in -64..=64 {
+            let c = k as f64 * std::f64::consts::FRAC_PI_4;
+            xs.extend([-1e-9, -1e-15, 0.0, 1e-15, 1e-9].map(|d| c + d));
+        }
+        xs.extend([1e-300, -0.0, 1234.5678, -98765.4321, 999_999.0, 0.5 * SIN_COS_RANGE]);
+        let mut worst: f64 = 0.0;
+        for &x in &xs {
+            let (s, c) = Real::sin_cos(x);
+            let (sl, cl) = x.sin_cos();
+            let scale = ulp(sl.abs().max(cl.abs()));
+            worst = worst.max((s - sl).abs() / scale).max((c - cl).abs() / scale);
+            let (sv, cv) = Real::sin_cos(Lanes::splat(x));
+            assert_eq!(
+                (sv.to_array()[3].to_bits(), cv.to_array()[3].to_bits()),
+                (s.to_bits(), c.to_bits()),
+                "x = {x}"
+            );
+        }
+        // Measured: 1.39 (two units in the last place of a cosine near 0.72, at 3 of the
+        // 200 000 grid points; the others within one).
+        assert!(worst <= 1.5, "worst {worst}");
+        // Signed zero, beyond the range, and non-finite arguments.
+        assert_eq!(Real::sin_cos(-0.0f64).0.to_bits(), (-0.0f64).to_bits());
+        assert_eq!(Real::sin_cos(3e7f64), 3e7f64.sin_cos());
+        assert!(Real::sin_cos(f64::NAN).0.is_nan() && Real::sin_cos(f64::INFINITY).1.is_nan());
+        assert_eq!(sin_cos2(0.3, -2.0), (Real::sin_cos(0.3), Real::sin_cos(-2.0)));
+        let v = Real::sin_cos(Lanes::new([0.3, 3e7, f64::NAN, -2.0]));
+        assert_eq!(v.0.to_array()[1], 3e7f64.sin());
+        assert_eq!(v.1.to_array()[3], Real::sin_cos(-2.0f64).1);
     }
 
     #[test]

@@ -142,8 +142,7 @@ impl Signal for PlatformFeed {
 /// The link direction `d_C(φ, δ)` (paper, Sec. 2).
 #[inline]
 pub fn link_direction(phi: f64, delta: f64) -> Vector3<f64> {
-    let (sp, cp) = phi.sin_cos();
-    let (sd, cd) = delta.sin_cos();
+    let ((sp, cp), (sd, cd)) = crate::lanes::sin_cos2(phi, delta);
     Vector3::new(cd * cp, -sd, cd * sp)
 }
 
@@ -175,7 +174,8 @@ impl LinkTrig {
     /// At `q = [l, φ, δ]`.
     #[inline]
     pub fn new(q: &Vector3<f64>) -> Self {
-        Self { phi: q.y.sin_cos(), delta: q.z.sin_cos() }
+        let (phi, delta) = crate::lanes::sin_cos2(q.y, q.z);
+        Self { phi, delta }
     }
 
     /// [`link_jacobian`] at the link length `l`.

@@ -21,6 +21,7 @@
 
 use hitch_core::ParamError;
 use hitch_core::jet::{Jet, Jet1, Jet3, Jet33};
+use hitch_core::lanes::Real;
 use hitch_core::tether::{ORDER, PlatformMotion, PlatformState};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::f64::consts::FRAC_PI_2;
@@ -341,7 +342,7 @@ impl PlatformMotion for RectanglePatrol {
                 dpsi[0] += side.psi;
                 // One sine and cosine, of ψ/2: the attitude's quaternion takes them, and ψ's
                 // follow by the double-angle formulas.
-                let (sh, ch) = (0.5 * dpsi[0]).sin_cos();
+                let (sh, ch) = Real::sin_cos(0.5 * dpsi[0]);
                 let psi = Jet::from_derivatives(dpsi);
                 let (s, c) = psi.sin_cos_from((2.0 * sh * ch, (ch - sh) * (ch + sh)));
                 let u = Jet3::from_components(&c, &s, &Jet::constant(0.0));

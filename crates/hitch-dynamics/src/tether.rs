@@ -376,8 +376,8 @@ impl TetheredVehicle {
         let m = self.vehicle.params().mass;
         let (l, phi, delta) = (x.q.x, x.q.y, x.q.z);
         let (ld, phid, deltad) = (x.q_dot.x, x.q_dot.y, x.q_dot.z);
-        let (sp, cp) = phi.sin_cos();
-        let (sd, cd) = delta.sin_cos();
+        // The sine and cosine the batch computes in lanes (hitch_core::lanes::Real::sin_cos).
+        let ((sp, cp), (sd, cd)) = hitch_core::lanes::sin_cos2(phi, delta);
         let d = Vector3::new(cd * cp, -sd, cd * sp);
         let d_phi = Vector3::new(-cd * sp, 0.0, cd * cp);
         let d_delta = Vector3::new(-sd * cp, -cd, -sd * sp);

@@ -1,10 +1,10 @@
 //! Four tethered vehicles side by side in vector lanes ([`BatchPlant`]): the link's Lagrangian
 //! field of the module docs and the whole RK4 step in lanes, as the multirotor's batch does
 //! (`crate::multirotor::MultirotorBatch`). A step gathers the four states once and keeps every
-//! stage in lanes; per lane stay only what is not arithmetic: the platform's state at the
-//! stage's time (each plant's own motion, through its cache) and the sines and cosines of `φ`
-//! and `δ` (libm's, as alone). Every operation is the scalar field's, in nalgebra's order, so
-//! lane `l` is bit for bit plant `l` alone (the tests below).
+//! stage in lanes; per lane stays only the platform's state at the stage's time (each plant's
+//! own motion, through its cache). The sines and cosines of `φ` and `δ` are
+//! [`Real::sin_cos`]'s, for one plant alone as for lanes. Every operation is the scalar
+//! field's, in nalgebra's order, so lane `l` is bit for bit plant `l` alone (the tests below).
 //!
 //! The batch takes ideal thrust-and-torque commands (with or without the plants' first-order
 //! lag) on vehicles without body drag: the tether cases' actuation. Rotor commands, and drag,
@@ -189,10 +189,7 @@ impl TetherBatch {
         let (a_c, w_c, wd_c) =
             (lanes::gather(|l| a_c[l]), lanes::gather(|l| w_c[l]), lanes::gather(|l| wd_c[l]));
         let r_c = lanes::rotation(&lanes::gather(|l| q_c[l]));
-        let (phi, delta) = (x.q[1].to_array(), x.q[2].to_array());
-        let (sc_p, sc_d) = (phi.map(f64::sin_cos), delta.map(f64::sin_cos));
-        let (sp, cp) = (each(|l| sc_p[l].0), each(|l| sc_p[l].1));
-        let (sd, cd) = (each(|l| sc_d[l].0), each(|l| sc_d[l].1));
+        let ((sp, cp), (sd, cd)) = (Real::sin_cos(x.q[1]), Real::sin_cos(x.q[2]));
         let (l, ld, phid, deltad) = (x.q[0], x.qd[0], x.qd[1], x.qd[2]);
         let (m, zero, two) = (self.mass, Lanes::splat(0.0), Lanes::splat(2.0));
         let d = [cd * cp, -sd, cd * sp];
