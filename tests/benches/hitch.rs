@@ -420,6 +420,32 @@ fn tether(c: &mut Criterion) {
     g.bench_function("plant_rk4_step", |b| {
         b.iter(|| rk4_step(t, black_box(&x), 1e-3, |tt, s| plant.derivative(tt, s, &u, &env)))
     });
+    // Four tethered plants' RK4 step in lanes (hitch_core::lanes): compare with four of the above.
+    {
+        use hitch_core::lanes::{BatchPlant, LANES};
+        let plants: [TetheredVehicle; LANES] = std::array::from_fn(|l| {
+            let mut p = params::tognon_tether();
+            p.mass *= 1.0 + 0.01 * l as f64;
+            TetheredVehicle::new(Multirotor::new(p).unwrap(), TetherParams::paper(), platform.clone())
+                .unwrap()
+        });
+        let refs: [&TetheredVehicle; LANES] = std::array::from_fn(|l| &plants[l]);
+        let batch = TetheredVehicle::batch(refs).unwrap();
+        let xs = [x; LANES];
+        g.bench_function("plant_rk4_step_4_lanes", |b| {
+            b.iter(|| {
+                TetheredVehicle::rk4_step_lanes(
+                    &batch,
+                    refs,
+                    t,
+                    black_box(&xs),
+                    1e-3,
+                    [&u; LANES],
+                    [&env; LANES],
+                )
+            })
+        });
+    }
     g.bench_function("platform_patrol_state", |b| b.iter(|| platform.state(black_box(t))));
     let mut dfl = TetherDfl::new(plant.model(hitch_core::GRAVITY), TetherGains::paper()).unwrap();
     let body = plant.vehicle(&x);

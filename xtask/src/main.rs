@@ -84,6 +84,8 @@ fn bench(args: &[String]) -> Result<bool, String> {
         ("plant/multirotor_derivative", "multirotor derivative (one evaluation)"),
         ("plant/multirotor_rk4_step", "multirotor RK4 step (1 ms)"),
         ("plant/multirotor_rk4_step_4_lanes", "four multirotors' RK4 step in lanes (1 ms)"),
+        ("tether/plant_rk4_step", "tethered plant's RK4 step (1 ms, on the patrolling platform)"),
+        ("tether/plant_rk4_step_4_lanes", "four tethered plants' RK4 step in lanes (1 ms)"),
         ("control/se3_update", "SE(3) controller update"),
         ("control/position_pd_update", "position PD update"),
         ("control/acceleration_inversion_update", "acceleration inversion update"),

@@ -9,7 +9,12 @@
 //! instruction for the four), so lane `i` of a batched evaluation is
 //! bit-for-bit the `f64` evaluation of vehicle `i`: batching changes how fast runs go, never
 //! what they give. Branches become selects ([`Real::select_positive`], [`Real::max`],
-//! [`Real::min`]) so every lane follows its own.
+//! [`Real::min`]) so every lane follows its own. The sine and cosine are the one function libm
+//! cannot give four at a time: [`Real::sin_cos`] is one algorithm for both (within 2 ulp of
+//! libm's), so a field that uses it agrees with itself alone and in lanes.
+//!
+//! Plants that batch: the multirotor (`hitch-dynamics`'s `MultirotorBatch`, rotor commands) and
+//! the tethered vehicle (`TetherBatch`, ideal commands); [`BatchPlant`] is the slot for others.
 //!
 //! ```
 //! use hitch_core::lanes::{Lanes, Real};

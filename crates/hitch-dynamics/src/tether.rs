@@ -57,6 +57,12 @@
 //!   stays finite. [`TetheredVehicle::check_state`] refuses a start with `l ≤ 0` or `|δ| ≥ π/2`.
 //! - A link that would go slack (`f_L ≤ 0`, which the taut model cannot represent) is reported
 //!   as `link_slack` with the force (`force_N`), and `link_taut` when it pulls again.
+//!
+//! ## Four at a time
+//!
+//! [`TetherBatch`] is the field and the RK4 step of four tethered plants in vector lanes
+//! ([`hitch_core::lanes::BatchPlant`]), bit for bit each plant alone: campaigns fly tethered
+//! runs four at a time with it.
 
 use crate::multirotor::{Multirotor, MultirotorState};
 use hitch_core::command::MAX_ROTORS;
