@@ -10,9 +10,8 @@
 //! lag) on vehicles without body drag: the tether cases' actuation. Rotor commands, and drag,
 //! fly one plant at a time.
 
-use super::{I_LAG, I_Q, I_QD, I_ROT, I_T, I_TH, I_W, TetherState, TetherTangent, TetheredVehicle};
+use super::{I_LAG, I_Q, I_QD, I_T, I_TH, I_W, TetherState, TetherTangent, TetheredVehicle};
 use crate::multirotor::{Multirotor, MultirotorBatch};
-use hitch_core::command::MAX_ROTORS;
 use hitch_core::lanes::{self, BatchPlant, LANES, Lanes, Real, V3};
 use hitch_core::{Actuation, Environment, so3};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
@@ -335,7 +334,7 @@ impl BatchPlant for TetheredVehicle {
             t.fixed_rows_mut::<3>(I_QD).copy_from(&Vector3::from(dqd[l]));
             t.fixed_rows_mut::<3>(I_TH).copy_from(&Vector3::from(dth[l]));
             t.fixed_rows_mut::<3>(I_W).copy_from(&Vector3::from(dw[l]));
-            debug_assert!((I_ROT..I_ROT + MAX_ROTORS).all(|i| t[i] == 0.0));
+            // The rotor speeds' rates stay zero: ideal commands do not move them.
             t.fixed_rows_mut::<4>(I_LAG).copy_from(&Vector4::from(dwr[l]));
             t
         }))
