@@ -80,12 +80,13 @@ pub const SIN_COS_RANGE: f64 = 1.0e6;
 /// `(sin x, cos x)` for `|x| ≤` [`SIN_COS_RANGE`], with additions, subtractions,
 /// multiplications and `floor` only (no fused multiply-add, so every x86-64 target computes the
 /// same bits): `x` reduced by `y π/2` (`y` the nearest integer to `2x/π`) in the three parts of
-/// Cody & Waite (*Software Manual for the Elementary Functions*, 1980), `π/2 = C₁ + C₂ + C₃`
-/// with `C₁`, `C₂` of 26 and 27 significant bits; on `|r| ≤ π/4` the minimax polynomials of
+/// Cody & Waite (*Software Manual for the Elementary Functions*, 1980), `π/2 ≈ C₁ + C₂ + C₃`
+/// with `C₁`, `C₂` of 23 and 21 significant bits (so `y·C₁`, `y·C₂` are exact for the `y` of at
+/// most 20 bits in range); on `|r| ≤ π/4` the minimax polynomials of
 /// Moshier's Cephes library (`sin.c`: `sin r = r + r³ P(r²)`, `cos r = 1 − r²/2 + r⁴ Q(r²)`);
 /// the quadrant `y mod 4` picks and signs them. Within two units in the last place of libm's on
 /// the tested ranges, mostly one (`the_sine_and_cosine_are_libms_to_two_units_in_the_last_place`);
-/// about a third of libm's instructions for one value, and four at once in lanes.
+/// no tables and no branches but the range check, and four at once in lanes.
 #[inline(always)]
 pub fn sin_cos_reduced<S: Real>(x: S) -> (S, S) {
     const C: [f64; 3] = [2.0 * 0.7853981256484985, 2.0 * 3.774894707930798e-08, 2.0 * 2.6951514290790595e-15];
