@@ -199,6 +199,67 @@ impl Real for Lanes {
 /// A 3-vector of lanes (or of one `f64`): what the vector fields written for [`Real`] use.
 pub type V3<S> = [S; 3];
 
+/// `a + b`, component by component (nalgebra's vector sum).
+#[inline(always)]
+pub fn add<S: Real, const M: usize>(a: &[S; M], b: &[S; M]) -> [S; M] {
+    std::array::from_fn(|i| a[i] + b[i])
+}
+
+/// `a − b`, component by component.
+#[inline(always)]
+pub fn sub<S: Real, const M: usize>(a: &[S; M], b: &[S; M]) -> [S; M] {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+/// `a k`, component by component.
+#[inline(always)]
+pub fn scale<S: Real, const M: usize>(a: &[S; M], k: S) -> [S; M] {
+    a.map(|x| x * k)
+}
+
+/// `x + k y` as `TangentVector::axpy` computes it (`x + (y k)`).
+#[inline(always)]
+pub fn axpy<S: Real, const M: usize>(x: &[S; M], k: S, y: &[S; M]) -> [S; M] {
+    std::array::from_fn(|i| x[i] + y[i] * k)
+}
+
+/// A batch's tangent in lanes (structure of arrays): what [`rk4_in_lanes`] combines.
+pub trait LaneTangent: Copy {
+    /// `self k`, as `TangentVector::scaled`.
+    fn scaled(&self, k: Lanes) -> Self;
+    /// `self + k o`, as `TangentVector::axpy`.
+    fn axpy(&self, k: Lanes, o: &Self) -> Self;
+    /// `dexp⁻¹` at the step `self`: `v`, found at `x ⊕ self`, mapped back to `x`'s tangent, as
+    /// the state's `Manifold::dexp_inv`.
+    fn dexp_inv(&self, v: Self) -> Self;
+}
+
+/// A batch's state in lanes: what [`rk4_in_lanes`] steps.
+pub trait LaneState {
+    /// Its tangent in lanes.
+    type Tangent: LaneTangent;
+    /// `self ⊕ d`, as the state's `Manifold::retract`.
+    fn retract(&self, d: &Self::Tangent) -> Self;
+}
+
+/// `integrate::rk4_step` on a state kept in lanes throughout: the same stages, maps and sums,
+/// operation for operation, so lane `l` is the lone step of lane `l` when `f`, the retraction
+/// and `dexp⁻¹` are lane-exact.
+#[inline(always)]
+pub fn rk4_in_lanes<X: LaneState>(x: &X, h: f64, mut f: impl FnMut(&X) -> X::Tangent) -> X {
+    let (half, full) = (Lanes::splat(0.5 * h), Lanes::splat(h));
+    let k1 = f(x);
+    let d2 = k1.scaled(half);
+    let k2 = d2.dexp_inv(f(&x.retract(&d2)));
+    let d3 = k2.scaled(half);
+    let k3 = d3.dexp_inv(f(&x.retract(&d3)));
+    let d4 = k3.scaled(full);
+    let k4 = d4.dexp_inv(f(&x.retract(&d4)));
+    let (two, one) = (Lanes::splat(2.0), Lanes::splat(1.0));
+    let sum = k1.axpy(two, &k2).axpy(two, &k3).axpy(one, &k4);
+    x.retract(&sum.scaled(Lanes::splat(h / 6.0)))
+}
+
 /// `a × b`, in nalgebra's order of operations (`Vector3::cross`).
 #[inline(always)]
 pub fn cross<S: Real>(a: &V3<S>, b: &V3<S>) -> V3<S> {

@@ -7,7 +7,7 @@
 
 use super::field::{FieldInputs, FieldParams, FieldShape, FieldState, accelerations, loads, tangent};
 use super::{Multirotor, MultirotorState, MultirotorTangent};
-use hitch_core::lanes::{self, BatchPlant, LANES, Lanes, V3};
+use hitch_core::lanes::{self, BatchPlant, LANES, LaneState, LaneTangent, Lanes, V3};
 use hitch_core::{Actuation, Environment, RigidBodyState, so3};
 use nalgebra::{Quaternion, UnitQuaternion};
 
@@ -72,25 +72,10 @@ struct TangentLanes<const N: usize> {
     dr: [Lanes; N],
 }
 
-#[inline(always)]
-fn add3(a: &V3<Lanes>, b: &V3<Lanes>) -> V3<Lanes> {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-#[inline(always)]
-fn scale<const M: usize>(a: &[Lanes; M], k: Lanes) -> [Lanes; M] {
-    a.map(|x| x * k)
-}
-
-/// `x + k y`, as `TangentVector::axpy` (`x + (y k)`).
-#[inline(always)]
-fn axpy<const M: usize>(x: &[Lanes; M], k: Lanes, y: &[Lanes; M]) -> [Lanes; M] {
-    std::array::from_fn(|i| x[i] + y[i] * k)
-}
-
-impl<const N: usize> TangentLanes<N> {
+impl<const N: usize> LaneTangent for TangentLanes<N> {
     #[inline(always)]
     fn scaled(&self, k: Lanes) -> Self {
+        use lanes::scale;
         Self {
             dp: scale(&self.dp, k),
             dv: scale(&self.dv, k),
@@ -102,6 +87,7 @@ impl<const N: usize> TangentLanes<N> {
 
     #[inline(always)]
     fn axpy(&self, k: Lanes, o: &Self) -> Self {
+        use lanes::axpy;
         Self {
             dp: axpy(&self.dp, k, &o.dp),
             dv: axpy(&self.dv, k, &o.dv),
@@ -131,17 +117,19 @@ impl<const N: usize> StateLanes<N> {
             r: lanes::gather(|l| std::array::from_fn(|i| xs[l].rotor_speeds[i])),
         }
     }
+}
 
+impl<const N: usize> LaneState for StateLanes<N> {
+    type Tangent = TangentLanes<N>;
     /// `x ⊕ δ`, as `MultirotorState::retract`.
     #[inline(always)]
     fn retract(&self, d: &TangentLanes<N>) -> Self {
-        let q = so3::compose_lanes(&self.q, &d.dth);
         Self {
-            p: add3(&self.p, &d.dp),
-            v: add3(&self.v, &d.dv),
-            q,
-            w: add3(&self.w, &d.dw),
-            r: std::array::from_fn(|i| self.r[i] + d.dr[i]),
+            p: lanes::add(&self.p, &d.dp),
+            v: lanes::add(&self.v, &d.dv),
+            q: so3::compose_lanes(&self.q, &d.dth),
+            w: lanes::add(&self.w, &d.dw),
+            r: lanes::add(&self.r, &d.dr),
         }
     }
 }
@@ -179,19 +167,7 @@ impl MultirotorBatch {
             tau_ext: lanes::gather(|l| envs[l].ext.torque.into()),
         };
         let g = Lanes::new(std::array::from_fn(|l| envs[l].gravity));
-        let x = StateLanes::<N>::of(xs);
-        let f = |s: &StateLanes<N>| self.field_lanes(s, &u, g);
-        let (half, full) = (Lanes::splat(0.5 * h), Lanes::splat(h));
-        let k1 = f(&x);
-        let d2 = k1.scaled(half);
-        let k2 = d2.dexp_inv(f(&x.retract(&d2)));
-        let d3 = k2.scaled(half);
-        let k3 = d3.dexp_inv(f(&x.retract(&d3)));
-        let d4 = k3.scaled(full);
-        let k4 = d4.dexp_inv(f(&x.retract(&d4)));
-        let (two, one) = (Lanes::splat(2.0), Lanes::splat(1.0));
-        let sum = k1.axpy(two, &k2).axpy(two, &k3).axpy(one, &k4);
-        let x1 = x.retract(&sum.scaled(Lanes::splat(h / 6.0)));
+        let x1 = lanes::rk4_in_lanes(&StateLanes::<N>::of(xs), h, |s| self.field_lanes(s, &u, g));
         let (p, v, q, w, r) = (
             lanes::scatter(&x1.p),
             lanes::scatter(&x1.v),

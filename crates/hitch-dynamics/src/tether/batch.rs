@@ -12,7 +12,9 @@
 
 use super::{I_LAG, I_Q, I_QD, I_T, I_TH, I_W, TetherState, TetherTangent, TetheredVehicle};
 use crate::multirotor::{Multirotor, MultirotorBatch};
-use hitch_core::lanes::{self, BatchPlant, LANES, Lanes, Real, V3};
+use hitch_core::lanes::{
+    self, BatchPlant, LANES, LaneState, LaneTangent, Lanes, Real, V3, add, axpy, scale, sub,
+};
 use hitch_core::{Actuation, Environment, so3};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
 
@@ -53,34 +55,13 @@ struct TangentLanes {
     dwrench: [Lanes; 4],
 }
 
-#[inline(always)]
-fn add<const M: usize>(a: &[Lanes; M], b: &[Lanes; M]) -> [Lanes; M] {
-    std::array::from_fn(|i| a[i] + b[i])
-}
-
-#[inline(always)]
-fn sub<const M: usize>(a: &[Lanes; M], b: &[Lanes; M]) -> [Lanes; M] {
-    std::array::from_fn(|i| a[i] - b[i])
-}
-
-#[inline(always)]
-fn scale<const M: usize>(a: &[Lanes; M], k: Lanes) -> [Lanes; M] {
-    a.map(|x| x * k)
-}
-
-/// `x + k y`, as `TangentVector::axpy` (`x + (y k)`).
-#[inline(always)]
-fn axpy<const M: usize>(x: &[Lanes; M], k: Lanes, y: &[Lanes; M]) -> [Lanes; M] {
-    std::array::from_fn(|i| x[i] + y[i] * k)
-}
-
 /// Lanes of one per-lane scalar.
 #[inline(always)]
 fn each(f: impl Fn(usize) -> f64) -> Lanes {
     Lanes::new(std::array::from_fn(f))
 }
 
-impl TangentLanes {
+impl LaneTangent for TangentLanes {
     #[inline(always)]
     fn scaled(&self, k: Lanes) -> Self {
         Self {
@@ -124,7 +105,10 @@ impl StateLanes {
             wrench: lanes::gather(|l| xs[l].wrench.into()),
         }
     }
+}
 
+impl LaneState for StateLanes {
+    type Tangent = TangentLanes;
     /// `x ⊕ δ`, as `TetherState::retract`.
     #[inline(always)]
     fn retract(&self, d: &TangentLanes) -> Self {
@@ -255,19 +239,7 @@ impl TetherBatch {
         h: f64,
         u: &Inputs,
     ) -> [TetherState; LANES] {
-        let x = StateLanes::of(xs);
-        let f = |s: &StateLanes| self.field(plants, s, u);
-        let (half, full) = (Lanes::splat(0.5 * h), Lanes::splat(h));
-        let k1 = f(&x);
-        let d2 = k1.scaled(half);
-        let k2 = d2.dexp_inv(f(&x.retract(&d2)));
-        let d3 = k2.scaled(half);
-        let k3 = d3.dexp_inv(f(&x.retract(&d3)));
-        let d4 = k3.scaled(full);
-        let k4 = d4.dexp_inv(f(&x.retract(&d4)));
-        let (two, one) = (Lanes::splat(2.0), Lanes::splat(1.0));
-        let sum = k1.axpy(two, &k2).axpy(two, &k3).axpy(one, &k4);
-        let x1 = x.retract(&sum.scaled(Lanes::splat(h / 6.0)));
+        let x1 = lanes::rk4_in_lanes(&StateLanes::of(xs), h, |s| self.field(plants, s, u));
         let (t, q, qd, att, w, wrench) = (
             x1.t.to_array(),
             lanes::scatter(&x1.q),
