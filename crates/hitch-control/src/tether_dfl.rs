@@ -33,7 +33,10 @@
 //! `singular_decoupling` and holds its thrust with zero torque instead of dividing by zero.
 //!
 //! The platform's motion enters through `Φ` to the 4th order of its position and the 3rd of
-//! its angular velocity ([`hitch_core::tether::PlatformFeed`]).
+//! its angular velocity ([`hitch_core::tether::PlatformFeed`]). The first three lines come
+//! from one [`ThrustSeries`]: `Φ`'s jets evaluated once, order by order, solving each line for
+//! its top input as its order is reached (one evaluation where three jets of 3, 4 and 5
+//! coefficients did the same, to round-off).
 //!
 //! ```
 //! use hitch_control::tether_dfl::{TetherDfl, TetherGains};
@@ -54,10 +57,10 @@
 //! assert!((u.thrust - f.norm()).abs() < 1e-9 && u.torque_b.norm() < 1e-9);
 //! ```
 
-use hitch_core::jet::{FrameJet, Jet};
+use hitch_core::jet::Jet;
 use hitch_core::tether::{
     LinkCoordinates, LinkTrig, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
-    TetherReference, thrust_sensitivity_at, thrust_vector_at,
+    TetherReference, ThrustSeries, thrust_sensitivity_at, thrust_vector_at,
 };
 use hitch_core::{Controller, Diagnostics, Fault, ParamError, RigidBodyState, Sampled, ThrustTorqueCmd};
 use nalgebra::{Matrix3, Vector3};
@@ -205,16 +208,12 @@ impl TetherDfl {
         r: &TetherReference,
     ) -> ThrustTorqueCmd {
         let m = &self.model;
-        let p_c = pf.position_jet();
-        // The platform's attitude along time as `R_C` and `ω_C`'s coefficients: carrying the
-        // link's direction to the world by recursion on ω costs under half of R_C's own jet.
-        let r_c = pf.attitude_jet::<ORDER>();
         let rot = x.q_wb.to_rotation_matrix().into_inner();
         let w = x.w_b;
         let e3 = Vector3::z();
         // φ's and δ's sines and cosines, shared by the sensitivity and every jet below.
         let trig = LinkTrig::new(&c.q);
-        let a = thrust_sensitivity_at(m, c.q.x, &trig, &r_c.value());
+        let a = thrust_sensitivity_at(m, c.q.x, &trig, &pf.q_wc.to_rotation_matrix().into_inner());
         // J_q's columns have norms 1, l cos δ, l: singular (in any useful sense) when l cos δ or l
         // is tiny.
         let conditioned = c.q.x > 1e-6 && (c.q.x * trig.delta.1).abs() > 1e-6;
@@ -225,12 +224,6 @@ impl TetherDfl {
                 c.q.z.to_degrees()
             ));
         };
-        let phi =
-            |q: [Vector3<f64>; ORDER]| thrust_vector_at(m, &Jet::from_derivatives(q), &trig, &p_c, &r_c);
-        // Φ itself needs q to the 2nd derivative, Φ̇ to the 3rd: jets of 3 and 4 coefficients
-        // for those (a product of jets of N coefficients costs ∝ N²: 9 and 16 against 25).
-        let (p_c3, r_c3) = (p_c.truncate::<3>(), pf.attitude_jet::<3>());
-        let (p_c4, r_c4) = (p_c.truncate::<4>(), pf.attitude_jet::<4>());
         let z = Vector3::zeros();
         // The dynamic extension: advance (T, Ṫ) over the last period with its T̈.
         match self.last_t {
@@ -243,7 +236,9 @@ impl TetherDfl {
             None => {
                 // Start on the thrust that gives the reference's acceleration along the current
                 // thrust axis, and its rate.
-                let f = phi([c.q, c.q_dot, r.q[2], r.q[3], z]).thrust;
+                let q = Jet::from_derivatives([c.q, c.q_dot, r.q[2], r.q[3], z]);
+                let f =
+                    thrust_vector_at(m, &q, &trig, &pf.position_jet(), &pf.attitude_jet::<ORDER>()).thrust;
                 let zb = rot * e3;
                 self.thrust = zb.dot(&f.value());
                 self.thrust_rate = zb.dot(&f.derivative(1));
@@ -254,15 +249,17 @@ impl TetherDfl {
         if tt.abs() < 1e-6 * m.mass * m.gravity.max(1.0) {
             return self.singular(format!("thrust {tt:.3e} N: the thrust direction cannot be steered"));
         }
-        // q̈ and q⃛ of the model at the current state.
+        // q̈ and q⃛ of the model at the current state, from Φ = f and Φ̇ = ḟ, each affine in its
+        // top input through A: one series of Φ's jets, solved order by order.
+        let mut series = ThrustSeries::new(m, &c.q, &c.q_dot, &trig, pf);
         let f = rot * e3 * tt;
-        let phi0 = thrust_vector_at(m, &Jet::from_derivatives([c.q, c.q_dot, z]), &trig, &p_c3, &r_c3);
-        let q_dd = a_inv * (f - phi0.thrust.value());
+        let q_dd = a_inv * (f - series.without_top());
+        series.set_top(&q_dd);
         let wxe3 = w.cross(&e3);
         let f_dot = rot * (e3 * td + wxe3 * tt);
-        let phi1 = thrust_vector_at(m, &Jet::from_derivatives([c.q, c.q_dot, q_dd, z]), &trig, &p_c4, &r_c4);
-        let q_ddd = a_inv * (f_dot - phi1.thrust.derivative(1));
-        let f_dd0 = phi([c.q, c.q_dot, q_dd, q_ddd, z]).thrust.derivative(2);
+        let q_ddd = a_inv * (f_dot - series.without_top());
+        series.set_top(&q_ddd);
+        let f_dd0 = series.without_top();
         // Outer loop (eq. 13).
         let xi = [r.q[0] - c.q, r.q[1] - c.q_dot, r.q[2] - q_dd, r.q[3] - q_ddd];
         let mut v = r.q[4];

@@ -45,6 +45,9 @@ use crate::jet::{AttitudeJet, FrameJet, Jet, Jet3, Jet33};
 use crate::signals::Signal;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
+mod series;
+pub use series::ThrustSeries;
+
 /// Jets of size 5: a quantity and its derivatives to the 4th order.
 pub const ORDER: usize = 5;
 
