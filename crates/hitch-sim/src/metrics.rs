@@ -62,8 +62,8 @@ impl ErrorSeries {
 
     /// The `q`-th percentile (0–100, nearest rank) of the absolute error.
     pub fn percentile(&self, q: f64) -> f64 {
-        let abs: Vec<f64> = self.err.iter().map(|e| e.abs()).collect();
-        percentile(&abs, q)
+        let mut abs: Vec<f64> = self.err.iter().map(|e| e.abs()).collect();
+        percentile_in(&mut abs, q)
     }
 
     /// First time after which the absolute error stays below `band` (s); `None` if it never
@@ -184,13 +184,17 @@ impl TrackingRecorder {
 
 /// Nearest-rank percentile of `v` (`q` in 0–100); NaN when empty.
 pub fn percentile(v: &[f64], q: f64) -> f64 {
-    if v.is_empty() {
+    percentile_in(&mut v.to_vec(), q)
+}
+
+/// [`percentile`] of `s`, reordering it.
+fn percentile_in(s: &mut [f64], q: f64) -> f64 {
+    if s.is_empty() {
         return f64::NAN;
     }
-    let mut s: Vec<f64> = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
     let rank = ((q / 100.0) * s.len() as f64).ceil().max(1.0) as usize;
-    s[rank.min(s.len()) - 1]
+    // The rank-th smallest: a selection, not a sort (the same element, in linear time).
+    *s.select_nth_unstable_by(rank.min(s.len()) - 1, |a, b| a.total_cmp(b)).1
 }
 
 /// Overshoot of a step from `from` to `to` (fraction of the step length): the largest excursion
@@ -244,6 +248,14 @@ mod tests {
         assert_eq!(r.settling_time(0.05), Some(2.0));
         assert_eq!(r.max_speed(), 5.0);
         assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 50.0), 2.0);
+        // The selection is the sorted array's nearest-rank element, ties and signs included.
+        let v: Vec<f64> = (0..1001).map(|i| (((i * 7919) % 1009) as f64 - 500.0).round() * 0.5).collect();
+        let mut sorted = v.clone();
+        sorted.sort_by(f64::total_cmp);
+        for q in [0.0, 0.1, 5.0, 50.0, 95.0, 99.9, 100.0] {
+            let rank = ((q / 100.0) * v.len() as f64).ceil().max(1.0) as usize;
+            assert_eq!(percentile(&v, q).to_bits(), sorted[rank - 1].to_bits(), "q = {q}");
+        }
         assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 100.0), 4.0);
     }
 

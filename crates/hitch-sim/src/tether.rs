@@ -296,16 +296,10 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
         for (i, (name, unit)) in
             [("l", "m"), ("phi", "rad"), ("delta", "rad"), ("yaw", "rad")].iter().enumerate()
         {
+            // Both statistics are of |e| already (the RMS squares it, the max takes it).
             let s = &self.err[i];
-            let abs: ErrorSeries = {
-                let mut a = ErrorSeries::default();
-                for (t, v) in s.times().iter().zip(s.values()) {
-                    a.push(*t, v.abs());
-                }
-                a
-            };
-            m.insert(&format!("max_{name}_err_{unit}"), abs.max_after(t0));
-            m.insert(&format!("rms_{name}_err_{unit}"), abs.rms_after(t0));
+            m.insert(&format!("max_{name}_err_{unit}"), s.max_after(t0));
+            m.insert(&format!("rms_{name}_err_{unit}"), s.rms_after(t0));
         }
         // Growth: the largest length error over the second half of the scored time against the
         // first half's (≤ 1 for decaying or steady errors; a loop losing stability grows).
