@@ -57,13 +57,19 @@
 //! assert!((u.thrust - f.norm()).abs() < 1e-9 && u.torque_b.norm() < 1e-9);
 //! ```
 
+mod law;
+
 use hitch_core::jet::Jet;
+use hitch_core::lanes::{LANES, Lanes, Real, gather, rotation};
 use hitch_core::tether::{
-    LinkCoordinates, LinkTrig, ORDER, PlatformFeed, PlatformState, TetherCoordinates, TetherModel,
-    TetherReference, ThrustSeries, thrust_sensitivity_at, thrust_vector_at,
+    LinkCoordinates, LinkTrig, ORDER, PlatformFeed, PlatformState, SeriesModel, SeriesPlatform,
+    TetherCoordinates, TetherModel, TetherReference, thrust_vector_at,
 };
-use hitch_core::{Controller, Diagnostics, Fault, ParamError, RigidBodyState, Sampled, ThrustTorqueCmd};
-use nalgebra::{Matrix3, Vector3};
+use hitch_core::{
+    Controller, Diagnostics, Fault, ParamError, RigidBodyState, Sampled, SignalSet, ThrustTorqueCmd,
+};
+use law::{LawIn, LawOut};
+use nalgebra::Vector3;
 
 /// The coefficients `[k₀, k₁, k₂, k₃]` of `s⁴ + k₃ s³ + k₂ s² + k₁ s + k₀ = Π (s − pᵢ)` (real poles).
 fn quartic(p: [f64; 4]) -> [f64; 4] {
@@ -207,119 +213,186 @@ impl TetherDfl {
         pf: &PlatformState,
         r: &TetherReference,
     ) -> ThrustTorqueCmd {
-        let m = &self.model;
-        let rot = x.q_wb.to_rotation_matrix().into_inner();
-        let w = x.w_b;
-        let e3 = Vector3::z();
         // φ's and δ's sines and cosines, shared by the sensitivity and every jet below.
         let trig = LinkTrig::new(&c.q);
-        let a = thrust_sensitivity_at(m, c.q.x, &trig, &pf.q_wc.to_rotation_matrix().into_inner());
-        // J_q's columns have norms 1, l cos δ, l: singular (in any useful sense) when l cos δ or l
-        // is tiny.
-        let conditioned = c.q.x > 1e-6 && (c.q.x * trig.delta.1).abs() > 1e-6;
-        let Some(a_inv) = a.try_inverse().filter(|ai| conditioned && ai.iter().all(|v| v.is_finite())) else {
+        if !conditioned(c.q.x, trig.delta.1) {
             return self.singular(format!(
                 "dPhi/dq'' singular at l = {:.3} m, delta = {:.1} deg (l = 0 or |delta| = 90 deg)",
                 c.q.x,
                 c.q.z.to_degrees()
             ));
-        };
-        let z = Vector3::zeros();
+        }
+        let m = &self.model;
         // The dynamic extension: advance (T, Ṫ) over the last period with its T̈.
         match self.last_t {
             Some(t0) if t > t0 => {
-                let h = t - t0;
-                self.thrust += self.thrust_rate * h + 0.5 * self.thrust_acc * h * h;
-                self.thrust_rate += self.thrust_acc * h;
+                (self.thrust, self.thrust_rate) =
+                    advance(self.thrust, self.thrust_rate, self.thrust_acc, t - t0);
             }
             Some(_) => {}
             None => {
                 // Start on the thrust that gives the reference's acceleration along the current
                 // thrust axis, and its rate.
-                let q = Jet::from_derivatives([c.q, c.q_dot, r.q[2], r.q[3], z]);
+                let q = Jet::from_derivatives([c.q, c.q_dot, r.q[2], r.q[3], Vector3::zeros()]);
                 let f =
                     thrust_vector_at(m, &q, &trig, &pf.position_jet(), &pf.attitude_jet::<ORDER>()).thrust;
-                let zb = rot * e3;
+                let zb = x.q_wb * Vector3::z();
                 self.thrust = zb.dot(&f.value());
                 self.thrust_rate = zb.dot(&f.derivative(1));
             }
         }
         self.last_t = Some(t);
-        let (tt, td) = (self.thrust, self.thrust_rate);
-        if tt.abs() < 1e-6 * m.mass * m.gravity.max(1.0) {
+        let tt = self.thrust;
+        if thrust_too_small(tt, m) {
             return self.singular(format!("thrust {tt:.3e} N: the thrust direction cannot be steered"));
         }
-        // q̈ and q⃛ of the model at the current state, from Φ = f and Φ̇ = ḟ, each affine in its
-        // top input through A: one series of Φ's jets, solved order by order.
-        let mut series = ThrustSeries::new(m, &c.q, &c.q_dot, &trig, pf);
-        let f = rot * e3 * tt;
-        let q_dd = a_inv * (f - series.without_top());
-        series.set_top(&q_dd);
-        let wxe3 = w.cross(&e3);
-        let f_dot = rot * (e3 * td + wxe3 * tt);
-        let q_ddd = a_inv * (f_dot - series.without_top());
-        series.set_top(&q_ddd);
-        let f_dd0 = series.without_top();
-        // Outer loop (eq. 13).
-        let xi = [r.q[0] - c.q, r.q[1] - c.q_dot, r.q[2] - q_dd, r.q[3] - q_ddd];
-        let mut v = r.q[4];
-        for i in 0..3 {
-            let k = &self.gains.k_q[i];
-            v[i] += k[0] * xi[0][i] + k[1] * xi[1][i] + k[2] * xi[2][i] + k[3] * xi[3][i];
-        }
-        // The thrust vector's second derivative that gives q⁽⁴⁾ = v, in the body frame, less the
-        // terms without ū: c_b = T̈ e₃ + T ω̇ × e₃.
-        let f_dd = a * v + f_dd0;
-        let cb = rot.transpose() * f_dd - wxe3 * (2.0 * td) - w.cross(&wxe3) * tt;
-        let t_acc = cb.z;
-        let (wd_x, wd_y) = (-cb.y / tt, cb.x / tt);
-        // Yaw (ZYX): ψ̇ = h·ω, ψ̈ = h·ω̇ + ψ̈|_{ω̇=0}.
-        let (psi, psi_rate, psi_acc0, h) = yaw_terms(&rot, &w);
-        if h.z.abs() < 1e-6 {
+        let out = law::law(&LawIn {
+            model: SeriesModel::of(m),
+            inertia: m.inertia.into(),
+            k_q: self.gains.k_q,
+            k_yaw: self.gains.k_yaw,
+            thrust: tt,
+            thrust_rate: self.thrust_rate,
+            rot: rotation(&x.q_wb.coords.into()),
+            w: x.w_b.into(),
+            q: c.q.into(),
+            q_dot: c.q_dot.into(),
+            trig: (trig.phi, trig.delta),
+            pf: SeriesPlatform::of(pf),
+            r_q: r.q.map(Into::into),
+            r_yaw: r.yaw,
+        });
+        self.finish(out)
+    }
+
+    /// The step's outputs taken: the yaw row's check, the diagnostics, the command.
+    fn finish(&mut self, out: LawOut<f64>) -> ThrustTorqueCmd {
+        if out.h_z.abs() < YAW_ROW_MIN {
             return self.singular(format!(
                 "yaw row singular: dpsi/dw_z = {:.2e} (roll or pitch at a quarter turn)",
-                h.z
+                out.h_z
             ));
         }
-        let xi_yaw = [wrap(r.yaw[0] - psi), r.yaw[1] - psi_rate];
-        let v4 = r.yaw[2] + self.gains.k_yaw[0] * xi_yaw[0] + self.gains.k_yaw[1] * xi_yaw[1];
-        let wd_z = (v4 - psi_acc0 - h.y * wd_y) / h.z;
-        let wd = Vector3::new(wd_x, wd_y, wd_z);
-        let j = Matrix3::from_diagonal(&m.inertia);
-        let tau = j * wd + w.cross(&(j * w));
-        self.thrust_acc = t_acc;
+        self.thrust_acc = out.thrust_acc;
         self.fault = None;
-        self.last =
-            Some(Step { xi, xi_yaw, q_ddot: q_dd, q_dddot: q_ddd, v, link_force: m.link_force(q_dd.x) });
-        ThrustTorqueCmd { thrust: tt, torque_b: tau }
+        self.last = Some(Step {
+            xi: out.xi.map(Into::into),
+            xi_yaw: out.xi_yaw,
+            q_ddot: out.q_dd.into(),
+            q_dddot: out.q_ddd.into(),
+            v: out.v.into(),
+            link_force: out.link_force,
+        });
+        ThrustTorqueCmd { thrust: self.thrust, torque_b: out.torque.into() }
+    }
+
+    /// [`Controller::update_lanes`]: the four steps in lanes when every one of them is an
+    /// ordinary step (signals present, past its first update, at a later time, no singularity);
+    /// `None` otherwise, before any controller changes. Each lane gives its controller's
+    /// `update` bit for bit.
+    fn control_lanes(
+        ctrls: [&mut Self; LANES],
+        t: [f64; LANES],
+        x: [&RigidBodyState; LANES],
+        aux: [&<<Self as Controller>::Aux as SignalSet>::Data; LANES],
+        r: [&TetherReference; LANES],
+    ) -> Option<[ThrustTorqueCmd; LANES]> {
+        let mut cs = [LinkCoordinates { q: Vector3::zeros(), q_dot: Vector3::zeros() }; LANES];
+        let mut pfs = [PlatformState::at_rest(Vector3::zeros(), nalgebra::UnitQuaternion::identity()); LANES];
+        let mut h = [0.0; LANES];
+        for l in 0..LANES {
+            let (Some(c), Some(pf)) = aux[l] else { return None };
+            let t0 = ctrls[l].last_t.filter(|t0| t[l] > *t0)?;
+            (cs[l], pfs[l], h[l]) = (c.value, pf.value, t[l] - t0);
+        }
+        let ln = |f: &dyn Fn(usize) -> f64| Lanes::new(std::array::from_fn(f));
+        let v3 = |f: &dyn Fn(usize) -> [f64; 3]| gather(f);
+        let q = v3(&|l| cs[l].q.into());
+        // Real's, not wide's own f64x4::sin_cos (another algorithm, other bits).
+        let (sp, cp) = Real::sin_cos(q[1]);
+        let (sd, cd) = Real::sin_cos(q[2]);
+        let (tt, td) = advance(
+            ln(&|l| ctrls[l].thrust),
+            ln(&|l| ctrls[l].thrust_rate),
+            ln(&|l| ctrls[l].thrust_acc),
+            Lanes::new(h),
+        );
+        let (l_, cd_, tt_) = (q[0].to_array(), cd.to_array(), tt.to_array());
+        if (0..LANES).any(|l| !conditioned(l_[l], cd_[l]) || thrust_too_small(tt_[l], &ctrls[l].model)) {
+            return None;
+        }
+        let sm: [SeriesModel<f64>; LANES] = std::array::from_fn(|l| SeriesModel::of(&ctrls[l].model));
+        let spf: [SeriesPlatform<f64>; LANES] = std::array::from_fn(|l| SeriesPlatform::of(&pfs[l]));
+        let rot: [[[f64; 3]; 3]; LANES] = std::array::from_fn(|l| rotation(&x[l].q_wb.coords.into()));
+        let out = law::law(&LawIn {
+            model: SeriesModel {
+                mass: ln(&|l| sm[l].mass),
+                jbar: ln(&|l| sm[l].jbar),
+                taubar: ln(&|l| sm[l].taubar),
+                gravity: ln(&|l| sm[l].gravity),
+            },
+            inertia: v3(&|l| ctrls[l].model.inertia.into()),
+            k_q: std::array::from_fn(|c| gather(|l| ctrls[l].gains.k_q[c])),
+            k_yaw: gather(|l| ctrls[l].gains.k_yaw),
+            thrust: tt,
+            thrust_rate: td,
+            rot: std::array::from_fn(|i| v3(&|l| rot[l][i])),
+            w: v3(&|l| x[l].w_b.into()),
+            q,
+            q_dot: v3(&|l| cs[l].q_dot.into()),
+            trig: ((sp, cp), (sd, cd)),
+            pf: SeriesPlatform {
+                r_c: std::array::from_fn(|i| v3(&|l| spf[l].r_c[i])),
+                p: std::array::from_fn(|k| v3(&|l| spf[l].p[k])),
+                w: std::array::from_fn(|k| v3(&|l| spf[l].w[k])),
+            },
+            r_q: std::array::from_fn(|k| v3(&|l| r[l].q[k].into())),
+            r_yaw: gather(|l| r[l].yaw),
+        });
+        let h_z = out.h_z.to_array();
+        if h_z.iter().any(|v| v.abs() < YAW_ROW_MIN) {
+            return None;
+        }
+        let (td_, acc_, lf_) = (td.to_array(), out.thrust_acc.to_array(), out.link_force.to_array());
+        let lane3 = |v: &[Lanes; 3], l: usize| [v[0].to_array()[l], v[1].to_array()[l], v[2].to_array()[l]];
+        let xi_yaw = out.xi_yaw.map(|v| v.to_array());
+        let mut it = ctrls.into_iter().enumerate();
+        Some(std::array::from_fn(|_| {
+            let (l, c) = it.next().expect("one controller per lane");
+            (c.thrust, c.thrust_rate, c.last_t) = (tt_[l], td_[l], Some(t[l]));
+            c.finish(LawOut {
+                thrust_acc: acc_[l],
+                torque: lane3(&out.torque, l),
+                xi: out.xi.map(|v| lane3(&v, l)),
+                xi_yaw: [xi_yaw[0][l], xi_yaw[1][l]],
+                q_dd: lane3(&out.q_dd, l),
+                q_ddd: lane3(&out.q_ddd, l),
+                v: lane3(&out.v, l),
+                link_force: lf_[l],
+                h_z: h_z[l],
+            })
+        }))
     }
 }
 
-/// `ψ = atan2(R₁₀, R₀₀)`, `ψ̇ = h·ω`, `ψ̈` with `ω̇ = 0`, and `h = ∂ψ̇/∂ω` (body rates). With
-/// `a = R₀₀`, `b = R₁₀` and a constant rate, `Ṙe₁ = R (ω × e₁)` and `R̈e₁ = R (ω × (ω × e₁))` give
-/// `ȧ, ḃ, ä, b̈`; then `ψ̇ = (a ḃ − b ȧ)/n` and `ψ̈ = (a b̈ − b ä)/n − ψ̇ ṅ/n` with `n = a² + b²`,
-/// `ṅ = 2 (a ȧ + b ḃ)` (the test holds this to the attitude's jet and to finite differences).
-fn yaw_terms(rot: &Matrix3<f64>, w: &Vector3<f64>) -> (f64, f64, f64, Vector3<f64>) {
-    let (a, b) = (rot[(0, 0)], rot[(1, 0)]);
-    let we1 = Vector3::new(0.0, w.z, -w.y);
-    let wwe1 = Vector3::new(-(w.y * w.y + w.z * w.z), w.x * w.y, w.x * w.z);
-    let (ad, bd) = (rot.row(0).dot(&we1.transpose()), rot.row(1).dot(&we1.transpose()));
-    let (add, bdd) = (rot.row(0).dot(&wwe1.transpose()), rot.row(1).dot(&wwe1.transpose()));
-    let n = a * a + b * b;
-    let rate = (a * bd - b * ad) / n;
-    let acc = (a * bdd - b * add) / n - rate * 2.0 * (a * ad + b * bd) / n;
-    let h = Vector3::new(
-        0.0,
-        (rot[(1, 0)] * rot[(0, 2)] - rot[(0, 0)] * rot[(1, 2)]) / n,
-        (rot[(0, 0)] * rot[(1, 1)] - rot[(1, 0)] * rot[(0, 1)]) / n,
-    );
-    (b.atan2(a), rate, acc, h)
+/// Below this `|∂ψ̇/∂ω_z|` the yaw row is singular.
+const YAW_ROW_MIN: f64 = 1e-6;
+
+/// `J_q`'s columns have norms 1, l cos δ, l: singular (in any useful sense) when l cos δ or l is
+/// tiny (and for a NaN length).
+fn conditioned(l: f64, cos_delta: f64) -> bool {
+    l > 1e-6 && (l * cos_delta).abs() > 1e-6
 }
 
-/// Wrap an angle to `(−π, π]`.
-fn wrap(a: f64) -> f64 {
-    let t = (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
-    if t == -std::f64::consts::PI { std::f64::consts::PI } else { t }
+/// Too small a thrust to steer its direction.
+fn thrust_too_small(tt: f64, m: &TetherModel) -> bool {
+    tt.abs() < 1e-6 * m.mass * m.gravity.max(1.0)
+}
+
+/// `(T, Ṫ)` advanced by `h` with `T̈` held.
+#[inline(always)]
+fn advance<S: Real>(thrust: S, rate: S, acc: S, h: S) -> (S, S) {
+    (thrust + (rate * h + S::splat(0.5) * acc * h * h), rate + acc * h)
 }
 
 impl Controller for TetherDfl {
@@ -347,6 +420,24 @@ impl Controller for TetherDfl {
                 ThrustTorqueCmd { thrust: self.model.mass * self.model.gravity, torque_b: Vector3::zeros() }
             }
         }
+    }
+
+    fn update_lanes(
+        ctrls: [&mut Self; LANES],
+        t: [f64; LANES],
+        x: [&RigidBodyState; LANES],
+        aux: [&<Self::Aux as SignalSet>::Data; LANES],
+        r: [&TetherReference; LANES],
+    ) -> [ThrustTorqueCmd; LANES] {
+        let [a, b, c, d] = ctrls;
+        if let Some(out) = Self::control_lanes([&mut *a, &mut *b, &mut *c, &mut *d], t, x, aux, r) {
+            return out;
+        }
+        let mut it = [a, b, c, d].into_iter().enumerate();
+        std::array::from_fn(|_| {
+            let (l, ctl) = it.next().expect("one controller per lane");
+            ctl.update(t[l], x[l], aux[l], r[l])
+        })
     }
 
     fn reset(&mut self) {
@@ -378,6 +469,7 @@ impl Controller for TetherDfl {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Matrix3;
 
     #[test]
     fn gains_place_the_poles() {
@@ -399,7 +491,9 @@ mod tests {
     fn yaw_terms_match_the_attitude_jet_and_finite_differences() {
         let rot = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 1.1).into_inner();
         let w = Vector3::new(0.4, -0.7, 0.9);
-        let (psi, rate, acc, h) = yaw_terms(&rot, &w);
+        let rows = std::array::from_fn(|i| [rot[(i, 0)], rot[(i, 1)], rot[(i, 2)]]);
+        let (psi, rate, acc, h_y, h_z) = law::yaw_terms(&rows, &w.into());
+        let h = Vector3::new(0.0, h_y, h_z);
         let yaw = |r: &Matrix3<f64>| r[(1, 0)].atan2(r[(0, 0)]);
         let at = |s: f64| rot * hitch_core::so3::exp_matrix(&(w * s));
         let dt = 1e-4;
@@ -441,5 +535,106 @@ mod tests {
         let u = c.control(0.0, &x, &lc, &pf, &r);
         assert!(u.thrust.is_finite() && u.torque_b.iter().all(|v| v.is_finite()));
         assert_eq!(c.fault().unwrap().kind, "singular_decoupling");
+    }
+
+    /// A small deterministic sequence in [−1, 1).
+    struct Seq(f64);
+    impl Seq {
+        fn r(&mut self) -> f64 {
+            self.0 = (self.0 * 9301.0 + 0.49297).fract();
+            2.0 * self.0 - 1.0
+        }
+        fn v(&mut self, a: f64) -> Vector3<f64> {
+            Vector3::new(a * self.r(), a * self.r(), a * self.r())
+        }
+    }
+
+    pub(super) type Case = (
+        TetherDfl,
+        f64,
+        RigidBodyState,
+        (Option<Sampled<LinkCoordinates>>, Option<Sampled<PlatformState>>),
+        TetherReference,
+    );
+
+    /// Four controllers mid-run (their own models, states, signals, references), every input of
+    /// the law varied.
+    pub(super) fn four(seed: usize) -> Vec<Case> {
+        let mut g = Seq(0.3141 + seed as f64 * 0.577);
+        (0..LANES)
+            .map(|_| {
+                let mut m = TetherModel::paper();
+                m.mass *= 1.0 + 0.05 * g.r();
+                m.inertia *= 1.0 + 0.05 * g.r();
+                let gains =
+                    TetherGains::from_poles([-0.5, -1.0, -1.5, -2.0 + 0.1 * g.r()], [-0.5, -1.0]).unwrap();
+                let mut c = TetherDfl::new(m, gains).unwrap();
+                c.thrust = m.mass * m.gravity * (1.0 + 0.1 * g.r());
+                c.thrust_rate = 0.3 * g.r();
+                c.thrust_acc = 0.2 * g.r();
+                let t0 = 2.0 + g.r();
+                c.last_t = Some(t0);
+                let q_wb = nalgebra::UnitQuaternion::from_euler_angles(0.2 * g.r(), 0.2 * g.r(), 3.0 * g.r());
+                let x = RigidBodyState { q_wb, w_b: g.v(0.3), ..Default::default() };
+                let q = Vector3::new(2.0 + g.r(), 1.0 + 0.3 * g.r(), 0.3 * g.r());
+                let lc = LinkCoordinates { q, q_dot: g.v(0.2) };
+                let pf = PlatformState {
+                    p_w: [g.v(3.0), g.v(1.0), g.v(0.5), g.v(0.2), g.v(0.1)],
+                    q_wc: nalgebra::UnitQuaternion::from_euler_angles(0.1 * g.r(), 0.1 * g.r(), 3.0 * g.r()),
+                    w_c: [g.v(0.3), g.v(0.1), g.v(0.05), g.v(0.01)],
+                };
+                let mut rf = TetherReference::hold(q + g.v(0.05), 0.5 * g.r());
+                for k in 1..ORDER {
+                    rf.q[k] = g.v(0.1);
+                }
+                rf.yaw = [3.0 * g.r(), 0.1 * g.r(), 0.05 * g.r()];
+                let t = t0 + 0.001 * (1.0 + g.r().abs());
+                let aux = (Some(Sampled { t, value: lc }), Some(Sampled { t, value: pf }));
+                (c, t, x, aux, rf)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn four_controllers_in_lanes_are_each_the_controller_alone_bit_for_bit() {
+        let mut fell_back = 0;
+        for seed in 0..100 {
+            let mut cases = four(seed);
+            if seed % 10 == 9 {
+                // A singular lane: the four fall back to their own updates, still each its own.
+                cases[seed % LANES].3.0.as_mut().unwrap().value.q.z = std::f64::consts::FRAC_PI_2;
+                fell_back += 1;
+            }
+            let alone: Vec<_> = cases
+                .iter()
+                .map(|(c, t, x, aux, r)| {
+                    let mut c = c.clone();
+                    let u = c.update(*t, x, aux, r);
+                    (u, c)
+                })
+                .collect();
+            let [a, b, c, d] = &mut cases[..] else { unreachable!() };
+            let (t, x, aux, r) = (
+                [a.1, b.1, c.1, d.1],
+                [&a.2, &b.2, &c.2, &d.2],
+                [&a.3, &b.3, &c.3, &d.3],
+                [&a.4, &b.4, &c.4, &d.4],
+            );
+            let (mut ca, mut cb, mut cc, mut cd) = (a.0.clone(), b.0.clone(), c.0.clone(), d.0.clone());
+            let out = TetherDfl::update_lanes([&mut ca, &mut cb, &mut cc, &mut cd], t, x, aux, r);
+            for (l, ctl) in [ca, cb, cc, cd].iter().enumerate() {
+                let (u, c) = &alone[l];
+                let bits = |v: &Vector3<f64>| v.map(f64::to_bits);
+                assert_eq!(out[l].thrust.to_bits(), u.thrust.to_bits(), "seed {seed}, lane {l}: thrust");
+                assert_eq!(format!("{:?}", ctl.last), format!("{:?}", c.last), "seed {seed}, lane {l}: step");
+                assert_eq!(bits(&out[l].torque_b), bits(&u.torque_b), "seed {seed}, lane {l}: torque");
+                assert_eq!(
+                    (ctl.thrust_rate.to_bits(), ctl.thrust_acc.to_bits(), ctl.last_t, &ctl.fault),
+                    (c.thrust_rate.to_bits(), c.thrust_acc.to_bits(), c.last_t, &c.fault),
+                    "seed {seed}, lane {l}: state"
+                );
+            }
+        }
+        assert_eq!(fell_back, 10);
     }
 }

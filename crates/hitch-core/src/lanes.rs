@@ -61,7 +61,15 @@ pub trait Real:
     /// `(sin x, cos x)`, lane by lane, by one algorithm for one value and for lanes
     /// ([`sin_cos_reduced`]), so that a vector field written once gives the same bits both
     /// ways; beyond [`SIN_COS_RANGE`] (and for NaN and infinities) libm's, lane by lane.
+    /// On a [`Lanes`] value outside generic code, call it as `Real::sin_cos(x)`: `wide`'s
+    /// `f64x4` has an inherent `sin_cos` of its own (another algorithm, other bits), which
+    /// `x.sin_cos()` would pick.
     fn sin_cos(self) -> (Self, Self);
+    /// `f` of every lane: for the functions written for one `f64` only (libm's `atan2`, a
+    /// remainder), which then give each lane exactly its `f64` value.
+    fn each(self, f: impl Fn(f64) -> f64) -> Self;
+    /// `f` of every lane of `self` and `o`, as [`Real::each`].
+    fn each2(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self;
 }
 
 /// [`Real::sin_cos`] of two values at once, in one vector operation: `((sin a, cos a), (sin b,
@@ -154,6 +162,14 @@ impl Real for f64 {
     fn sin_cos(self) -> (Self, Self) {
         if self.abs() <= SIN_COS_RANGE { sin_cos_reduced(self) } else { f64::sin_cos(self) }
     }
+    #[inline(always)]
+    fn each(self, f: impl Fn(f64) -> f64) -> Self {
+        f(self)
+    }
+    #[inline(always)]
+    fn each2(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        f(self, o)
+    }
 }
 
 /// Four `f64` lanes, one vehicle each: `wide`'s `f64x4` (one AVX register on x86-64-v3, two
@@ -193,6 +209,15 @@ impl Real for Lanes {
         }
         let sc = self.to_array().map(Real::sin_cos);
         (Lanes::new(sc.map(|v| v.0)), Lanes::new(sc.map(|v| v.1)))
+    }
+    #[inline(always)]
+    fn each(self, f: impl Fn(f64) -> f64) -> Self {
+        Lanes::new(self.to_array().map(f))
+    }
+    #[inline(always)]
+    fn each2(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let (a, b) = (self.to_array(), o.to_array());
+        Lanes::new(std::array::from_fn(|l| f(a[l], b[l])))
     }
 }
 

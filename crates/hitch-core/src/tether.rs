@@ -46,7 +46,7 @@ use crate::signals::Signal;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 mod series;
-pub use series::ThrustSeries;
+pub use series::{SeriesModel, SeriesPlatform, ThrustSeries, thrust_series};
 
 /// Jets of size 5: a quantity and its derivatives to the 4th order.
 pub const ORDER: usize = 5;

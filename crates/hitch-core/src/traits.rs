@@ -212,6 +212,28 @@ pub trait Controller {
         r: &Self::Reference,
     ) -> Self::Output;
 
+    /// [`Controller::update`] of [`crate::lanes::LANES`] controllers of this type at once, one
+    /// run each (a campaign flying runs side by side): `out[l]` must be exactly what
+    /// `ctrls[l].update(t[l], x[l], aux[l], r[l])` gives. The default updates each alone; a
+    /// controller whose law is written over [`crate::lanes::Real`] may evaluate the four in
+    /// lanes.
+    fn update_lanes(
+        ctrls: [&mut Self; crate::lanes::LANES],
+        t: [f64; crate::lanes::LANES],
+        x: [&RigidBodyState; crate::lanes::LANES],
+        aux: [&<Self::Aux as SignalSet>::Data; crate::lanes::LANES],
+        r: [&Self::Reference; crate::lanes::LANES],
+    ) -> [Self::Output; crate::lanes::LANES]
+    where
+        Self: Sized,
+    {
+        let mut it = ctrls.into_iter().enumerate();
+        std::array::from_fn(|_| {
+            let (l, c) = it.next().expect("one controller per lane");
+            c.update(t[l], x[l], aux[l], r[l])
+        })
+    }
+
     /// Clear internal state (integrators, filters) before a new run.
     fn reset(&mut self) {}
 

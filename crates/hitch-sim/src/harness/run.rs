@@ -26,6 +26,14 @@ use nalgebra::Vector3;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
+/// What [`Stepper::sense`] found due this step; `reference` when the controller updates.
+struct Ticks<R> {
+    control: bool,
+    log: bool,
+    trace: bool,
+    reference: Option<R>,
+}
+
 /// The state of a run between two physics steps: what the loop of [`Simulation::run`] carries.
 struct Stepper<'s, P: Plant, C: Controller, T, F, A, I, Q, X> {
     sim: &'s mut Simulation<P, C, T, F, A, I, Q, X>,
@@ -163,6 +171,19 @@ where
     /// the controller when due, the trace, the probes and the log.
     #[inline]
     fn before(&mut self) -> Result<(), SimError> {
+        let ticks = self.sense();
+        if let Some(rr) = ticks.reference {
+            let out = self.sim.controller.update(self.t(), &self.x_hat, &self.aux_data, &rr);
+            self.controlled(rr, out)?;
+        }
+        self.observe(ticks.control, ticks.log, ticks.trace)
+    }
+
+    /// The first part of [`Self::before`]: the environment, sensing, and the reference with the
+    /// controller's signals when a control update is due (then the update itself is the
+    /// caller's, alone or in lanes).
+    #[inline]
+    fn sense(&mut self) -> Ticks<C::Reference> {
         let (k, t) = (self.k, self.t());
         let sim = &mut *self.sim;
         self.env =
@@ -176,6 +197,7 @@ where
         if control_tick || log_tick || trace_tick || self.r.is_none() {
             self.x_hat = sim.feedback.state();
         }
+        let mut reference = None;
         if control_tick || self.r.is_none() {
             let rc = ReferenceContext { t, plant: &sim.plant, x: &self.x, estimate: &self.x_hat };
             let rr = sim.reference.reference(&rc, &mut self.rng_ref);
@@ -184,7 +206,25 @@ where
                 self.lr = rr.logged();
             }
             self.aux_data = sim.aux.gather();
-            let out = sim.controller.update(t, &self.x_hat, &self.aux_data, &rr);
+            reference = Some(rr);
+        }
+        Ticks { control: control_tick, log: log_tick, trace: trace_tick, reference }
+    }
+
+    /// What a control update reads and changes: the controller, the estimate, the signals.
+    #[inline]
+    fn control_parts(&mut self) -> (&mut C, &hitch_core::RigidBodyState, &<C::Aux as SignalSet>::Data) {
+        (&mut self.sim.controller, &self.x_hat, &self.aux_data)
+    }
+
+    /// The part of [`Self::before`] after a control update gave `out` for the reference `rr`:
+    /// the command, the controller's diagnostics and faults, the estimator's health, the
+    /// tracking record.
+    #[inline]
+    fn controlled(&mut self, rr: C::Reference, out: C::Output) -> Result<(), SimError> {
+        let t = self.t();
+        let sim = &mut *self.sim;
+        {
             self.u = out.into();
             self.cmd = out.into();
             self.have_cmd = true;
@@ -217,6 +257,14 @@ where
             }
             self.r = Some(rr);
         }
+        Ok(())
+    }
+
+    /// The last part of [`Self::before`]: the trace, the probes and the log.
+    #[inline]
+    fn observe(&mut self, control_tick: bool, log_tick: bool, trace_tick: bool) -> Result<(), SimError> {
+        let (k, t) = (self.k, self.t());
+        let sim = &mut *self.sim;
         let rr = self.r.as_ref().expect("set on the first step");
         if trace_tick {
             let p_ref = self.p_ref.unwrap_or_else(|| Vector3::repeat(f64::NAN));
@@ -459,10 +507,49 @@ where
             }
         }
         loop {
+            // Sensing, then the controllers (in lanes when all four update at once), then the
+            // rest of `before`, each run on its own.
+            let mut ticks: [Option<Ticks<C::Reference>>; LANES] = Default::default();
             for l in 0..LANES {
-                if let Some(s) = st[l].as_mut().filter(|s| s.running())
-                    && let Err(e) = s.before()
-                {
+                if let Some(s) = st[l].as_mut().filter(|s| s.running()) {
+                    ticks[l] = Some(s.sense());
+                }
+            }
+            let mut outs: [Option<C::Output>; LANES] = [None; LANES];
+            if ticks.iter().all(|k| k.as_ref().is_some_and(|k| k.reference.is_some())) {
+                let [a, b, c, d] = &mut st;
+                let s: [&mut Stepper<'_, _, _, _, _, _, _, _, _>; LANES] =
+                    [a, b, c, d].map(|s| s.as_mut().expect("sensed, so running"));
+                let t: [f64; LANES] = std::array::from_fn(|l| s[l].t());
+                let rs: [&C::Reference; LANES] = std::array::from_fn(|l| {
+                    ticks[l].as_ref().and_then(|k| k.reference.as_ref()).expect("due")
+                });
+                let [s0, s1, s2, s3] = s;
+                let (p0, p1, p2, p3) =
+                    (s0.control_parts(), s1.control_parts(), s2.control_parts(), s3.control_parts());
+                let o = C::update_lanes(
+                    [p0.0, p1.0, p2.0, p3.0],
+                    t,
+                    [p0.1, p1.1, p2.1, p3.1],
+                    [p0.2, p1.2, p2.2, p3.2],
+                    rs,
+                );
+                outs = o.map(Some);
+            }
+            for l in 0..LANES {
+                let (Some(s), Some(k)) = (st[l].as_mut(), ticks[l].take()) else { continue };
+                let res = match k.reference {
+                    Some(rr) => {
+                        let o = match outs[l].take() {
+                            Some(o) => o,
+                            None => s.sim.controller.update(s.t(), &s.x_hat, &s.aux_data, &rr),
+                        };
+                        s.controlled(rr, o)
+                    }
+                    None => Ok(()),
+                }
+                .and_then(|()| s.observe(k.control, k.log, k.trace));
+                if let Err(e) = res {
                     // The run's log finishes as its stepper drops.
                     st[l] = None;
                     out[l] = Some(Err(e));
