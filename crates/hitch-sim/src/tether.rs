@@ -214,15 +214,14 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
     ) -> Result<(), SimError> {
         let x = c.x;
         let r = c.reference;
-        let ld = c.plant.link_dynamics(x, c.u, c.env);
-        let f = ld.link_force;
+        // The batched step's own l̈ at this state when it has it (the probe runs after it).
+        let (l_dd, f) = c.plant.link_acceleration(x, c.u, c.env);
         self.f_min = self.f_min.min(f);
         self.f_max = self.f_max.max(f);
         if f <= 0.0 {
             self.slack_steps += 1;
         }
         // The link force where l̈ crosses zero, interpolated between physics steps.
-        let l_dd = ld.q_ddot.x;
         if let Some((f0, a0)) = self.last_ldd
             && a0 != 0.0
             && (a0 < 0.0) != (l_dd < 0.0)

@@ -238,8 +238,22 @@ impl TetherBatch {
         xs: &[TetherState; LANES],
         h: f64,
         u: &Inputs,
+        (us, envs): ([&Actuation; LANES], [&Environment; LANES]),
     ) -> [TetherState; LANES] {
-        let x1 = lanes::rk4_in_lanes(&StateLanes::of(xs), h, |s| self.field(plants, s, u));
+        // The first stage is the field at the step's start: its l̈ is what a probe of the step
+        // asks the plant for (TetheredVehicle::link_acceleration).
+        let mut start = None;
+        let x1 = lanes::rk4_in_lanes(&StateLanes::of(xs), h, |s| {
+            let k = self.field(plants, s, u);
+            start.get_or_insert(k.dqd[0]);
+            k
+        });
+        if let Some(l_dd) = start {
+            let l_dd = l_dd.to_array();
+            for l in 0..LANES {
+                plants[l].note_start(&xs[l], us[l], envs[l], l_dd[l]);
+            }
+        }
         let (t, q, qd, att, w, wrench) = (
             x1.t.to_array(),
             lanes::scatter(&x1.q),
@@ -321,7 +335,7 @@ impl BatchPlant for TetheredVehicle {
         us: [&Actuation; LANES],
         envs: [&Environment; LANES],
     ) -> Option<[TetherState; LANES]> {
-        Some(batch.rk4(plants, xs, h, &TetherBatch::inputs(us, envs)?))
+        Some(batch.rk4(plants, xs, h, &TetherBatch::inputs(us, envs)?, (us, envs)))
     }
 }
 
@@ -449,6 +463,53 @@ mod tests {
                     let want = rk4_step(0.0, &xs[l], h, |t, x| plants[l].derivative(t, x, &us[l], &envs[l]));
                     assert_eq!(state_bits(&got[l]), state_bits(&want), "lag {lag}, h {h}, lane {l}");
                     assert_eq!(got[l].flags, want.flags);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_batched_step_leaves_each_plant_its_start_link_acceleration() {
+        // After a batched step, each plant answers link_acceleration at the step's start with
+        // its own field's l̈ and f_L, bit for bit, whether from the batch's note or computed;
+        // at another command it computes afresh.
+        let mut d = Draw(0x57a7);
+        for lag in [0.0, 0.2] {
+            for _ in 0..50 {
+                let (plants, xs, us, envs) = lanes_of(&mut d, lag);
+                let lone: [_; LANES] =
+                    std::array::from_fn(|l| plants[l].link_dynamics(&xs[l], &us[l], &envs[l]));
+                let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
+                TetheredVehicle::rk4_step_lanes(
+                    &batch,
+                    refs(&plants),
+                    0.0,
+                    &xs,
+                    1e-3,
+                    refs(&us),
+                    refs(&envs),
+                )
+                .unwrap();
+                for l in 0..LANES {
+                    let noted = plants[l].start.borrow().map(|s| s.l_ddot).expect("noted");
+                    assert_eq!(noted.to_bits(), lone[l].q_ddot.x.to_bits(), "lane {l}");
+                    let (l_dd, f) = plants[l].link_acceleration(&xs[l], &us[l], &envs[l]);
+                    assert_eq!(
+                        (l_dd.to_bits(), f.to_bits()),
+                        (lone[l].q_ddot.x.to_bits(), lone[l].link_force.to_bits())
+                    );
+                    let Actuation::ThrustTorque(mut c) = us[l] else { unreachable!() };
+                    c.thrust += 1.0;
+                    let other = Actuation::ThrustTorque(c);
+                    let (l_dd2, _) = plants[l].link_acceleration(&xs[l], &other, &envs[l]);
+                    assert_eq!(
+                        l_dd2.to_bits(),
+                        plants[l].link_dynamics(&xs[l], &other, &envs[l]).q_ddot.x.to_bits()
+                    );
+                    if lag == 0.0 {
+                        // (Through a lag the command moves the wrench, not l̈ at once.)
+                        assert_ne!(l_dd2, l_dd, "another thrust, another l̈");
+                    }
                 }
             }
         }

@@ -2,10 +2,12 @@
 //! side by side.
 //!
 //! A run's state between two physics steps is a [`Stepper`]: `run` is `start`, then `before`
-//! (sensing, control, probes, the log), the integrator step and `after` (events, limits) until
-//! the end, then `finish`. `run_lanes` does the same for [`LANES`] runs at once, with one
-//! batched integrator step for all of them where the plant has a batched vector field
-//! ([`BatchPlant`]); every other part of every run is its own, exactly as alone.
+//! (sensing, control), the integrator step, `observe` (the trace, probes and log of the step,
+//! at the state it started from) and `after` (events, limits) until the end, then `finish`.
+//! `run_lanes` does the same for [`LANES`] runs at once, with the controllers' updates in lanes
+//! where the controller has them ([`Controller::update_lanes`]) and one batched integrator
+//! step for all of them where the plant has a batched vector field ([`BatchPlant`]); every
+//! other part of every run is its own, exactly as alone.
 
 use super::{Integrator, RunResult, Simulation, Termination, TraceRow};
 use crate::SimError;
@@ -26,12 +28,14 @@ use nalgebra::Vector3;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-/// What [`Stepper::sense`] found due this step; `reference` when the controller updates.
-struct Ticks<R> {
+/// What [`Stepper::sense`] found due this step: the controller's update (its reference is
+/// then the stepper's `r`), the log, the trace.
+#[derive(Clone, Copy)]
+struct Ticks {
     control: bool,
     log: bool,
     trace: bool,
-    reference: Option<R>,
+    update: bool,
 }
 
 /// The state of a run between two physics steps: what the loop of [`Simulation::run`] carries.
@@ -167,23 +171,26 @@ where
         self.k as f64 * self.sim.common.config.dt
     }
 
-    /// Everything of a step before the plant moves: the environment, sensing, the reference and
-    /// the controller when due, the trace, the probes and the log.
+    /// What a step does before the plant moves: the environment, sensing, the reference and
+    /// the controller when due. The trace, the probes and the log of the step follow the
+    /// integrator step ([`Self::observe`]).
     #[inline]
-    fn before(&mut self) -> Result<(), SimError> {
+    fn before(&mut self) -> Result<Ticks, SimError> {
         let ticks = self.sense();
-        if let Some(rr) = ticks.reference {
-            let out = self.sim.controller.update(self.t(), &self.x_hat, &self.aux_data, &rr);
-            self.controlled(rr, out)?;
+        if ticks.update {
+            let t = self.t();
+            let (c, x, aux, r) = self.control_parts();
+            let out = c.update(t, x, aux, r);
+            self.controlled(out)?;
         }
-        self.observe(ticks.control, ticks.log, ticks.trace)
+        Ok(ticks)
     }
 
     /// The first part of [`Self::before`]: the environment, sensing, and the reference with the
     /// controller's signals when a control update is due (then the update itself is the
     /// caller's, alone or in lanes).
     #[inline]
-    fn sense(&mut self) -> Ticks<C::Reference> {
+    fn sense(&mut self) -> Ticks {
         let (k, t) = (self.k, self.t());
         let sim = &mut *self.sim;
         self.env =
@@ -197,8 +204,8 @@ where
         if control_tick || log_tick || trace_tick || self.r.is_none() {
             self.x_hat = sim.feedback.state();
         }
-        let mut reference = None;
-        if control_tick || self.r.is_none() {
+        let update = control_tick || self.r.is_none();
+        if update {
             let rc = ReferenceContext { t, plant: &sim.plant, x: &self.x, estimate: &self.x_hat };
             let rr = sim.reference.reference(&rc, &mut self.rng_ref);
             self.p_ref = rr.position();
@@ -206,22 +213,25 @@ where
                 self.lr = rr.logged();
             }
             self.aux_data = sim.aux.gather();
-            reference = Some(rr);
+            self.r = Some(rr);
         }
-        Ticks { control: control_tick, log: log_tick, trace: trace_tick, reference }
+        Ticks { control: control_tick, log: log_tick, trace: trace_tick, update }
     }
 
     /// What a control update reads and changes: the controller, the estimate, the signals.
     #[inline]
-    fn control_parts(&mut self) -> (&mut C, &hitch_core::RigidBodyState, &<C::Aux as SignalSet>::Data) {
-        (&mut self.sim.controller, &self.x_hat, &self.aux_data)
+    fn control_parts(
+        &mut self,
+    ) -> (&mut C, &hitch_core::RigidBodyState, &<C::Aux as SignalSet>::Data, &C::Reference) {
+        let r = self.r.as_ref().expect("set by sense when an update is due");
+        (&mut self.sim.controller, &self.x_hat, &self.aux_data, r)
     }
 
     /// The part of [`Self::before`] after a control update gave `out` for the reference `rr`:
     /// the command, the controller's diagnostics and faults, the estimator's health, the
     /// tracking record.
     #[inline]
-    fn controlled(&mut self, rr: C::Reference, out: C::Output) -> Result<(), SimError> {
+    fn controlled(&mut self, out: C::Output) -> Result<(), SimError> {
         let t = self.t();
         let sim = &mut *self.sim;
         {
@@ -255,14 +265,16 @@ where
             if let Some(p) = &self.p_ref {
                 self.recorder.record(t, &self.body.p_w, p, &self.body.v_w);
             }
-            self.r = Some(rr);
         }
         Ok(())
     }
 
-    /// The last part of [`Self::before`]: the trace, the probes and the log.
+    /// The trace, the probes and the log of the step, at the state it started from (`x` until
+    /// [`Self::after`]). They run after the integrator step, so that a probe may read what a
+    /// batched step computed at that state (the tethered vehicle's link acceleration).
     #[inline]
-    fn observe(&mut self, control_tick: bool, log_tick: bool, trace_tick: bool) -> Result<(), SimError> {
+    fn observe(&mut self, ticks: Ticks) -> Result<(), SimError> {
+        let Ticks { control: control_tick, log: log_tick, trace: trace_tick, .. } = ticks;
         let (k, t) = (self.k, self.t());
         let sim = &mut *self.sim;
         let rr = self.r.as_ref().expect("set on the first step");
@@ -464,8 +476,9 @@ where
     pub fn run(&mut self, x0: P::State) -> Result<RunResult, SimError> {
         let mut s = Stepper::start(self, x0)?;
         while s.running() {
-            s.before()?;
+            let ticks = s.before()?;
             let x1 = s.integrate();
+            s.observe(ticks)?;
             s.after(x1)?;
         }
         s.finish()
@@ -509,22 +522,17 @@ where
         loop {
             // Sensing, then the controllers (in lanes when all four update at once), then the
             // rest of `before`, each run on its own.
-            let mut ticks: [Option<Ticks<C::Reference>>; LANES] = Default::default();
+            let mut ticks: [Option<Ticks>; LANES] = [None; LANES];
             for l in 0..LANES {
                 if let Some(s) = st[l].as_mut().filter(|s| s.running()) {
                     ticks[l] = Some(s.sense());
                 }
             }
             let mut outs: [Option<C::Output>; LANES] = [None; LANES];
-            if ticks.iter().all(|k| k.as_ref().is_some_and(|k| k.reference.is_some())) {
+            if ticks.iter().all(|k| k.is_some_and(|k| k.update)) {
                 let [a, b, c, d] = &mut st;
-                let s: [&mut Stepper<'_, _, _, _, _, _, _, _, _>; LANES] =
-                    [a, b, c, d].map(|s| s.as_mut().expect("sensed, so running"));
-                let t: [f64; LANES] = std::array::from_fn(|l| s[l].t());
-                let rs: [&C::Reference; LANES] = std::array::from_fn(|l| {
-                    ticks[l].as_ref().and_then(|k| k.reference.as_ref()).expect("due")
-                });
-                let [s0, s1, s2, s3] = s;
+                let [s0, s1, s2, s3] = [a, b, c, d].map(|s| s.as_mut().expect("sensed, so running"));
+                let t = [s0.t(), s1.t(), s2.t(), s3.t()];
                 let (p0, p1, p2, p3) =
                     (s0.control_parts(), s1.control_parts(), s2.control_parts(), s3.control_parts());
                 let o = C::update_lanes(
@@ -532,23 +540,25 @@ where
                     t,
                     [p0.1, p1.1, p2.1, p3.1],
                     [p0.2, p1.2, p2.2, p3.2],
-                    rs,
+                    [p0.3, p1.3, p2.3, p3.3],
                 );
                 outs = o.map(Some);
             }
             for l in 0..LANES {
-                let (Some(s), Some(k)) = (st[l].as_mut(), ticks[l].take()) else { continue };
-                let res = match k.reference {
-                    Some(rr) => {
-                        let o = match outs[l].take() {
-                            Some(o) => o,
-                            None => s.sim.controller.update(s.t(), &s.x_hat, &s.aux_data, &rr),
-                        };
-                        s.controlled(rr, o)
-                    }
-                    None => Ok(()),
-                }
-                .and_then(|()| s.observe(k.control, k.log, k.trace));
+                let (Some(s), Some(k)) = (st[l].as_mut(), ticks[l]) else { continue };
+                let res = if k.update {
+                    let o = match outs[l].take() {
+                        Some(o) => o,
+                        None => {
+                            let t = s.t();
+                            let (c, x, aux, r) = s.control_parts();
+                            c.update(t, x, aux, r)
+                        }
+                    };
+                    s.controlled(o)
+                } else {
+                    Ok(())
+                };
                 if let Err(e) = res {
                     // The run's log finishes as its stepper drops.
                     st[l] = None;
@@ -586,8 +596,8 @@ where
                 }
             };
             for l in 0..LANES {
-                if let (Some(s), Some(x)) = (st[l].as_mut(), x1[l].take())
-                    && let Err(e) = s.after(x)
+                if let (Some(s), Some(x), Some(k)) = (st[l].as_mut(), x1[l].take(), ticks[l])
+                    && let Err(e) = s.observe(k).and_then(|()| s.after(x))
                 {
                     st[l] = None;
                     out[l] = Some(Err(e));
