@@ -161,6 +161,65 @@ impl PiecewisePolynomial {
     }
 }
 
+impl PiecewisePolynomial {
+    /// The flat reference at `t` from the axes' value and four derivatives (`d[j][k]`: the
+    /// `j`-th derivative of axis `k`, the yaw's in `k = 3`).
+    #[inline]
+    fn flat(&self, t: f64, d: [[f64; 4]; 5]) -> FlatReference {
+        let v = |j: usize| Vector3::new(d[j][0], d[j][1], d[j][2]);
+        let inside = t >= self.start() && t <= self.end();
+        let mut r = FlatReference { p: v(0), ..Default::default() };
+        if inside {
+            (r.v, r.a, r.j, r.s) = (v(1), v(2), v(3), v(4));
+        }
+        if self.yaw.is_some() {
+            r.yaw = d[0][3];
+            if inside {
+                (r.yaw_rate, r.yaw_acc) = (d[1][3], d[2][3]);
+            }
+        }
+        r
+    }
+}
+
+/// The most coefficients the yaw row of [`eval_segments3_1`] may have.
+const MAX_YAW_COEFFS: usize = 16;
+
+/// [`PiecewisePolynomial1::eval_segment`] with `D = 5` of three axis rows of one length and a
+/// yaw row of at most that many coefficients, at one local time, in lanes
+/// (`hitch_core::lanes`): `out[j][l]` is derivative `j` of row `l` (the yaw's in lane 3), each
+/// lane the same operations as its row alone. The shorter yaw row is padded with leading zero
+/// coefficients, which change nothing (`0·τ + c = c` and `0·τ + 0 = 0` for `τ ≥ 0`).
+#[inline]
+fn eval_segments3_1(axes: [&[f64]; 3], yaw: &[f64], tau: f64) -> [[f64; 4]; 5] {
+    use hitch_core::lanes::Lanes;
+    let n = axes[0].len();
+    debug_assert!(axes.iter().all(|r| r.len() == n) && yaw.len() <= n && n >= 1);
+    // The yaw's coefficients in Horner's order (highest power first), padded to n.
+    let mut yv = [0.0; MAX_YAW_COEFFS];
+    for (p, v) in yv[n - yaw.len()..n].iter_mut().zip(yaw.iter().rev()) {
+        *p = *v;
+    }
+    let (x, y, z) = (&axes[0][..n], &axes[1][..n], &axes[2][..n]);
+    let mut rows = x.iter().rev().zip(y.iter().rev()).zip(z.iter().rev()).zip(yv.iter());
+    let mut next = || rows.next().map(|(((a, b), c), d)| Lanes::new([*a, *b, *c, *d]));
+    let tau = Lanes::splat(tau);
+    let mut out = [Lanes::splat(0.0); 5];
+    out[0] = next().expect("at least one coefficient");
+    while let Some(c) = next() {
+        for j in (1..5).rev() {
+            out[j] = out[j] * tau + out[j - 1];
+        }
+        out[0] = out[0] * tau + c;
+    }
+    let mut fact = 1.0;
+    for (j, o) in out.iter_mut().enumerate().skip(1) {
+        fact *= j as f64;
+        *o *= Lanes::splat(fact);
+    }
+    out.map(|o| o.to_array())
+}
+
 impl Trajectory for PiecewisePolynomial {
     type Output = FlatReference;
     fn eval(&self, t: f64) -> FlatReference {
@@ -168,6 +227,16 @@ impl Trajectory for PiecewisePolynomial {
         // for the first serves them all (the same segment and local time `locate` would give).
         let (i0, tau0) = self.axes[0].locate(t);
         let first = &self.axes[0];
+        let n = first.degree();
+        let shared = self.axes[1..].iter().chain(self.yaw.as_ref()).all(|a| a.shares_segment(first, i0))
+            && self.axes.iter().all(|a| a.degree() == n)
+            && self.yaw.as_ref().is_none_or(|y| y.degree() <= n && y.degree() < MAX_YAW_COEFFS);
+        if shared && n < MAX_YAW_COEFFS {
+            // The axes and the yaw in lanes, one per lane, each bit for bit its own Horner sweep.
+            let yaw = self.yaw.as_ref().map_or(&[0.0][..], |y| y.segment_coeffs(i0));
+            let c = [0, 1, 2].map(|k| self.axes[k].segment_coeffs(i0));
+            return self.flat(t, eval_segments3_1(c, yaw, tau0));
+        }
         let d: [[f64; 5]; 3] = std::array::from_fn(|k| {
             let a = &self.axes[k];
             if a.shares_segment(first, i0) { a.eval_segment::<5>(i0, tau0) } else { a.eval_derivs::<5>(t) }
@@ -219,6 +288,50 @@ mod tests {
         assert_eq!(p.locate(2.0), (1, 0.0));
         assert_eq!(p.locate(-1.0), (0, 0.0));
         assert_eq!(p.locate(9.0).0, 1);
+    }
+
+    #[test]
+    fn axes_and_yaw_in_lanes_are_each_polynomial_alone_bit_for_bit() {
+        // Axes of degree 9 and a yaw of degree 4 on the same knots (the lanes path, the yaw
+        // padded), against each polynomial's own eval_segment, inside and outside the interval.
+        let knots = vec![0.0, 0.8, 2.0, 3.5];
+        let mut s = 0.377f64;
+        let mut r = move || {
+            s = (s * 9301.0 + 0.49297).fract();
+            2.0 * s - 1.0
+        };
+        let mut rows =
+            |n: usize| -> Vec<Vec<f64>> { (0..3).map(|_| (0..n).map(|_| r()).collect()).collect() };
+        let axes = [0, 1, 2].map(|_| PiecewisePolynomial1::new(knots.clone(), rows(10)).unwrap());
+        let yaw = PiecewisePolynomial1::new(knots.clone(), rows(5)).unwrap();
+        for with_yaw in [true, false] {
+            let p = PiecewisePolynomial { axes: axes.clone(), yaw: with_yaw.then(|| yaw.clone()) };
+            for i in 0..=400 {
+                let t = -0.3 + 4.1 * i as f64 / 400.0;
+                let got = p.eval(t);
+                let inside = (0.0..=3.5).contains(&t);
+                let d: [[f64; 5]; 3] = std::array::from_fn(|k| p.axes[k].eval_derivs::<5>(t));
+                let v = |j: usize| Vector3::new(d[0][j], d[1][j], d[2][j]).map(f64::to_bits);
+                let z = Vector3::zeros().map(f64::to_bits);
+                assert_eq!(got.p.map(f64::to_bits), v(0), "t = {t}");
+                for (j, g) in [got.v, got.a, got.j, got.s].iter().enumerate() {
+                    assert_eq!(
+                        g.map(f64::to_bits),
+                        if inside { v(j + 1) } else { z },
+                        "t = {t}, derivative {}",
+                        j + 1
+                    );
+                }
+                let y = if with_yaw { yaw.eval_derivs::<3>(t) } else { [0.0; 3] };
+                assert_eq!(got.yaw.to_bits(), y[0].to_bits(), "t = {t}: yaw");
+                let (yr, ya) = if inside { (y[1], y[2]) } else { (0.0, 0.0) };
+                assert_eq!(
+                    (got.yaw_rate.to_bits(), got.yaw_acc.to_bits()),
+                    (yr.to_bits(), ya.to_bits()),
+                    "t = {t}"
+                );
+            }
+        }
     }
 
     #[test]
