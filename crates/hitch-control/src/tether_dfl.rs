@@ -34,7 +34,7 @@
 //!
 //! The platform's motion enters through `Φ` to the 4th order of its position and the 3rd of
 //! its angular velocity ([`hitch_core::tether::PlatformFeed`]). The first three lines come
-//! from one [`ThrustSeries`]: `Φ`'s jets evaluated once, order by order, solving each line for
+//! from one [`ThrustSeries`](hitch_core::tether::ThrustSeries): `Φ`'s jets evaluated once, order by order, solving each line for
 //! its top input as its order is reached (one evaluation where three jets of 3, 4 and 5
 //! coefficients did the same, to round-off).
 //!
@@ -267,6 +267,12 @@ impl TetherDfl {
 
     /// The step's outputs taken: the yaw row's check, the diagnostics, the command.
     fn finish(&mut self, out: LawOut<f64>) -> ThrustTorqueCmd {
+        if !(out.thrust_acc.is_finite() && out.torque.iter().all(|v| v.is_finite())) {
+            return self.singular(format!(
+                "the decoupling gave a non-finite command (T'' = {:.3e}): a non-finite signal or platform state",
+                out.thrust_acc
+            ));
+        }
         if out.h_z.abs() < YAW_ROW_MIN {
             return self.singular(format!(
                 "yaw row singular: dpsi/dw_z = {:.2e} (roll or pitch at a quarter turn)",
@@ -305,16 +311,21 @@ impl TetherDfl {
             let t0 = ctrls[l].last_t.filter(|t0| t[l] > *t0)?;
             (cs[l], pfs[l], h[l]) = (c.value, pf.value, t[l] - t0);
         }
-        let ln = |f: &dyn Fn(usize) -> f64| Lanes::new(std::array::from_fn(f));
-        let v3 = |f: &dyn Fn(usize) -> [f64; 3]| gather(f);
-        let q = v3(&|l| cs[l].q.into());
+        // (Generic helpers, inlined: a `&dyn Fn` here would cost a call per lane.)
+        fn ln(f: impl Fn(usize) -> f64) -> Lanes {
+            Lanes::new(std::array::from_fn(f))
+        }
+        fn v3(f: impl Fn(usize) -> [f64; 3]) -> [Lanes; 3] {
+            gather(f)
+        }
+        let q = v3(|l| cs[l].q.into());
         // Real's, not wide's own f64x4::sin_cos (another algorithm, other bits).
         let (sp, cp) = Real::sin_cos(q[1]);
         let (sd, cd) = Real::sin_cos(q[2]);
         let (tt, td) = advance(
-            ln(&|l| ctrls[l].thrust),
-            ln(&|l| ctrls[l].thrust_rate),
-            ln(&|l| ctrls[l].thrust_acc),
+            ln(|l| ctrls[l].thrust),
+            ln(|l| ctrls[l].thrust_rate),
+            ln(|l| ctrls[l].thrust_acc),
             Lanes::new(h),
         );
         let (l_, cd_, tt_) = (q[0].to_array(), cd.to_array(), tt.to_array());
@@ -326,27 +337,27 @@ impl TetherDfl {
         let rot: [[[f64; 3]; 3]; LANES] = std::array::from_fn(|l| rotation(&x[l].q_wb.coords.into()));
         let out = law::law(&LawIn {
             model: SeriesModel {
-                mass: ln(&|l| sm[l].mass),
-                jbar: ln(&|l| sm[l].jbar),
-                taubar: ln(&|l| sm[l].taubar),
-                gravity: ln(&|l| sm[l].gravity),
+                mass: ln(|l| sm[l].mass),
+                jbar: ln(|l| sm[l].jbar),
+                taubar: ln(|l| sm[l].taubar),
+                gravity: ln(|l| sm[l].gravity),
             },
-            inertia: v3(&|l| ctrls[l].model.inertia.into()),
+            inertia: v3(|l| ctrls[l].model.inertia.into()),
             k_q: std::array::from_fn(|c| gather(|l| ctrls[l].gains.k_q[c])),
             k_yaw: gather(|l| ctrls[l].gains.k_yaw),
             thrust: tt,
             thrust_rate: td,
-            rot: std::array::from_fn(|i| v3(&|l| rot[l][i])),
-            w: v3(&|l| x[l].w_b.into()),
+            rot: std::array::from_fn(|i| v3(|l| rot[l][i])),
+            w: v3(|l| x[l].w_b.into()),
             q,
-            q_dot: v3(&|l| cs[l].q_dot.into()),
+            q_dot: v3(|l| cs[l].q_dot.into()),
             trig: ((sp, cp), (sd, cd)),
             pf: SeriesPlatform {
-                r_c: std::array::from_fn(|i| v3(&|l| spf[l].r_c[i])),
-                p: std::array::from_fn(|k| v3(&|l| spf[l].p[k])),
-                w: std::array::from_fn(|k| v3(&|l| spf[l].w[k])),
+                r_c: std::array::from_fn(|i| v3(|l| spf[l].r_c[i])),
+                p: std::array::from_fn(|k| v3(|l| spf[l].p[k])),
+                w: std::array::from_fn(|k| v3(|l| spf[l].w[k])),
             },
-            r_q: std::array::from_fn(|k| v3(&|l| r[l].q[k].into())),
+            r_q: std::array::from_fn(|k| v3(|l| r[l].q[k].into())),
             r_yaw: gather(|l| r[l].yaw),
         });
         let h_z = out.h_z.to_array();
@@ -535,6 +546,15 @@ mod tests {
         let u = c.control(0.0, &x, &lc, &pf, &r);
         assert!(u.thrust.is_finite() && u.torque_b.iter().all(|v| v.is_finite()));
         assert_eq!(c.fault().unwrap().kind, "singular_decoupling");
+        // A platform state with a NaN: a fault and a finite command, not a NaN torque.
+        c.reset();
+        let mut bad = pf;
+        bad.w_c[1].x = f64::NAN;
+        let r = TetherReference::hold(lc.q, 0.0);
+        let _ = c.control(0.0, &x, &lc, &pf, &r);
+        let u = c.control(0.001, &x, &lc, &bad, &r);
+        assert!(u.thrust.is_finite() && u.torque_b == Vector3::zeros(), "{u:?}");
+        assert!(c.fault().unwrap().detail.contains("non-finite"), "{:?}", c.fault());
     }
 
     /// A small deterministic sequence in [−1, 1).

@@ -1,32 +1,4 @@
-//! `Φ`'s time derivatives order by order, for a controller that solves for one derivative of
-//! `q` at each order (the dynamic feedback linearisation of `hitch-control::tether_dfl`).
-//!
-//! The controller needs `q̈` from `Φ = f`, then `q⃛` from `Φ̇ = ḟ`, then `Φ̈` with `q⁗ = 0`. Each
-//! derivative is affine in its top input with the same matrix (the module docs of
-//! [`super`]):
-//!
-//! ```text
-//! Φ⁽ⁿ⁾ = ∂Φ/∂q̈ · q⁽ⁿ⁺²⁾ + Φ⁽ⁿ⁾|_{q⁽ⁿ⁺²⁾ = 0}
-//! ```
-//!
-//! Three jet evaluations of 3, 4 and 5 coefficients give the three parts, and a product of jets
-//! of `N` coefficients costs `N (N + 1)/2` coefficient products: 6 + 10 + 15 in all.
-//! [`ThrustSeries`] evaluates the jets once, coefficient by coefficient (every jet recurrence
-//! computes coefficient `k` from coefficients `≤ k` only, Griewank & Walther ch. 13): it
-//! computes coefficient `k` of every intermediate with `q`'s coefficient `k` zero, hands back
-//! `Φ⁽ᵏ⁻²⁾` without its top term, and when told `q⁽ᵏ⁾` adds that coefficient's part, which is
-//! linear in it with coefficients fixed by the values at order 0:
-//!
-//! ```text
-//! Δ(sin φ)ₖ = cos φ₀ Δφₖ,  Δ(cos φ)ₖ = −sin φ₀ Δφₖ   (likewise δ)
-//! Δdₖ = ∂d/∂φ Δφₖ + ∂d/∂δ Δδₖ
-//! Δ(R_C d)ₖ = R_C(t₀) Δdₖ,  Δ(p_R)ₖ = R_C(t₀) J_q Δqₖ,  Δ(f_L)ₖ₋₂ = J̄_W (k − 1) k Δlₖ
-//! ```
-//!
-//! and, in the transport `u = R_C v` (the recursion of [`crate::jet::AttitudeJet`], `vⱼ₊₁ = ω
-//! × vⱼ + v̇ⱼ`), `Δ(vⱼ)ₖ₋ⱼ = k!/(k − j)! Δdₖ`. The cost is one evaluation of 15 plus those
-//! corrections. The results are the three jets' to round-off (a test holds them to each
-//! other).
+//! [`ThrustSeries`]: `Φ`'s time derivatives order by order (see its docs).
 
 use super::{LinkTrig, ORDER, PlatformState, TetherModel};
 use crate::lanes::{Real, V3, add, cross, mat_vec, scale};
@@ -77,9 +49,38 @@ impl SeriesPlatform<f64> {
     }
 }
 
-/// `Φ`'s derivatives for a controller that solves for `q`'s top derivative order by order
-/// (see the [module docs](self)), in `f64` or, for four vehicles at once, in lanes
-/// ([`crate::lanes`]; each lane is its vehicle's `f64` series bit for bit).
+/// `Φ`'s time derivatives order by order, for a controller that solves for one derivative of
+/// `q` at each order (the dynamic feedback linearisation of `hitch-control::tether_dfl`).
+///
+/// The controller needs `q̈` from `Φ = f`, then `q⃛` from `Φ̇ = ḟ`, then `Φ̈` with `q⁗ = 0`. Each
+/// derivative is affine in its top input with the same matrix (the module docs of
+/// [`crate::tether`]):
+///
+/// ```text
+/// Φ⁽ⁿ⁾ = ∂Φ/∂q̈ · q⁽ⁿ⁺²⁾ + Φ⁽ⁿ⁾|_{q⁽ⁿ⁺²⁾ = 0}
+/// ```
+///
+/// Three jet evaluations of 3, 4 and 5 coefficients give the three parts, and a product of jets
+/// of `N` coefficients costs `N (N + 1)/2` coefficient products: 6 + 10 + 15 in all.
+/// [`ThrustSeries`] evaluates the jets once, coefficient by coefficient (every jet recurrence
+/// computes coefficient `k` from coefficients `≤ k` only, Griewank & Walther ch. 13): it
+/// computes coefficient `k` of every intermediate with `q`'s coefficient `k` zero, hands back
+/// `Φ⁽ᵏ⁻²⁾` without its top term, and when told `q⁽ᵏ⁾` adds that coefficient's part, which is
+/// linear in it with coefficients fixed by the values at order 0:
+///
+/// ```text
+/// Δ(sin φ)ₖ = cos φ₀ Δφₖ,  Δ(cos φ)ₖ = −sin φ₀ Δφₖ   (likewise δ)
+/// Δdₖ = ∂d/∂φ Δφₖ + ∂d/∂δ Δδₖ
+/// Δ(R_C d)ₖ = R_C(t₀) Δdₖ,  Δ(p_R)ₖ = R_C(t₀) J_q Δqₖ,  Δ(f_L)ₖ₋₂ = J̄_W (k − 1) k Δlₖ
+/// ```
+///
+/// and, in the transport `u = R_C v` (the recursion of [`crate::jet::AttitudeJet`], `vⱼ₊₁ = ω
+/// × vⱼ + v̇ⱼ`), `Δ(vⱼ)ₖ₋ⱼ = k!/(k − j)! Δdₖ`. The cost is one evaluation of 15 plus those
+/// corrections. The results are the three jets' to round-off (a test holds them to each
+/// other).
+///
+/// In `f64` or, for four vehicles at once, in lanes ([`crate::lanes`]; each lane is its
+/// vehicle's `f64` series bit for bit).
 ///
 /// ```
 /// use hitch_core::tether::{

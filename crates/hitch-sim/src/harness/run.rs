@@ -227,8 +227,8 @@ where
         (&mut self.sim.controller, &self.x_hat, &self.aux_data, r)
     }
 
-    /// The part of [`Self::before`] after a control update gave `out` for the reference `rr`:
-    /// the command, the controller's diagnostics and faults, the estimator's health, the
+    /// The part of [`Self::before`] after a control update gave `out` (for the reference in
+    /// `r`): the command, the controller's diagnostics and faults, the estimator's health, the
     /// tracking record.
     #[inline]
     fn controlled(&mut self, out: C::Output) -> Result<(), SimError> {
@@ -520,8 +520,9 @@ where
             }
         }
         loop {
-            // Sensing, then the controllers (in lanes when all four update at once), then the
-            // rest of `before`, each run on its own.
+            // Sensing, then the controllers (in lanes when all four update at once) and what
+            // follows an update, each run on its own; then the integrator step, and each run's
+            // `observe` and `after`.
             let mut ticks: [Option<Ticks>; LANES] = [None; LANES];
             for l in 0..LANES {
                 if let Some(s) = st[l].as_mut().filter(|s| s.running()) {
