@@ -529,7 +529,7 @@ where
                     ticks[l] = Some(s.sense());
                 }
             }
-            let mut outs: [Option<C::Output>; LANES] = [None; LANES];
+            let mut outs: Option<[C::Output; LANES]> = None;
             if ticks.iter().all(|k| k.is_some_and(|k| k.update)) {
                 let [a, b, c, d] = &mut st;
                 let [s0, s1, s2, s3] = [a, b, c, d].map(|s| s.as_mut().expect("sensed, so running"));
@@ -543,13 +543,13 @@ where
                     [p0.2, p1.2, p2.2, p3.2],
                     [p0.3, p1.3, p2.3, p3.3],
                 );
-                outs = o.map(Some);
+                outs = Some(o);
             }
             for l in 0..LANES {
                 let (Some(s), Some(k)) = (st[l].as_mut(), ticks[l]) else { continue };
                 let res = if k.update {
-                    let o = match outs[l].take() {
-                        Some(o) => o,
+                    let o = match &outs {
+                        Some(o) => o[l],
                         None => {
                             let t = s.t();
                             let (c, x, aux, r) = s.control_parts();
