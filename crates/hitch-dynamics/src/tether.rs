@@ -234,64 +234,7 @@ pub struct TetheredVehicle {
     /// The link geometry at the last state asked for ([`Self::link_dynamics`]).
     geometry: RefCell<LinkGeometry>,
     /// `l̈` where a batched step last evaluated the field at a step's start ([`Self::link_acceleration`]).
-    start: RefCell<Option<StartAccel>>,
-}
-
-/// `l̈` at the state, command and environment a step started from, as a batched step's first
-/// stage found it, with the bits of what it was found at.
-#[derive(Debug, Clone, Copy)]
-struct StartAccel {
-    key: [u64; 40],
-    l_ddot: f64,
-}
-
-/// The bits of everything the link's field reads at a step's start under an ideal command;
-/// `None` for rotor commands (their steps are not batched).
-fn start_key(x: &TetherState, u: &Actuation, env: &Environment) -> Option<[u64; 40]> {
-    let Actuation::ThrustTorque(c) = u else { return None };
-    let v = [
-        x.t,
-        x.q.x,
-        x.q.y,
-        x.q.z,
-        x.q_dot.x,
-        x.q_dot.y,
-        x.q_dot.z,
-        x.q_wb.i,
-        x.q_wb.j,
-        x.q_wb.k,
-        x.q_wb.w,
-        x.w_b.x,
-        x.w_b.y,
-        x.w_b.z,
-        x.rotor_speeds[0],
-        x.rotor_speeds[1],
-        x.rotor_speeds[2],
-        x.rotor_speeds[3],
-        x.rotor_speeds[4],
-        x.rotor_speeds[5],
-        x.rotor_speeds[6],
-        x.rotor_speeds[7],
-        x.wrench[0],
-        x.wrench[1],
-        x.wrench[2],
-        x.wrench[3],
-        c.thrust,
-        c.torque_b.x,
-        c.torque_b.y,
-        c.torque_b.z,
-        env.gravity,
-        env.wind_w.x,
-        env.wind_w.y,
-        env.wind_w.z,
-        env.ext.force.x,
-        env.ext.force.y,
-        env.ext.force.z,
-        env.ext.torque.x,
-        env.ext.torque.y,
-        env.ext.torque.z,
-    ];
-    Some(v.map(f64::to_bits))
+    start: RefCell<Option<batch::StartAccel>>,
 }
 
 impl TetheredVehicle {
@@ -505,14 +448,17 @@ impl TetheredVehicle {
     /// exactly these (the same bits: a batched field is its plant's field bit for bit), else
     /// computed. What a per-step probe of the link asks for without paying for the field twice.
     pub fn link_acceleration(&self, x: &TetherState, u: &Actuation, env: &Environment) -> (f64, f64) {
-        let hit = self.start.borrow().and_then(|s| (Some(s.key) == start_key(x, u, env)).then_some(s.l_ddot));
+        let hit = self
+            .start
+            .borrow()
+            .and_then(|s| (Some(s.key) == batch::start_key(x, u, env)).then_some(s.l_ddot));
         let l_ddot = hit.unwrap_or_else(|| self.link_dynamics(x, u, env).q_ddot.x);
         (l_ddot, self.jbar * l_ddot - self.taubar)
     }
 
     /// Note `l̈` of the field at a step's start (`x`, `u`, `env`), from a batched step.
     pub(crate) fn note_start(&self, x: &TetherState, u: &Actuation, env: &Environment, l_ddot: f64) {
-        *self.start.borrow_mut() = start_key(x, u, env).map(|key| StartAccel { key, l_ddot });
+        *self.start.borrow_mut() = batch::start_key(x, u, env).map(|key| batch::StartAccel { key, l_ddot });
     }
 
     /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.

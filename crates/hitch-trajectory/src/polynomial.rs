@@ -304,6 +304,23 @@ mod tests {
             |n: usize| -> Vec<Vec<f64>> { (0..3).map(|_| (0..n).map(|_| r()).collect()).collect() };
         let axes = [0, 1, 2].map(|_| PiecewisePolynomial1::new(knots.clone(), rows(10)).unwrap());
         let yaw = PiecewisePolynomial1::new(knots.clone(), rows(5)).unwrap();
+        // The lanes sweep itself, row by row against each row's own sweep.
+        for i in 0..3 {
+            for tau in [0.0, 0.3, 1.1] {
+                let c = [0, 1, 2].map(|k| axes[k].segment_coeffs(i));
+                let got = eval_segments3_1(c, yaw.segment_coeffs(i), tau);
+                for (l, p) in axes.iter().chain([&yaw]).enumerate() {
+                    let want = p.eval_segment::<5>(i, tau);
+                    for j in 0..5 {
+                        assert_eq!(
+                            got[j][l].to_bits(),
+                            want[j].to_bits(),
+                            "segment {i}, row {l}, derivative {j}"
+                        );
+                    }
+                }
+            }
+        }
         for with_yaw in [true, false] {
             let p = PiecewisePolynomial { axes: axes.clone(), yaw: with_yaw.then(|| yaw.clone()) };
             for i in 0..=400 {

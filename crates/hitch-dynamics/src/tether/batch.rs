@@ -339,6 +339,63 @@ impl BatchPlant for TetheredVehicle {
     }
 }
 
+/// `l̈` at the state, command and environment a step started from, as a batched step's first
+/// stage found it, with the bits of what it was found at.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct StartAccel {
+    pub(super) key: [u64; 40],
+    pub(super) l_ddot: f64,
+}
+
+/// The bits of everything the link's field reads at a step's start under an ideal command;
+/// `None` for rotor commands (their steps are not batched).
+pub(super) fn start_key(x: &TetherState, u: &Actuation, env: &Environment) -> Option<[u64; 40]> {
+    let Actuation::ThrustTorque(c) = u else { return None };
+    let v = [
+        x.t,
+        x.q.x,
+        x.q.y,
+        x.q.z,
+        x.q_dot.x,
+        x.q_dot.y,
+        x.q_dot.z,
+        x.q_wb.i,
+        x.q_wb.j,
+        x.q_wb.k,
+        x.q_wb.w,
+        x.w_b.x,
+        x.w_b.y,
+        x.w_b.z,
+        x.rotor_speeds[0],
+        x.rotor_speeds[1],
+        x.rotor_speeds[2],
+        x.rotor_speeds[3],
+        x.rotor_speeds[4],
+        x.rotor_speeds[5],
+        x.rotor_speeds[6],
+        x.rotor_speeds[7],
+        x.wrench[0],
+        x.wrench[1],
+        x.wrench[2],
+        x.wrench[3],
+        c.thrust,
+        c.torque_b.x,
+        c.torque_b.y,
+        c.torque_b.z,
+        env.gravity,
+        env.wind_w.x,
+        env.wind_w.y,
+        env.wind_w.z,
+        env.ext.force.x,
+        env.ext.force.y,
+        env.ext.force.z,
+        env.ext.torque.x,
+        env.ext.torque.y,
+        env.ext.torque.z,
+    ];
+    Some(v.map(f64::to_bits))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
