@@ -114,6 +114,26 @@ pub trait PlatformMotion: std::fmt::Debug + Send + Sync + std::panic::RefUnwindS
     fn state(&self, t: f64) -> PlatformState;
     /// Short name for logs (`"at_rest"`, `"patrol"`, `"ship_deck"`).
     fn name(&self) -> &'static str;
+    /// This motion as [`std::any::Any`], for [`Self::same_as`]; `None` (the default) for a
+    /// motion that does not compare.
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
+    }
+    /// Whether `other` is the same motion: then both give the same state, bit for bit, at every
+    /// time, and plants flown side by side on them evaluate it once per time (the tethered
+    /// vehicle's batch). `false` by default; [`same_motion`] implements it for a motion that is
+    /// `PartialEq` and gives [`Self::as_any`].
+    fn same_as(&self, other: &dyn PlatformMotion) -> bool {
+        let _ = other;
+        false
+    }
+}
+
+/// [`PlatformMotion::same_as`] for a motion that compares by value: `other` is of the same type
+/// and equal (parameters equal give states equal bit for bit: `state` is a function of them and
+/// the time alone).
+pub fn same_motion<M: PlatformMotion + PartialEq + 'static>(this: &M, other: &dyn PlatformMotion) -> bool {
+    other.as_any().and_then(|o| o.downcast_ref::<M>()).is_some_and(|o| o == this)
 }
 
 /// The link coordinates `q = [l, φ, δ]` and their rates: what the winch encoder (`l`) and the

@@ -22,7 +22,7 @@
 use hitch_core::ParamError;
 use hitch_core::jet::{Jet, Jet1, Jet3, Jet33};
 use hitch_core::lanes::Real;
-use hitch_core::tether::{ORDER, PlatformMotion, PlatformState};
+use hitch_core::tether::{ORDER, PlatformMotion, PlatformState, same_motion};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::f64::consts::FRAC_PI_2;
 
@@ -47,6 +47,12 @@ impl PlatformMotion for AtRest {
     }
     fn name(&self) -> &'static str {
         "at_rest"
+    }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+    fn same_as(&self, other: &dyn PlatformMotion) -> bool {
+        same_motion(self, other)
     }
 }
 
@@ -115,7 +121,7 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 /// velocity are C⁴, so the position is C⁵. A corner displaces the vehicle by `(D, D)` in the
 /// local frame of the edge, `D = v T_c ∫₀¹ cos(π/2 S(x)) dx`, so the straight parts are the
 /// rectangle's sides shortened by `2D` and the path stays inside the rectangle.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RectanglePatrol {
     /// The rectangle's first corner (m, world); the vehicle starts in the middle of the first
     /// side, heading along `+x`.
@@ -148,7 +154,7 @@ pub struct RectanglePatrol {
 }
 
 /// One side of the patrol: its straight part, then the quarter turn at its end.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Side {
     /// Heading `ψ_k` (rad) and as a rotation about `z` and a quaternion.
     psi: f64,
@@ -366,6 +372,12 @@ impl PlatformMotion for RectanglePatrol {
     fn name(&self) -> &'static str {
         "rectangle_patrol"
     }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+    fn same_as(&self, other: &dyn PlatformMotion) -> bool {
+        same_motion(self, other)
+    }
 }
 
 /// A sinusoidal motion `A sin(2π t / T + φ)`.
@@ -482,6 +494,12 @@ impl PlatformMotion for ShipDeck {
     fn name(&self) -> &'static str {
         "ship_deck"
     }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+    fn same_as(&self, other: &dyn PlatformMotion) -> bool {
+        same_motion(self, other)
+    }
 }
 
 #[cfg(test)]
@@ -516,6 +534,31 @@ mod tests {
                 k + 1
             );
         }
+    }
+
+    #[test]
+    fn motions_are_the_same_when_of_one_type_and_equal() {
+        let (a, b) = (RectanglePatrol::paper(), RectanglePatrol::paper());
+        assert!(a.same_as(&b));
+        let mut faster = RectanglePatrol::paper();
+        faster.speed *= 1.01;
+        assert!(!a.same_as(&faster));
+        let deck = ShipDeck::moderate_sea();
+        assert!(deck.same_as(&ShipDeck::moderate_sea()) && !deck.same_as(&a) && !a.same_as(&deck));
+        assert!(!deck.same_as(&ShipDeck { speed: 2.0, ..deck }));
+        assert!(AtRest::default().same_as(&AtRest::default()));
+        // A motion that gives no `Any` is never the same as another (the trait's defaults).
+        #[derive(Debug)]
+        struct Opaque;
+        impl PlatformMotion for Opaque {
+            fn state(&self, _t: f64) -> PlatformState {
+                PlatformState::at_rest(Vector3::zeros(), UnitQuaternion::identity())
+            }
+            fn name(&self) -> &'static str {
+                "opaque"
+            }
+        }
+        assert!(!Opaque.same_as(&Opaque) && !AtRest::default().same_as(&Opaque));
     }
 
     #[test]

@@ -233,8 +233,9 @@ pub struct TetheredVehicle {
     cache: RefCell<Option<(f64, PlatformState)>>,
     /// The link geometry at the last state asked for ([`Self::link_dynamics`]).
     geometry: RefCell<LinkGeometry>,
-    /// `l̈` where a batched step last evaluated the field at a step's start ([`Self::link_acceleration`]).
-    start: RefCell<Option<batch::StartAccel>>,
+    /// What the last batched step computed at its start and end states
+    /// ([`Self::link_acceleration`], [`Self::link_force`], the vehicle's pose).
+    noted: RefCell<batch::Noted>,
 }
 
 impl TetheredVehicle {
@@ -255,7 +256,7 @@ impl TetheredVehicle {
             taubar,
             cache: RefCell::new(None),
             geometry: RefCell::new(LinkGeometry::default()),
-            start: RefCell::new(None),
+            noted: RefCell::new(batch::Noted::default()),
         })
     }
 
@@ -286,6 +287,15 @@ impl TetheredVehicle {
             *self.cache.borrow_mut() = Some((t, self.platform.state(t)));
         }
         Ref::map(self.cache.borrow(), |c| &c.as_ref().expect("filled above").1)
+    }
+
+    /// Keep `pf` as the platform's state at `t`, unless already kept: the state another plant
+    /// on the same motion found at `t` (a batch's, `batch::TetherBatch`).
+    fn keep_platform(&self, t: f64, pf: &PlatformState) {
+        let mut c = self.cache.borrow_mut();
+        if !c.as_ref().is_some_and(|(tc, _)| tc.to_bits() == t.to_bits()) {
+            *c = Some((t, *pf));
+        }
     }
 
     /// The model the tether controller and flatness map use, with this plant's true values.
@@ -345,8 +355,15 @@ impl TetheredVehicle {
         self.state(q, Vector3::zeros(), q_wb, f.norm())
     }
 
-    /// The vehicle's rigid-body state at `x` (world position and velocity from the link).
+    /// The vehicle's rigid-body state at `x` (world position and velocity from the link): from
+    /// the last batched step when `x` is the state it ended at (its lanes computed them
+    /// operation for operation as the geometry does), else from the geometry.
     fn body(&self, x: &TetherState) -> RigidBodyState {
+        if let Some((key, p_w, v_w)) = self.noted.borrow().body
+            && key == LinkGeometry::key_of(x)
+        {
+            return RigidBodyState { p_w, v_w, q_wb: x.q_wb, w_b: x.w_b };
+        }
         let g = self.geometry(x);
         RigidBodyState { p_w: g.p_w, v_w: g.v_w, q_wb: x.q_wb, w_b: x.w_b }
     }
@@ -443,22 +460,31 @@ impl TetheredVehicle {
         (q_ddot, f_w, tau_b, rates)
     }
 
-    /// `(l̈, f_L)` at `x` under `u` and `env`: [`Self::link_dynamics`]'s, taken from the
-    /// batched step ([`hitch_core::lanes::BatchPlant`]) when its first stage was evaluated at
-    /// exactly these (the same bits: a batched field is its plant's field bit for bit), else
-    /// computed. What a per-step probe of the link asks for without paying for the field twice.
+    /// `(l̈, f_L)` at `x` under `u` and `env`: [`Self::link_dynamics`]'s, taken from the last
+    /// batched step ([`hitch_core::lanes::BatchPlant`]) when it evaluated the field at exactly
+    /// these (its start, or its end state under its command; the same bits: a batched field is
+    /// its plant's field bit for bit), else computed. What a per-step probe of the link and the
+    /// slack check ask for without paying for the field again.
     pub fn link_acceleration(&self, x: &TetherState, u: &Actuation, env: &Environment) -> (f64, f64) {
-        let hit = self
-            .start
-            .borrow()
-            .and_then(|s| (Some(s.key) == batch::start_key(x, u, env)).then_some(s.l_ddot));
-        let l_ddot = hit.unwrap_or_else(|| self.link_dynamics(x, u, env).q_ddot.x);
+        let hit = {
+            let noted = self.noted.borrow();
+            match (&noted.start, &noted.end) {
+                (None, None) => None,
+                (a, b) => batch::field_key(x, u, env)
+                    .and_then(|key| [a, b].into_iter().flatten().find(|n| n.key == key))
+                    .map(|n| n.l_ddot),
+            }
+        };
+        let l_ddot = hit.unwrap_or_else(|| {
+            let g = self.geometry(x);
+            self.accelerations(&g, x, &self.effective(x, u), env).0.x
+        });
         (l_ddot, self.jbar * l_ddot - self.taubar)
     }
 
-    /// Note `l̈` of the field at a step's start (`x`, `u`, `env`), from a batched step.
-    pub(crate) fn note_start(&self, x: &TetherState, u: &Actuation, env: &Environment, l_ddot: f64) {
-        *self.start.borrow_mut() = batch::start_key(x, u, env).map(|key| batch::StartAccel { key, l_ddot });
+    /// Keep what a batched step computed in lanes.
+    fn note(&self, noted: batch::Noted) {
+        *self.noted.borrow_mut() = noted;
     }
 
     /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.
@@ -473,11 +499,10 @@ impl TetheredVehicle {
         LinkDynamics { q_ddot, link_force, force_w: f_w, torque_b: tau_b, accel_w: a_w, actuation: ua, body }
     }
 
-    /// The link force `f_L = J̄_W l̈ − τ̄_W` at `x` under `u` (N).
+    /// The link force `f_L = J̄_W l̈ − τ̄_W` at `x` under `u` (N); from the last batched step
+    /// when it evaluated the field there ([`Self::link_acceleration`]).
     pub fn link_force(&self, x: &TetherState, u: &Actuation, env: &Environment) -> f64 {
-        let g = self.geometry(x);
-        let (q_ddot, ..) = self.accelerations(&g, x, &self.effective(x, u), env);
-        self.jbar * q_ddot.x - self.taubar
+        self.link_acceleration(x, u, env).1
     }
 }
 

@@ -10,13 +10,14 @@
 //! lag) on vehicles without body drag: the tether cases' actuation. Rotor commands, and drag,
 //! fly one plant at a time.
 
-use super::{I_LAG, I_Q, I_QD, I_T, I_TH, I_W, TetherState, TetherTangent, TetheredVehicle};
+use super::{I_LAG, I_Q, I_QD, I_T, I_TH, I_W, LinkGeometry, TetherState, TetherTangent, TetheredVehicle};
 use crate::multirotor::{Multirotor, MultirotorBatch};
 use hitch_core::lanes::{
     self, BatchPlant, LANES, LaneState, LaneTangent, Lanes, Real, V3, add, axpy, scale, sub,
 };
 use hitch_core::{Actuation, Environment, so3};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
+use std::sync::Arc;
 
 /// [`LANES`] tethered plants' parameters side by side.
 #[derive(Debug, Clone)]
@@ -29,6 +30,9 @@ pub struct TetherBatch {
     floor: Lanes,
     /// The lag's time constant, when every plant has one.
     lag: Option<Lanes>,
+    /// Every plant on the same platform motion ([`hitch_core::tether::PlatformMotion::same_as`]): at a time shared
+    /// by the lanes, the platform's state is evaluated once, for all of them.
+    shared_platform: bool,
 }
 
 /// A batch's state in lanes: time, `q`, `q̇`, attitude `[i, j, k, w]`, body rate, the lagged
@@ -158,16 +162,42 @@ impl TetherBatch {
     /// `accelerations`) operation for operation, the rotor speeds' rates left out (zero).
     #[inline(always)]
     fn field(&self, plants: [&TetheredVehicle; LANES], x: &StateLanes, u: &Inputs) -> TangentLanes {
+        self.field_at::<false>(plants, x, u).0
+    }
+
+    /// [`Self::field`] and, with `BODY`, the vehicle's world position and velocity at `x`
+    /// (`fill_geometry`'s `p_w` and `v_w`, operation for operation; zeros without).
+    #[inline(always)]
+    fn field_at<const BODY: bool>(
+        &self,
+        plants: [&TetheredVehicle; LANES],
+        x: &StateLanes,
+        u: &Inputs,
+    ) -> (TangentLanes, [V3<Lanes>; 2]) {
         // Per lane: the platform at the lane's clock, the link angles' sines and cosines.
         let ts = x.t.to_array();
         let (mut a_c, mut w_c, mut wd_c, mut q_c) =
             ([[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 4]; LANES]);
+        let (mut p_c, mut v_c) = ([[0.0; 3]; LANES], [[0.0; 3]; LANES]);
+        // On one motion at one time, the first plant's state is every plant's (each keeps it,
+        // as it would have computed it: its sensors and the next step ask for it again).
+        let shared = (self.shared_platform && ts.iter().all(|t| t.to_bits() == ts[0].to_bits()))
+            .then(|| plants[0].platform_state(ts[0]));
         for l in 0..LANES {
+            if let Some(pf) = &shared
+                && l > 0
+            {
+                plants[l].keep_platform(ts[l], pf);
+            }
             let pf = plants[l].platform_at(ts[l]);
             a_c[l] = pf.p_w[2].into();
             w_c[l] = pf.w_c[0].into();
             wd_c[l] = pf.w_c[1].into();
             q_c[l] = pf.q_wc.coords.into();
+            if BODY {
+                p_c[l] = pf.p_w[0].into();
+                v_c[l] = pf.p_w[1].into();
+            }
         }
         let (a_c, w_c, wd_c) =
             (lanes::gather(|l| a_c[l]), lanes::gather(|l| w_c[l]), lanes::gather(|l| wd_c[l]));
@@ -220,14 +250,24 @@ impl TetherBatch {
             Some(tau_lag) => sub(&u.cmd, &x.wrench).map(|v| v / tau_lag),
             None => [zero; 4],
         };
-        TangentLanes {
+        let body = if BODY {
+            let (p_c, v_c) = (lanes::gather(|l| p_c[l]), lanes::gather(|l| v_c[l]));
+            [
+                add(&p_c, &lanes::mat_vec(&r_c, &s)),
+                add(&v_c, &lanes::mat_vec(&r_c, &add(&lanes::cross(&w_c, &s), &s_dot))),
+            ]
+        } else {
+            [[zero; 3]; 2]
+        };
+        let k = TangentLanes {
             dt: Lanes::splat(1.0),
             dq: x.qd,
             dqd: q_ddot,
             dth: x.w,
             dw: self.vehicle.angular_acceleration(&x.w, &tau),
             dwrench,
-        }
+        };
+        (k, body)
     }
 
     /// `rk4_step` of the lanes, every stage in lanes: the operations of
@@ -248,12 +288,11 @@ impl TetherBatch {
             start.get_or_insert(k.dqd[0]);
             k
         });
-        if let Some(l_dd) = start {
-            let l_dd = l_dd.to_array();
-            for l in 0..LANES {
-                plants[l].note_start(&xs[l], us[l], envs[l], l_dd[l]);
-            }
-        }
+        // And the field at the end state, under the step's command: the slack check's link
+        // force and the vehicle's pose there (`handle_events`, `vehicle`), in lanes here where
+        // each plant would otherwise fill its whole geometry alone.
+        let (end, [p_w, v_w]) = self.field_at::<true>(plants, &x1, u);
+        let (end_l_dd, p_w, v_w) = (end.dqd[0].to_array(), lanes::scatter(&p_w), lanes::scatter(&v_w));
         let (t, q, qd, att, w, wrench) = (
             x1.t.to_array(),
             lanes::scatter(&x1.q),
@@ -262,7 +301,7 @@ impl TetherBatch {
             lanes::scatter(&x1.w),
             lanes::scatter(&x1.wrench),
         );
-        std::array::from_fn(|l| TetherState {
+        let out: [TetherState; LANES] = std::array::from_fn(|l| TetherState {
             t: t[l],
             q: q[l].into(),
             q_dot: qd[l].into(),
@@ -272,7 +311,16 @@ impl TetherBatch {
             rotor_speeds: xs[l].rotor_speeds.map(|r| r + 0.0),
             wrench: Vector4::from(wrench[l]),
             flags: xs[l].flags,
-        })
+        });
+        let start = start.map(|l_dd| l_dd.to_array());
+        for l in 0..LANES {
+            plants[l].note(Noted {
+                start: start.and_then(|a| NotedAccel::at(&xs[l], us[l], envs[l], a[l])),
+                end: NotedAccel::at(&out[l], us[l], envs[l], end_l_dd[l]),
+                body: Some((LinkGeometry::key_of(&out[l]), p_w[l].into(), v_w[l].into())),
+            });
+        }
+        out
     }
 }
 
@@ -293,6 +341,9 @@ impl BatchPlant for TetheredVehicle {
             taubar: s(|p| p.taubar),
             floor: s(|p| p.vehicle.params().mass * p.params.min_length * p.params.min_length * 1e-6),
             lag: lagged[0].then(|| s(|p| p.params.wrench_lag)),
+            shared_platform: plants.iter().all(|p| {
+                Arc::ptr_eq(&p.platform, &plants[0].platform) || p.platform.same_as(&*plants[0].platform)
+            }),
         })
     }
 
@@ -339,17 +390,35 @@ impl BatchPlant for TetheredVehicle {
     }
 }
 
-/// `l̈` at the state, command and environment a step started from, as a batched step's first
-/// stage found it, with the bits of what it was found at.
+/// `l̈` at a state, command and environment where a batched step evaluated the field, with
+/// the bits of what it was found at.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct StartAccel {
+pub(super) struct NotedAccel {
     pub(super) key: [u64; 40],
     pub(super) l_ddot: f64,
 }
 
-/// The bits of everything the link's field reads at a step's start under an ideal command;
+impl NotedAccel {
+    /// The note of `l_ddot` at `(x, u, env)`; `None` for rotor commands.
+    fn at(x: &TetherState, u: &Actuation, env: &Environment, l_ddot: f64) -> Option<Self> {
+        field_key(x, u, env).map(|key| Self { key, l_ddot })
+    }
+}
+
+/// What a batched step leaves each plant of what it computed in lanes: `l̈` at the step's
+/// start and at its end state (both under the step's command and environment), and the
+/// vehicle's world position and velocity at the end state (with the bits of its `t`, `q`, `q̇`:
+/// they depend on nothing else).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Noted {
+    pub(super) start: Option<NotedAccel>,
+    pub(super) end: Option<NotedAccel>,
+    pub(super) body: Option<([u64; 7], Vector3<f64>, Vector3<f64>)>,
+}
+
+/// The bits of everything the link's field reads at a state under an ideal command;
 /// `None` for rotor commands (their steps are not batched).
-pub(super) fn start_key(x: &TetherState, u: &Actuation, env: &Environment) -> Option<[u64; 40]> {
+pub(super) fn field_key(x: &TetherState, u: &Actuation, env: &Environment) -> Option<[u64; 40]> {
     let Actuation::ThrustTorque(c) = u else { return None };
     let v = [
         x.t,
@@ -405,7 +474,6 @@ mod tests {
     use crate::tether::TetherParams;
     use hitch_core::tether::PlatformMotion;
     use hitch_core::{Plant, RotorThrusts, ThrustTorqueCmd, Wrench};
-    use std::sync::Arc;
 
     /// Four tethered vehicles with their own parameters and platforms (patrols and ship decks),
     /// states at their own times (so each lane's platform is somewhere else), ideal commands and
@@ -526,18 +594,32 @@ mod tests {
     }
 
     #[test]
-    fn a_batched_step_leaves_each_plant_its_start_link_acceleration() {
-        // After a batched step, each plant answers link_acceleration at the step's start with
-        // its own field's l̈ and f_L, bit for bit, whether from the batch's note or computed;
-        // at another command it computes afresh.
-        let mut d = Draw(0x57a7);
-        for lag in [0.0, 0.2] {
-            for _ in 0..50 {
-                let (plants, xs, us, envs) = lanes_of(&mut d, lag);
-                let lone: [_; LANES] =
-                    std::array::from_fn(|l| plants[l].link_dynamics(&xs[l], &us[l], &envs[l]));
+    fn plants_on_one_motion_share_its_state_and_step_each_as_alone_bit_for_bit() {
+        use hitch_core::integrate::rk4_step;
+        let mut d = Draw(0x5a3e_d0c4);
+        for motion in 0..2 {
+            for _ in 0..20 {
+                let (plants, mut xs, us, envs) = lanes_of(&mut d, 0.0);
+                // Equal motions, as values (two of them also as one Arc), at one time.
+                let shared: Arc<dyn PlatformMotion> = if motion == 0 {
+                    Arc::new(RectanglePatrol::paper())
+                } else {
+                    Arc::new(ShipDeck { speed: 1.5, heading: 0.3, ..ShipDeck::moderate_sea() })
+                };
+                let plants: [TetheredVehicle; LANES] = std::array::from_fn(|l| {
+                    let p: Arc<dyn PlatformMotion> = match (l, motion) {
+                        (0 | 1, _) => shared.clone(),
+                        (_, 0) => Arc::new(RectanglePatrol::paper()),
+                        _ => Arc::new(ShipDeck { speed: 1.5, heading: 0.3, ..ShipDeck::moderate_sea() }),
+                    };
+                    let v = &plants[l];
+                    TetheredVehicle::new(v.vehicle_model().clone(), *v.params(), p).unwrap()
+                });
+                let t = 40.0 * d.next().abs();
+                xs.iter_mut().for_each(|x| x.t = t);
                 let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
-                TetheredVehicle::rk4_step_lanes(
+                assert!(batch.shared_platform);
+                let got = TetheredVehicle::rk4_step_lanes(
                     &batch,
                     refs(&plants),
                     0.0,
@@ -548,7 +630,67 @@ mod tests {
                 )
                 .unwrap();
                 for l in 0..LANES {
-                    let noted = plants[l].start.borrow().map(|s| s.l_ddot).expect("noted");
+                    let lone = TetheredVehicle::new(
+                        plants[l].vehicle_model().clone(),
+                        *plants[l].params(),
+                        plants[l].platform().clone(),
+                    )
+                    .unwrap();
+                    let want = rk4_step(0.0, &xs[l], 1e-3, |t, x| lone.derivative(t, x, &us[l], &envs[l]));
+                    assert_eq!(state_bits(&got[l]), state_bits(&want), "motion {motion}, lane {l}");
+                    // Each plant keeps the state at the step's end, as its own would be.
+                    let (a, b) = (plants[l].platform_state(got[l].t), lone.platform_state(got[l].t));
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+                }
+            }
+        }
+        // Another motion in one lane: each evaluates its own.
+        let (plants, ..) = lanes_of(&mut d, 0.0);
+        assert!(!TetheredVehicle::batch(refs(&plants)).unwrap().shared_platform);
+    }
+
+    #[test]
+    fn a_batched_step_leaves_each_plant_its_link_acceleration_and_end_pose() {
+        // After a batched step, each plant answers link_acceleration at the step's start, and
+        // link_force and its vehicle's pose at the end state, with its own field's and
+        // geometry's values, bit for bit, whether from the batch's note or computed; at another
+        // command it computes afresh.
+        let mut d = Draw(0x57a7);
+        for lag in [0.0, 0.2] {
+            for _ in 0..50 {
+                let (plants, xs, us, envs) = lanes_of(&mut d, lag);
+                let lone: [_; LANES] =
+                    std::array::from_fn(|l| plants[l].link_dynamics(&xs[l], &us[l], &envs[l]));
+                let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
+                let x1 = TetheredVehicle::rk4_step_lanes(
+                    &batch,
+                    refs(&plants),
+                    0.0,
+                    &xs,
+                    1e-3,
+                    refs(&us),
+                    refs(&envs),
+                )
+                .unwrap();
+                for l in 0..LANES {
+                    // At the end state, under the step's command: the slack check's link force
+                    // and the vehicle's pose from the note are a fresh plant's, bit for bit.
+                    let fresh = plants[l].clone();
+                    fresh.note(Noted::default());
+                    let (noted_end, noted_body) = {
+                        let n = plants[l].noted.borrow();
+                        (n.end.expect("noted").key, n.body.expect("noted").0)
+                    };
+                    assert_eq!(Some(noted_end), field_key(&x1[l], &us[l], &envs[l]));
+                    assert_eq!(noted_body, LinkGeometry::key_of(&x1[l]));
+                    assert_eq!(
+                        plants[l].link_force(&x1[l], &us[l], &envs[l]).to_bits(),
+                        fresh.link_force(&x1[l], &us[l], &envs[l]).to_bits()
+                    );
+                    let (a, b) = (plants[l].vehicle(&x1[l]), fresh.vehicle(&x1[l]));
+                    let bits = |v: &nalgebra::Vector3<f64>| v.map(f64::to_bits);
+                    assert_eq!((bits(&a.p_w), bits(&a.v_w)), (bits(&b.p_w), bits(&b.v_w)), "lane {l}");
+                    let noted = plants[l].noted.borrow().start.map(|s| s.l_ddot).expect("noted");
                     assert_eq!(noted.to_bits(), lone[l].q_ddot.x.to_bits(), "lane {l}");
                     let (l_dd, f) = plants[l].link_acceleration(&xs[l], &us[l], &envs[l]);
                     assert_eq!(
