@@ -330,4 +330,14 @@ pub trait Trajectory {
     fn eval(&self, t: f64) -> Self::Output;
     /// Duration (s); `f64::INFINITY` for trajectories without an end.
     fn duration(&self) -> f64;
+    /// Whether `other` gives the same value, bit for bit, at every time (equal trajectories):
+    /// runs flown side by side then evaluate one of them (`hitch-sim`'s `run_lanes`). `false`
+    /// by default.
+    fn same_as(&self, other: &Self) -> bool
+    where
+        Self: Sized,
+    {
+        let _ = other;
+        false
+    }
 }

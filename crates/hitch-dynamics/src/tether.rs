@@ -359,10 +359,9 @@ impl TetheredVehicle {
     /// the last batched step when `x` is the state it ended at (its lanes computed them
     /// operation for operation as the geometry does), else from the geometry.
     fn body(&self, x: &TetherState) -> RigidBodyState {
-        if let Some((key, p_w, v_w)) = self.noted.borrow().body
-            && key == LinkGeometry::key_of(x)
-        {
-            return RigidBodyState { p_w, v_w, q_wb: x.q_wb, w_b: x.w_b };
+        let key = LinkGeometry::key_of(x);
+        if let Some((_, p_w, v_w)) = self.noted.borrow().body.iter().flatten().find(|b| b.0 == key) {
+            return RigidBodyState { p_w: *p_w, v_w: *v_w, q_wb: x.q_wb, w_b: x.w_b };
         }
         let g = self.geometry(x);
         RigidBodyState { p_w: g.p_w, v_w: g.v_w, q_wb: x.q_wb, w_b: x.w_b }
@@ -482,9 +481,12 @@ impl TetheredVehicle {
         (l_ddot, self.jbar * l_ddot - self.taubar)
     }
 
-    /// Keep what a batched step computed in lanes.
-    fn note(&self, noted: batch::Noted) {
-        *self.noted.borrow_mut() = noted;
+    /// Keep what a batched step computed in lanes: `l̈` at its start and end, the vehicle's
+    /// pose at its end (the pose at its start, the last step's end, kept beside it).
+    fn note(&self, start: Option<batch::NotedAccel>, end: Option<batch::NotedAccel>, body: batch::NotedBody) {
+        let mut n = self.noted.borrow_mut();
+        let before = n.body[1];
+        *n = batch::Noted { start, end, body: [before, Some(body)] };
     }
 
     /// `q̈`, the forces and the link force at `x`: the Lagrangian model of the module docs.

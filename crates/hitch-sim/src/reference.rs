@@ -43,6 +43,27 @@ pub trait ReferenceSource<P: Plant> {
     }
     /// Clear internal state before a new run.
     fn reset(&mut self) {}
+    /// Whether `other` gives the same reference as `self` at every time, bit for bit, whatever
+    /// the state, the estimate and the random stream (two equal fixed trajectories). Runs flown
+    /// side by side ([`crate::Simulation::run_lanes`]) then evaluate the first one's at each
+    /// control tick and hand it to the others ([`Self::reference_from`]). `false` by default.
+    fn same_schedule(&self, other: &Self) -> bool
+    where
+        Self: Sized,
+    {
+        let _ = other;
+        false
+    }
+    /// What [`Self::reference`] gives at `c.t` when a source with the same schedule
+    /// ([`Self::same_schedule`]) gave `shared` at the same time (the same bits of `t`), without
+    /// evaluating the schedule again. By default `shared` itself.
+    fn reference_from(&mut self, c: &ReferenceContext<'_, P>, shared: &Self::Output) -> Self::Output
+    where
+        Self::Output: Clone,
+    {
+        let _ = c;
+        shared.clone()
+    }
 }
 
 impl<P: Plant, T: Trajectory> ReferenceSource<P> for T {
@@ -50,6 +71,9 @@ impl<P: Plant, T: Trajectory> ReferenceSource<P> for T {
     #[inline]
     fn reference(&mut self, c: &ReferenceContext<'_, P>, _rng: &mut SimRng) -> T::Output {
         self.eval(c.t)
+    }
+    fn same_schedule(&self, other: &Self) -> bool {
+        self.same_as(other)
     }
     fn preview(&self, t: f64) -> Option<T::Output> {
         Some(self.eval(t))

@@ -267,6 +267,9 @@ impl Trajectory for PiecewisePolynomial {
     fn duration(&self) -> f64 {
         self.end()
     }
+    fn same_as(&self, other: &Self) -> bool {
+        self == other
+    }
 }
 
 #[cfg(test)]

@@ -69,6 +69,9 @@ impl Trajectory for Hover {
     fn duration(&self) -> f64 {
         f64::INFINITY
     }
+    fn same_as(&self, other: &Self) -> bool {
+        self == other
+    }
 }
 
 /// A step from `from` to `to` starting at `t0`, smoothed over `duration` by [`smoothstep9`]
@@ -122,6 +125,9 @@ impl Trajectory for SmoothStep {
     }
     fn duration(&self) -> f64 {
         self.t0 + self.duration
+    }
+    fn same_as(&self, other: &Self) -> bool {
+        self == other
     }
 }
 
@@ -232,6 +238,9 @@ impl Trajectory for Circle {
     fn duration(&self) -> f64 {
         f64::INFINITY
     }
+    fn same_as(&self, other: &Self) -> bool {
+        self == other
+    }
 }
 
 /// A figure-eight (lemniscate of Gerono) about `center`:
@@ -284,6 +293,9 @@ impl Trajectory for FigureEight {
     }
     fn duration(&self) -> f64 {
         f64::INFINITY
+    }
+    fn same_as(&self, other: &Self) -> bool {
+        self == other
     }
 }
 

@@ -120,6 +120,14 @@ impl Trajectory for TetherTrajectory {
     fn duration(&self) -> f64 {
         self.path.end()
     }
+    fn same_as(&self, other: &Self) -> bool {
+        self.path == other.path
+            && match (&self.platform, &other.platform) {
+                (None, None) => true,
+                (Some(a), Some(b)) => Arc::ptr_eq(a, b) || a.same_as(&**b),
+                _ => false,
+            }
+    }
 }
 
 /// The times of the patrol task (s): take-off until `t_circ`, loiter until `t_land`, landing

@@ -314,11 +314,11 @@ impl TetherBatch {
         });
         let start = start.map(|l_dd| l_dd.to_array());
         for l in 0..LANES {
-            plants[l].note(Noted {
-                start: start.and_then(|a| NotedAccel::at(&xs[l], us[l], envs[l], a[l])),
-                end: NotedAccel::at(&out[l], us[l], envs[l], end_l_dd[l]),
-                body: Some((LinkGeometry::key_of(&out[l]), p_w[l].into(), v_w[l].into())),
-            });
+            plants[l].note(
+                start.and_then(|a| NotedAccel::at(&xs[l], us[l], envs[l], a[l])),
+                NotedAccel::at(&out[l], us[l], envs[l], end_l_dd[l]),
+                (LinkGeometry::key_of(&out[l]), p_w[l].into(), v_w[l].into()),
+            );
         }
         out
     }
@@ -405,15 +405,19 @@ impl NotedAccel {
     }
 }
 
-/// What a batched step leaves each plant of what it computed in lanes: `l̈` at the step's
+/// The vehicle's world position and velocity at a state, with the bits of its `t`, `q`, `q̇`
+/// (they depend on nothing else).
+pub(super) type NotedBody = ([u64; 7], Vector3<f64>, Vector3<f64>);
+
+/// What batched steps leave each plant of what they computed in lanes: `l̈` at the last step's
 /// start and at its end state (both under the step's command and environment), and the
-/// vehicle's world position and velocity at the end state (with the bits of its `t`, `q`, `q̇`:
-/// they depend on nothing else).
+/// vehicle's pose at the last two steps' end states (`body[1]` the last; `body[0]` where the last
+/// step started, which the step's probes read after it).
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Noted {
     pub(super) start: Option<NotedAccel>,
     pub(super) end: Option<NotedAccel>,
-    pub(super) body: Option<([u64; 7], Vector3<f64>, Vector3<f64>)>,
+    pub(super) body: [Option<NotedBody>; 2],
 }
 
 /// The bits of everything the link's field reads at a state under an ideal command;
@@ -676,10 +680,10 @@ mod tests {
                     // At the end state, under the step's command: the slack check's link force
                     // and the vehicle's pose from the note are a fresh plant's, bit for bit.
                     let fresh = plants[l].clone();
-                    fresh.note(Noted::default());
+                    *fresh.noted.borrow_mut() = Noted::default();
                     let (noted_end, noted_body) = {
                         let n = plants[l].noted.borrow();
-                        (n.end.expect("noted").key, n.body.expect("noted").0)
+                        (n.end.expect("noted").key, n.body[1].expect("noted").0)
                     };
                     assert_eq!(Some(noted_end), field_key(&x1[l], &us[l], &envs[l]));
                     assert_eq!(noted_body, LinkGeometry::key_of(&x1[l]));
@@ -709,6 +713,27 @@ mod tests {
                         // (Through a lag the command moves the wrench, not l̈ at once.)
                         assert_ne!(l_dd2, l_dd, "another thrust, another l̈");
                     }
+                }
+                // A second step: its start (the first one's end) keeps its noted pose, which
+                // the step's probes read after it.
+                TetheredVehicle::rk4_step_lanes(
+                    &batch,
+                    refs(&plants),
+                    0.0,
+                    &x1,
+                    1e-3,
+                    refs(&us),
+                    refs(&envs),
+                )
+                .unwrap();
+                for l in 0..LANES {
+                    let before = plants[l].noted.borrow().body[0].expect("kept").0;
+                    assert_eq!(before, LinkGeometry::key_of(&x1[l]));
+                    let fresh = plants[l].clone();
+                    *fresh.noted.borrow_mut() = Noted::default();
+                    let (a, b) = (plants[l].vehicle(&x1[l]), fresh.vehicle(&x1[l]));
+                    let bits = |v: &nalgebra::Vector3<f64>| v.map(f64::to_bits);
+                    assert_eq!((bits(&a.p_w), bits(&a.v_w)), (bits(&b.p_w), bits(&b.v_w)), "lane {l}");
                 }
             }
         }

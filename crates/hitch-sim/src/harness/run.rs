@@ -176,7 +176,7 @@ where
     /// integrator step ([`Self::observe`]).
     #[inline]
     fn before(&mut self) -> Result<Ticks, SimError> {
-        let ticks = self.sense();
+        let ticks = self.sense(None);
         if ticks.update {
             let t = self.t();
             let (c, x, aux, r) = self.control_parts();
@@ -188,9 +188,10 @@ where
 
     /// The first part of [`Self::before`]: the environment, sensing, and the reference with the
     /// controller's signals when a control update is due (then the update itself is the
-    /// caller's, alone or in lanes).
+    /// caller's, alone or in lanes). `shared` is what a source of the same schedule gave at
+    /// this step's time in another run ([`ReferenceSource::reference_from`]).
     #[inline]
-    fn sense(&mut self) -> Ticks {
+    fn sense(&mut self, shared: Option<&C::Reference>) -> Ticks {
         let (k, t) = (self.k, self.t());
         let sim = &mut *self.sim;
         self.env =
@@ -207,7 +208,10 @@ where
         let update = control_tick || self.r.is_none();
         if update {
             let rc = ReferenceContext { t, plant: &sim.plant, x: &self.x, estimate: &self.x_hat };
-            let rr = sim.reference.reference(&rc, &mut self.rng_ref);
+            let rr = match shared {
+                Some(r) => sim.reference.reference_from(&rc, r),
+                None => sim.reference.reference(&rc, &mut self.rng_ref),
+            };
             self.p_ref = rr.position();
             if self.log.is_some() {
                 self.lr = rr.logged();
@@ -519,14 +523,31 @@ where
                 Err(e) => out[l] = Some(Err(e)),
             }
         }
+        // Every run on one schedule (equal fixed trajectories): the first run's reference at a
+        // time is every run's at that time.
+        let shared_schedule = match &st {
+            [Some(a), rest @ ..] => rest
+                .iter()
+                .all(|s| s.as_ref().is_some_and(|s| s.sim.reference.same_schedule(&a.sim.reference))),
+            _ => false,
+        };
         loop {
             // Sensing, then the controllers (in lanes when all four update at once) and what
             // follows an update, each run on its own; then the integrator step, and each run's
             // `observe` and `after`.
             let mut ticks: [Option<Ticks>; LANES] = [None; LANES];
-            for l in 0..LANES {
-                if let Some(s) = st[l].as_mut().filter(|s| s.running()) {
-                    ticks[l] = Some(s.sense());
+            let (first, rest) = st.split_at_mut(1);
+            if let Some(s) = first[0].as_mut().filter(|s| s.running()) {
+                ticks[0] = Some(s.sense(None));
+            }
+            let lead = match (&first[0], ticks[0]) {
+                (Some(s0), Some(k)) if shared_schedule && k.update => s0.r.as_ref().map(|r| (s0.t(), r)),
+                _ => None,
+            };
+            for (l, s) in rest.iter_mut().enumerate() {
+                if let Some(s) = s.as_mut().filter(|s| s.running()) {
+                    let shared = lead.filter(|(t, _)| t.to_bits() == s.t().to_bits()).map(|(_, r)| r);
+                    ticks[l + 1] = Some(s.sense(shared));
                 }
             }
             let mut outs: Option<[C::Output; LANES]> = None;

@@ -132,6 +132,16 @@ impl Trajectory for AnyReference {
             Self::Waypoints(r) => r.trajectory.duration(),
         }
     }
+    fn same_as(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Self::Hover(a), Self::Hover(b)) => a.same_as(b),
+            (Self::Step(a), Self::Step(b)) => a.same_as(b),
+            (Self::Circle(a), Self::Circle(b)) => a.same_as(b),
+            (Self::FigureEight(a), Self::FigureEight(b)) => a.same_as(b),
+            (Self::Waypoints(a), Self::Waypoints(b)) => a.trajectory.same_as(&b.trajectory),
+            _ => false,
+        }
+    }
 }
 
 impl ReferenceSpec {
@@ -342,5 +352,26 @@ impl ReferenceSpec {
             }
         };
         Ok(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn references_share_a_schedule_when_of_one_kind_and_equal() {
+        let circle =
+            Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.0, period: 4.0, ramp: 0.0, yaw: 0.0 };
+        let a = AnyReference::Circle(circle);
+        assert!(a.same_as(&AnyReference::Circle(circle)));
+        assert!(!a.same_as(&AnyReference::Circle(Circle { radius: 1.5, ..circle })));
+        let hover = AnyReference::Hover(Hover { p: circle.center, yaw: 0.0 });
+        assert!(hover.same_as(&hover.clone()) && !a.same_as(&hover) && !hover.same_as(&a));
+        // Equal values at every time, as the harness relies on.
+        let b = AnyReference::Circle(circle);
+        for t in [0.0, 0.7, 3.9, 11.0] {
+            assert_eq!(a.eval(t), b.eval(t));
+        }
     }
 }

@@ -360,6 +360,26 @@ impl ReferenceSource<TetheredVehicle> for OnPlantPlatform {
     fn duration(&self) -> f64 {
         Trajectory::duration(&self.0)
     }
+    /// The same link path: the link part of the reference is then the same at every time, and
+    /// [`Self::reference_from`] adds this source's own platform state.
+    fn same_schedule(&self, other: &Self) -> bool {
+        self.0.path == other.0.path
+    }
+    fn reference_from(
+        &mut self,
+        c: &ReferenceContext<'_, TetheredVehicle>,
+        shared: &TetherReference,
+    ) -> TetherReference {
+        // `link_reference(c.t)` is `shared`'s link part: the same path at the same time.
+        let link = TetherReference { platform: None, ..*shared };
+        match &self.0.platform {
+            Some(p) if Arc::ptr_eq(p, c.plant.platform()) => {
+                TetherReference { platform: Some(c.plant.platform_state(c.x.t)), ..link }
+            }
+            Some(p) => TetherReference { platform: Some(p.state(c.t)), ..link },
+            None => link,
+        }
+    }
 }
 
 /// A validated `[tether]` section: what a run needs.
@@ -660,5 +680,39 @@ mod tests {
                 .unwrap();
             assert_eq!(OnPlantPlatform(other.clone()).reference(&c, &mut rng), other.eval(t));
         }
+    }
+
+    #[test]
+    fn a_reference_handed_over_is_the_one_each_source_gives() {
+        // Sources on the same link path share a schedule; what one gives at a time, handed to
+        // another, is exactly what that one gives (its own platform's state on its own plant's,
+        // the trajectory's on another or none).
+        let mk = |slower: f64| -> Arc<dyn PlatformMotion> {
+            let p = RectanglePatrol::paper();
+            let speed = p.speed * slower;
+            Arc::new(RectanglePatrol::new(p.corner, p.length_x, p.length_y, speed, p.corner_time).unwrap())
+        };
+        let quad = Multirotor::new(hitch_dynamics::params::tognon_tether()).unwrap();
+        let (pa, pb) = (mk(1.0), mk(1.0));
+        let plant = TetheredVehicle::new(quad, TetherParams::paper(), pa.clone()).unwrap();
+        let path =
+            |p: Option<Arc<dyn PlatformMotion>>| patrol_reference(PatrolTimes::paper(), 0.3, p).unwrap();
+        let lead = OnPlantPlatform(path(Some(pa.clone())));
+        let mut rng = SimRng::seed_from_u64(3);
+        let estimate = RigidBodyState::default();
+        let mut x = plant.holding_state(Vector3::new(1.0, 1.2, 0.1), 0.3, 9.81);
+        let others = [path(Some(pa.clone())), path(Some(pb.clone())), path(Some(mk(0.9))), path(None)];
+        for t in [0.0, 6.1, 12.25, 30.0, 47.9] {
+            x.t = t * (1.0 + 1e-15);
+            let c = ReferenceContext { t, plant: &plant, x: &x, estimate: &estimate };
+            let shared = lead.clone().reference(&c, &mut rng);
+            for o in &others {
+                let mut src = OnPlantPlatform(o.clone());
+                assert!(lead.same_schedule(&src), "one link path");
+                assert_eq!(src.reference_from(&c, &shared), src.reference(&c, &mut rng), "t = {t}");
+            }
+        }
+        let yawed = OnPlantPlatform(patrol_reference(PatrolTimes::paper(), 0.4, Some(pa)).unwrap());
+        assert!(!lead.same_schedule(&yawed), "another yaw, another path");
     }
 }
