@@ -598,6 +598,46 @@ mod tests {
     }
 
     #[test]
+    fn consecutive_batched_steps_under_new_commands_are_each_plants_steps_alone_bit_for_bit() {
+        // Each step starts where the last ended, under a new command (the notes of the last
+        // step then describe this one's start); one step starts elsewhere in one lane.
+        use hitch_core::integrate::rk4_step;
+        let mut d = Draw(0xc0ffee);
+        for lag in [0.0, 0.2] {
+            let (plants, mut xs, mut us, envs) = lanes_of(&mut d, lag);
+            let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
+            let mut alone = xs.clone();
+            for k in 0..30 {
+                for (l, u) in us.iter_mut().enumerate() {
+                    *u = Actuation::ThrustTorque(ThrustTorqueCmd {
+                        thrust: 15.0 + 3.0 * d.next(),
+                        torque_b: d.v3(0.2),
+                    });
+                    if k == 17 && l == 2 {
+                        xs[l].q.y += 1e-3;
+                        alone[l].q.y += 1e-3;
+                    }
+                }
+                xs = TetheredVehicle::rk4_step_lanes(
+                    &batch,
+                    refs(&plants),
+                    0.0,
+                    &xs,
+                    1e-3,
+                    refs(&us),
+                    refs(&envs),
+                )
+                .unwrap();
+                for l in 0..LANES {
+                    alone[l] =
+                        rk4_step(0.0, &alone[l], 1e-3, |t, x| plants[l].derivative(t, x, &us[l], &envs[l]));
+                    assert_eq!(state_bits(&xs[l]), state_bits(&alone[l]), "lag {lag}, step {k}, lane {l}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn plants_on_one_motion_share_its_state_and_step_each_as_alone_bit_for_bit() {
         use hitch_core::integrate::rk4_step;
         let mut d = Draw(0x5a3e_d0c4);
