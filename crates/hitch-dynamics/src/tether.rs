@@ -293,7 +293,7 @@ impl TetheredVehicle {
     /// on the same motion found at `t` (a batch's, `batch::TetherBatch`).
     fn keep_platform(&self, t: f64, pf: &PlatformState) {
         let mut c = self.cache.borrow_mut();
-        if !c.as_ref().is_some_and(|(tc, _)| tc.to_bits() == t.to_bits()) {
+        if c.as_ref().is_none_or(|(tc, _)| tc.to_bits() != t.to_bits()) {
             *c = Some((t, *pf));
         }
     }

@@ -606,7 +606,7 @@ mod tests {
         for lag in [0.0, 0.2] {
             let (plants, mut xs, mut us, envs) = lanes_of(&mut d, lag);
             let batch = TetheredVehicle::batch(refs(&plants)).unwrap();
-            let mut alone = xs.clone();
+            let mut alone = xs;
             for k in 0..30 {
                 for (l, u) in us.iter_mut().enumerate() {
                     *u = Actuation::ThrustTorque(ThrustTorqueCmd {
