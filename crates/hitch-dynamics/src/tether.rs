@@ -153,11 +153,17 @@ impl Manifold for TetherState {
         out
     }
     fn is_finite(&self) -> bool {
-        self.t.is_finite()
-            && self.q.iter().chain(self.q_dot.iter()).chain(self.w_b.iter()).all(|v| v.is_finite())
-            && self.q_wb.coords.iter().all(|v| v.is_finite())
-            && self.rotor_speeds.iter().all(|v| v.is_finite())
-            && self.wrench.iter().all(|v| v.is_finite())
+        // `f64::is_finite` of every component (the exponent short of all ones), without a
+        // branch per component: the harness asks after every step.
+        const EXP: u64 = 0x7ff0_0000_0000_0000;
+        std::iter::once(&self.t)
+            .chain(self.q.iter())
+            .chain(self.q_dot.iter())
+            .chain(self.w_b.iter())
+            .chain(self.q_wb.coords.iter())
+            .chain(self.rotor_speeds.iter())
+            .chain(self.wrench.iter())
+            .fold(true, |ok, v| ok & (v.to_bits() & EXP != EXP))
     }
 }
 

@@ -174,34 +174,8 @@ impl TetherBatch {
         x: &StateLanes,
         u: &Inputs,
     ) -> (TangentLanes, [V3<Lanes>; 2]) {
-        // Per lane: the platform at the lane's clock, the link angles' sines and cosines.
-        let ts = x.t.to_array();
-        let (mut a_c, mut w_c, mut wd_c, mut q_c) =
-            ([[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 4]; LANES]);
-        let (mut p_c, mut v_c) = ([[0.0; 3]; LANES], [[0.0; 3]; LANES]);
-        // On one motion at one time, the first plant's state is every plant's (each keeps it,
-        // as it would have computed it: its sensors and the next step ask for it again).
-        let shared = (self.shared_platform && ts.iter().all(|t| t.to_bits() == ts[0].to_bits()))
-            .then(|| plants[0].platform_state(ts[0]));
-        for l in 0..LANES {
-            if let Some(pf) = &shared
-                && l > 0
-            {
-                plants[l].keep_platform(ts[l], pf);
-            }
-            let pf = plants[l].platform_at(ts[l]);
-            a_c[l] = pf.p_w[2].into();
-            w_c[l] = pf.w_c[0].into();
-            wd_c[l] = pf.w_c[1].into();
-            q_c[l] = pf.q_wc.coords.into();
-            if BODY {
-                p_c[l] = pf.p_w[0].into();
-                v_c[l] = pf.p_w[1].into();
-            }
-        }
-        let (a_c, w_c, wd_c) =
-            (lanes::gather(|l| a_c[l]), lanes::gather(|l| w_c[l]), lanes::gather(|l| wd_c[l]));
-        let r_c = lanes::rotation(&lanes::gather(|l| q_c[l]));
+        let (a_c, w_c, wd_c, q_c, [p_c, v_c]) = self.platform_lanes::<BODY>(plants, x.t);
+        let r_c = lanes::rotation(&q_c);
         let ((sp, cp), (sd, cd)) = (Real::sin_cos(x.q[1]), Real::sin_cos(x.q[2]));
         let (l, ld, phid, deltad) = (x.q[0], x.qd[0], x.qd[1], x.qd[2]);
         let (m, zero, two) = (self.mass, Lanes::splat(0.0), Lanes::splat(2.0));
@@ -251,7 +225,6 @@ impl TetherBatch {
             None => [zero; 4],
         };
         let body = if BODY {
-            let (p_c, v_c) = (lanes::gather(|l| p_c[l]), lanes::gather(|l| v_c[l]));
             [
                 add(&p_c, &lanes::mat_vec(&r_c, &s)),
                 add(&v_c, &lanes::mat_vec(&r_c, &add(&lanes::cross(&w_c, &s), &s_dot))),
@@ -268,6 +241,62 @@ impl TetherBatch {
             dwrench,
         };
         (k, body)
+    }
+
+    /// The platform's state at each lane's clock `t`, in lanes: `p̈_C`, `ω_C`, `ω̇_C`, `R_C`'s
+    /// quaternion and, with `BODY`, `p_C` and `ṗ_C` (zeros without). On one motion at one
+    /// time, the first plant's state is every plant's; the others keep it at the step's end
+    /// state (`BODY`), as they would have computed it: their sensors and the next step ask
+    /// for it there.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn platform_lanes<const BODY: bool>(
+        &self,
+        plants: [&TetheredVehicle; LANES],
+        t: Lanes,
+    ) -> (V3<Lanes>, V3<Lanes>, V3<Lanes>, [Lanes; 4], [V3<Lanes>; 2]) {
+        let ts = t.to_array();
+        let zero = [Lanes::splat(0.0); 3];
+        if self.shared_platform && ts.iter().all(|t| t.to_bits() == ts[0].to_bits()) {
+            let pf = plants[0].platform_at(ts[0]);
+            if BODY {
+                for (p, t) in plants.iter().zip(ts).skip(1) {
+                    p.keep_platform(t, &pf);
+                }
+            }
+            let v = |v: &Vector3<f64>| [Lanes::splat(v.x), Lanes::splat(v.y), Lanes::splat(v.z)];
+            let q = pf.q_wc.coords;
+            let body = if BODY { [v(&pf.p_w[0]), v(&pf.p_w[1])] } else { [zero; 2] };
+            return (
+                v(&pf.p_w[2]),
+                v(&pf.w_c[0]),
+                v(&pf.w_c[1]),
+                [Lanes::splat(q.x), Lanes::splat(q.y), Lanes::splat(q.z), Lanes::splat(q.w)],
+                body,
+            );
+        }
+        let (mut a_c, mut w_c, mut wd_c, mut q_c) =
+            ([[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 3]; LANES], [[0.0; 4]; LANES]);
+        let (mut p_c, mut v_c) = ([[0.0; 3]; LANES], [[0.0; 3]; LANES]);
+        for l in 0..LANES {
+            let pf = plants[l].platform_at(ts[l]);
+            a_c[l] = pf.p_w[2].into();
+            w_c[l] = pf.w_c[0].into();
+            wd_c[l] = pf.w_c[1].into();
+            q_c[l] = pf.q_wc.coords.into();
+            if BODY {
+                p_c[l] = pf.p_w[0].into();
+                v_c[l] = pf.p_w[1].into();
+            }
+        }
+        let body = if BODY { [lanes::gather(|l| p_c[l]), lanes::gather(|l| v_c[l])] } else { [zero; 2] };
+        (
+            lanes::gather(|l| a_c[l]),
+            lanes::gather(|l| w_c[l]),
+            lanes::gather(|l| wd_c[l]),
+            lanes::gather(|l| q_c[l]),
+            body,
+        )
     }
 
     /// `rk4_step` of the lanes, every stage in lanes: the operations of

@@ -3,6 +3,7 @@ use crate::params;
 use crate::platform::{AtRest, Oscillation, ShipDeck};
 use hitch_core::integrate::rk4_step;
 use hitch_core::tether::link_angles;
+use nalgebra::Quaternion;
 
 fn vehicle() -> Multirotor {
     Multirotor::new(params::tognon_tether()).unwrap()
@@ -284,4 +285,36 @@ fn signals_are_the_link_coordinates_and_the_platform_state() {
     assert_eq!((c.q, c.q_dot), (x.q, x.q_dot));
     let pf = <TetheredVehicle as Provides<PlatformFeed>>::signal(&plant, 1.7, &x);
     assert_eq!(pf, platform.state(1.7));
+}
+
+#[test]
+fn a_state_is_finite_unless_one_of_its_components_is_not() {
+    let plant = TetheredVehicle::new(vehicle(), TetherParams::paper(), ship()).unwrap();
+    let x = plant.holding_state(Vector3::new(2.0, 0.7, 0.2), 0.3, 9.81);
+    assert!(x.is_finite());
+    // Every component, one at a time, each of NaN, +inf and −inf; the largest finite number is
+    // finite.
+    let n = 1 + 3 + 3 + 3 + 4 + MAX_ROTORS + 4;
+    for i in 0..n {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MAX] {
+            let mut y = x;
+            let mut k = i;
+            let mut set = |v: &mut f64| {
+                if k == 0 {
+                    *v = bad;
+                }
+                k = k.wrapping_sub(1);
+            };
+            set(&mut y.t);
+            y.q.iter_mut().for_each(&mut set);
+            y.q_dot.iter_mut().for_each(&mut set);
+            y.w_b.iter_mut().for_each(&mut set);
+            let mut c = y.q_wb.into_inner().coords;
+            c.iter_mut().for_each(&mut set);
+            y.q_wb = UnitQuaternion::new_unchecked(Quaternion::from(c));
+            y.rotor_speeds.iter_mut().for_each(&mut set);
+            y.wrench.iter_mut().for_each(&mut set);
+            assert_eq!(y.is_finite(), bad.is_finite(), "component {i} = {bad}");
+        }
+    }
 }
