@@ -4,7 +4,7 @@
 
 use super::law::{self, LawIn, LawOut};
 use super::{TetherDfl, YAW_ROW_MIN, advance, conditioned, thrust_too_small};
-use hitch_core::lanes::{LANES, Lanes, Real, gather, rotation, scatter};
+use hitch_core::lanes::{LANES, Lanes, Real, gather, rotation};
 use hitch_core::tether::{LinkCoordinates, PlatformState, SeriesModel, SeriesPlatform, TetherReference};
 use hitch_core::{Controller, RigidBodyState, SignalSet, ThrustTorqueCmd};
 use nalgebra::Vector3;
@@ -83,10 +83,7 @@ impl TetherDfl {
             return None;
         }
         let (td_, acc_, lf_) = (td.to_array(), out.thrust_acc.to_array(), out.link_force.to_array());
-        // Each lane's outputs, taken out of the lanes once.
-        let (torque, q_dd, q_ddd, v) =
-            (scatter(&out.torque), scatter(&out.q_dd), scatter(&out.q_ddd), scatter(&out.v));
-        let xi = out.xi.map(|v| scatter(&v));
+        let lane3 = |v: &[Lanes; 3], l: usize| [v[0].to_array()[l], v[1].to_array()[l], v[2].to_array()[l]];
         let xi_yaw = out.xi_yaw.map(|v| v.to_array());
         let mut it = ctrls.into_iter().enumerate();
         Some(std::array::from_fn(|_| {
@@ -94,12 +91,12 @@ impl TetherDfl {
             (c.thrust, c.thrust_rate, c.last_t) = (tt_[l], td_[l], Some(t[l]));
             c.finish(LawOut {
                 thrust_acc: acc_[l],
-                torque: torque[l],
-                xi: xi.map(|v| v[l]),
+                torque: lane3(&out.torque, l),
+                xi: out.xi.map(|v| lane3(&v, l)),
                 xi_yaw: [xi_yaw[0][l], xi_yaw[1][l]],
-                q_dd: q_dd[l],
-                q_ddd: q_ddd[l],
-                v: v[l],
+                q_dd: lane3(&out.q_dd, l),
+                q_ddd: lane3(&out.q_ddd, l),
+                v: lane3(&out.v, l),
                 link_force: lf_[l],
                 h_z: h_z[l],
             })
