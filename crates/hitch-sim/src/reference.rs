@@ -43,10 +43,12 @@ pub trait ReferenceSource<P: Plant> {
     }
     /// Clear internal state before a new run.
     fn reset(&mut self) {}
-    /// Whether `other` gives the same reference as `self` at every time, bit for bit, whatever
-    /// the state, the estimate and the random stream (two equal fixed trajectories). Runs flown
-    /// side by side ([`crate::Simulation::run_lanes`]) then evaluate the first one's at each
-    /// control tick and hand it to the others ([`Self::reference_from`]). `false` by default.
+    /// Whether `other` follows the same schedule as `self`: at the same time both give the same
+    /// reference, bit for bit, whatever the state, the estimate and the random stream, up to
+    /// what [`Self::reference_from`] adds of each source's own (two equal fixed trajectories;
+    /// a tether reference's platform state). Runs flown side by side
+    /// ([`crate::Simulation::run_lanes`]) then evaluate the first one's at each control tick
+    /// and hand it to the others. `false` by default.
     fn same_schedule(&self, other: &Self) -> bool
     where
         Self: Sized,

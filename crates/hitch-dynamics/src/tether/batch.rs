@@ -260,7 +260,9 @@ impl TetherBatch {
         if self.shared_platform && ts.iter().all(|t| t.to_bits() == ts[0].to_bits()) {
             let pf = plants[0].platform_at(ts[0]);
             if BODY {
-                for (p, t) in plants.iter().zip(ts).skip(1) {
+                // (A plant given in more than one lane already has it, and its cache is
+                // borrowed here.)
+                for (p, t) in plants.iter().zip(ts).skip(1).filter(|(p, _)| !std::ptr::eq(**p, plants[0])) {
                     p.keep_platform(t, &pf);
                 }
             }
@@ -716,6 +718,18 @@ mod tests {
                     assert_eq!(format!("{a:?}"), format!("{b:?}"));
                 }
             }
+        }
+        // One plant in every lane (the batch's API allows it): the same steps.
+        let (plants, xs, us, envs) = lanes_of(&mut d, 0.0);
+        let one = [&plants[0]; LANES];
+        let xs = [xs[0]; LANES];
+        let batch = TetheredVehicle::batch(one).unwrap();
+        assert!(batch.shared_platform);
+        let got =
+            TetheredVehicle::rk4_step_lanes(&batch, one, 0.0, &xs, 1e-3, refs(&us), refs(&envs)).unwrap();
+        for l in 0..LANES {
+            let want = rk4_step(0.0, &xs[l], 1e-3, |t, x| plants[0].derivative(t, x, &us[l], &envs[l]));
+            assert_eq!(state_bits(&got[l]), state_bits(&want), "lane {l}");
         }
         // Another motion in one lane: each evaluates its own.
         let (plants, ..) = lanes_of(&mut d, 0.0);
