@@ -12,6 +12,18 @@ pub struct ErrorSeries {
 }
 
 impl ErrorSeries {
+    /// Empty, with room for `n` samples: a run that knows how many it will record allocates
+    /// once (no regrowth, no copies).
+    pub fn with_capacity(n: usize) -> Self {
+        Self { t: Vec::with_capacity(n), err: Vec::with_capacity(n) }
+    }
+
+    /// Make room for `additional` more samples.
+    pub fn reserve(&mut self, additional: usize) {
+        self.t.reserve(additional);
+        self.err.reserve(additional);
+    }
+
     /// Append the error `e` at time `t` (times increasing).
     pub fn push(&mut self, t: f64, e: f64) {
         self.t.push(t);
@@ -78,21 +90,34 @@ impl ErrorSeries {
     }
 }
 
-/// Position-error samples of a run, recorded at the control rate, with the flown positions and
-/// velocities.
+/// Position-error samples of a run, recorded at the control rate, with the flown positions; the
+/// largest speed and acceleration are kept as the samples come (the velocities themselves are
+/// not stored: 40 bytes a sample instead of 64).
 #[derive(Debug, Clone, Default)]
 pub struct TrackingRecorder {
     err: ErrorSeries,
-    v: Vec<Vector3<f64>>,
     p: Vec<Vector3<f64>>,
+    /// The last sample's time and velocity.
+    last_v: Option<(f64, Vector3<f64>)>,
+    max_speed: f64,
+    max_accel: f64,
 }
 
 impl TrackingRecorder {
+    /// Empty, with room for `n` samples (a run allocates once).
+    pub fn with_capacity(n: usize) -> Self {
+        Self { err: ErrorSeries::with_capacity(n), p: Vec::with_capacity(n), ..Self::default() }
+    }
+
     /// Record one sample: time, true position, reference position, true velocity.
     pub fn record(&mut self, t: f64, p: &Vector3<f64>, p_ref: &Vector3<f64>, v: &Vector3<f64>) {
         self.err.push(t, (p - p_ref).norm());
-        self.v.push(*v);
         self.p.push(*p);
+        self.max_speed = self.max_speed.max(v.norm());
+        if let Some((t0, v0)) = self.last_v {
+            self.max_accel = self.max_accel.max((v - v0).norm() / (t - t0));
+        }
+        self.last_v = Some((t, *v));
     }
 
     /// The position-error norm series (m).
@@ -155,13 +180,12 @@ impl TrackingRecorder {
 
     /// Largest speed (m/s).
     pub fn max_speed(&self) -> f64 {
-        self.v.iter().map(|v| v.norm()).fold(0.0, f64::max)
+        self.max_speed
     }
 
     /// Largest acceleration (m/s²), from differences of consecutive velocity samples.
     pub fn max_accel(&self) -> f64 {
-        let t = self.err.times();
-        (1..t.len()).map(|i| (self.v[i] - self.v[i - 1]).norm() / (t[i] - t[i - 1])).fold(0.0, f64::max)
+        self.max_accel
     }
 
     /// The standard metric set every case reports: `rms_pos_err_m`, `rms_pos_err_after_2s_m`,
@@ -257,6 +281,24 @@ mod tests {
             assert_eq!(percentile(&v, q).to_bits(), sorted[rank - 1].to_bits(), "q = {q}");
         }
         assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 100.0), 4.0);
+    }
+
+    #[test]
+    fn speed_and_acceleration_maxima_as_the_samples_come() {
+        // v = (2 t², 0, 0) sampled every 0.1 s: the largest difference quotient is the last one,
+        // 2 (t_k + t_{k−1}) = 2 · 1.9 = 3.8 m/s², the largest speed 2 · 1² = 2 m/s.
+        let mut r = TrackingRecorder::with_capacity(11);
+        for k in 0..=10 {
+            let t = k as f64 * 0.1;
+            r.record(t, &Vector3::zeros(), &Vector3::zeros(), &Vector3::new(2.0 * t * t, 0.0, 0.0));
+        }
+        assert!((r.max_speed() - 2.0).abs() < 1e-12);
+        assert!((r.max_accel() - 3.8).abs() < 1e-9, "{}", r.max_accel());
+        assert_eq!(r.len(), 11);
+        // One sample has no acceleration.
+        let mut one = TrackingRecorder::default();
+        one.record(0.0, &Vector3::zeros(), &Vector3::zeros(), &Vector3::new(0.0, 0.0, -1.0));
+        assert_eq!((one.max_speed(), one.max_accel()), (1.0, 0.0));
     }
 
     #[test]

@@ -90,6 +90,11 @@ impl<'a> ProbeLog<'a> {
     }
 }
 
+/// The most samples a run reserves room for up front ([`Probe::reserve`], the harness's tracking
+/// recorder): 2²⁰ control updates, 40 MB for the recorder's 40 bytes a sample. A longer run grows
+/// its series as it goes.
+pub const RESERVED_SAMPLES: usize = 1 << 20;
+
 /// A per-step hook; see the module docs. `P` is the plant, `R` the controller's reference and
 /// `D` the controller's plant-signal data.
 pub trait Probe<P: Plant, R, D> {
@@ -97,6 +102,12 @@ pub trait Probe<P: Plant, R, D> {
     fn open(&mut self, log: &mut ProbeLog<'_>) -> Result<(), SimError> {
         let _ = log;
         Ok(())
+    }
+    /// Before the first step: the run will take at most `control_ticks` control updates (capped
+    /// at [`RESERVED_SAMPLES`]), so that a probe recording at the control rate can allocate
+    /// once.
+    fn reserve(&mut self, control_ticks: usize) {
+        let _ = control_ticks;
     }
     /// One physics step. `log` is given on log ticks.
     fn step(&mut self, c: &ProbeContext<'_, P, R, D>, log: Option<&mut ProbeLog<'_>>)
@@ -123,6 +134,10 @@ impl<P: Plant, R, D, A: Probe<P, R, D>, B: Probe<P, R, D>> Probe<P, R, D> for (A
     fn open(&mut self, log: &mut ProbeLog<'_>) -> Result<(), SimError> {
         self.0.open(log)?;
         self.1.open(log)
+    }
+    fn reserve(&mut self, control_ticks: usize) {
+        self.0.reserve(control_ticks);
+        self.1.reserve(control_ticks);
     }
     #[inline]
     fn step(
@@ -158,6 +173,9 @@ impl<P: Plant, R, D> Probe<P, R, D> for NeesProbe {
         let n = crate::log::schema::NUM;
         self.ch = Some(log.channel("/nees", "hitch.Nees", &[("t", n), ("nees", n), ("nees_pos", n)])?);
         Ok(())
+    }
+    fn reserve(&mut self, control_ticks: usize) {
+        self.samples.reserve(control_ticks);
     }
     fn step(
         &mut self,

@@ -151,7 +151,10 @@ pub struct TetherProbe {
     pub fit_window: (f64, f64),
     /// The steady link force of the plant's winch, `−τ̄_W` (N).
     pub steady_force: f64,
-    err: [ErrorSeries; 4],
+    /// The scored (`t ≥ transient`) errors of `l`, `φ`, `δ` and yaw, summed as they come.
+    scored: [Scored; 4],
+    /// The scored length errors, kept for the growth ratio (its midpoint is known at the end).
+    l_err: ErrorSeries,
     fit: Vec<(f64, f64)>,
     scale0: Option<[f64; 3]>,
     f_min: f64,
@@ -171,7 +174,8 @@ impl TetherProbe {
             transient,
             fit_window,
             steady_force,
-            err: Default::default(),
+            scored: Default::default(),
+            l_err: ErrorSeries::default(),
             fit: Vec::new(),
             scale0: None,
             f_min: f64::INFINITY,
@@ -207,6 +211,10 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
         Ok(())
     }
 
+    fn reserve(&mut self, control_ticks: usize) {
+        self.l_err.reserve(control_ticks);
+    }
+
     fn step(
         &mut self,
         c: &ProbeContext<'_, TetheredVehicle, TetherReference, D>,
@@ -239,8 +247,11 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
                 e.y.abs().max(1e-12),
                 e.z.abs().max(1e-12),
             ]);
-            for (i, v) in [e.x, e.y, e.z, e_yaw].iter().enumerate() {
-                self.err[i].push(c.t, *v);
+            if c.t >= self.transient - 1e-12 {
+                for (s, v) in self.scored.iter_mut().zip([e.x, e.y, e.z, e_yaw]) {
+                    s.add(v);
+                }
+                self.l_err.push(c.t, e.x);
             }
             if c.t >= self.fit_window.0 && c.t <= self.fit_window.1 {
                 let n = (0..3).map(|i| (e[i] / s0[i]).abs()).fold(0.0, f64::max);
@@ -296,17 +307,17 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
             [("l", "m"), ("phi", "rad"), ("delta", "rad"), ("yaw", "rad")].iter().enumerate()
         {
             // Both statistics are of |e| already (the RMS squares it, the max takes it).
-            let s = &self.err[i];
-            m.insert(&format!("max_{name}_err_{unit}"), s.max_after(t0));
-            m.insert(&format!("rms_{name}_err_{unit}"), s.rms_after(t0));
+            let s = &self.scored[i];
+            m.insert(&format!("max_{name}_err_{unit}"), s.max);
+            m.insert(&format!("rms_{name}_err_{unit}"), s.rms());
         }
         // Growth: the largest length error over the second half of the scored time against the
         // first half's (≤ 1 for decaying or steady errors; a loop losing stability grows).
-        let times = self.err[0].times();
+        let times = self.l_err.times();
         if let (Some(&t_end), true) = (times.last(), t_end_after(times, t0)) {
             let mid = 0.5 * (t0 + t_end);
             let (mut early, mut late) = (0.0f64, 0.0f64);
-            for (t, v) in times.iter().zip(self.err[0].values()) {
+            for (t, v) in times.iter().zip(self.l_err.values()) {
                 if *t >= t0 && *t < mid {
                     early = early.max(v.abs());
                 } else if *t >= mid {
@@ -346,6 +357,35 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
     }
 }
 
+/// One error's scored samples as a running sum of squares, count and largest magnitude: the
+/// same sums, in the same order, as [`ErrorSeries::rms_after`] and [`ErrorSeries::max_after`]
+/// over a stored series, without storing it.
+#[derive(Debug, Clone, Copy)]
+struct Scored {
+    sum_sq: f64,
+    n: usize,
+    max: f64,
+}
+
+impl Default for Scored {
+    fn default() -> Self {
+        Self { sum_sq: 0.0, n: 0, max: f64::NAN }
+    }
+}
+
+impl Scored {
+    #[inline]
+    fn add(&mut self, e: f64) {
+        self.sum_sq += e * e;
+        self.n += 1;
+        self.max = self.max.max(e.abs());
+    }
+    /// NaN without samples.
+    fn rms(&self) -> f64 {
+        if self.n == 0 { f64::NAN } else { (self.sum_sq / self.n as f64).sqrt() }
+    }
+}
+
 /// True when the series runs past `t0`.
 fn t_end_after(times: &[f64], t0: f64) -> bool {
     times.last().is_some_and(|t| *t > t0)
@@ -360,6 +400,26 @@ mod tests {
     use hitch_dynamics::{Multirotor, params};
     use rand::SeedableRng;
     use std::sync::Arc;
+
+    #[test]
+    fn scored_sums_are_a_stored_series_statistics_bit_for_bit() {
+        // Errors of mixed sign and scale, scored from t = 1 s on (a sample 1e-13 s before it
+        // counts, as in `ErrorSeries::rms_after`).
+        let (mut series, mut scored) = (ErrorSeries::default(), Scored::default());
+        let t0 = 1.0;
+        assert!(scored.rms().is_nan() && scored.max.is_nan());
+        for k in 0..500 {
+            let t = if k == 100 { t0 - 1e-13 } else { k as f64 * 0.01 };
+            let e = ((k * 7919) % 1013) as f64 * 1e-3 - 0.5;
+            series.push(t, e);
+            if t >= t0 - 1e-12 {
+                scored.add(e);
+            }
+        }
+        assert_eq!(scored.n, 400);
+        assert_eq!(scored.rms().to_bits(), series.rms_after(t0).to_bits());
+        assert_eq!(scored.max.to_bits(), series.max_after(t0).to_bits());
+    }
 
     #[test]
     fn encoder_noise_has_the_stated_spread() {

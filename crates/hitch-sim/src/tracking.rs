@@ -169,6 +169,14 @@ impl<P: Plant, R, D, S: Tracked<P, R>> Probe<P, R, D> for Track<S> {
         Ok(())
     }
 
+    fn reserve(&mut self, control_ticks: usize) {
+        let n = self.output.components().len();
+        self.parts.resize(n, ErrorSeries::default());
+        for s in std::iter::once(&mut self.norm).chain(&mut self.parts) {
+            s.reserve(control_ticks);
+        }
+    }
+
     fn step(
         &mut self,
         c: &ProbeContext<'_, P, R, D>,

@@ -15,7 +15,7 @@ use crate::aux::{AuxSet, Gather};
 use crate::feedback::Feedback;
 use crate::log::{LogSample, McapLog};
 use crate::metrics::{Metrics, TrackingRecorder};
-use crate::probe::{Probe, ProbeContext, ProbeLog};
+use crate::probe::{Probe, ProbeContext, ProbeLog, RESERVED_SAMPLES};
 use crate::reference::{LoggableReference, ReferenceContext, ReferenceSource};
 use crate::rng::Stream;
 use crate::timing::Ticker;
@@ -117,6 +117,9 @@ where
             }
             sim.probes.open(&mut ProbeLog::new(l))?;
         }
+        // Room for every control update up front (capped: a longer run grows as it goes).
+        let ticks = sim.n_steps.div_ceil(sim.control_every).min(RESERVED_SAMPLES as u64) as usize;
+        sim.probes.reserve(ticks);
         let x_hat = sim.plant.vehicle(&x0);
         let body = sim.plant.vehicle(&x0);
         Ok(Self {
@@ -130,7 +133,7 @@ where
             have_cmd: false,
             aux_data: <C::Aux as SignalSet>::Data::default(),
             diag: Diagnostics::default(),
-            recorder: TrackingRecorder::default(),
+            recorder: TrackingRecorder::with_capacity(ticks),
             trace: Vec::new(),
             diag_trace: Vec::new(),
             events: Vec::new(),
