@@ -198,3 +198,44 @@ fn an_estimator_with_two_aiding_sensors_at_their_own_rates_and_latencies_reports
     let out2 = again.run(x0).unwrap();
     assert_eq!(out2.metrics.get("nees_mean"), Some(nees));
 }
+
+/// The control updates a run announces before its first step ([`Probe::reserve`]) and the ones
+/// it makes.
+#[derive(Default)]
+struct TickCount {
+    reserved: Option<usize>,
+    ticks: usize,
+}
+
+impl<P: Plant, R, D> Probe<P, R, D> for TickCount {
+    fn reserve(&mut self, control_ticks: usize) {
+        assert!(self.reserved.is_none(), "reserve is called once, before the first step");
+        assert_eq!(self.ticks, 0);
+        self.reserved = Some(control_ticks);
+    }
+    fn step(&mut self, c: &ProbeContext<'_, P, R, D>, _: Option<&mut ProbeLog<'_>>) -> Result<(), SimError> {
+        self.ticks += usize::from(c.control_tick);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_run_reserves_exactly_its_control_updates_before_the_first_step() {
+    // 1 kHz physics, control every 10 steps: 100 updates in 1 s; 1.005 s (1005 steps) also
+    // updates at step 1000, 101 in all; control at every step of 0.3 s, 300.
+    for (duration, control_period, expect) in [(1.0, 0.01, 100), (1.005, 0.01, 101), (0.3, 0.001, 300)] {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let target = Vector3::new(0.0, 0.0, 1.0);
+        let x0 = quad.hover_state(target);
+        let mut sim = Simulation::builder(quad, stack(), hitch_trajectory::Hover { p: target, yaw: 0.0 })
+            .probe(TickCount::default())
+            .config(SimConfig { duration, control_period, log_period: None, ..SimConfig::default() })
+            .build()
+            .unwrap();
+        let out = sim.run(x0).unwrap();
+        assert_eq!(out.termination, hitch_sim::Termination::Completed);
+        let p = &sim.probes.1;
+        assert_eq!((p.reserved, p.ticks), (Some(expect), expect), "{duration} s every {control_period} s");
+        assert_eq!(out.recorder.len(), expect);
+    }
+}
