@@ -91,7 +91,7 @@ impl<'a> ProbeLog<'a> {
 }
 
 /// The most samples a run reserves room for up front ([`Probe::reserve`], the harness's tracking
-/// recorder): 2²⁰ control updates, 40 MB for the recorder's 40 bytes a sample. A longer run grows
+/// recorder): 2²⁰ control updates, 42 MB for the recorder's 40 bytes a sample. A longer run grows
 /// its series as it goes.
 pub const RESERVED_SAMPLES: usize = 1 << 20;
 
