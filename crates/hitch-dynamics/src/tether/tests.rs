@@ -298,12 +298,13 @@ fn a_state_is_finite_unless_one_of_its_components_is_not() {
     for i in 0..n {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MAX] {
             let mut y = x;
-            let mut k = i;
+            let (mut k, mut visited) = (i, 0);
             let mut set = |v: &mut f64| {
                 if k == 0 {
                     *v = bad;
                 }
                 k = k.wrapping_sub(1);
+                visited += 1;
             };
             set(&mut y.t);
             y.q.iter_mut().for_each(&mut set);
@@ -314,6 +315,8 @@ fn a_state_is_finite_unless_one_of_its_components_is_not() {
             y.q_wb = UnitQuaternion::new_unchecked(Quaternion::from(c));
             y.rotor_speeds.iter_mut().for_each(&mut set);
             y.wrench.iter_mut().for_each(&mut set);
+            // Every component was visited: `n` counts them all.
+            assert_eq!(visited, n);
             assert_eq!(y.is_finite(), bad.is_finite(), "component {i} = {bad}");
         }
     }
