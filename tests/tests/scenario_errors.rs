@@ -1,5 +1,6 @@
 //! Malformed scenario files give a clear error (field, value, valid range) and never panic.
 
+use hitch_core::Trajectory;
 use hitch_sim::scenario::Scenario;
 
 const GOOD: &str = r#"
@@ -308,9 +309,18 @@ fn tether_files_name_the_bad_field_value_and_range() {
     assert_mentions(&m, &["controller.yaw_poles[1]", "open left half-plane"]);
     // A tether controller on the multirotor, a multirotor controller on the tether.
     let m = err(&TETHER.replace("kind = \"tether\"", "kind = \"multirotor\""));
-    assert_mentions(&m, &["tether", "absent unless plant.kind"]);
-    let m = err(&TETHER.replace("type = \"tether_dfl\"", "type = \"se3\""));
-    assert_mentions(&m, &["controller.type", "tether_dfl"]);
+    assert_mentions(
+        &m,
+        &["tether", "absent for plant.kind = \"multirotor\"", "read by plant.kind = \"tether\""],
+    );
+    // A generic controller flies the tethered vehicle from a file (on its [reference], or
+    // holding its start); the tether controller's own options are then refused by name.
+    let generic = TETHER.replace("type = \"tether_dfl\"", "type = \"se3\"");
+    let sc = Scenario::from_toml(&generic).unwrap();
+    assert!(!sc.setup::<hitch_sim::scenario::TetherSetup>().unwrap().dfl);
+    assert_eq!(sc.reference.eval(0.0).p, sc.initial.p_w, "it holds where the link starts it");
+    let m = err(&format!("{generic}\n[tether.state_noise]\nposition_std = 0.01\n"));
+    assert_mentions(&m, &["tether.state_noise", "tether_dfl", "\"se3\""]);
     // The winch torque and its design target are exclusive; a plan whose winch cannot hold
     // still inside the force bounds is refused.
     let m = err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 5.0\nwinch_torque = -1.0"));
@@ -401,15 +411,18 @@ fn slung_files_name_the_bad_field_value_and_range() {
     assert_mentions(&m, &["slung.reference.speed", "missing", "circle"]);
     // Controller and plant pairings, and sections that do not apply.
     let m = err(&SLUNG.replace("kind = \"slung\"", "kind = \"multirotor\""));
-    assert_mentions(&m, &["slung", "absent unless plant.kind = \"slung\""]);
+    assert_mentions(&m, &["slung", "read by plant.kind = \"slung\""]);
     let no_slung =
         SLUNG.split("[slung]").next().unwrap().replace("kind = \"slung\"", "kind = \"multirotor\"");
     let m = err(&format!("{no_slung}[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
-    assert_mentions(&m, &["controller.type", "\"load_backstepping\"", "plant.kind = \"slung\""]);
+    assert_mentions(&m, &["controller.type", "\"load_backstepping\"", "slung_load", "multirotor", "\"se3\""]);
     let m = err(SLUNG.split("[slung]").next().unwrap());
     assert_mentions(&m, &["slung", "missing", "[slung] section"]);
-    let m = err(&SLUNG.replace("type = \"load_backstepping\"", "type = \"cascade\""));
-    assert_mentions(&m, &["controller.type", "\"cascade\"", "load_geometric", "Rust API"]);
+    // A generic stack the slung family does not wire its own way flies the vehicle on its
+    // [reference] (here: holding its start), the load a disturbance.
+    let sc =
+        Scenario::from_toml(&SLUNG.replace("type = \"load_backstepping\"", "type = \"cascade\"")).unwrap();
+    assert_eq!(sc.reference.eval(0.0).p, sc.initial.p_w);
     let m = err(&SLUNG.replace("type = \"load_backstepping\"", "type = \"tether_dfl\""));
     assert_mentions(&m, &["controller.type", "\"tether_dfl\""]);
     let m = err(&format!("{SLUNG}[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
@@ -453,10 +466,12 @@ fn contact_files_name_the_bad_field_value_and_range() {
     ));
     assert_mentions(&m, &["contact.surfaces[0].on_cart", "unless a cart is given"]);
     // Pairings.
-    let m = err(&good.replace("type = \"parallel_force\"", "type = \"se3\""));
-    assert_mentions(&m, &["controller.type", "\"se3\"", "parallel_force"]);
+    // A generic stack flies the contact vehicle from a file; the force controller is the
+    // contact plant's alone.
+    let sc = Scenario::from_toml(&good.replace("type = \"parallel_force\"", "type = \"se3\"")).unwrap();
+    assert_eq!(sc.reference.eval(0.0).p, sc.initial.p_w);
     let m = err(&good.replace("kind = \"contact\"", "kind = \"multirotor\""));
-    assert_mentions(&m, &["contact", "absent unless plant.kind = \"contact\""]);
+    assert_mentions(&m, &["contact", "read by plant.kind = \"contact\""]);
     let m = err(&format!("{good}\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
     assert_mentions(&m, &["reference", "absent for the contact plant"]);
 }

@@ -39,3 +39,83 @@ fn completed_diverged_and_bad_input_have_their_own_exit_status() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+/// A tethered vehicle held 2 m out at 60° elevation on a still winch (`TetherParams::paper`:
+/// its steady 5 N pull), as the matrix's `matrix.*.tether` cases fly it.
+const TETHER: &str = "name = \"t\"\nduration = 0.5\n[plant]\nkind = \"tether\"\n[vehicle]\npreset = \"generic_1kg\"\n[tether]\n[tether.reference]\ntype = \"hold\"\nq = [2.0, 60.0, 0.0]\n";
+
+#[test]
+fn an_unknown_plant_kind_lists_the_registered_kinds_and_the_closest() {
+    let p = scenario("kind", &format!("{BASE}[plant]\nkind = \"tehter\"\n"));
+    let (code, text) = hitch(&["run", p.to_str().unwrap(), "--no-log"]);
+    assert_eq!(code, 2, "{text}");
+    for want in
+        ["plant.kind", "\"tehter\"", "multirotor", "tether", "slung", "contact", "did you mean \"tether\""]
+    {
+        assert!(text.contains(want), "`{want}` missing from: {text}");
+    }
+    let _ = std::fs::remove_file(p);
+}
+
+#[test]
+fn a_controller_the_plant_cannot_fly_names_the_missing_signals_and_the_controllers_that_fit() {
+    let p = scenario("unfit", &format!("{BASE}[controller]\ntype = \"tether_dfl\"\n"));
+    let (code, text) = hitch(&["run", p.to_str().unwrap(), "--no-log"]);
+    assert_eq!(code, 2, "{text}");
+    for want in [
+        "\"tether_dfl\"",
+        "multirotor",
+        "tether_coordinates",
+        "platform_feed",
+        "\"se3\"",
+        "\"cascade\"",
+        "\"euler_pid\"",
+    ] {
+        assert!(text.contains(want), "`{want}` missing from: {text}");
+    }
+    // The load controllers need the slung load's signal, which the tether plant lacks.
+    let p2 = scenario(
+        "unfit2",
+        &TETHER.replace("[tether]\n", "[controller]\ntype = \"load_geometric\"\n[tether]\n"),
+    );
+    let (code, text) = hitch(&["run", p2.to_str().unwrap(), "--no-log"]);
+    assert_eq!(code, 2, "{text}");
+    for want in ["\"load_geometric\"", "tether plant", "slung_load", "\"tether_dfl\"", "\"se3\""] {
+        assert!(text.contains(want), "`{want}` missing from: {text}");
+    }
+    for f in [p, p2] {
+        let _ = std::fs::remove_file(f);
+    }
+}
+
+#[test]
+fn an_unknown_field_in_a_family_section_is_named_with_its_line() {
+    let p = scenario("field", &TETHER.replace("[tether]\n", "[tether]\nwinch_inertai = 0.2\n"));
+    let (code, text) = hitch(&["run", p.to_str().unwrap(), "--no-log"]);
+    assert_eq!(code, 2, "{text}");
+    for want in ["winch_inertai", "unknown field", "line", "winch_inertia"] {
+        assert!(text.contains(want), "`{want}` missing from: {text}");
+    }
+    // Another family's section is refused by its owner's name.
+    let q = scenario("other", &format!("{BASE}[slung]\nload_mass = 0.2\n"));
+    let (code, text) = hitch(&["run", q.to_str().unwrap(), "--no-log"]);
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("[slung]") && text.contains("plant.kind = \"slung\""), "{text}");
+    for f in [p, q] {
+        let _ = std::fs::remove_file(f);
+    }
+}
+
+#[test]
+fn list_shows_every_family_with_the_generic_controllers_that_fit_it() {
+    let (code, text) = hitch(&["list"]);
+    assert_eq!(code, 0, "{text}");
+    let families = text.split("shipped scenarios").next().unwrap();
+    for kind in ["multirotor", "tether", "slung", "contact"] {
+        assert!(families.contains(&format!("  {kind} ")), "{kind} missing: {families}");
+    }
+    // Six generic stacks on the multirotor, tether and contact plants; the slung plant wires
+    // three of them its own way (on the load's raised reference).
+    assert_eq!(families.matches("(generic").count(), 6 + 6 + 3 + 6, "{families}");
+    assert!(families.contains("tether_dfl") && families.contains("parallel_force"), "{families}");
+}

@@ -338,6 +338,37 @@ pub fn gather<const N: usize>(f: impl Fn(usize) -> [f64; N]) -> [Lanes; N] {
 /// How many vehicles a batch flies side by side: four `f64` lanes fill an AVX2 register.
 pub const LANES: usize = 4;
 
+/// Implement [`BatchPlant`] for a plant without a batched vector field: its `batch` declines,
+/// so runs of it beside others fly one by one, each exactly as alone. A plant needs a
+/// `BatchPlant` impl to fly from a scenario file ([`Plant`] is enough from Rust); this is the
+/// one line a plant without lanes writes:
+///
+/// ```ignore
+/// hitch_core::unbatched!(MyPlant);
+/// ```
+#[macro_export]
+macro_rules! unbatched {
+    ($plant:ty) => {
+        impl $crate::lanes::BatchPlant for $plant {
+            type Batch = ();
+            fn batch(_: [&Self; $crate::lanes::LANES]) -> Option<()> {
+                None
+            }
+            fn derivative_lanes(
+                _: &(),
+                _: [&Self; $crate::lanes::LANES],
+                _: f64,
+                _: &[<Self as $crate::Plant>::State; $crate::lanes::LANES],
+                _: [&$crate::Actuation; $crate::lanes::LANES],
+                _: [&$crate::Environment; $crate::lanes::LANES],
+            ) -> Option<[<<Self as $crate::Plant>::State as $crate::Manifold>::Tangent; $crate::lanes::LANES]>
+            {
+                None
+            }
+        }
+    };
+}
+
 /// A plant whose vector field evaluates [`LANES`] vehicles at once, each lane bit for bit its
 /// own [`Plant::derivative`]. The harness flies such plants in batches (`hitch-sim`'s
 /// `Simulation::run_lanes`, a campaign's runs four at a time); everything else about a run

@@ -737,5 +737,8 @@ impl Provides<ContactSignal> for ContactTool {
     }
 }
 
+// No batched field yet: in a campaign its runs fly one by one.
+hitch_core::unbatched!(ContactTool);
+
 #[cfg(test)]
 mod tests;

@@ -414,5 +414,8 @@ impl Provides<LoadSignal> for SlungLoad {
     }
 }
 
+// No batched field yet: in a campaign its runs fly one by one.
+hitch_core::unbatched!(SlungLoad);
+
 #[cfg(test)]
 mod tests;

@@ -104,10 +104,72 @@ pub enum SimError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A plant kind or controller the registry does not have, or a controller that does not
+    /// fit the plant.
+    #[error(transparent)]
+    Registry(Box<RegistryMiss>),
     /// A file-system error.
     #[error("i/o: {0}")]
     Io(String),
     /// Writing the log failed.
     #[error("log: {0}")]
     Log(String),
+}
+
+/// What a scenario asked of the registry ([`scenario::Registry`]) that it does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RegistryMiss {
+    /// A `plant.kind` no registered family has.
+    #[error("unknown plant.kind {kind:?}: the registered kinds are {known:?}{}", closest.as_ref().map(|c| format!(" (did you mean {c:?}?)")).unwrap_or_default())]
+    UnknownKind {
+        /// The kind in the file.
+        kind: String,
+        /// The registered kinds.
+        known: Vec<String>,
+        /// The closest registered kind.
+        closest: Option<String>,
+    },
+    /// A controller that no family or generic stack knows.
+    #[error("unknown controller.type {controller:?}{}; on the {kind} plant it may be one of {fitting:?}", closest.as_ref().map(|c| format!(" (did you mean {c:?}?)")).unwrap_or_default())]
+    UnknownController {
+        /// The controller in the file.
+        controller: String,
+        /// The plant kind.
+        kind: String,
+        /// The controllers that fit the plant.
+        fitting: Vec<String>,
+        /// The closest known controller.
+        closest: Option<String>,
+    },
+    /// A controller the plant cannot fly: it lacks signals the controller needs.
+    #[error(
+        "controller.type {controller:?} (the {owner} plant's) does not fit the {kind} plant: {}; the controllers that fit it are {fitting:?}",
+        why_unfit(.missing, .kind)
+    )]
+    UnfitController {
+        /// The controller in the file.
+        controller: String,
+        /// The family that offers it (`generic` for a generic stack).
+        owner: String,
+        /// The plant kind.
+        kind: String,
+        /// The signals the controller needs and the plant lacks.
+        missing: Vec<String>,
+        /// The controllers that fit the plant.
+        fitting: Vec<String>,
+    },
+}
+
+impl From<RegistryMiss> for SimError {
+    fn from(m: RegistryMiss) -> Self {
+        SimError::Registry(Box::new(m))
+    }
+}
+
+fn why_unfit(missing: &[String], kind: &str) -> String {
+    if missing.is_empty() {
+        format!("the {kind} family does not build it")
+    } else {
+        format!("it needs the signals {missing:?}, which the {kind} plant does not provide")
+    }
 }

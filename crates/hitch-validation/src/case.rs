@@ -370,10 +370,51 @@ pub fn run_all_with(
     out_dir: &Path,
     only: Option<&str>,
     baseline: &Baseline,
+    on_case: impl FnMut(&CaseResult),
+) -> Result<SuiteRun, ValidationError> {
+    run_cases(&crate::suite::cases(), out_dir, only, baseline, on_case)
+}
+
+/// The validation cases the families of `registry` declare ([`hitch_sim::scenario::Family::cases`]):
+/// each runs its family's shipped scenario (loaded with `registry`) and checks its criteria.
+pub fn family_cases(registry: &hitch_sim::scenario::Registry) -> Vec<Case> {
+    use hitch_sim::scenario::Bound;
+    registry
+        .cases()
+        .into_iter()
+        .map(|spec| {
+            let criteria = spec
+                .criteria
+                .iter()
+                .map(|(m, b, src)| match b {
+                    Bound::AtMost(v) => Criterion::le(m, *v, src),
+                    Bound::AtLeast(v) => Criterion::ge(m, *v, src),
+                })
+                .collect();
+            let (registry, name) = (registry.clone(), spec.scenario);
+            Case::code(spec.id, spec.title, criteria, move |c| {
+                let sim_err = |e| ValidationError::Sim { case: c.id.clone(), source: e };
+                let text =
+                    registry.scenario(name).ok_or_else(|| ValidationError::UnknownCase(name.into()))?;
+                let scenario = registry.load(text).map_err(sim_err)?;
+                let opts =
+                    RunOptions { out: Some(c.mcap.clone()), trace_period: Some(0.01), ..Default::default() };
+                let run = scenario.run(opts).map_err(sim_err)?;
+                Ok(CaseOutput::single(run, scenario_details(name, &scenario)))
+            })
+        })
+        .collect()
+}
+
+/// [`run_all_with`] over the cases `all`.
+pub fn run_cases(
+    all: &[Case],
+    out_dir: &Path,
+    only: Option<&str>,
+    baseline: &Baseline,
     mut on_case: impl FnMut(&CaseResult),
 ) -> Result<SuiteRun, ValidationError> {
-    let all = crate::suite::cases();
-    let selected = select(&all, only)?;
+    let selected = select(all, only)?;
     let mut results = Vec::new();
     for c in selected {
         let r = run_case(c, out_dir)?;

@@ -187,7 +187,7 @@ pub fn ekf_consistency(mcap: &Path) -> Result<CaseOutput, ValidationError> {
         perturb: vec![],
         sweep: vec![],
     };
-    let campaign = Campaign::new(file, name.into(), &scenario.file).map_err(sim_err)?;
+    let campaign = Campaign::new(file, name.into(), &scenario).map_err(sim_err)?;
     type Out = Result<(Result<RunSummary, String>, Option<RunResult>), ValidationError>;
     let mut results: Vec<Out> = Vec::new();
     let indices: Vec<u64> = (0..RUNS).collect();

@@ -129,10 +129,11 @@ pub fn circles(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let mut details = serde_json::Map::new();
     for (i, cfg) in CIRCLE_CONFIGS.iter().enumerate() {
         let sim_err = |e| ValidationError::Sim { case: "freyja.circles".into(), source: e };
-        let mut file = Scenario::from_toml(text).map_err(sim_err)?.file;
+        let base = Scenario::from_toml(text).map_err(sim_err)?;
+        let mut file = base.file.clone();
         file.controller.feedforward = cfg.feedforward;
         file.controller.bias_compensation = cfg.compensation;
-        let scenario = Scenario::from_file(file).map_err(sim_err)?;
+        let scenario = base.with_file(file).map_err(sim_err)?;
         let opts = hitch_sim::scenario::RunOptions {
             out: (i == CIRCLE_CONFIGS.len() - 1).then(|| mcap.to_path_buf()),
             trace_period: Some(0.01),

@@ -36,8 +36,8 @@ pub mod suite;
 pub mod tether;
 
 pub use case::{
-    Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, SuiteRun, Tolerance, run_all,
-    run_all_with, run_case,
+    Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, SuiteRun, Tolerance, family_cases,
+    run_all, run_all_with, run_case, run_cases,
 };
 pub use suite::cases;
 

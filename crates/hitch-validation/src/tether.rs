@@ -53,7 +53,7 @@ fn sweep(values: Option<Vec<f64>>) -> Result<Vec<Row>, ValidationError> {
             SweepSpec { path, values: Some(v.into_iter().map(toml::Value::Float).collect()), range: None };
     }
     let scenario = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?;
-    let c = Campaign::new(file, "tether_case_b".into(), &scenario.file).map_err(sim)?;
+    let c = Campaign::new(file, "tether_case_b".into(), &scenario).map_err(sim)?;
     let mut rows = Vec::new();
     let all: Vec<u64> = (0..c.len()).collect();
     c.each(
@@ -133,12 +133,12 @@ pub fn robustness_sweep(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     };
     let (pos, neg) = (limit(1.0, pos), limit(-1.0, neg));
     let run = {
-        let file = {
-            let mut f = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?.file;
-            f.tether.as_mut().expect("a tether scenario").model_error.all = Some(pos);
-            f
-        };
-        Scenario::from_file(file)
+        let base = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?;
+        let mut v = base.to_value().map_err(sim)?;
+        let all = hitch_sim::campaign::FieldPath::parse("tether.model_error.all").expect("a field path");
+        all.set(&mut v, toml::Value::Float(pos)).map_err(|e| sim(hitch_sim::SimError::Scenario(e.0)))?;
+        base.registry()
+            .load_value(v)
             .map_err(sim)?
             .run(RunOptions { out: Some(mcap.to_path_buf()), ..Default::default() })
             .map_err(sim)?

@@ -74,7 +74,7 @@ pub use runner::{Completion, Outcome, Progress, Runner};
 
 use crate::SimError;
 use crate::harness::{RunResult, Termination};
-use crate::scenario::{RunOptions, Scenario, ScenarioFile};
+use crate::scenario::{Registry, RunOptions, Scenario};
 use hitch_core::lanes::LANES;
 
 /// A run built and ready to fly.
@@ -137,6 +137,7 @@ pub struct Campaign {
     /// Input columns: the distinct paths, sweeps first.
     inputs: Vec<FieldPath>,
     fingerprint: String,
+    registry: Registry,
 }
 
 fn perr(field: impl Into<String>, value: impl std::fmt::Display, range: impl Into<String>) -> SimError {
@@ -152,10 +153,19 @@ impl Campaign {
     /// Read and validate a campaign file; a named scenario is looked up with `shipped` first
     /// (shipped names), then as a path relative to the file.
     pub fn load(path: &Path, shipped: impl Fn(&str) -> Option<&'static str>) -> Result<Self, SimError> {
+        Self::load_in(&Registry::standard(), path, shipped)
+    }
+
+    /// [`Campaign::load`] with the families of `registry`.
+    pub fn load_in(
+        registry: &Registry,
+        path: &Path,
+        shipped: impl Fn(&str) -> Option<&'static str>,
+    ) -> Result<Self, SimError> {
         let text =
             std::fs::read_to_string(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_toml(&text, &dir, shipped).map_err(|e| match e {
+        Self::from_toml_in(registry, &text, &dir, shipped).map_err(|e| match e {
             SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),
             other => other,
         })
@@ -163,6 +173,16 @@ impl Campaign {
 
     /// Parse and validate campaign text; a scenario path is relative to `dir`.
     pub fn from_toml(
+        text: &str,
+        dir: &Path,
+        shipped: impl Fn(&str) -> Option<&'static str>,
+    ) -> Result<Self, SimError> {
+        Self::from_toml_in(&Registry::standard(), text, dir, shipped)
+    }
+
+    /// [`Campaign::from_toml`] with the families of `registry`.
+    pub fn from_toml_in(
+        registry: &Registry,
         text: &str,
         dir: &Path,
         shipped: impl Fn(&str) -> Option<&'static str>,
@@ -185,28 +205,37 @@ impl Campaign {
                         ),
                     ));
                 };
-                let sc = Scenario::from_toml(&text)
+                let sc = registry
+                    .load(&text)
                     .map_err(|e| SimError::Scenario(format!("scenario {name:?}: {e}")))?;
-                (sc.file.name.clone(), resolved(sc))
+                (sc.file.name.clone(), sc.to_value()?)
             }
             ScenarioRef::Inline(t) => {
-                let f: ScenarioFile = Value::Table(t.clone())
-                    .try_into()
-                    .map_err(|e: toml::de::Error| SimError::Scenario(format!("[scenario]: {e}")))?;
-                let sc =
-                    Scenario::from_file(f).map_err(|e| SimError::Scenario(format!("[scenario]: {e}")))?;
-                (sc.file.name.clone(), resolved(sc))
+                let sc = registry
+                    .load_value(Value::Table(t.clone()))
+                    .map_err(|e| SimError::Scenario(format!("[scenario]: {e}")))?;
+                (sc.file.name.clone(), sc.to_value()?)
             }
         };
-        Self::new(file, scenario_name, &scenario)
+        Self::new_in(registry, file, scenario_name, scenario)
     }
 
-    /// A campaign over a parsed scenario.
-    pub fn new(file: CampaignFile, scenario_name: String, scenario: &ScenarioFile) -> Result<Self, SimError> {
+    /// A campaign over a loaded scenario (with the families it was loaded with).
+    pub fn new(file: CampaignFile, scenario_name: String, scenario: &Scenario) -> Result<Self, SimError> {
+        Self::new_in(scenario.registry(), file, scenario_name, scenario.to_value()?)
+    }
+
+    /// A campaign over a scenario given as a value ([`Scenario::to_value`]), with the families of
+    /// `registry`.
+    pub fn new_in(
+        registry: &Registry,
+        file: CampaignFile,
+        scenario_name: String,
+        base: Value,
+    ) -> Result<Self, SimError> {
         if file.runs == 0 {
             return Err(perr("runs", 0, ">= 1 (runs per grid point)"));
         }
-        let base = Value::try_from(scenario).map_err(|e| SimError::Scenario(format!("scenario: {e}")))?;
         let mut sweeps = Vec::new();
         for (k, s) in file.sweep.iter().enumerate() {
             let field = format!("sweep[{k}]");
@@ -311,7 +340,16 @@ impl Campaign {
             )
             .as_bytes())
         );
-        let c = Self { file, scenario_name, base, sweeps, perturbs, inputs, fingerprint };
+        let c = Self {
+            file,
+            scenario_name,
+            base,
+            sweeps,
+            perturbs,
+            inputs,
+            fingerprint,
+            registry: registry.clone(),
+        };
         c.check_fields()?;
         Ok(c)
     }
@@ -369,10 +407,12 @@ impl Campaign {
     fn check_one(&self, field: &str, path: &FieldPath, v: Value) -> Result<(), SimError> {
         let mut f = self.base.clone();
         path.set(&mut f, v).map_err(|e| perr(format!("{field}.path"), path, e.0))?;
-        let file: ScenarioFile = f.try_into().map_err(|e: toml::de::Error| {
-            perr(format!("{field}.path"), path, format!("a field of the scenario ({})", e.message()))
+        self.registry.load_value(f).map_err(|e| match e {
+            SimError::Scenario(m) => {
+                perr(format!("{field}.path"), path, format!("a field of the scenario ({m})"))
+            }
+            e => SimError::Scenario(format!("{field} (`{path}`): {e}")),
         })?;
-        Scenario::from_file(file).map_err(|e| SimError::Scenario(format!("{field} (`{path}`): {e}")))?;
         Ok(())
     }
 
@@ -467,11 +507,7 @@ impl Campaign {
     /// the drawn inputs make it invalid.
     pub fn scenario(&self, index: u64) -> Result<(RunSpec, Result<Scenario, SimError>), SimError> {
         let (spec, f) = self.build(index)?;
-        let sc = f
-            .try_into()
-            .map_err(|e: toml::de::Error| SimError::Scenario(e.to_string()))
-            .and_then(Scenario::from_file);
-        Ok((spec, sc))
+        Ok((spec, self.registry.load_value(f)))
     }
 
     /// Fly the runs `indices` on `runner`, each with the options `opts` gives it (the runner's
@@ -611,14 +647,6 @@ impl Campaign {
         let row = self.replay(0, None)?;
         Ok(row.metrics.0.keys().cloned().collect())
     }
-}
-
-/// The scenario's file with the vehicle's preset values written out, so `vehicle.mass` and the
-/// like can be varied relative to the preset (the same scenario: presets are only defaults).
-fn resolved(sc: Scenario) -> ScenarioFile {
-    let mut f = sc.file;
-    f.vehicle = f.vehicle.resolved(&sc.params);
-    f
 }
 
 /// The text of a panic's payload.

@@ -36,15 +36,17 @@
 
 use super::Scenario;
 use super::fields::{at, v3};
+use super::prepared::PreparedRun;
+use super::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
 use crate::SimError;
 use crate::contact::{ContactProbe, ForceTorqueSensor, MasterDevice, Operator, Teleoperator};
 use crate::harness::{RunResult, Simulation};
 use hitch_control::force_control::{CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade};
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
-use hitch_core::ParamError;
 use hitch_core::contact::FrictionLimits;
 use hitch_core::error::{check_positive, check_vec3};
+use hitch_core::{ParamError, RigidBodyState};
 use hitch_dynamics::Multirotor;
 use hitch_dynamics::contact_tool::{
     Cart, ContactTool, ContactToolParams, ContactToolState, Surface, ToolParams,
@@ -75,7 +77,8 @@ pub struct ContactSpec {
     /// The haptic master device.
     #[serde(default)]
     pub device: MasterDevice,
-    /// The operator's script.
+    /// The operator's script (the parallel force controller's; its defaults when absent).
+    #[serde(default)]
     pub operator: Operator,
 }
 
@@ -210,6 +213,11 @@ pub struct ContactSetup {
     pub x0: ContactToolState,
     /// The force loop.
     pub force: ForceControlParams,
+    /// The section as loaded.
+    pub spec: ContactSpec,
+    /// Whether the parallel force controller flies it (else a generic stack on the vehicle,
+    /// following `[reference]`).
+    pub own: bool,
 }
 
 impl ContactSpec {
@@ -283,22 +291,21 @@ impl ContactSpec {
             f.max_force,
         )
         .map_err(at("contact"))?;
-        Ok(ContactSetup { plant, x0, force })
+        Ok(ContactSetup { plant, x0, force, spec: self.clone(), own: true })
     }
 }
 
-impl Scenario {
+impl ContactSetup {
     /// The contact tool under the parallel position/force controller, teleoperated.
-    pub(super) fn run_contact(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
-        let setup = self.contact.as_ref().expect("validated on load: a contact scenario has its setup");
-        let spec = self.file.contact.as_ref().expect("validated on load");
-        let p = &self.params;
+    fn run_contact(&self, sc: &Scenario, opts: super::RunOptions) -> Result<RunResult, SimError> {
+        let (setup, spec) = (self, &self.spec);
+        let p = &sc.params;
         let quad = setup.plant.vehicle_model();
-        let actuate = self.actuate(quad.layout())?;
+        let actuate = sc.actuate(quad.layout())?;
         let mut model =
-            VehicleModel::new(self.file.controller.model_mass.unwrap_or(p.mass), p.inertia.diagonal())
+            VehicleModel::new(sc.file.controller.model_mass.unwrap_or(p.mass), p.inertia.diagonal())
                 .map_err(at("controller"))?;
-        model.gravity = self.gravity;
+        model.gravity = sc.gravity;
         let cascade = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal()))
             .map_err(at("controller"))?;
         let mut pfc = ParallelForceControl::new(cascade, setup.force).map_err(at("contact.force"))?;
@@ -314,12 +321,77 @@ impl Scenario {
             f.max_force,
         )
         .map_err(at("contact"))?;
-        let cfg = self.run_config(&opts);
+        let cfg = sc.run_config(&opts);
         let b = Simulation::builder(setup.plant.clone(), pfc.then(actuate), teleop)
             .aux(spec.sensor)
             .probe(ContactProbe::new(setup.force.friction))
-            .disturbances(self.disturbances.clone())
+            .disturbances(sc.disturbances.clone())
             .config(cfg);
-        self.with_options(b, opts).build()?.run(setup.x0)
+        sc.with_options(b, opts).build()?.run(setup.x0)
+    }
+}
+
+/// The contact-tool family: `plant.kind = "contact"`, `[contact]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactFamily;
+
+impl Family for ContactFamily {
+    fn kind(&self) -> &'static str {
+        "contact"
+    }
+    fn summary(&self) -> &'static str {
+        "a multirotor with a passive compliant tool pushing on surfaces, teleoperated (Mohammadi et al. 2021)"
+    }
+    fn signals(&self) -> &'static [&'static str] {
+        &["contact_wrench"]
+    }
+    fn controllers(&self) -> Vec<ControllerInfo> {
+        vec![ControllerInfo {
+            name: "parallel_force",
+            needs: &["contact_wrench"],
+            summary: "the paper's parallel position/force control with the friction-cone projection, teleoperated",
+        }]
+    }
+    fn default_controller(&self) -> &'static str {
+        "parallel_force"
+    }
+    fn load(&self, cx: &LoadContext<'_>, section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
+        let spec: ContactSpec = section.require(self.kind())?;
+        if cx.own_controller && cx.file.estimator.kind != "truth" {
+            return Err(ParamError::new(
+                "estimator.type",
+                format!("{:?}", cx.file.estimator.kind),
+                "\"truth\" for the contact plant (the paper's Vicon)",
+            )
+            .into());
+        }
+        let mut setup = spec.build(cx.params)?;
+        setup.own = cx.own_controller;
+        Ok(Box::new(setup))
+    }
+}
+
+impl Setup for ContactSetup {
+    fn section(&self) -> Option<toml::Value> {
+        toml::Value::try_from(&self.spec).ok()
+    }
+    fn start(&self) -> Option<RigidBodyState> {
+        Some(self.x0.vehicle.body)
+    }
+    fn own_reference(&self) -> Option<(super::AnyReference, String)> {
+        self.own.then(|| {
+            let hover = hitch_trajectory::Hover { p: self.x0.vehicle.body.p_w, yaw: 0.0 };
+            (super::AnyReference::Hover(hover), "the operator ([contact.operator])".to_string())
+        })
+    }
+    fn prepare(&self, sc: &Scenario, opts: super::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        if !self.own {
+            // A generic stack flies the vehicle on its [reference]; the tool touches what it
+            // meets on the way, and the contact probe scores it.
+            let probe = ContactProbe::new(self.force.friction);
+            return sc.generic_run(self.plant.clone(), self.x0, sc.reference.clone(), probe, opts);
+        }
+        let (me, sc) = (self.clone(), sc.clone());
+        Ok(super::prepared::lazy(move || me.run_contact(&sc, opts)))
     }
 }

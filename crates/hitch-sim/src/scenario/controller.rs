@@ -37,9 +37,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSpec {
-    /// `"se3"` (geometric SE(3) → allocation), `"cascade"` (position PD → inversion →
-    /// attitude → rate → allocation) or `"freyja"` (Freyja's LQG → inversion → attitude → rate
-    /// → allocation).
+    /// The controller stack: a generic one ([`super::stacks::GENERIC`]: `"se3"`, `"cascade"`,
+    /// `"freyja"`, `"euler_pid"`, `"quad_backstepping"`, `"quad_hierarchical"`) or one of the
+    /// plant family's own (`hitch list` shows which fit each plant); empty: the family's default.
     #[serde(rename = "type")]
     pub kind: String,
     /// SE(3) gain preset: `"auto"` (by vehicle), `"crazyflie_100hz"`, `"rotorpy_crazyflie"`,
@@ -124,7 +124,7 @@ impl Default for ObserverSpec {
 impl Default for ControllerSpec {
     fn default() -> Self {
         Self {
-            kind: "se3".into(),
+            kind: String::new(),
             gains: "auto".into(),
             kp: None,
             kv: None,
@@ -154,17 +154,6 @@ impl ControllerSpec {
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
-        let known = ["se3", "cascade", "freyja", "tether_dfl", "parallel_force"];
-        if !known.contains(&c.kind.as_str()) && !super::slung::SLUNG_CONTROLLERS.contains(&c.kind.as_str()) {
-            let mut valid = known.to_vec();
-            valid.extend(super::slung::SLUNG_CONTROLLERS.iter().filter(|k| **k != "se3"));
-            return Err(ParamError::new(
-                "controller.type",
-                format!("{:?}", c.kind),
-                format!("one of {valid:?}"),
-            )
-            .into());
-        }
         if c.poles.is_some() || c.yaw_poles.is_some() {
             hitch_control::tether_dfl::TetherGains::from_poles(
                 c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),

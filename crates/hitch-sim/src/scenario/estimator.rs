@@ -1,7 +1,7 @@
 //! `[estimator]`: where the controller's state comes from, and the sensors that feed it.
 //!
 //! `type = "truth"` (default) gives the controller the true state. `type = "mocap_imu"` runs the
-//! IMU + motion-capture filter ([`MocapImuFilter`]) on `[estimator.imu]` ([`ImuParams`]) and
+//! IMU + motion-capture filter ([`MocapImuFilter`](hitch_estimation::mocap_imu::MocapImuFilter)) on `[estimator.imu]` ([`ImuParams`]) and
 //! `[estimator.mocap]` ([`MocapParams`]), each read as the sensor's own parameter struct. An
 //! optional `[estimator.gnss]` adds an RTK-GNSS receiver as a second aiding sensor with its own
 //! period, latency and dropout (`[estimator.gnss.receiver]` is a [`Gnss`]):
@@ -23,7 +23,7 @@
 //! vertical_std = 0.03
 //! ```
 //!
-//! `type = "eskf"` runs the error-state EKF ([`Eskf`]) on the IMU, the GNSS receiver of
+//! `type = "eskf"` runs the error-state EKF ([`Eskf`](hitch_estimation::eskf::Eskf)) on the IMU, the GNSS receiver of
 //! `[estimator.gnss]` (required; default RTK at 5 Hz as in the Freyja paper) and an optional
 //! `[estimator.compass]` (period, latency, `std` in rad). The filter is told the IMU's noise
 //! densities and the compass σ; the GNSS σ comes with each fix (the receiver reports it). Late
@@ -45,24 +45,21 @@
 //! std = 0.03
 //! ```
 
-use super::Scenario;
 use super::fields::at;
 use crate::SimError;
-use crate::feedback::{Aided, Estimated, Scheduled, Truth};
-use crate::sensors::{Compass, Gnss, Imu, ImuParams, Mocap, MocapParams};
+use crate::feedback::Scheduled;
+use crate::sensors::{Compass, Gnss, ImuParams, MocapParams};
+use hitch_core::ParamError;
 use hitch_core::error::check_range;
-use hitch_core::{Controller, FlatReference, ParamError};
-use hitch_dynamics::{Multirotor, MultirotorState};
-use hitch_estimation::eskf::{Eskf, EskfParams};
-use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
+use hitch_estimation::eskf::EskfParams;
 use serde::{Deserialize, Serialize};
 
 /// `[estimator]` and its sensors.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorSpec {
-    /// `"truth"` (ideal state), `"mocap_imu"` ([`MocapImuFilter`] fed by IMU + mocap) or
-    /// `"eskf"` ([`Eskf`] fed by IMU + GNSS + optional compass).
+    /// `"truth"` (ideal state), `"mocap_imu"` ([`MocapImuFilter`](hitch_estimation::mocap_imu::MocapImuFilter) fed by IMU + mocap) or
+    /// `"eskf"` ([`Eskf`](hitch_estimation::eskf::Eskf) fed by IMU + GNSS + optional compass).
     #[serde(rename = "type")]
     pub kind: String,
     /// IMU.
@@ -277,111 +274,6 @@ impl EstimatorSpec {
         x.v_w -= dv;
         x.q_wb = truth.q_wb * nalgebra::UnitQuaternion::from_scaled_axis(-dth);
         x
-    }
-}
-
-impl Scenario {
-    /// Build the feedback the file asks for and go on to the integrator.
-    #[allow(clippy::too_many_arguments)]
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn with_feedback<C, R, Q, K: super::prepared::Launch>(
-        &self,
-        quad: Multirotor,
-        x0: MultirotorState,
-        ctrl: C,
-        reference: R,
-        probe: Q,
-        opts: super::RunOptions,
-        k: K,
-    ) -> Result<K::Out, SimError>
-    where
-        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
-        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference> + 'static,
-        Q: crate::probe::Probe<Multirotor, FlatReference, ()> + 'static,
-    {
-        let e = &self.file.estimator;
-        if e.kind == "truth" {
-            return self.with_integrator(quad, x0, ctrl, Truth::default(), reference, probe, opts, k);
-        }
-        if e.kind == "eskf" {
-            let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
-            let seed = opts.seed.unwrap_or(self.config.seed);
-            let filter = Eskf::new(e.eskf_params(), &e.initial_estimate(&self.initial, seed))
-                .map_err(at("estimator"))?;
-            let g = e.gnss.as_ref().expect("validated: eskf has a GNSS section");
-            let gnss = Scheduled::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
-            return match &e.compass {
-                None => self.with_integrator(
-                    quad,
-                    x0,
-                    ctrl,
-                    Aided::new(filter, imu, gnss),
-                    reference,
-                    probe,
-                    opts,
-                    k,
-                ),
-                Some(c) => {
-                    let compass = c.scheduled()?;
-                    self.with_integrator(
-                        quad,
-                        x0,
-                        ctrl,
-                        Aided::new(filter, imu, (gnss, compass)),
-                        reference,
-                        probe,
-                        opts,
-                        k,
-                    )
-                }
-            };
-        }
-        let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
-        let mocap = Mocap::new(e.mocap).map_err(at("estimator.mocap"))?;
-        let mut params = MocapImuParams {
-            mocap_position_std: e.mocap.position_std.max(1e-4),
-            attitude_gain: e.attitude_gain,
-            ..Default::default()
-        };
-        match &e.gnss {
-            None => {
-                let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.with_integrator(
-                    quad,
-                    x0,
-                    ctrl,
-                    Estimated::new(filter, imu, mocap),
-                    reference,
-                    probe,
-                    opts,
-                    k,
-                )
-            }
-            Some(g) => {
-                // Each aiding sensor on its own stream; the mocap keeps its own latency queue.
-                let r = &g.receiver;
-                params.gnss_position_std = r.horizontal_std.max(r.vertical_std).max(1e-3);
-                params.gyro_noise_density = e.imu.gyro_noise_density;
-                params.mocap_attitude_std = e.mocap.attitude_std;
-                let period = e.mocap.period;
-                let aiding = (
-                    Scheduled::new(mocap, "estimator.mocap", period, 0.0, 0.0)?,
-                    Scheduled::new(*r, "estimator.gnss", g.period, g.latency, g.dropout)?,
-                );
-                let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.with_integrator(
-                    quad,
-                    x0,
-                    ctrl,
-                    Aided::new(filter, imu, aiding),
-                    reference,
-                    probe,
-                    opts,
-                    k,
-                )
-            }
-        }
     }
 }
 

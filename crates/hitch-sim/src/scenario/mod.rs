@@ -17,27 +17,36 @@
 //! ```
 //!
 //! Everything else has a default: the multirotor plant, RK4 at 1 kHz, control at 100 Hz, log
-//! at 50 Hz, the SE(3) controller with gains for the preset, truth feedback, no disturbances,
-//! seed 0, [`DivergenceLimits::default`].
+//! at 50 Hz, the family's default controller (SE(3) with gains for the preset on the
+//! multirotor), truth feedback, no disturbances, seed 0, [`DivergenceLimits::default`].
 //!
-//! One module per section: [`plant`] (the plant kinds, registered in one place), [`vehicle`],
-//! [`controller`], [`estimator`] (with the aiding sensors), [`mod@reference`], [`disturbances`],
-//! and the attached plants' sections, [`tether`], [`slung`] and [`contact`].
+//! **Families.** `[plant] kind` names a family of the [`Registry`] the file is loaded with
+//! ([`registry`]): the loader reads the common sections here, hands the family its own section
+//! (`[tether]`, `[slung]`, `[contact]`, or a user's), and the family's [`Setup`] builds the runs.
+//! [`Scenario::from_toml`] and [`Scenario::load`] load with hitch's families
+//! ([`Registry::standard`]); [`Registry::load`] with any registry. The generic controller stacks
+//! ([`stacks`]) fly every family's plant; a family adds its own controllers.
+//!
+//! One module per common section: [`plant`], [`vehicle`], [`controller`], [`estimator`] (with
+//! the aiding sensors), [`mod@reference`], [`disturbances`]; hitch's families: [`multirotor`],
+//! [`tether`], [`slung`] and [`contact`] (re-exported in [`families`]).
 //! Where a section's fields are those of a parameter struct, the struct itself is read
 //! ([`crate::sensors::ImuParams`], [`crate::sensors::MocapParams`], [`crate::sensors::Gnss`],
-//! [`DivergenceLimits`]) and validated by its own `validate`. Plant signals for aux sensors are
-//! not in scenario files yet: the multirotor has none; the attached plants add theirs with
-//! their kinds.
+//! [`DivergenceLimits`]) and validated by its own `validate`.
 
 pub mod contact;
 pub mod controller;
 pub mod disturbances;
 pub mod estimator;
+pub mod families;
 mod fields;
+pub mod multirotor;
 pub mod plant;
 pub mod prepared;
 pub mod reference;
+pub mod registry;
 pub mod slung;
+pub mod stacks;
 pub mod tether;
 pub mod vehicle;
 
@@ -45,22 +54,22 @@ pub use contact::{ContactSetup, ContactSpec};
 pub use controller::ControllerSpec;
 pub use disturbances::{DrydenSpec, ForceSpec, WindSpec};
 pub use estimator::{CompassSpec, EstimatorSpec, GnssSpec};
-pub use plant::{PLANT_KINDS, PlantSpec};
+pub use plant::PlantSpec;
 pub use prepared::PreparedRun;
 pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
+pub use registry::{Bound, CaseSpec, ControllerInfo, Family, LoadContext, Registry, Section, Setup};
 pub use slung::{SlungSetup, SlungSpec};
 pub use tether::{TetherSetup, TetherSpec};
 pub use vehicle::VehicleSpec;
 
-use crate::SimError;
 use crate::disturbance::Disturbances;
-use crate::feedback::Feedback;
-use crate::harness::{DivergenceLimits, Integrator, Rk4, SemiImplicitEuler, SimConfig, Simulation};
+use crate::harness::{DivergenceLimits, SimConfig};
+use crate::{RunResult, SimError};
 use fields::{at, v3};
 use hitch_core::error::{check_finite, check_non_negative, check_positive, check_range, check_vec3};
 use hitch_core::flatness::flat_attitude;
-use hitch_core::{Controller, FlatReference, ParamError, RigidBodyState, Trajectory};
-use hitch_dynamics::{Multirotor, MultirotorParams};
+use hitch_core::{ParamError, RigidBodyState, Trajectory};
+use hitch_dynamics::MultirotorParams;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -114,15 +123,6 @@ pub struct ScenarioFile {
     /// Divergence limits.
     #[serde(default)]
     pub limits: DivergenceLimits,
-    /// The tethered plant (`plant.kind = "tether"`).
-    #[serde(default)]
-    pub tether: Option<TetherSpec>,
-    /// The slung-load plant (`plant.kind = "slung"`).
-    #[serde(default)]
-    pub slung: Option<SlungSpec>,
-    /// The contact-tool plant (`plant.kind = "contact"`).
-    #[serde(default)]
-    pub contact: Option<ContactSpec>,
 }
 
 /// `[rates]`.
@@ -167,9 +167,10 @@ impl Default for InitialSpec {
 }
 
 /// A loaded, validated scenario.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct Scenario {
-    /// The file as parsed.
+    /// The common sections as parsed (`controller.type` resolved to the family's default when
+    /// the file has none).
     pub file: ScenarioFile,
     /// The plant parameters.
     pub params: MultirotorParams,
@@ -183,12 +184,22 @@ pub struct Scenario {
     pub initial: RigidBodyState,
     /// Gravity (m/s²).
     pub gravity: f64,
-    /// The tethered plant's setup (`plant.kind = "tether"`).
-    pub tether: Option<TetherSetup>,
-    /// The slung-load plant's setup (`plant.kind = "slung"`).
-    pub slung: Option<SlungSetup>,
-    /// The contact-tool plant's setup (`plant.kind = "contact"`).
-    pub contact: Option<ContactSetup>,
+    /// The plant's family.
+    pub family: Arc<dyn Family>,
+    /// The family's section, loaded: it builds the runs.
+    pub setup: Arc<dyn Setup>,
+    /// The registry it was loaded with (to validate a changed copy).
+    registry: Registry,
+}
+
+impl std::fmt::Debug for Scenario {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scenario")
+            .field("file", &self.file)
+            .field("kind", &self.family.kind())
+            .field("setup", &self.setup)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Options of one run.
@@ -207,24 +218,73 @@ pub struct RunOptions {
 }
 
 impl Scenario {
-    /// Read and validate a scenario file.
+    /// Read and validate a scenario file (hitch's families: [`Registry::standard`]).
     pub fn load(path: &Path) -> Result<Self, SimError> {
+        Self::load_in(&Registry::standard(), path)
+    }
+
+    /// Read and validate a scenario file with the families of `registry`.
+    pub fn load_in(registry: &Registry, path: &Path) -> Result<Self, SimError> {
         let text =
             std::fs::read_to_string(path).map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
-        Self::from_toml(&text).map_err(|e| match e {
+        registry.load(&text).map_err(|e| match e {
             SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),
             other => other,
         })
     }
 
-    /// Parse and validate scenario text.
+    /// Parse and validate scenario text (hitch's families: [`Registry::standard`]).
     pub fn from_toml(text: &str) -> Result<Self, SimError> {
-        let file: ScenarioFile = toml::from_str(text).map_err(|e| SimError::Scenario(e.to_string()))?;
-        Self::from_file(file)
+        Registry::standard().load(text)
     }
 
-    /// Validate a parsed file.
-    pub fn from_file(file: ScenarioFile) -> Result<Self, SimError> {
+    /// The scenario as one value: the common sections with the vehicle's preset values written
+    /// out and the family's section with its defaults (what a campaign varies); loads back
+    /// with [`Registry::load_value`] to the same scenario.
+    pub fn to_value(&self) -> Result<toml::Value, SimError> {
+        let mut f = self.file.clone();
+        f.vehicle = f.vehicle.resolved(&self.params);
+        let mut v = toml::Value::try_from(&f).map_err(|e| SimError::Scenario(format!("scenario: {e}")))?;
+        if let (Some(name), Some(section), toml::Value::Table(t)) =
+            (self.family.section(), self.setup.section(), &mut v)
+        {
+            t.insert(name.into(), section);
+        }
+        Ok(v)
+    }
+
+    /// The registry the scenario was loaded with.
+    pub fn registry(&self) -> &Registry {
+        &self.registry
+    }
+
+    /// This scenario with its common sections replaced by `file` (the family's section kept),
+    /// validated again.
+    pub fn with_file(&self, file: ScenarioFile) -> Result<Self, SimError> {
+        let section = match (self.family.section(), self.setup.section()) {
+            (Some(name), Some(v)) => Section::from_value(name, v),
+            (name, _) => Section::absent(name.unwrap_or("")),
+        };
+        Self::build(&self.registry, self.family.clone(), file, section)
+    }
+
+    /// The family's setup as its concrete type (`scenario.setup::<SlungSetup>()`).
+    pub fn setup<T: 'static>(&self) -> Option<&T> {
+        (*self.setup).as_any().downcast_ref()
+    }
+
+    /// The plant kind.
+    pub fn kind(&self) -> &'static str {
+        self.family.kind()
+    }
+
+    /// Validate the common sections of `file`, then hand the family its section.
+    pub(crate) fn build(
+        registry: &Registry,
+        family: Arc<dyn Family>,
+        mut file: ScenarioFile,
+        section: Section<'_>,
+    ) -> Result<Self, SimError> {
         check_positive("duration", file.duration)?;
         let gravity = file.gravity.unwrap_or(hitch_core::GRAVITY);
         check_range("gravity", gravity, 0.1, 100.0)?;
@@ -241,7 +301,16 @@ impl Scenario {
             )
             .into());
         }
-        file.plant.validate()?;
+        let kind = family.kind();
+        if !family.integrators().contains(&r.integrator.as_str()) {
+            let valid: Vec<String> = family.integrators().iter().map(|i| format!("{i:?}")).collect();
+            return Err(ParamError::new(
+                "rates.integrator",
+                format!("{:?}", r.integrator),
+                format!("{} for the {kind} plant", valid.join(" or ")),
+            )
+            .into());
+        }
         let params = file.vehicle.params(gravity)?;
         if file.vehicle.actuation != "rotors" && file.vehicle.actuation != "ideal" {
             return Err(ParamError::new(
@@ -251,106 +320,55 @@ impl Scenario {
             )
             .into());
         }
+        if file.controller.kind.is_empty() {
+            file.controller.kind = family.default_controller().into();
+        }
+        let own_controller = registry.check_fit(family.as_ref(), &file.controller.kind)?;
         file.controller.validate()?;
         file.estimator.validate()?;
-        let tether_kind = file.plant.kind == "tether";
-        let tether = match (&file.tether, tether_kind) {
-            (Some(t), true) => Some(t.build(&params, gravity)?),
-            (None, true) => {
-                return Err(ParamError::new(
-                    "tether",
-                    "missing",
-                    "a [tether] section (plant.kind = \"tether\")",
-                )
-                .into());
-            }
-            (Some(_), false) => {
-                return Err(
-                    ParamError::new("tether", "given", "absent unless plant.kind = \"tether\"").into()
-                );
-            }
-            (None, false) => None,
+        let setup: Arc<dyn Setup> = {
+            let cx = LoadContext {
+                file: &file,
+                params: &params,
+                gravity,
+                controller: &file.controller.kind,
+                own_controller,
+            };
+            family.load(&cx, section)?.into()
         };
-        if tether_kind != (file.controller.kind == "tether_dfl") {
-            return Err(ParamError::new(
-                "controller.type",
-                format!("{:?}", file.controller.kind),
-                if tether_kind {
-                    "\"tether_dfl\" on the tether plant (generic controllers fly it through the Rust API)"
-                } else {
-                    "a controller of the multirotor (\"tether_dfl\" needs plant.kind = \"tether\")"
-                },
-            )
-            .into());
-        }
-        if tether_kind {
-            let e = &file.estimator;
-            if !(e.kind == "truth" || (e.kind == "mocap_imu" && e.gnss.is_none())) {
-                return Err(ParamError::new(
-                    "estimator.type",
-                    format!("{:?}{}", e.kind, if e.gnss.is_some() { " with [estimator.gnss]" } else { "" }),
-                    "\"truth\" or \"mocap_imu\" (without GNSS) for the tether plant",
-                )
-                .into());
-            }
-            if e.kind != "truth" && file.tether.as_ref().is_some_and(|t| t.state_noise.is_some()) {
-                return Err(ParamError::new(
-                    "tether.state_noise",
-                    "given with an estimator",
-                    "only with estimator.type = \"truth\" (the noise stands in for an estimator)",
-                )
-                .into());
-            }
-        }
-        let slung_kind = file.plant.kind == "slung";
-        let slung = slung_setup(&file, &params, slung_kind)?;
-        let contact_kind = file.plant.kind == "contact";
-        let contact = contact_setup(&file, &params, contact_kind)?;
-        if (tether_kind || slung_kind || contact_kind) && r.integrator != "rk4" {
-            return Err(ParamError::new(
-                "rates.integrator",
-                format!("{:?}", r.integrator),
-                format!("\"rk4\" for the {} plant", file.plant.kind),
-            )
-            .into());
-        }
-        let reference = match (&tether, &slung) {
-            // The tether controller follows [tether.reference]; the vehicle reference is where
-            // the vehicle starts (what the log draws before the first update). Likewise the
-            // slung plant's controllers follow [slung.reference].
-            (Some(t), _) if file.reference.kind.is_empty() => {
-                AnyReference::Hover(hitch_trajectory::Hover { p: t.initial.p_w, yaw: t.initial.yaw() })
-            }
-            (_, Some(s)) if file.reference.kind.is_empty() => {
-                let r0 = s.reference.eval(0.0);
-                let up = nalgebra::Vector3::new(0.0, 0.0, s.plant.params().cable_length);
-                AnyReference::Hover(hitch_trajectory::Hover { p: r0.x[0] + up, yaw: r0.yaw[0] })
-            }
-            (None, None) if contact_kind && file.reference.kind.is_empty() => {
-                let c = contact.as_ref().expect("built for the contact kind");
-                AnyReference::Hover(hitch_trajectory::Hover { p: c.x0.vehicle.body.p_w, yaw: 0.0 })
-            }
-            (None, None) if contact_kind => {
+        let start = setup.start();
+        let reference = match (setup.own_reference(), file.reference.kind.is_empty()) {
+            (Some((r, _)), true) => r,
+            (Some((_, follows)), false) => {
                 return Err(ParamError::new(
                     "reference",
                     "given",
-                    "absent for the contact plant: its controller follows the operator ([contact.operator])",
+                    format!("absent for the {kind} plant: its controller follows {follows}"),
                 )
                 .into());
             }
-            (Some(_), _) | (_, Some(_)) => {
+            // The vehicle holds where the family starts it.
+            (None, true) if start.is_some() => {
+                let s = start.expect("checked");
+                AnyReference::Hover(hitch_trajectory::Hover { p: s.p_w, yaw: s.yaw() })
+            }
+            (None, _) => file.reference.build()?,
+        };
+        if start.is_some() {
+            let i = &file.initial;
+            if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
                 return Err(ParamError::new(
-                    "reference",
+                    "initial",
                     "given",
                     format!(
-                        "absent for the {} plant: its controller follows [{}.reference]",
-                        file.plant.kind, file.plant.kind
+                        "absent for the {kind} plant: [{}] sets the start",
+                        family.section().unwrap_or(kind)
                     ),
                 )
                 .into());
             }
-            (None, None) => file.reference.build()?,
-        };
+        }
+        let r = &file.rates;
         file.limits.validate().map_err(at("limits"))?;
         let mut disturbances = disturbances::build(&file)?;
         disturbances.gravity = file.gravity;
@@ -384,14 +402,9 @@ impl Scenario {
                 .into());
             }
         }
-        let initial = match (&tether, &slung, &contact) {
-            (Some(t), _, _) => t.initial,
-            (_, Some(s), _) => {
-                use hitch_core::Plant;
-                s.plant.vehicle(&s.x0)
-            }
-            (_, _, Some(c)) => c.x0.vehicle.body,
-            (None, None, None) => initial_state(&file.initial, &reference, gravity)?,
+        let initial = match start {
+            Some(s) => s,
+            None => initial_state(&file.initial, &reference, gravity)?,
         };
         if let Some(g) = config.limits.ground_z
             && initial.p_w.z < g
@@ -403,8 +416,9 @@ impl Scenario {
             )
             .into());
         }
+        let registry = registry.clone();
         let scenario =
-            Self { file, params, reference, config, disturbances, initial, gravity, tether, slung, contact };
+            Self { file, params, reference, config, disturbances, initial, gravity, family, setup, registry };
         if scenario.file.controller.kind == "freyja" {
             // Design the gain now, so a bad weight fails on load.
             scenario.freyja()?;
@@ -412,69 +426,27 @@ impl Scenario {
         Ok(scenario)
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn with_integrator<C, F, R, Q, K: prepared::Launch>(
-        &self,
-        quad: Multirotor,
-        x0: hitch_dynamics::MultirotorState,
-        ctrl: C,
-        fb: F,
-        reference: R,
-        probe: Q,
-        opts: RunOptions,
-        k: K,
-    ) -> Result<K::Out, SimError>
-    where
-        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
-        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        F: Feedback<Multirotor> + 'static,
-        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference> + 'static,
-        Q: crate::probe::Probe<Multirotor, FlatReference, ()> + 'static,
-    {
-        if self.file.rates.integrator == "semi_implicit_euler" {
-            self.finish::<C, F, R, Q, SemiImplicitEuler, K>(quad, x0, ctrl, fb, reference, probe, opts, k)
-        } else {
-            self.finish::<C, F, R, Q, Rk4, K>(quad, x0, ctrl, fb, reference, probe, opts, k)
-        }
+    /// Run the scenario.
+    pub fn run(&self, opts: RunOptions) -> Result<RunResult, SimError> {
+        self.setup.prepare(self, opts)?.run()
     }
 
-    /// Build the simulation and hand it to `k` (fly it now, or prepare it for a campaign).
-    #[allow(clippy::too_many_arguments)]
-    fn finish<C, F, R, Q, I, K: prepared::Launch>(
-        &self,
-        quad: Multirotor,
-        x0: hitch_dynamics::MultirotorState,
-        ctrl: C,
-        fb: F,
-        reference: R,
-        probe: Q,
-        opts: RunOptions,
-        k: K,
-    ) -> Result<K::Out, SimError>
-    where
-        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
-        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
-        F: Feedback<Multirotor> + 'static,
-        R: crate::reference::ReferenceSource<Multirotor, Output = FlatReference> + 'static,
-        Q: crate::probe::Probe<Multirotor, FlatReference, ()> + 'static,
-        I: Integrator<hitch_dynamics::MultirotorState> + 'static,
-    {
-        let cfg = self.run_config(&opts);
-        let b = Simulation::builder(quad, ctrl, reference)
-            .feedback(fb)
-            .integrator::<I>()
-            .probe(probe)
-            .disturbances(self.disturbances.clone())
-            .config(cfg);
-        let sim = self.with_options(b, opts).build()?;
-        k.launch(prepared::Armed { sim, x0 }, prepared::Post::of(&self.reference))
+    /// Whether runs of this scenario can fly side by side in lanes.
+    pub fn batches(&self) -> bool {
+        self.setup.batches()
+    }
+
+    /// Build the run `opts` describes without flying it: to fly it alone or beside others of
+    /// its kind ([`PreparedRun`]). The errors are [`Scenario::run`]'s, found when building.
+    pub fn prepare(self, opts: RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        self.setup.prepare(&self, opts)
     }
 }
 
 impl Scenario {
     /// The harness configuration of one run: the file's, with the run's seed and trace period,
     /// and no log sampling when nothing is logged.
-    pub(super) fn run_config(&self, opts: &RunOptions) -> SimConfig {
+    pub fn run_config(&self, opts: &RunOptions) -> SimConfig {
         let mut cfg = self.config;
         if let Some(s) = opts.seed {
             cfg.seed = s;
@@ -488,7 +460,7 @@ impl Scenario {
 
     /// The stack's last layer for `vehicle.actuation`: ideal, or the allocation to the rotors of
     /// `layout` within the vehicle's thrust bounds.
-    pub(super) fn actuate(
+    pub fn actuate(
         &self,
         layout: &hitch_core::RotorLayout,
     ) -> Result<hitch_control::prelude::Actuate, SimError> {
@@ -503,7 +475,7 @@ impl Scenario {
     }
 
     /// The run's log file, interrupt flag and progress callback on a builder of any plant.
-    pub(super) fn with_options<P, C, T, F, A, I, Q>(
+    pub fn with_options<P, C, T, F, A, I, Q>(
         &self,
         mut b: crate::harness::SimulationBuilder<P, C, T, F, A, I, Q>,
         opts: RunOptions,
@@ -519,111 +491,6 @@ impl Scenario {
         }
         b
     }
-}
-
-/// The `[slung]` section checked against the plant kind, the controller, the estimator and the
-/// sections that do not apply to it; built when `slung_kind`.
-fn slung_setup(
-    file: &ScenarioFile,
-    params: &MultirotorParams,
-    slung_kind: bool,
-) -> Result<Option<SlungSetup>, SimError> {
-    let c = file.controller.kind.as_str();
-    let slung_only = slung::SLUNG_CONTROLLERS.contains(&c) && c != "se3";
-    if !slung_kind {
-        if file.slung.is_some() {
-            return Err(ParamError::new("slung", "given", "absent unless plant.kind = \"slung\"").into());
-        }
-        if slung_only {
-            return Err(ParamError::new(
-                "controller.type",
-                format!("{c:?}"),
-                "a controller of the multirotor (the load and quadrotor backstepping and hierarchical controllers need plant.kind = \"slung\")",
-            )
-            .into());
-        }
-        return Ok(None);
-    }
-    let Some(spec) = &file.slung else {
-        return Err(ParamError::new("slung", "missing", "a [slung] section (plant.kind = \"slung\")").into());
-    };
-    if !slung::SLUNG_CONTROLLERS.contains(&c) {
-        return Err(ParamError::new(
-            "controller.type",
-            format!("{c:?}"),
-            format!(
-                "one of {:?} on the slung plant (other controllers fly it through the Rust API)",
-                slung::SLUNG_CONTROLLERS
-            ),
-        )
-        .into());
-    }
-    truth_and_own_start(
-        file,
-        "the load controllers read the load through [slung.markers]",
-        "the vehicle starts above the load's reference (slung.initial_swing_deg, slung.initial_load_position)",
-    )?;
-    spec.build(params, c).map(Some)
-}
-
-/// The `[contact]` section checked against the plant kind, the controller, the estimator and the
-/// sections that do not apply to it; built when `contact_kind`.
-fn contact_setup(
-    file: &ScenarioFile,
-    params: &MultirotorParams,
-    contact_kind: bool,
-) -> Result<Option<ContactSetup>, SimError> {
-    let c = file.controller.kind.as_str();
-    if !contact_kind {
-        if file.contact.is_some() {
-            return Err(ParamError::new("contact", "given", "absent unless plant.kind = \"contact\"").into());
-        }
-        if c == "parallel_force" {
-            return Err(ParamError::new(
-                "controller.type",
-                format!("{c:?}"),
-                "a controller of the multirotor (\"parallel_force\" needs plant.kind = \"contact\")",
-            )
-            .into());
-        }
-        return Ok(None);
-    }
-    let Some(spec) = &file.contact else {
-        return Err(
-            ParamError::new("contact", "missing", "a [contact] section (plant.kind = \"contact\")").into()
-        );
-    };
-    if c != "parallel_force" {
-        return Err(ParamError::new(
-            "controller.type",
-            format!("{c:?}"),
-            "\"parallel_force\" on the contact plant (other controllers fly it through the Rust API)",
-        )
-        .into());
-    }
-    truth_and_own_start(file, "the paper's Vicon", "the vehicle starts behind contact.tip_start")?;
-    spec.build(params).map(Some)
-}
-
-/// An attached plant whose section sets the start and whose controller reads the true state:
-/// `estimator.type` must be `"truth"` and `[initial]` absent (`why_truth`, `start` say why).
-fn truth_and_own_start(file: &ScenarioFile, why_truth: &str, start: &str) -> Result<(), SimError> {
-    let kind = &file.plant.kind;
-    if file.estimator.kind != "truth" {
-        return Err(ParamError::new(
-            "estimator.type",
-            format!("{:?}", file.estimator.kind),
-            format!("\"truth\" for the {kind} plant ({why_truth})"),
-        )
-        .into());
-    }
-    let i = &file.initial;
-    if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
-        return Err(
-            ParamError::new("initial", "given", format!("absent for the {kind} plant: {start}")).into()
-        );
-    }
-    Ok(())
 }
 
 fn initial_state(i: &InitialSpec, r: &AnyReference, gravity: f64) -> Result<RigidBodyState, SimError> {

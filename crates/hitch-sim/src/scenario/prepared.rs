@@ -1,6 +1,6 @@
 //! Runs built and ready to fly, alone or side by side: what a campaign asks of a scenario.
 //!
-//! [`Scenario::prepare`] builds a run's whole simulation (plant, controller stack, feedback,
+//! [`super::Scenario::prepare`] builds a run's whole simulation (plant, controller stack, feedback,
 //! reference) without flying it. A [`PreparedRun`] then flies alone ([`PreparedRun::run`]) or
 //! beside [`LANES`]` − 1` others ([`PreparedRun::run_beside`]): when all of them are the same
 //! kind of simulation (the same plant, stack, feedback and integrator types; their numbers may
@@ -9,7 +9,7 @@
 //! The multirotor and the tethered vehicle have batched fields; the other plants prepare lazily
 //! and fly one by one.
 
-use super::{AnyReference, RunOptions, Scenario};
+use super::AnyReference;
 use crate::aux::{AuxSet, Gather};
 use crate::feedback::Feedback;
 use crate::harness::{Integrator, LoggableReference, Simulation};
@@ -72,7 +72,7 @@ impl Post {
     }
 }
 
-/// A built simulation and its start: what the multirotor's dispatch hands to a [`Launch`].
+/// A built simulation and its start.
 pub(crate) struct Armed<S, X> {
     pub(crate) sim: S,
     pub(crate) x0: X,
@@ -110,33 +110,37 @@ where
     }
 }
 
-/// What the multirotor's dispatch does with the simulation it built: fly it now ([`RunNow`])
-/// or hand it over ([`Prepare`]).
-pub(crate) trait Launch {
-    type Out;
-    fn launch<S: LaneSim>(self, sim: S, post: Post) -> Result<Self::Out, SimError>;
+/// A built simulation and its start, ready to fly alone or beside others of its kind: what a
+/// family's [`super::Setup::prepare`] returns for a plant with a batched field (any
+/// [`BatchPlant`]; one whose `batch` declines flies one by one, exactly as alone).
+pub fn batched<P, C, T, F, A, I, Q, X>(
+    sim: Simulation<P, C, T, F, A, I, Q, X>,
+    x0: P::State,
+) -> Box<dyn PreparedRun>
+where
+    P: BatchPlant + 'static,
+    P::State: 'static,
+    C: Controller + 'static,
+    C::Output: Into<Actuation> + Into<VehicleCommand> + Copy,
+    C::Reference: LoggableReference + Clone,
+    T: ReferenceSource<P, Output = C::Reference> + 'static,
+    F: Feedback<P> + 'static,
+    A: AuxSet<P> + Gather<C::Aux, X> + 'static,
+    I: Integrator<P::State> + 'static,
+    Q: Probe<P, C::Reference, <C::Aux as SignalSet>::Data> + 'static,
+    X: 'static,
+{
+    batched_with_post(Armed { sim, x0 }, Post::none())
 }
 
-/// Fly the run now.
-pub(crate) struct RunNow;
-
-impl Launch for RunNow {
-    type Out = RunResult;
-    fn launch<S: LaneSim>(self, mut sim: S, post: Post) -> Result<RunResult, SimError> {
-        let mut out = sim.run()?;
-        post.apply(&mut out);
-        Ok(out)
-    }
+pub(crate) fn batched_with_post<S: LaneSim>(sim: S, post: Post) -> Box<dyn PreparedRun> {
+    Box::new(Prepared { sim, post })
 }
 
-/// Hand the run over, built.
-pub(crate) struct Prepare;
-
-impl Launch for Prepare {
-    type Out = Box<dyn PreparedRun>;
-    fn launch<S: LaneSim>(self, sim: S, post: Post) -> Result<Box<dyn PreparedRun>, SimError> {
-        Ok(Box::new(Prepared { sim, post }))
-    }
+/// A run built when it flies (by `f`), alone: for a plant without a batched field, or a run
+/// that reads its simulation after it.
+pub fn lazy(f: impl FnOnce() -> Result<RunResult, SimError> + 'static) -> Box<dyn PreparedRun> {
+    Box::new(Lazy(Box::new(f)))
 }
 
 struct Prepared<S> {
@@ -146,8 +150,10 @@ struct Prepared<S> {
 
 impl<S: LaneSim> PreparedRun for Prepared<S> {
     fn run(self: Box<Self>) -> Result<RunResult, SimError> {
-        let Prepared { sim, post } = *self;
-        RunNow.launch(sim, post)
+        let Prepared { mut sim, post } = *self;
+        let mut out = sim.run()?;
+        post.apply(&mut out);
+        Ok(out)
     }
 
     fn run_beside(self: Box<Self>, others: Vec<Box<dyn PreparedRun>>) -> Vec<Result<RunResult, SimError>> {
@@ -182,13 +188,13 @@ impl<S: LaneSim> PreparedRun for Prepared<S> {
     }
 }
 
-/// A plant without a batched field: built when it flies.
-struct Alone(Scenario, RunOptions);
+/// A run built when it flies.
+#[allow(clippy::type_complexity)]
+struct Lazy(Box<dyn FnOnce() -> Result<RunResult, SimError>>);
 
-impl PreparedRun for Alone {
+impl PreparedRun for Lazy {
     fn run(self: Box<Self>) -> Result<RunResult, SimError> {
-        let Alone(scenario, opts) = *self;
-        scenario.run(opts)
+        (self.0)()
     }
 
     fn run_beside(self: Box<Self>, others: Vec<Box<dyn PreparedRun>>) -> Vec<Result<RunResult, SimError>> {
@@ -201,25 +207,5 @@ impl PreparedRun for Alone {
 
     fn into_any(self: Box<Self>) -> Box<dyn Any> {
         self
-    }
-}
-
-impl Scenario {
-    /// Whether runs of this scenario can fly side by side in lanes: the multirotor's and the
-    /// tethered vehicle's can (each step then batches when the plants and their actuation do).
-    pub fn batches(&self) -> bool {
-        matches!(self.file.plant.kind.as_str(), "multirotor" | "tether")
-    }
-
-    /// Build the run `opts` describes without flying it: to fly it alone or beside others of
-    /// its kind ([`PreparedRun`]). The errors are [`Scenario::run`]'s, found when building;
-    /// plants without a batched vector field (the slung load, the contact tool) are built when
-    /// they fly.
-    pub fn prepare(self, opts: RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
-        match self.file.plant.kind.as_str() {
-            "multirotor" => self.run_multirotor(self.reference.clone(), (), opts, Prepare),
-            "tether" => self.run_tether(opts, Prepare),
-            _ => Ok(Box::new(Alone(self, opts))),
-        }
     }
 }

@@ -68,6 +68,8 @@
 
 use super::Scenario;
 use super::fields::{at, check_fields, present, v3};
+use super::prepared::PreparedRun;
+use super::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
 use crate::SimError;
 use crate::harness::{RunResult, Simulation};
 use crate::slung::{LoadMarkers, SlungProbe, load_step_metrics, load_tracking_metrics};
@@ -80,7 +82,7 @@ use hitch_control::load_geometric::{LoadGeometric, LoadGeometricGains};
 use hitch_control::prelude::*;
 use hitch_core::error::{check_finite, check_non_negative, check_positive, check_vec3};
 use hitch_core::slung::LoadReference;
-use hitch_core::{ParamError, S2, Trajectory};
+use hitch_core::{ParamError, RigidBodyState, S2, Trajectory};
 use hitch_dynamics::Multirotor;
 use hitch_dynamics::slung_load::{SlungLoad, SlungLoadParams, SlungState};
 use hitch_trajectory::Hover;
@@ -565,7 +567,7 @@ impl SlungSpec {
             }
             (None, None) => {}
         }
-        Ok(SlungSetup { plant, reference, x0, gains })
+        Ok(SlungSetup { plant, reference, x0, gains, spec: self.clone(), own: true })
     }
 }
 
@@ -580,23 +582,27 @@ pub struct SlungSetup {
     pub x0: SlungState,
     /// The controller's gains.
     pub gains: SlungGains,
+    /// The section as loaded.
+    pub spec: SlungSpec,
+    /// Whether one of the family's own controllers flies it (else a generic stack on the
+    /// vehicle, following `[reference]`, with the load as a disturbance).
+    pub own: bool,
 }
 
 /// Build the simulation of `$stack` on the slung plant following `$reference` (with the load
 /// markers when `markers = …` is given), run it and add the load's metrics; `$sim` and `$run`
 /// name the simulation and its result in `$post`, run after it.
 macro_rules! fly {
-    ($self:ident, $stack:expr, $reference:expr, $opts:ident $(, markers = $markers:expr)?, |$sim:ident, $run:ident| $post:block) => {{
-        let setup = $self.slung.as_ref().expect("validated on load: a slung scenario has its setup");
-        let spec = $self.file.slung.as_ref().expect("validated on load");
-        let cfg = $self.run_config(&$opts);
+    ($self:ident, $sc:ident, $stack:expr, $reference:expr, $opts:ident $(, markers = $markers:expr)?, |$sim:ident, $run:ident| $post:block) => {{
+        let (setup, spec) = ($self, &$self.spec);
+        let cfg = $sc.run_config(&$opts);
         let probe = SlungProbe::new(spec.score.from, spec.score.swing_band_deg.to_radians());
         let b = Simulation::builder(setup.plant.clone(), $stack, $reference)
             .probe(probe)
-            .disturbances($self.disturbances.clone())
+            .disturbances($sc.disturbances.clone())
             .config(cfg);
         $( let b = b.aux_every($markers, spec.markers_period.unwrap_or(cfg.control_period)); )?
-        let mut $sim = $self.with_options(b, $opts).build()?;
+        let mut $sim = $sc.with_options(b, $opts).build()?;
         let mut $run = $sim.run(setup.x0)?;
         $self.load_metrics(&mut $run, $sim.probes.1.load_positions());
         $post
@@ -604,21 +610,20 @@ macro_rules! fly {
     }};
 }
 
-impl Scenario {
+impl SlungSetup {
     /// The slung plant under the controller of `[controller]`, with the load markers for the
     /// load controllers and the slung probe.
-    pub(super) fn run_slung(&self, opts: super::RunOptions) -> Result<RunResult, SimError> {
-        let setup = self.slung.as_ref().expect("validated on load: a slung scenario has its setup");
-        let spec = self.file.slung.as_ref().expect("validated on load");
-        let p = &self.params;
-        let c = &self.file.controller;
+    fn run_slung(&self, sc: &Scenario, opts: super::RunOptions) -> Result<RunResult, SimError> {
+        let (setup, spec) = (self, &self.spec);
+        let p = &sc.params;
+        let c = &sc.file.controller;
         let quad = setup.plant.vehicle_model();
-        let actuate = self.actuate(quad.layout())?;
+        let actuate = sc.actuate(quad.layout())?;
         let (ml, l) = (spec.load_mass, spec.cable_length);
         let model = |default_mass: f64| -> Result<VehicleModel, SimError> {
             let mut m = VehicleModel::new(c.model_mass.unwrap_or(default_mass), p.inertia.diagonal())
                 .map_err(at("controller"))?;
-            m.gravity = self.gravity;
+            m.gravity = sc.gravity;
             Ok(m)
         };
         let vehicle = model(p.mass)?;
@@ -630,24 +635,24 @@ impl Scenario {
         match setup.gains {
             SlungGains::LoadBackstepping(g, k) => {
                 let law = LoadBackstepping::new(vehicle, ml, l, g).map_err(at("slung.gains"))?;
-                fly!(self, law.then(rate(k)).then(actuate), load, opts, markers = markers, |sim, run| {})
+                fly!(self, sc, law.then(rate(k)).then(actuate), load, opts, markers = markers, |sim, run| {})
             }
             SlungGains::LoadHierarchical(g, k) => {
                 let law = LoadHierarchical::new(vehicle, ml, l, g).map_err(at("slung.gains"))?;
-                fly!(self, law.then(rate(k)).then(actuate), load, opts, markers = markers, |sim, run| {})
+                fly!(self, sc, law.then(rate(k)).then(actuate), load, opts, markers = markers, |sim, run| {})
             }
             SlungGains::LoadGeometric(g, ff) => {
                 let mut law = LoadGeometric::new(vehicle, ml, l, g).map_err(at("slung.gains"))?;
                 law.feedforward = ff;
-                fly!(self, law.then(actuate), load, opts, markers = markers, |sim, run| {})
+                fly!(self, sc, law.then(actuate), load, opts, markers = markers, |sim, run| {})
             }
             SlungGains::QuadBackstepping(g, k) => {
                 let law = QuadBackstepping::new(total, g).map_err(at("slung.gains"))?;
-                fly!(self, law.then(rate(k)).then(actuate), raised, opts, |sim, run| {})
+                fly!(self, sc, law.then(rate(k)).then(actuate), raised, opts, |sim, run| {})
             }
             SlungGains::QuadHierarchical(g, k) => {
                 let law = QuadHierarchical::new(total, g).map_err(at("slung.gains"))?;
-                fly!(self, law.then(rate(k)).then(actuate), raised, opts, |sim, run| {
+                fly!(self, sc, law.then(rate(k)).then(actuate), raised, opts, |sim, run| {
                     // Santos eq. (50): the bound on ε over the thrust the controller commanded.
                     let quad = &sim.controller.outer.outer;
                     if let Some((lo, hi)) = quad.thrust_range() {
@@ -658,21 +663,112 @@ impl Scenario {
                 })
             }
             SlungGains::Se3 => {
-                let mut se3 = Se3Controller::new(total, self.se3_gains()?);
+                let mut se3 = Se3Controller::new(total, sc.se3_gains()?);
                 se3.rate_feedforward = c.rate_feedforward;
-                fly!(self, se3.then(actuate), raised, opts, |sim, run| {})
+                fly!(self, sc, se3.then(actuate), raised, opts, |sim, run| {})
             }
         }
     }
 
     /// The load's tracking metrics, and its step response when the reference is a step.
     fn load_metrics(&self, run: &mut RunResult, loads: &[(f64, Vector3<f64>)]) {
-        let setup = self.slung.as_ref().expect("validated on load");
-        let spec = self.file.slung.as_ref().expect("validated on load");
+        let (setup, spec) = (self, &self.spec);
         let mut m = load_tracking_metrics(loads, &setup.reference, spec.score.from);
         if let AnyLoadTrajectory::Step(s) = setup.reference {
             m.0.extend(load_step_metrics(loads, &s.from, &s.to, s.t0).0);
         }
         run.metrics.0.extend(m.0);
+    }
+}
+
+/// The slung-load family: `plant.kind = "slung"`, `[slung]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SlungFamily;
+
+impl Family for SlungFamily {
+    fn kind(&self) -> &'static str {
+        "slung"
+    }
+    fn summary(&self) -> &'static str {
+        "a multirotor carrying a point load on a cable, taut or slack (Santos; Sreenath, Lee & Kumar 2013)"
+    }
+    fn signals(&self) -> &'static [&'static str] {
+        &["slung_load"]
+    }
+    fn controllers(&self) -> Vec<ControllerInfo> {
+        let load = &["slung_load"];
+        vec![
+            ControllerInfo {
+                name: "load_backstepping",
+                needs: load,
+                summary: "Santos's load-position backstepping (Sec. 3.3)",
+            },
+            ControllerInfo {
+                name: "load_hierarchical",
+                needs: load,
+                summary: "Santos's hierarchical load controller with the ε bound (Sec. 3.4)",
+            },
+            ControllerInfo {
+                name: "load_geometric",
+                needs: load,
+                summary: "the geometric load controller with flatness feedforward (Sreenath et al. 2013)",
+            },
+            ControllerInfo {
+                name: "quad_backstepping",
+                needs: &[],
+                summary: "Santos's quadrotor backstepping on the load's reference raised by the cable, load as a disturbance",
+            },
+            ControllerInfo {
+                name: "quad_hierarchical",
+                needs: &[],
+                summary: "Santos's hierarchical quadrotor controller on the raised load reference",
+            },
+            ControllerInfo {
+                name: "se3",
+                needs: &[],
+                summary: "geometric SE(3) on the raised load reference with the total mass",
+            },
+        ]
+    }
+    fn load(&self, cx: &LoadContext<'_>, section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
+        let spec: SlungSpec = section.require(self.kind())?;
+        if cx.own_controller && cx.file.estimator.kind != "truth" {
+            return Err(ParamError::new(
+                "estimator.type",
+                format!("{:?}", cx.file.estimator.kind),
+                "\"truth\" for the slung plant (the load controllers read the load through [slung.markers])",
+            )
+            .into());
+        }
+        let mut setup = spec.build(cx.params, cx.controller)?;
+        setup.own = cx.own_controller;
+        Ok(Box::new(setup))
+    }
+}
+
+impl Setup for SlungSetup {
+    fn section(&self) -> Option<toml::Value> {
+        toml::Value::try_from(&self.spec).ok()
+    }
+    fn start(&self) -> Option<RigidBodyState> {
+        use hitch_core::Plant;
+        Some(self.plant.vehicle(&self.x0))
+    }
+    fn own_reference(&self) -> Option<(super::AnyReference, String)> {
+        if !self.own {
+            return None;
+        }
+        let r0 = self.reference.eval(0.0);
+        let up = Vector3::new(0.0, 0.0, self.plant.params().cable_length);
+        let hover = Hover { p: r0.x[0] + up, yaw: r0.yaw[0] };
+        Some((super::AnyReference::Hover(hover), "[slung.reference]".into()))
+    }
+    fn prepare(&self, sc: &Scenario, opts: super::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        if !self.own {
+            let probe = SlungProbe::new(self.spec.score.from, self.spec.score.swing_band_deg.to_radians());
+            return sc.generic_run(self.plant.clone(), self.x0, sc.reference.clone(), probe, opts);
+        }
+        let (me, sc) = (self.clone(), sc.clone());
+        Ok(super::prepared::lazy(move || me.run_slung(&sc, opts)))
     }
 }

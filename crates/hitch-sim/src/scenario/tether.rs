@@ -50,7 +50,8 @@
 
 use super::Scenario;
 use super::fields::{at, v3};
-use super::prepared::{Armed, Launch, Post};
+use super::prepared::{PreparedRun, batched};
+use super::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
 use crate::SimError;
 use crate::feedback::{Feedback, NoisyTruth, Truth};
 use crate::harness::Simulation;
@@ -395,6 +396,10 @@ pub struct TetherSetup {
     pub q0: Vector3<f64>,
     /// The vehicle's initial rigid-body state.
     pub initial: RigidBodyState,
+    /// The section as loaded.
+    pub spec: TetherSpec,
+    /// Whether the tether controller flies it (else a generic stack on the vehicle).
+    pub dfl: bool,
 }
 
 impl TetherSpec {
@@ -523,7 +528,7 @@ impl TetherSpec {
         let x0 = plant.holding_state(q0, yaw, gravity);
         use hitch_core::Plant;
         let initial = plant.vehicle(&x0);
-        Ok(TetherSetup { params, platform, reference, q0, initial })
+        Ok(TetherSetup { params, platform, reference, q0, initial, spec: self.clone(), dfl: true })
     }
 }
 
@@ -543,20 +548,19 @@ fn check_link(field: &str, q: &Vector3<f64>) -> Result<(), SimError> {
     Ok(())
 }
 
-impl Scenario {
+impl TetherSetup {
     /// The tethered vehicle under the tether controller, with its encoders and platform feed,
     /// truth or noisy feedback, and the tether probe.
     /// Built, then handed to `k` (flown now, or prepared for a campaign).
-    pub(super) fn run_tether<K: Launch>(&self, opts: super::RunOptions, k: K) -> Result<K::Out, SimError> {
-        let setup = self.tether.as_ref().expect("validated on load: a tether scenario has its setup");
-        let spec = self.file.tether.as_ref().expect("validated on load");
-        let quad = Multirotor::new(self.params.clone()).map_err(at("vehicle"))?;
+    fn run_tether(&self, sc: &Scenario, opts: super::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        let (setup, spec) = (self, &self.spec);
+        let quad = Multirotor::new(sc.params.clone()).map_err(at("vehicle"))?;
         let plant = TetheredVehicle::new(quad, setup.params, setup.platform.clone()).map_err(at("tether"))?;
         let yaw0 = setup.reference.eval(0.0).yaw[0];
-        let x0 = plant.holding_state(setup.q0, yaw0, self.gravity);
-        let true_model = plant.model(self.gravity);
+        let x0 = plant.holding_state(setup.q0, yaw0, sc.gravity);
+        let true_model = plant.model(sc.gravity);
         let model = spec.model_error.apply(&true_model)?;
-        let c = &self.file.controller;
+        let c = &sc.file.controller;
         let gains = TetherGains::from_poles(
             c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),
             c.yaw_poles.unwrap_or([-0.5, -1.0]),
@@ -568,7 +572,7 @@ impl Scenario {
             (spec.score.fit_window[0], spec.score.fit_window[1]),
             true_model.steady_link_force(),
         );
-        let e = &self.file.estimator;
+        let e = &sc.file.estimator;
         match e.kind.as_str() {
             "mocap_imu" => {
                 // The vehicle's IMU and a motion-capture system feed the IMU + mocap filter,
@@ -580,52 +584,52 @@ impl Scenario {
                     attitude_gain: e.attitude_gain,
                     ..Default::default()
                 };
-                let filter = hitch_estimation::mocap_imu::MocapImuFilter::with_initial(params, &self.initial);
+                let filter = hitch_estimation::mocap_imu::MocapImuFilter::with_initial(params, &sc.initial);
                 let fb = crate::feedback::Estimated::new(filter, imu, mocap);
-                self.tether_stack(plant, x0, dfl, fb, probe, opts, k)
+                self.tether_stack(sc, plant, x0, dfl, fb, probe, opts)
             }
             _ => match &spec.state_noise {
-                Some(n) => self.tether_stack(plant, x0, dfl, *n, probe, opts, k),
-                None => self.tether_stack(plant, x0, dfl, Truth::default(), probe, opts, k),
+                Some(n) => self.tether_stack(sc, plant, x0, dfl, *n, probe, opts),
+                None => self.tether_stack(sc, plant, x0, dfl, Truth::default(), probe, opts),
             },
         }
     }
 
     /// The controller alone (ideal actuation) or followed by the allocation (rotors).
     #[allow(clippy::too_many_arguments)]
-    fn tether_stack<F: Feedback<TetheredVehicle> + 'static, K: Launch>(
+    fn tether_stack<F: Feedback<TetheredVehicle> + 'static>(
         &self,
+        sc: &Scenario,
         plant: TetheredVehicle,
         x0: TetherState,
         dfl: TetherDfl,
         fb: F,
         probe: TetherProbe,
         opts: super::RunOptions,
-        k: K,
-    ) -> Result<K::Out, SimError> {
-        if self.file.vehicle.actuation == "ideal" {
-            return self.tether_sim(plant, x0, dfl, fb, probe, opts, k);
+    ) -> Result<Box<dyn PreparedRun>, SimError> {
+        if sc.file.vehicle.actuation == "ideal" {
+            return self.tether_sim(sc, plant, x0, dfl, fb, probe, opts);
         }
         let alloc = Allocator::new(
             *plant.vehicle_model().layout(),
-            self.params.min_rotor_thrust(),
-            self.params.max_rotor_thrust(),
+            sc.params.min_rotor_thrust(),
+            sc.params.max_rotor_thrust(),
         )
         .map_err(at("vehicle"))?;
-        self.tether_sim(plant, x0, dfl.then(alloc), fb, probe, opts, k)
+        self.tether_sim(sc, plant, x0, dfl.then(alloc), fb, probe, opts)
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn tether_sim<C, F, K: Launch>(
+    fn tether_sim<C, F>(
         &self,
+        sc: &Scenario,
         plant: TetheredVehicle,
         x0: TetherState,
         ctrl: C,
         fb: F,
         probe: TetherProbe,
         opts: super::RunOptions,
-        k: K,
-    ) -> Result<K::Out, SimError>
+    ) -> Result<Box<dyn PreparedRun>, SimError>
     where
         C: hitch_core::Controller<
                 Reference = TetherReference,
@@ -634,9 +638,8 @@ impl Scenario {
         C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
         F: Feedback<TetheredVehicle> + 'static,
     {
-        let setup = self.tether.as_ref().expect("validated on load");
-        let spec = self.file.tether.as_ref().expect("validated on load");
-        let cfg = self.run_config(&opts);
+        let (setup, spec) = (self, &self.spec);
+        let cfg = sc.run_config(&opts);
         let enc_period = spec.encoder_period.unwrap_or(cfg.control_period);
         let reference = OnPlantPlatform(setup.reference.clone());
         let b = Simulation::builder(plant, ctrl, reference)
@@ -644,10 +647,103 @@ impl Scenario {
             .aux_every(spec.platform_feed, cfg.control_period)
             .aux_every(spec.encoders, enc_period)
             .probe(probe)
-            .disturbances(self.disturbances.clone())
+            .disturbances(sc.disturbances.clone())
             .config(cfg);
-        let sim = self.with_options(b, opts).build()?;
-        k.launch(Armed { sim, x0 }, Post::none())
+        let sim = sc.with_options(b, opts).build()?;
+        Ok(batched(sim, x0))
+    }
+}
+
+/// The tethered vehicle's family: `plant.kind = "tether"`, `[tether]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TetherFamily;
+
+impl Family for TetherFamily {
+    fn kind(&self) -> &'static str {
+        "tether"
+    }
+    fn summary(&self) -> &'static str {
+        "a multirotor tethered to a moving platform through a passive winch (Tognon & Franchi 2017)"
+    }
+    fn signals(&self) -> &'static [&'static str] {
+        &["tether_coordinates", "platform_feed"]
+    }
+    fn controllers(&self) -> Vec<ControllerInfo> {
+        vec![ControllerInfo {
+            name: "tether_dfl",
+            needs: &["tether_coordinates", "platform_feed"],
+            summary: "the paper's dynamic feedback linearization on the link coordinates",
+        }]
+    }
+    fn default_controller(&self) -> &'static str {
+        "tether_dfl"
+    }
+    fn load(&self, cx: &LoadContext<'_>, section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
+        let spec: TetherSpec = section.require(self.kind())?;
+        let e = &cx.file.estimator;
+        if cx.own_controller {
+            if !(e.kind == "truth" || (e.kind == "mocap_imu" && e.gnss.is_none())) {
+                return Err(ParamError::new(
+                    "estimator.type",
+                    format!("{:?}{}", e.kind, if e.gnss.is_some() { " with [estimator.gnss]" } else { "" }),
+                    "\"truth\" or \"mocap_imu\" (without GNSS) under the tether controller",
+                )
+                .into());
+            }
+            if e.kind != "truth" && spec.state_noise.is_some() {
+                return Err(ParamError::new(
+                    "tether.state_noise",
+                    "given with an estimator",
+                    "only with estimator.type = \"truth\" (the noise stands in for an estimator)",
+                )
+                .into());
+            }
+        } else if spec.state_noise.is_some() {
+            return Err(ParamError::new(
+                "tether.state_noise",
+                "given",
+                format!(
+                    "only under controller.type = \"tether_dfl\" ({:?} takes its state from [estimator])",
+                    cx.controller
+                ),
+            )
+            .into());
+        }
+        let mut setup = spec.build(cx.params, cx.gravity)?;
+        setup.dfl = cx.own_controller;
+        Ok(Box::new(setup))
+    }
+}
+
+impl Setup for TetherSetup {
+    fn section(&self) -> Option<toml::Value> {
+        toml::Value::try_from(&self.spec).ok()
+    }
+    fn start(&self) -> Option<RigidBodyState> {
+        Some(self.initial)
+    }
+    fn own_reference(&self) -> Option<(super::AnyReference, String)> {
+        // The tether controller follows [tether.reference]; the vehicle reference is where the
+        // vehicle starts (what the log draws before the first update).
+        self.dfl.then(|| {
+            let hover = hitch_trajectory::Hover { p: self.initial.p_w, yaw: self.initial.yaw() };
+            (super::AnyReference::Hover(hover), "[tether.reference]".to_string())
+        })
+    }
+    fn prepare(&self, sc: &Scenario, opts: super::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        if self.dfl {
+            return self.run_tether(sc, opts);
+        }
+        // A generic stack flies the vehicle on its [reference]; the link is a disturbance it
+        // does not model.
+        let quad = Multirotor::new(sc.params.clone()).map_err(at("vehicle"))?;
+        let plant = TetheredVehicle::new(quad, self.params, self.platform.clone()).map_err(at("tether"))?;
+        let yaw0 = self.reference.eval(0.0).yaw[0];
+        let x0 = plant.holding_state(self.q0, yaw0, sc.gravity);
+        sc.generic_run(plant, x0, sc.reference.clone(), (), opts)
+    }
+    fn batches(&self) -> bool {
+        true
     }
 }
 
