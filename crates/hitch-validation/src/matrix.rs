@@ -174,11 +174,12 @@ macro_rules! fly {
                 let c = QuadHierarchical::new(model, QuadHierarchicalGains::default()).map_err(perr)?;
                 go!(c.then(rate).then(alloc))
             }
-            _ => {
+            "euler_pid" => {
                 let c = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal()))
                     .map_err(perr)?;
                 go!(c.then(Actuate::rotors(alloc)))
             }
+            other => return Err(ValidationError::UnknownCase(format!("matrix controller {other:?}"))),
         }
     }};
 }
@@ -219,7 +220,7 @@ fn run(
             let x0 = pl.hanging_state(Vector3::new(0.0, 0.0, 2.0));
             fly!(id, ctrl, pl.clone(), x0, &p, layout, step, mcap)
         }
-        _ => {
+        "contact" => {
             let pc = crate::contact::vehicle();
             let v = Multirotor::new(pc.clone()).map_err(perr)?;
             let layout = *v.layout();
@@ -231,6 +232,7 @@ fn run(
             let x0 = pl.hover_state(Vector3::new(0.0, 0.0, 2.0), 0.0);
             fly!(id, ctrl, pl.clone(), x0, &pc, layout, step, mcap)
         }
+        other => return Err(ValidationError::UnknownCase(format!("matrix plant {other:?}"))),
     })
 }
 
@@ -505,5 +507,13 @@ mod tests {
         assert_eq!(crate::case::select(&all, Some("matrix.se3")).unwrap().len(), PLANTS.len());
         assert_eq!(crate::case::select(&all, Some("matrix.se3.tether")).unwrap().len(), 1);
         assert!(crate::case::select(&all, Some("matri")).is_err());
+    }
+
+    #[test]
+    fn a_plant_or_controller_the_matrix_does_not_know_is_an_error_not_another_plant() {
+        let e = run("matrix.se3.zeppelin", "se3", "zeppelin", false, None, None).unwrap_err();
+        assert!(e.to_string().contains("zeppelin"), "{e}");
+        let e = run("matrix.pid.multirotor", "pid", "multirotor", false, None, None).unwrap_err();
+        assert!(e.to_string().contains("pid"), "{e}");
     }
 }
