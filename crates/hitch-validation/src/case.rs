@@ -251,7 +251,9 @@ pub fn run_shipped(
 /// The `details` of a scenario case: its name and the file as loaded, defaults filled in
 /// (seed, rates, vehicle, gains, estimator, reference).
 pub fn scenario_details(name: &str, s: &Scenario) -> Value {
-    serde_json::json!({ "scenario": name, "file": s.file })
+    // The whole file as loaded: the common sections and the family's own, defaults filled in.
+    let file = s.to_value().ok().and_then(|v| serde_json::to_value(v).ok());
+    serde_json::json!({ "scenario": name, "file": file.unwrap_or_else(|| serde_json::json!(s.file)) })
 }
 
 /// The outcome of one case.
