@@ -7,7 +7,7 @@
 //! - [`harness`]: the multi-rate fixed-step loop, divergence detection, interruption;
 //! - [`mod@reference`]: what the controller follows — any trajectory, or a source with state that
 //!   replans in the loop from the estimate;
-//! - [`aux`]: the plant-signal sensors a controller needs, each at its own rate, with sample ages;
+//! - [`signal_sensors`]: the plant-signal sensors a controller needs, each at its own rate, with sample ages;
 //! - [`probe`]: plant-specific metrics, log channels, scene entities and divergence limits;
 //! - [`tracking`]: what a case scores — vehicle position by default, or any [`tracking::Tracked`]
 //!   output (a load's position, tether coordinates, a force) against the controller's own
@@ -51,7 +51,6 @@
 //! assert!(out.recorder.rms_after(4.0) < 1e-3); // settled on the target
 //! ```
 
-pub mod aux;
 #[cfg(feature = "campaign")]
 pub mod campaign;
 pub mod contact;
@@ -67,6 +66,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sensors;
 pub mod serde_units;
+pub mod signal_sensors;
 pub mod slung;
 pub mod tether;
 pub mod timing;

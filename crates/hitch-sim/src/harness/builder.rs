@@ -2,9 +2,9 @@
 
 use super::{Common, LOG_BYTES_PER_SAMPLE, Rk4, SimConfig, Simulation};
 use crate::SimError;
-use crate::aux::{AuxCons, AuxSensor, AuxSet, Gather, NoAux};
 use crate::disturbance::Disturbances;
 use crate::feedback::{Feedback, Truth};
+use crate::signal_sensors::{AuxCons, AuxSensor, AuxSet, Gather, NoAux};
 use crate::timing::steps_per_period;
 use hitch_core::{Controller, ParamError, Plant, ProvidesAll, SensorOf};
 use std::marker::PhantomData;

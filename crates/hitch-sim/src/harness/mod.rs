@@ -22,10 +22,10 @@ pub use builder::{Built, SimulationBuilder, WithAux};
 pub use integrator::{Integrator, Rk4, SemiImplicitEuler};
 pub use limits::{DivergenceLimits, DivergenceReason};
 
-use crate::aux::NoAux;
 use crate::disturbance::Disturbances;
 use crate::feedback::Truth;
 use crate::metrics::{Metrics, TrackingRecorder};
+use crate::signal_sensors::NoAux;
 use hitch_core::{Fault, PlantEvent, RigidBodyState};
 use nalgebra::Vector3;
 use std::marker::PhantomData;

@@ -11,13 +11,13 @@
 
 use super::{Integrator, RunResult, Simulation, Termination, TraceRow};
 use crate::SimError;
-use crate::aux::{AuxSet, Gather};
 use crate::feedback::Feedback;
 use crate::log::{LogSample, McapLog};
 use crate::metrics::{Metrics, TrackingRecorder};
 use crate::probe::{Probe, ProbeContext, ProbeLog, RESERVED_SAMPLES};
 use crate::reference::{LoggableReference, ReferenceContext, ReferenceSource};
 use crate::rng::Stream;
+use crate::signal_sensors::{AuxSet, Gather};
 use crate::timing::Ticker;
 use hitch_core::lanes::{BatchPlant, LANES};
 use hitch_core::{

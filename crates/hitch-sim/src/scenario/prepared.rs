@@ -10,11 +10,11 @@
 //! and fly one by one.
 
 use super::AnyReference;
-use crate::aux::{AuxSet, Gather};
 use crate::feedback::Feedback;
 use crate::harness::{Integrator, LoggableReference, Simulation};
 use crate::probe::Probe;
 use crate::reference::ReferenceSource;
+use crate::signal_sensors::{AuxSet, Gather};
 use crate::{RunResult, SimError};
 use hitch_core::lanes::{BatchPlant, LANES};
 use hitch_core::{Actuation, Controller, SignalSet, VehicleCommand};
