@@ -1,6 +1,7 @@
-//! The registry of plant families: what a scenario file, `hitch run`, `hitch list`, a campaign
-//! and the validation matrix read to know which plants exist, which controllers fit them and
-//! how to build a run.
+//! The registry of plant families: what the scenario loader, `hitch run`, `hitch list`,
+//! campaigns and the validation suite (for the families' own cases) read to know which plants
+//! exist, which controllers fit them and how to build a run. (The controller × plant matrix
+//! still keeps its own list of plants: generating it from the registry is the next step.)
 //!
 //! A **family** ([`Family`]) is one value: a `plant.kind` id, the TOML section it reads (its
 //! own serde struct, strict about unknown fields), the signals its plant provides, the
