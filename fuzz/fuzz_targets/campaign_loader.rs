@@ -5,7 +5,7 @@
 //! panic.
 #![no_main]
 
-use hitch_sim::campaign::Campaign;
+use hitch_campaign::Campaign;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 

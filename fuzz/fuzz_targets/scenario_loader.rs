@@ -7,6 +7,6 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(text) = std::str::from_utf8(data) {
-        let _ = hitch_sim::scenario::Scenario::from_toml(text);
+        let _ = hitch_scenario::Scenario::from_toml(text);
     }
 });

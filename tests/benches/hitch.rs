@@ -14,7 +14,7 @@ use hitch_core::{
     RatesThrustCmd, ThrustTorqueCmd, Trajectory,
 };
 use hitch_dynamics::{Multirotor, params};
-use hitch_sim::scenario::{RunOptions, Scenario};
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_trajectory::{Circle, ConstrainedProblem, EndCondition, Limits, WaypointProblem, flat_inputs};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::hint::black_box;

@@ -3,8 +3,8 @@
 //! the campaign file and its index alone; the draws follow their distributions; bad campaign
 //! files are refused by field.
 
-use hitch_sim::campaign::{Campaign, CampaignOptions, Exit, execute, merge, rows::Columns};
-use hitch_sim::scenario::{RunOptions, Scenario};
+use hitch_campaign::{Campaign, CampaignOptions, Exit, execute, merge, rows::Columns};
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_validation::scenarios::shipped;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -60,7 +60,7 @@ fn fly(
     threads: usize,
     shard: Option<(u64, u64)>,
     logs: bool,
-) -> hitch_sim::campaign::Report {
+) -> hitch_campaign::Report {
     execute(c, CampaignOptions { out: out.to_path_buf(), threads, shard, logs, ..Default::default() })
         .unwrap()
 }
@@ -292,7 +292,7 @@ fn a_run_replays_from_the_campaign_and_its_index() {
         let row = c.replay(i, None).unwrap();
         assert_eq!(row.exit, Exit::Completed);
         assert_eq!(row.metrics.get("rms_pos_err_m").unwrap().to_bits(), rms[i as usize].to_bits());
-        let m = hitch_sim::campaign::path::as_number(&row.spec.inputs[1]).unwrap();
+        let m = hitch_campaign::path::as_number(&row.spec.inputs[1]).unwrap();
         assert_eq!(m.to_bits(), mass[i as usize].to_bits());
     }
     // Replicate r sees the same draws at every grid point (common random numbers).
@@ -321,7 +321,7 @@ fn draws_follow_their_distributions() {
     for i in 0..c.len() {
         let s = c.spec(i).unwrap();
         for (k, v) in s.inputs.iter().enumerate() {
-            cols[k].push(hitch_sim::campaign::path::as_number(v).unwrap());
+            cols[k].push(hitch_campaign::path::as_number(v).unwrap());
         }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;

@@ -1,7 +1,7 @@
 //! The contact tool in the harness: the operator flies the tool to the plate, presses, releases
 //! and flies back, through the haptic master and the parallel position/force controller.
 
-use hitch_sim::contact::{ForceKey, Operator};
+use hitch_scenario::families::contact::{ForceKey, Operator};
 use hitch_validation::contact::stationary_object;
 
 fn metric(run: &hitch_sim::RunResult, k: &str) -> f64 {
@@ -43,7 +43,7 @@ fn a_steady_press_is_tracked_without_error_and_the_release_lets_go() {
 fn the_shipped_files_reproduce_the_validation_cases_exactly() {
     // The same plant, controller, operator, sensor, ripple and seed, built from the file by the
     // scenario loader and by hand in hitch-validation: the same run, to the last bit.
-    use hitch_sim::scenario::{RunOptions, Scenario};
+    use hitch_scenario::{RunOptions, Scenario};
     use hitch_validation::contact::{cart_operator, cart_scene, fly, force_params};
     let tool = hitch_dynamics::contact_tool::ToolParams::mohammadi2021();
     let fp = force_params(&tool);
@@ -75,7 +75,7 @@ fn the_cases_gains_satisfy_the_papers_stability_conditions() {
         CascadeGains, ParallelForceControl, PositionCascade, ToolModel, master_stability,
     };
     use hitch_control::prelude::VehicleModel;
-    use hitch_sim::contact::MasterDevice;
+    use hitch_scenario::families::contact::MasterDevice;
     use hitch_validation::contact::{force_params, vehicle};
     let p = vehicle();
     let tool = hitch_dynamics::contact_tool::ToolParams::mohammadi2021();

@@ -1,8 +1,8 @@
 //! MCAP logs open with the official reader and carry the documented topics — also when a run
 //! diverges, is interrupted, or panics; runs are deterministic for a seed.
 
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_sim::Termination;
-use hitch_sim::scenario::{RunOptions, Scenario};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

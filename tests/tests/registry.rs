@@ -1,7 +1,7 @@
 //! The registry from files: generic controllers fly the attached plants from a scenario file,
 //! and agree with the same pairing built in Rust by the controller × plant matrix.
 
-use hitch_sim::scenario::{Registry, RunOptions, Scenario, TetherSetup};
+use hitch_scenario::{Registry, RunOptions, Scenario, TetherSetup};
 
 /// The final position error of a run.
 fn final_error(run: &hitch_sim::RunResult) -> f64 {

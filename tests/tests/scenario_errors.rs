@@ -1,7 +1,7 @@
 //! Malformed scenario files give a clear error (field, value, valid range) and never panic.
 
 use hitch_core::Trajectory;
-use hitch_sim::scenario::Scenario;
+use hitch_scenario::Scenario;
 
 const GOOD: &str = r#"
 name = "t"
@@ -139,15 +139,15 @@ fn a_missing_file_is_an_io_error_naming_the_path() {
 #[test]
 fn a_vehicle_that_cannot_lift_itself_is_rejected_with_its_thrust_to_weight() {
     let text = "name = \"heavy\"\nduration = 1.0\n[vehicle]\npreset = \"generic_1kg\"\nmass = 500.0\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n";
-    let e = hitch_sim::scenario::Scenario::from_toml(text).unwrap_err().to_string();
+    let e = hitch_scenario::Scenario::from_toml(text).unwrap_err().to_string();
     assert!(e.contains("vehicle.thrust_to_weight") && e.contains("cannot lift"), "{e}");
 }
 
 #[test]
 fn a_duration_no_one_means_is_rejected_with_its_step_count() {
     let text = "name = \"long\"\nduration = 1e300\n[vehicle]\npreset = \"generic_1kg\"\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n";
-    let sc = hitch_sim::scenario::Scenario::from_toml(text).unwrap();
-    let e = sc.run(hitch_sim::scenario::RunOptions::default()).unwrap_err().to_string();
+    let sc = hitch_scenario::Scenario::from_toml(text).unwrap();
+    let e = sc.run(hitch_scenario::RunOptions::default()).unwrap_err().to_string();
     assert!(e.contains("duration") && e.contains("physics steps") && e.contains("max_steps"), "{e}");
 }
 
@@ -248,7 +248,7 @@ fn a_scenario_with_an_rtk_gnss_aiding_the_mocap_filter_flies() {
     assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.horizontal_std, 0.02);
     // Unset receiver fields take the RTK defaults (the Freyja paper's 2 cm / 3 cm).
     assert_eq!(s.file.estimator.gnss.as_ref().unwrap().receiver.vertical_std, 0.03);
-    let out = s.run(hitch_sim::scenario::RunOptions::default()).unwrap();
+    let out = s.run(hitch_scenario::RunOptions::default()).unwrap();
     assert_eq!(out.termination, hitch_sim::Termination::Completed);
     // Hovering on 1 mm mocap at 50 Hz and 2 cm GNSS at 10 Hz, 100 ms late, 10 % lost: measured
     // 0.5 mm RMS over 10 s (`hitch run`), the mocap-only hover 0.4 mm; 1.5 mm is 3x that.
@@ -317,7 +317,7 @@ fn tether_files_name_the_bad_field_value_and_range() {
     // holding its start); the tether controller's own options are then refused by name.
     let generic = TETHER.replace("type = \"tether_dfl\"", "type = \"se3\"");
     let sc = Scenario::from_toml(&generic).unwrap();
-    assert!(!sc.setup::<hitch_sim::scenario::TetherSetup>().unwrap().dfl);
+    assert!(!sc.setup::<hitch_scenario::TetherSetup>().unwrap().dfl);
     assert_eq!(sc.reference.eval(0.0).p, sc.initial.p_w, "it holds where the link starts it");
     let m = err(&format!("{generic}\n[tether.state_noise]\nposition_std = 0.01\n"));
     assert_mentions(&m, &["tether.state_noise", "tether_dfl", "\"se3\""]);

@@ -4,8 +4,8 @@
 use hitch_control::prelude::*;
 use hitch_dynamics::slung_load::{SlungLoad, SlungLoadParams};
 use hitch_dynamics::{Multirotor, params};
+use hitch_scenario::families::slung::SlungProbe;
 use hitch_sim::harness::{SimConfig, Simulation};
-use hitch_sim::slung::SlungProbe;
 use hitch_trajectory::{Hover, SmoothStep};
 use nalgebra::Vector3;
 
@@ -281,8 +281,8 @@ fn flatness_round_trip_through_an_open_loop_simulation() {
 fn the_geometric_controller_tracks_an_aggressive_load_eight() {
     use hitch_control::load_geometric::{LoadGeometric, LoadGeometricGains};
     use hitch_core::slung::LoadSignal;
+    use hitch_scenario::families::slung::LoadPosition;
     use hitch_sim::sensors::TruthSignal;
-    use hitch_sim::slung::LoadPosition;
     use hitch_sim::tracking::Track;
     use hitch_trajectory::load::LoadFigureEight;
     let eight = LoadFigureEight {
@@ -337,7 +337,7 @@ fn the_geometric_controller_tracks_an_aggressive_load_eight() {
 #[test]
 fn the_load_controller_flies_on_noisy_markers_at_100_hz() {
     use hitch_control::load_backstepping::{LoadBackstepping, LoadGains};
-    use hitch_sim::slung::LoadMarkers;
+    use hitch_scenario::families::slung::LoadMarkers;
     use hitch_trajectory::load::LoadStep;
     let fly = |markers: LoadMarkers| {
         let (pl, _, alloc) = plant();

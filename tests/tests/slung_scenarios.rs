@@ -1,7 +1,7 @@
 //! Slung-load scenario files: the shipped files reproduce the validation cases flown through
 //! the Rust API, the initial-state options do what they say, and each controller type flies.
 
-use hitch_sim::scenario::{RunOptions, Scenario};
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_validation::scenarios::shipped;
 use hitch_validation::slung::{Flown, fly};
 
@@ -44,7 +44,7 @@ fn a_released_swing_dies_out_under_either_controller_and_the_load_comes_to_its_p
     // load controller acts on the cable direction; the quadrotor controller holds the vehicle,
     // and its reaction to the cable damps the swing too (the load has no drag).
     let s = load("slung_swing_release");
-    let q0 = s.setup::<hitch_sim::scenario::SlungSetup>().unwrap().x0.q.vec();
+    let q0 = s.setup::<hitch_scenario::SlungSetup>().unwrap().x0.q.vec();
     assert!((q0.z + 20f64.to_radians().cos()).abs() < 1e-12);
     assert!((q0.y.atan2(q0.x) - 30f64.to_radians()).abs() < 1e-12);
     let load_ctrl = s.run(RunOptions::default()).unwrap();
@@ -75,7 +75,7 @@ fn a_load_placed_nearer_than_the_cable_starts_slack_and_snaps_taut() {
         "initial_swing_deg = [20.0, 30.0]   # 20 deg off the vertical, towards 30 deg azimuth",
         "initial_load_position = [0.0, 0.0, 1.7]",
     );
-    let x0 = s.setup::<hitch_sim::scenario::SlungSetup>().unwrap().x0;
+    let x0 = s.setup::<hitch_scenario::SlungSetup>().unwrap().x0;
     assert!(!x0.taut);
     assert_eq!(x0.x_l, nalgebra::Vector3::new(0.0, 0.0, 1.7));
     let run = s.run(RunOptions::default()).unwrap();

@@ -152,8 +152,8 @@ fn the_vehicle_imu_in_the_loop_through_the_mocap_filter() {
     let text = hitch_validation::scenarios::shipped("tether_ship_deck")
         .unwrap()
         .replace("[plant]", "[estimator]\ntype = \"mocap_imu\"\n\n[plant]");
-    let s = hitch_sim::scenario::Scenario::from_toml(&text).unwrap();
-    let opts = hitch_sim::scenario::RunOptions { trace_period: Some(0.1), ..Default::default() };
+    let s = hitch_scenario::Scenario::from_toml(&text).unwrap();
+    let opts = hitch_scenario::RunOptions { trace_period: Some(0.1), ..Default::default() };
     let out = s.run(opts).unwrap();
     assert!(matches!(out.termination, hitch_sim::Termination::Completed), "{:?}", out.termination);
     let m = &out.metrics;

@@ -1,5 +1,5 @@
 //! `cargo xtask validate [--quick] [--case ID] [--json] [--accept]`, `cargo xtask bench` and
-//! `cargo xtask compare rotorpy [--repeats N]`.
+//! `cargo xtask compare rotorpy [--repeats N]`, `cargo xtask house`.
 //!
 //! Thin on purpose: it only orchestrates `cargo`. `validate` builds and runs `hitch validate`
 //! (release, or the dev profile with `--quick`), which writes `target/validation/` and compares
@@ -7,7 +7,11 @@
 //! the new baseline. `bench` runs
 //! the criterion benchmarks of `hitch-tests` and prints one table from criterion's estimates.
 //! `compare rotorpy` runs RotorPy's Crazyflie circle in RotorPy (`xtask/compare_rotorpy.py`,
-//! needs Python with `rotorpy`) and in hitch, and prints both side by side.
+//! needs Python with `rotorpy`) and in hitch, and prints both side by side. `house` checks the
+//! workspace's shape: no crate above a quarter of the lines, no modules importing each other
+//! ([`house`]).
+
+mod house;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -139,7 +143,7 @@ fn hitch_runs(bin: &Path, scenario: &str, repeats: usize) -> Result<(f64, serde_
 /// hitch, side by side (loop wall time, best of N; speed ratio; tracking error).
 fn compare(args: &[String]) -> Result<bool, String> {
     if args.first().map(String::as_str) != Some("rotorpy") {
-        return Err("usage: cargo xtask compare rotorpy [--repeats N]".into());
+        return Err("usage: cargo xtask compare rotorpy [--repeats N] | cargo xtask house".into());
     }
     let mut repeats = 5usize;
     let mut it = args[1..].iter();
@@ -266,6 +270,7 @@ fn main() -> ExitCode {
         Some("validate") => validate(&args[1..]),
         Some("bench") => bench(&args[1..]),
         Some("compare") => compare(&args[1..]),
+        Some("house") => house::run(),
         _ => Err(
             "usage: cargo xtask validate [--quick] [--case ID] [--json] [--accept] | cargo xtask bench [criterion args] | cargo xtask compare rotorpy [--repeats N]"
                 .into(),

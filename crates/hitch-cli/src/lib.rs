@@ -3,7 +3,7 @@
 //! their own plant families registered beside hitch's:
 //!
 //! ```no_run
-//! use hitch_sim::scenario::Registry;
+//! use hitch_scenario::Registry;
 //! fn main() -> std::process::ExitCode {
 //!     // Registry::standard().with(MyFamily) in a user's crate.
 //!     hitch_cli::main_with(Registry::standard())
@@ -28,7 +28,7 @@
 //! | 130 | interrupted (Ctrl-C); the log is still complete | — | interrupted; the finished rows are kept |
 
 use clap::{Parser, Subcommand};
-use hitch_sim::scenario::{Registry, RunOptions};
+use hitch_scenario::{Registry, RunOptions};
 use hitch_validation::scenarios::{SHIPPED, shipped};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -174,7 +174,7 @@ fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, St
     let RunArgs { out, seed, no_log, json, dt, trace } = args;
     let mut sc = match registry.scenario(scenario).or_else(|| shipped(scenario)) {
         Some(text) if !std::path::Path::new(scenario).exists() => registry.load(text),
-        _ => hitch_sim::scenario::Scenario::load_in(registry, std::path::Path::new(scenario)),
+        _ => hitch_scenario::Scenario::load_in(registry, std::path::Path::new(scenario)),
     }
     .map_err(|e| e.to_string())?;
     if let Some(dt) = dt {
@@ -275,9 +275,8 @@ fn list(registry: &Registry) {
     println!("\nshipped campaigns (hitch campaign <name>):");
     let families = registry.families().flat_map(|f| f.campaigns());
     for (name, text) in families.chain(hitch_validation::scenarios::CAMPAIGNS.iter().copied()) {
-        let desc = toml::from_str::<hitch_sim::campaign::CampaignFile>(text)
-            .map(|c| c.description)
-            .unwrap_or_default();
+        let desc =
+            toml::from_str::<hitch_campaign::CampaignFile>(text).map(|c| c.description).unwrap_or_default();
         println!("  {name:<18} {desc}");
     }
     println!("\nvalidation cases (hitch validate --case <id>):");
@@ -312,7 +311,7 @@ fn validate(
     }
     .map_err(|e| e.to_string())?;
     let all = suite(registry);
-    let n = hitch_validation::case::select(&all, case.as_deref()).map_err(|e| e.to_string())?.len() as u64;
+    let n = hitch_validation::select(&all, case.as_deref()).map_err(|e| e.to_string())?.len() as u64;
     let pb = progress_bar(n, "validate");
     let run = hitch_validation::run_cases(&all, &out, case.as_deref(), &baseline, |_| pb.inc(1))
         .map_err(|e| e.to_string())?;
@@ -398,8 +397,8 @@ fn parse_shard(s: &str) -> Result<(u64, u64), String> {
     Ok((i, n))
 }
 
-fn load_campaign(registry: &Registry, name: &str) -> Result<hitch_sim::campaign::Campaign, String> {
-    use hitch_sim::campaign::Campaign;
+fn load_campaign(registry: &Registry, name: &str) -> Result<hitch_campaign::Campaign, String> {
+    use hitch_campaign::Campaign;
     let path = std::path::Path::new(name);
     let scenarios = |n: &str| registry.scenario(n).or_else(|| shipped(n));
     match registry.campaign(name).or_else(|| hitch_validation::scenarios::campaign(name)) {
@@ -412,7 +411,7 @@ fn load_campaign(registry: &Registry, name: &str) -> Result<hitch_sim::campaign:
 }
 
 fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outcome, String> {
-    use hitch_sim::campaign::{CampaignOptions, execute};
+    use hitch_campaign::{CampaignOptions, execute};
     let c = load_campaign(registry, name)?;
     let out = args.out.unwrap_or_else(|| PathBuf::from(&c.file.name));
     if let Some(i) = args.replay {
@@ -482,10 +481,10 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
     })
 }
 
-fn print_report(r: &hitch_sim::campaign::Report) {
+fn print_report(r: &hitch_campaign::Report) {
     let m = &r.meta;
     if let Some(st) = &r.stats {
-        print!("{}", hitch_sim::campaign::output::markdown(m, st, &r.missing));
+        print!("{}", hitch_campaign::output::markdown(m, st, &r.missing));
     } else {
         println!(
             "campaign {} shard {:?}: {} of {} runs",
@@ -495,7 +494,7 @@ fn print_report(r: &hitch_sim::campaign::Report) {
             m.runs_planned
         );
         if !r.missing.is_empty() {
-            println!("missing {} runs: {}", r.missing.len(), hitch_sim::campaign::runner::ranges(&r.missing));
+            println!("missing {} runs: {}", r.missing.len(), hitch_campaign::runner::ranges(&r.missing));
         }
     }
     let wall = m.wall_time_s.max(1e-9);
@@ -531,7 +530,7 @@ fn print_report(r: &hitch_sim::campaign::Report) {
 
 fn campaign_merge(dir: &std::path::Path, out: Option<PathBuf>) -> Result<Outcome, String> {
     let out = out.unwrap_or_else(|| dir.to_path_buf());
-    let r = hitch_sim::campaign::merge(dir, &out).map_err(|e| e.to_string())?;
+    let r = hitch_campaign::merge(dir, &out).map_err(|e| e.to_string())?;
     print_report(&r);
     if !r.missing.is_empty() {
         eprintln!("{} runs are missing from the shards (interrupted?): rerun their shards", r.missing.len());

@@ -96,6 +96,23 @@ mod tests {
     }
 
     #[test]
+    fn rk4_integrates_a_product_state_factor_by_factor() {
+        // ż = −z on the 2-vector factor of (rigid body, cable direction, 2-vector) only: RK4
+        // gives e^{−1} to 1e-9 at h = 0.01, and the other factors stay as they were.
+        use crate::{RigidBodyState, S2};
+        use nalgebra::Vector3;
+        let x = (RigidBodyState::default(), S2::new(Vector3::x()).unwrap(), Vector2::new(1.0, 0.0));
+        let mut s = x;
+        for i in 0..100 {
+            s = rk4_step(i as f64 * 0.01, &s, 0.01, |_, s| {
+                (nalgebra::SVector::<f64, 12>::zeros(), Vector3::zeros(), -s.2)
+            });
+        }
+        assert!((s.2[0] - (-1.0f64).exp()).abs() < 1e-9);
+        assert!(s.is_finite());
+    }
+
+    #[test]
     fn rk4_in_lanes_is_rk4_lane_by_lane_bit_for_bit() {
         // A nonlinear field on SO(3) × R³ (a spinning, tumbling body with a position-dependent
         // force), evaluated per lane inside the batched step.

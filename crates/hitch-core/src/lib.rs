@@ -77,10 +77,10 @@ pub use reference::FlatReference;
 pub use rotors::RotorLayout;
 pub use s2::S2;
 pub use samples::{GnssSample, HeadingSample, ImuSample, Measurement, MocapSample};
-pub use signals::{Provides, ProvidesAll, Sampled, Signal, SignalSet};
+pub use signals::{Sampled, Signal, SignalSet};
 pub use state::{RigidBodyState, RigidBodyTangent};
 pub use traits::{
     Controller, DescribeVehicle, Diagnostics, Environment, ErrorCovariance, Estimator, Fault, Health, Plant,
-    PlantEvent, Sensor, SensorContext, SensorOf, Trajectory, VehicleDescription,
+    PlantEvent, Provides, ProvidesAll, Sensor, SensorContext, SensorOf, Trajectory, VehicleDescription,
 };
 pub use wrench::Wrench;

@@ -129,12 +129,11 @@ product_manifold!(A 0, B 1, C 2, D 3, E 4);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrate::rk4_step;
     use crate::{RigidBodyState, S2};
     use nalgebra::{Vector2, Vector3};
 
     #[test]
-    fn tuple_state_retracts_and_integrates_component_by_component() {
+    fn tuple_state_retracts_component_by_component() {
         // (rigid body, cable direction, 2-vector): every factor moves as it would alone.
         let x = (RigidBodyState::default(), S2::new(Vector3::x()).unwrap(), Vector2::new(1.0, 0.0));
         let mut d =
@@ -144,14 +143,5 @@ mod tests {
         assert_eq!(y.0.p_w.x, 2.0);
         assert!((y.1.dir().into_inner() - Vector3::new(0.5f64.cos(), 0.5f64.sin(), 0.0)).norm() < 1e-15);
         assert_eq!(y.2, Vector2::new(1.0, 1.0));
-        // ż = −z on the 2-vector factor only: RK4 gives e^{−1} to 1e-9 at h = 0.01.
-        let mut s = x;
-        for i in 0..100 {
-            s = rk4_step(i as f64 * 0.01, &s, 0.01, |_, s| {
-                (nalgebra::SVector::<f64, 12>::zeros(), Vector3::zeros(), -s.2)
-            });
-        }
-        assert!((s.2[0] - (-1.0f64).exp()).abs() < 1e-9);
-        assert!(s.is_finite());
     }
 }

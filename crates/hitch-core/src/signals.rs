@@ -1,16 +1,15 @@
 //! Plant-specific signals as compile-time capabilities.
 //!
 //! A [`Signal`] is a marker type naming a measurable quantity a plant may have (a tether's
-//! length, a cable's tension, a contact force). A plant that has it implements [`Provides`].
+//! length, a cable's tension, a contact force). A plant that has it implements
+//! [`crate::Provides`] (with the plant traits, [`crate::traits`]).
 //! A controller names the signals it needs as its [`crate::Controller::Aux`]: `()` (none), one
 //! signal, or a tuple of them (a [`SignalSet`]). It then receives, for each signal, the latest
 //! [`Sampled`] value with the time it was taken, so it can see how old it is; stale data is never
 //! silently held without its age.
 //!
 //! Pairing a controller with a plant that lacks one of its signals is a compile error from
-//! [`ProvidesAll`] that names the controller, the signals and the plant.
-
-use crate::traits::Plant;
+//! [`crate::ProvidesAll`] that names the controller, the signals and the plant.
 
 /// A kind of plant-specific measurement: a marker type naming the signal and its data.
 pub trait Signal: 'static {
@@ -18,17 +17,6 @@ pub trait Signal: 'static {
     type Data: Clone + std::fmt::Debug;
     /// Name used in logs and error messages.
     const NAME: &'static str;
-}
-
-/// A plant that provides the signal `S` (its true value; sensors add noise and delay).
-#[diagnostic::on_unimplemented(
-    message = "the plant `{Self}` does not provide the signal `{S}`",
-    label = "this plant has no `{S}` to measure",
-    note = "a sensor or controller that needs `{S}` only works with plants that implement `Provides<{S}>`; use a generic controller, or a plant that has this signal"
-)]
-pub trait Provides<S: Signal>: Plant {
-    /// The true value of the signal in state `x`.
-    fn signal(&self, t: f64, x: &Self::State) -> S::Data;
 }
 
 /// The latest sample of a signal and the time it was taken.
@@ -84,27 +72,6 @@ macro_rules! tuple_signal_set {
 tuple_signal_set!(A, B);
 tuple_signal_set!(A, B, C);
 tuple_signal_set!(A, B, C, D);
-
-/// Compile-time check that plant `Self` provides every signal in `N`, which controller `C`
-/// needs. The harness requires it when a simulation is built.
-#[diagnostic::on_unimplemented(
-    message = "the controller `{C}` needs the signal(s) `{N}`, which the plant `{Self}` does not provide",
-    label = "this plant lacks a signal the controller needs",
-    note = "a plant provides a signal by implementing `Provides<Signal>`; fly this controller on a plant that has its signals, or use a generic controller"
-)]
-pub trait ProvidesAll<N, C> {}
-
-impl<P, C> ProvidesAll<(), C> for P {}
-impl<P: Provides<S>, S: Signal, C> ProvidesAll<S, C> for P {}
-impl<P, C, A, B> ProvidesAll<(A, B), C> for P where P: ProvidesAll<A, C> + ProvidesAll<B, C> {}
-impl<P, C, A, B, D> ProvidesAll<(A, B, D), C> for P where
-    P: ProvidesAll<A, C> + ProvidesAll<B, C> + ProvidesAll<D, C>
-{
-}
-impl<P, C, A, B, D, E> ProvidesAll<(A, B, D, E), C> for P where
-    P: ProvidesAll<A, C> + ProvidesAll<B, C> + ProvidesAll<D, C> + ProvidesAll<E, C>
-{
-}
 
 /// The signals of two controller layers together, flattened where possible so that a stack of
 /// generic layers needs `()` and a stack with one signal-using layer needs just that layer's

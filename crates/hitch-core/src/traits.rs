@@ -341,3 +341,35 @@ pub trait Trajectory {
         false
     }
 }
+
+/// A plant that provides the signal `S` (its true value; sensors add noise and delay).
+#[diagnostic::on_unimplemented(
+    message = "the plant `{Self}` does not provide the signal `{S}`",
+    label = "this plant has no `{S}` to measure",
+    note = "a sensor or controller that needs `{S}` only works with plants that implement `Provides<{S}>`; use a generic controller, or a plant that has this signal"
+)]
+pub trait Provides<S: Signal>: Plant {
+    /// The true value of the signal in state `x`.
+    fn signal(&self, t: f64, x: &Self::State) -> S::Data;
+}
+
+/// Compile-time check that plant `Self` provides every signal in `N`, which controller `C`
+/// needs. The harness requires it when a simulation is built.
+#[diagnostic::on_unimplemented(
+    message = "the controller `{C}` needs the signal(s) `{N}`, which the plant `{Self}` does not provide",
+    label = "this plant lacks a signal the controller needs",
+    note = "a plant provides a signal by implementing `Provides<Signal>`; fly this controller on a plant that has its signals, or use a generic controller"
+)]
+pub trait ProvidesAll<N, C> {}
+
+impl<P, C> ProvidesAll<(), C> for P {}
+impl<P: Provides<S>, S: Signal, C> ProvidesAll<S, C> for P {}
+impl<P, C, A, B> ProvidesAll<(A, B), C> for P where P: ProvidesAll<A, C> + ProvidesAll<B, C> {}
+impl<P, C, A, B, D> ProvidesAll<(A, B, D), C> for P where
+    P: ProvidesAll<A, C> + ProvidesAll<B, C> + ProvidesAll<D, C>
+{
+}
+impl<P, C, A, B, D, E> ProvidesAll<(A, B, D, E), C> for P where
+    P: ProvidesAll<A, C> + ProvidesAll<B, C> + ProvidesAll<D, C> + ProvidesAll<E, C>
+{
+}

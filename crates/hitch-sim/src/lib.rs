@@ -14,20 +14,17 @@
 //!   reference type;
 //! - [`sensors`]: ideal state, IMU (noise densities, bias random walk, lever arm), motion
 //!   capture (noise, latency), GNSS, compass, [`sensors::TruthSignal`] for any plant signal;
-//! - [`tether`]: the tethered plant's encoders, platform feed and probe (its metrics, log
-//!   channel and scene); [`slung`]: the slung-load plant's load markers and probe (swing,
-//!   tension, slack episodes, the cable and load in the scene); [`contact`]: the contact tool's
-//!   force/torque sensor, the haptic master with a scripted operator, and the contact probe
-//!   (force tracking, friction-cone checks, the tool, surfaces, force and cone in the scene);
 //! - [`feedback`]: truth, noisy truth, [`feedback::Estimated`] (IMU + mocap) or [`feedback::Aided`] (IMU +
 //!   any aiding sensors with their own rates, latencies and dropouts);
 //! - [`rng`]: one seeded random stream per component; [`timing`]: periods in physics steps;
 //! - [`disturbance`]: steady wind, Dryden gusts, external force profiles;
 //! - [`metrics`]: RMS / max / percentile position error, settling time, overshoot;
 //! - [`log`]: MCAP logs with Foxglove schemas;
-//! - [`scenario`]: TOML scenario files, validated on load, and the runner behind `hitch run`.
-//! - [`campaign`]: a scenario flown many times (seeds, perturbations, sweeps) on all cores,
-//!   one CSV row per run, statistics and plots, shards for batch systems (`hitch campaign`).
+//!
+//! The harness knows no plant family: plants, controllers and estimators come in through
+//! `hitch-core`'s traits. The layers above it are their own crates: `hitch-scenario` (scenario
+//! files, the registry of plant families, hitch's four families with their sensors and probes)
+//! and `hitch-campaign` (a scenario flown many times on all cores).
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -51,9 +48,6 @@
 //! assert!(out.recorder.rms_after(4.0) < 1e-3); // settled on the target
 //! ```
 
-#[cfg(feature = "campaign")]
-pub mod campaign;
-pub mod contact;
 pub mod disturbance;
 pub mod feedback;
 pub mod harness;
@@ -62,19 +56,15 @@ pub mod metrics;
 pub mod probe;
 pub mod reference;
 pub mod rng;
-#[cfg(feature = "scenario")]
-pub mod scenario;
 pub mod sensors;
 pub mod serde_units;
 pub mod signal_sensors;
-pub mod slung;
-pub mod tether;
 pub mod timing;
 pub mod tracking;
 
 pub use harness::{RunResult, SimConfig, Simulation, Termination};
 
-/// Errors of the harness and the scenario loader.
+/// Errors of the harness, and of the scenario loader and campaigns built on it.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// A parameter outside its range.
@@ -116,7 +106,7 @@ pub enum SimError {
     Log(String),
 }
 
-/// What a scenario asked of the registry ([`scenario::Registry`]) that it does not have.
+/// What a scenario asked of the registry (`hitch_scenario::Registry`) that it does not have.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RegistryMiss {
     /// A `plant.kind` no registered family has.

@@ -143,7 +143,7 @@ impl LoggableReference for hitch_core::tether::TetherReference {
 impl LoggableReference for hitch_core::slung::LoadReference {
     /// `None`: a load reference does not fix the vehicle's position (the cable's direction
     /// depends on the load's acceleration and the swing); the load is scored by
-    /// [`crate::slung::LoadPosition`].
+    /// `LoadPosition` of hitch-scenario's slung family.
     #[inline]
     fn flat(&self) -> Option<FlatReference> {
         None
@@ -152,5 +152,16 @@ impl LoggableReference for hitch_core::slung::LoadReference {
     /// The load's reference: the log shows where the load should be.
     fn logged(&self) -> Option<FlatReference> {
         Some(hitch_core::slung::LoadReference::flat(self))
+    }
+}
+
+impl LoggableReference for hitch_core::contact::MasterCommand {
+    /// `None`: the master commands a velocity or a force, not the vehicle's position.
+    fn flat(&self) -> Option<FlatReference> {
+        None
+    }
+    /// The operator's goal for the tip, when the source gives one.
+    fn logged(&self) -> Option<FlatReference> {
+        self.goal_w.map(|p| FlatReference::hover(p, self.yaw))
     }
 }

@@ -1,4 +1,5 @@
-//! What a validation case is, how it runs and what it returns.
+//! What a validation case is, what it runs and what it returns: the suite's vocabulary. The
+//! driver that runs cases and compares them with the baseline is [`crate::driver`].
 //!
 //! A [`Case`] has an id (made at run time, so a suite can generate cases: one per controller and
 //! plant), a title, pass criteria with their sources, a regression [`Tolerance`], and the code
@@ -7,11 +8,10 @@
 //! and returns their metrics and a `details` object (gains, seeds, matrices) for the summary.
 
 use crate::ValidationError;
-use crate::baseline::{Baseline, Comparison};
 use crate::scenarios::shipped;
+use hitch_scenario::{RunOptions, Scenario};
+use hitch_sim::RunResult;
 use hitch_sim::metrics::Metrics;
-use hitch_sim::scenario::{RunOptions, Scenario};
-use hitch_sim::{RunResult, Termination};
 use serde::Serialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -281,151 +281,4 @@ pub struct CaseResult {
     pub figure: Option<PathBuf>,
     /// Wall time of the simulation loops (s).
     pub wall_time_s: f64,
-}
-
-/// Run one case, writing its log and figure into `out_dir`.
-pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationError> {
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| ValidationError::Io(format!("{}: {e}", out_dir.display())))?;
-    let mcap = out_dir.join(format!("{}.mcap", case.id));
-    let ctx = CaseContext { id: case.id.clone(), out_dir: out_dir.to_path_buf(), mcap: mcap.clone() };
-    let out = case.run(&ctx)?;
-    let first =
-        out.runs.first().ok_or_else(|| ValidationError::Io(format!("case {} made no run", case.id)))?;
-    let termination = out
-        .runs
-        .iter()
-        .map(|r| &r.result.termination)
-        .find(|t| **t != Termination::Completed)
-        .unwrap_or(&Termination::Completed);
-    let completed = *termination == Termination::Completed;
-    let pass = completed
-        && case
-            .criteria
-            .iter()
-            .filter(|c| c.known_deviation.is_none())
-            .all(|c| out.metrics.get(&c.metric).is_some_and(|v| c.holds(v)));
-    let figure = out_dir.join(format!("{}.svg", case.id));
-    crate::plot::tracking_figure(&figure, &case.id, &first.result).map_err(ValidationError::Io)?;
-    Ok(CaseResult {
-        id: case.id.clone(),
-        pass,
-        termination: termination.kind().into(),
-        metrics: out.metrics,
-        criteria: case.criteria.clone(),
-        tolerance: case.tolerance.clone(),
-        details: out.details,
-        runs: out.runs.len(),
-        mcap: mcap.exists().then_some(mcap),
-        figure: Some(figure),
-        wall_time_s: out.runs.iter().map(|r| r.result.wall_time.as_secs_f64()).sum(),
-    })
-}
-
-/// The results of a suite run and their comparison with the baseline.
-#[derive(Debug, Clone)]
-pub struct SuiteRun {
-    /// One result per case.
-    pub results: Vec<CaseResult>,
-    /// Every metric against the baseline.
-    pub comparisons: Vec<Comparison>,
-}
-
-impl SuiteRun {
-    /// Every case passes its criteria and no metric regressed.
-    pub fn pass(&self) -> bool {
-        self.results.iter().all(|r| r.pass) && !self.regressed()
-    }
-    /// Some metric worsened, changed or went missing against the baseline.
-    pub fn regressed(&self) -> bool {
-        self.comparisons.iter().any(|c| c.status.fails())
-    }
-}
-
-/// Run every case of [`crate::suite::cases`] (or only `only`) against the embedded baseline,
-/// then write `summary.json` and `report.md` into `out_dir`.
-pub fn run_all(out_dir: &Path, only: Option<&str>) -> Result<SuiteRun, ValidationError> {
-    run_all_with(out_dir, only, &Baseline::embedded()?, |_| {})
-}
-
-/// The cases `only` names: all of them for `None`, the case with that id, or else the group it
-/// prefixes (`matrix` or `matrix.se3` selects `matrix.se3.tether`, …).
-///
-/// # Errors
-/// [`ValidationError::UnknownCase`] when no case has that id or lies in that group.
-pub fn select<'a>(all: &'a [Case], only: Option<&str>) -> Result<Vec<&'a Case>, ValidationError> {
-    let Some(id) = only else { return Ok(all.iter().collect()) };
-    if let Some(c) = all.iter().find(|c| c.id == id) {
-        return Ok(vec![c]);
-    }
-    let group = format!("{}.", id.trim_end_matches('.'));
-    let v: Vec<&Case> = all.iter().filter(|c| c.id.starts_with(&group)).collect();
-    if v.is_empty() {
-        return Err(ValidationError::UnknownCase(id.into()));
-    }
-    Ok(v)
-}
-
-/// [`run_all`] against `baseline`, calling `on_case` after each case (for progress display).
-/// `only` selects as [`select`] does.
-pub fn run_all_with(
-    out_dir: &Path,
-    only: Option<&str>,
-    baseline: &Baseline,
-    on_case: impl FnMut(&CaseResult),
-) -> Result<SuiteRun, ValidationError> {
-    run_cases(&crate::suite::cases(), out_dir, only, baseline, on_case)
-}
-
-/// The validation cases the families of `registry` declare ([`hitch_sim::scenario::Family::cases`]):
-/// each runs its family's shipped scenario (loaded with `registry`) and checks its criteria.
-pub fn family_cases(registry: &hitch_sim::scenario::Registry) -> Vec<Case> {
-    use hitch_sim::scenario::Bound;
-    registry
-        .cases()
-        .into_iter()
-        .map(|spec| {
-            let criteria = spec
-                .criteria
-                .iter()
-                .map(|(m, b, src)| match b {
-                    Bound::AtMost(v) => Criterion::le(m, *v, src),
-                    Bound::AtLeast(v) => Criterion::ge(m, *v, src),
-                })
-                .collect();
-            let (registry, name) = (registry.clone(), spec.scenario);
-            Case::code(spec.id, spec.title, criteria, move |c| {
-                let sim_err = |e| ValidationError::Sim { case: c.id.clone(), source: e };
-                let text =
-                    registry.scenario(name).ok_or_else(|| ValidationError::UnknownCase(name.into()))?;
-                let scenario = registry.load(text).map_err(sim_err)?;
-                let opts =
-                    RunOptions { out: Some(c.mcap.clone()), trace_period: Some(0.01), ..Default::default() };
-                let run = scenario.run(opts).map_err(sim_err)?;
-                Ok(CaseOutput::single(run, scenario_details(name, &scenario)))
-            })
-        })
-        .collect()
-}
-
-/// [`run_all_with`] over the cases `all`.
-pub fn run_cases(
-    all: &[Case],
-    out_dir: &Path,
-    only: Option<&str>,
-    baseline: &Baseline,
-    mut on_case: impl FnMut(&CaseResult),
-) -> Result<SuiteRun, ValidationError> {
-    let selected = select(all, only)?;
-    let mut results = Vec::new();
-    for c in selected {
-        let r = run_case(c, out_dir)?;
-        on_case(&r);
-        results.push(r);
-    }
-    let comparisons = baseline.compare(&results);
-    let run = SuiteRun { results, comparisons };
-    crate::report::write_summary(out_dir, &run)?;
-    crate::report::write_markdown(out_dir, &run)?;
-    Ok(run)
 }

@@ -29,12 +29,12 @@
 
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun, scenario_details};
+use hitch_campaign::{Campaign, CampaignFile, RunError, Runner, ScenarioRef};
 use hitch_core::estimate::state_error;
 use hitch_estimation::chi2;
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_sim::RunResult;
-use hitch_sim::campaign::{Campaign, CampaignFile, RunError, Runner, ScenarioRef};
 use hitch_sim::metrics::{Metrics, percentile};
-use hitch_sim::scenario::{RunOptions, Scenario};
 use serde_json::json;
 use std::path::Path;
 

@@ -21,8 +21,10 @@ use hitch_control::wrench_observer::MomentumObserver;
 use hitch_core::contact::FrictionLimits;
 use hitch_dynamics::contact_tool::{Cart, ContactTool, ContactToolParams, Surface, ToolParams};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
+use hitch_scenario::families::contact::{
+    ContactProbe, ForceTorqueSensor, MasterDevice, Operator, Teleoperator,
+};
 use hitch_sim::RunResult;
-use hitch_sim::contact::{ContactProbe, ForceTorqueSensor, MasterDevice, Operator, Teleoperator};
 use hitch_sim::disturbance::{Disturbances, ForceProfile};
 use hitch_sim::harness::{SimConfig, Simulation};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
@@ -266,8 +268,8 @@ pub fn cart_operator() -> Operator {
         goal: face.into(),
         home: s.tip_start.into(),
         press: vec![
-            hitch_sim::contact::ForceKey { t: 0.0, force: [0.0, 0.0, 0.5] },
-            hitch_sim::contact::ForceKey { t: 3.0, force: [0.0, 0.0, 1.5] },
+            hitch_scenario::families::contact::ForceKey { t: 0.0, force: [0.0, 0.0, 0.5] },
+            hitch_scenario::families::contact::ForceKey { t: 3.0, force: [0.0, 0.0, 1.5] },
         ],
         release_travel: Some(1.0),
         ..Operator::default()

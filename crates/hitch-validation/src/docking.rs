@@ -40,13 +40,13 @@ use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun, scenario_details};
 use hitch_core::{FlatReference, Trajectory};
 use hitch_dynamics::Multirotor;
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_sim::SimError;
 use hitch_sim::log::scene::{Color, Entity};
 use hitch_sim::metrics::Metrics;
 use hitch_sim::probe::{Probe, ProbeContext, ProbeLog};
 use hitch_sim::reference::{ReferenceContext, ReferenceSource};
 use hitch_sim::rng::SimRng;
-use hitch_sim::scenario::{RunOptions, Scenario};
 use hitch_trajectory::{
     InterceptOptions, InterceptTrajectory, MotionModel, TargetObservation, TargetPrediction, VehicleStart,
     fit_target_weighted, plan_intercept,

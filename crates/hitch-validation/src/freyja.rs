@@ -4,9 +4,9 @@
 
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun, run_shipped, scenario_details};
+use hitch_scenario::Scenario;
 use hitch_sim::RunResult;
 use hitch_sim::metrics::{Metrics, percentile};
-use hitch_sim::scenario::Scenario;
 use serde_json::{Value, json};
 use std::path::Path;
 
@@ -63,7 +63,7 @@ pub fn hover_wind(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let name = "freyja_hover_wind";
     let (scenario, run) = run_shipped("freyja.hover_wind", name, None, Some(mcap))?;
     let p_ref = match scenario.reference {
-        hitch_sim::scenario::AnyReference::Hover(h) => h.p,
+        hitch_scenario::AnyReference::Hover(h) => h.p,
         _ => unreachable!("freyja_hover_wind is a hover"),
     };
     let t_end = scenario.file.duration;
@@ -134,7 +134,7 @@ pub fn circles(mcap: &Path) -> Result<CaseOutput, ValidationError> {
         file.controller.feedforward = cfg.feedforward;
         file.controller.bias_compensation = cfg.compensation;
         let scenario = base.with_file(file).map_err(sim_err)?;
-        let opts = hitch_sim::scenario::RunOptions {
+        let opts = hitch_scenario::RunOptions {
             out: (i == CIRCLE_CONFIGS.len() - 1).then(|| mcap.to_path_buf()),
             trace_period: Some(0.01),
             ..Default::default()

@@ -25,6 +25,7 @@ pub mod case;
 pub mod consistency;
 pub mod contact;
 pub mod docking;
+pub mod driver;
 pub mod freyja;
 pub mod intercept;
 pub mod matrix;
@@ -35,10 +36,9 @@ pub mod slung;
 pub mod suite;
 pub mod tether;
 
-pub use case::{
-    Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, SuiteRun, Tolerance, family_cases,
-    run_all, run_all_with, run_case, run_cases,
-};
+pub use case::{Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, Tolerance};
+pub use driver::{family_cases, run_all, run_all_with, run_case, run_cases, select};
+pub use report::SuiteRun;
 pub use suite::cases;
 
 /// Errors of the suite.

@@ -80,10 +80,10 @@ use hitch_dynamics::platform::AtRest;
 use hitch_dynamics::slung_load::{SlungLoad, SlungLoadParams};
 use hitch_dynamics::tether::{TetherParams, TetheredVehicle};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
+use hitch_scenario::ControllerSpec;
 use hitch_sim::RunResult;
 use hitch_sim::harness::{SimConfig, Simulation, Termination};
 use hitch_sim::metrics::Metrics;
-use hitch_sim::scenario::ControllerSpec;
 use hitch_trajectory::SmoothStep;
 use nalgebra::Vector3;
 use serde_json::json;
@@ -502,11 +502,6 @@ mod tests {
         let ids: Vec<String> = cases().into_iter().map(|c| c.id).collect();
         assert_eq!(ids.len(), CONTROLLERS.len() * PLANTS.len());
         assert!(ids.contains(&"matrix.freyja.slung".to_string()));
-        let all = crate::suite::cases();
-        assert_eq!(crate::case::select(&all, Some("matrix")).unwrap().len(), ids.len());
-        assert_eq!(crate::case::select(&all, Some("matrix.se3")).unwrap().len(), PLANTS.len());
-        assert_eq!(crate::case::select(&all, Some("matrix.se3.tether")).unwrap().len(), 1);
-        assert!(crate::case::select(&all, Some("matri")).is_err());
     }
 
     #[test]

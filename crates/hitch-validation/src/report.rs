@@ -2,10 +2,30 @@
 
 use crate::ValidationError;
 use crate::baseline::{Comparison, Status};
-use crate::case::SuiteRun;
+use crate::case::CaseResult;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// The results of a suite run and their comparison with the baseline.
+#[derive(Debug, Clone)]
+pub struct SuiteRun {
+    /// One result per case.
+    pub results: Vec<CaseResult>,
+    /// Every metric against the baseline.
+    pub comparisons: Vec<Comparison>,
+}
+
+impl SuiteRun {
+    /// Every case passes its criteria and no metric regressed.
+    pub fn pass(&self) -> bool {
+        self.results.iter().all(|r| r.pass) && !self.regressed()
+    }
+    /// Some metric worsened, changed or went missing against the baseline.
+    pub fn regressed(&self) -> bool {
+        self.comparisons.iter().any(|c| c.status.fails())
+    }
+}
 
 fn num(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }

@@ -23,9 +23,9 @@
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
 use crate::scenarios::{campaign, shipped};
-use hitch_sim::campaign::{Campaign, CampaignFile, Exit, Row, Runner, SweepSpec};
+use hitch_campaign::{Campaign, CampaignFile, Exit, Row, Runner, SweepSpec};
+use hitch_scenario::{RunOptions, Scenario};
 use hitch_sim::metrics::Metrics;
-use hitch_sim::scenario::{RunOptions, Scenario};
 use serde_json::json;
 use std::path::Path;
 
@@ -72,7 +72,7 @@ fn sweep(values: Option<Vec<f64>>) -> Result<Vec<Row>, ValidationError> {
 
 /// The swept error of a row.
 fn error_of(r: &Row) -> f64 {
-    hitch_sim::campaign::path::as_number(&r.spec.inputs[0]).unwrap_or(f64::NAN)
+    hitch_campaign::path::as_number(&r.spec.inputs[0]).unwrap_or(f64::NAN)
 }
 
 /// Does a run hold (see the module docs)?
@@ -135,7 +135,7 @@ pub fn robustness_sweep(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let run = {
         let base = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?;
         let mut v = base.to_value().map_err(sim)?;
-        let all = hitch_sim::campaign::FieldPath::parse("tether.model_error.all").expect("a field path");
+        let all = hitch_campaign::FieldPath::parse("tether.model_error.all").expect("a field path");
         all.set(&mut v, toml::Value::Float(pos)).map_err(|e| sim(hitch_sim::SimError::Scenario(e.0)))?;
         base.registry()
             .load_value(v)

@@ -3,7 +3,7 @@
 //! own families do, so scenario files, the CLI, campaigns and the validation suite know it:
 //!
 //! ```
-//! let r = hitch_sim::scenario::Registry::standard().with(hitch_example_bungee::BungeeFamily);
+//! let r = hitch_scenario::Registry::standard().with(hitch_example_bungee::BungeeFamily);
 //! let run = r.load(r.scenario("bungee_hover").unwrap()).unwrap().run(Default::default()).unwrap();
 //! assert!((run.metrics.get("stretch_m").unwrap() - 2.0 / 3.0).abs() < 1e-3); // m k_p D / (m k_p + k)
 //! ```
@@ -12,12 +12,12 @@ use hitch_core::error::{check_non_negative, check_positive, check_vec3};
 use hitch_core::{Actuation, Environment, Plant, RigidBodyState};
 use hitch_dynamics::multirotor::MultirotorTangent;
 use hitch_dynamics::{Multirotor, MultirotorState};
+use hitch_scenario::{
+    Bound, CaseSpec, Family, LoadContext, PreparedRun, RunOptions, Scenario, Section, Setup,
+};
 use hitch_sim::SimError;
 use hitch_sim::metrics::Metrics;
 use hitch_sim::probe::{Probe, ProbeContext, ProbeLog};
-use hitch_sim::scenario::{
-    Bound, CaseSpec, Family, LoadContext, PreparedRun, RunOptions, Scenario, Section, Setup,
-};
 use nalgebra::Vector3;
 
 /// `[bungee]`: the cord, from its anchor (world, m) to the vehicle's centre of mass.

@@ -2,7 +2,7 @@
 //! stretch SE(3)'s stiffness predicts, on the truth and on the error-state EKF, from files.
 
 use hitch_example_bungee::{Bungee, BungeeFamily, BungeeSpec};
-use hitch_sim::scenario::{Registry, RunOptions};
+use hitch_scenario::{Registry, RunOptions};
 use nalgebra::Vector3;
 
 fn registry() -> Registry {
@@ -66,7 +66,7 @@ fn a_registry_of_the_bungee_alone_loads_it_and_knows_no_other_kind() {
     let e = r.load(tether).unwrap_err().to_string();
     assert!(e.contains("\"tether\"") && e.contains("[\"bungee\"]"), "{e}");
     // Every generic stack fits it: it provides the vehicle's state.
-    assert_eq!(r.fitting("bungee").unwrap().len(), hitch_sim::scenario::stacks::GENERIC.len());
+    assert_eq!(r.fitting("bungee").unwrap().len(), hitch_scenario::stacks::GENERIC.len());
     // An unknown field in its section is named, with its line.
     let bad = r.scenario("bungee_hover").unwrap().replace("damping = 1.0", "dampign = 1.0");
     let e = r.load(&bad).unwrap_err().to_string();

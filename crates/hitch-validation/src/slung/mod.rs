@@ -38,12 +38,12 @@ use hitch_control::prelude::*;
 use hitch_core::slung::LoadSignal;
 use hitch_dynamics::slung_load::{SlungLoad, SlungLoadParams};
 use hitch_dynamics::{Multirotor, MultirotorParams, params};
+use hitch_scenario::families::slung::LoadMarkers;
+use hitch_scenario::families::slung::SlungProbe;
 use hitch_sim::RunResult;
 use hitch_sim::harness::{SimConfig, Simulation};
 use hitch_sim::metrics::Metrics;
 use hitch_sim::sensors::TruthSignal;
-use hitch_sim::slung::LoadMarkers;
-use hitch_sim::slung::SlungProbe;
 use hitch_trajectory::load::{AsFlat, LoadStep};
 use nalgebra::Vector3;
 use serde_json::json;
@@ -139,7 +139,7 @@ pub fn fly(which: Flown, mcap: Option<&Path>) -> Result<(RunResult, LoadTrack), 
 /// The load-position step metrics and the probe's swing metrics of one run.
 fn step_metrics(run: &RunResult, loads: &[(f64, Vector3<f64>)]) -> Metrics {
     let (from, to) = (Vector3::from(LOAD_FROM), Vector3::from(LOAD_TO));
-    let mut m = hitch_sim::slung::load_step_metrics(loads, &from, &to, 1.0);
+    let mut m = hitch_scenario::families::slung::load_step_metrics(loads, &from, &to, 1.0);
     for k in [
         "rms_swing_rad",
         "max_swing_rad",

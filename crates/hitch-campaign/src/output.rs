@@ -1,0 +1,388 @@
+//! A campaign's output folder: the rows, a description of the campaign (`campaign.json`), and
+//! for a whole campaign (unsharded, or merged) the statistics (`summary.json`, `summary.md`)
+//! and the figures (`plots/`).
+//!
+//! | file | what |
+//! |---|---|
+//! | `runs.csv` | one row per finished run, sorted by run ([`super::rows`]) |
+//! | `campaign.json` | name, scenario, fingerprint, runs, inputs, metric columns, wall time, steps |
+//! | `summary.json` | the statistics ([`super::stats`]) and the missing runs |
+//! | `summary.md` | the same as tables |
+//! | `plots/*.svg` | [`super::plot`] |
+//! | `logs/run-<i>.mcap` | with `--logs`: every run's log |
+//!
+//! A shard writes `runs-shard-<i>-of-<n>.csv` and `campaign-shard-<i>-of-<n>.json` only;
+//! [`merge`] joins a folder's shards into the files above.
+
+use super::rows::{Columns, RowWriter, merge as merge_rows};
+use super::runner::{Completion, Progress, Runner, ranges};
+use super::stats::{Stats, input_names, metric_names, stats};
+use super::{Campaign, plot};
+use hitch_sim::SimError;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+/// What `campaign.json` (or a shard's) records.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Meta {
+    /// Campaign name.
+    pub name: String,
+    /// Campaign description.
+    pub description: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// [`Campaign::fingerprint`].
+    pub fingerprint: String,
+    /// Runs in the whole campaign.
+    pub runs_total: u64,
+    /// Runs per grid point.
+    pub runs_per_point: u64,
+    /// `[i, n]` for shard `i` of `n`.
+    pub shard: Option<[u64; 2]>,
+    /// Runs this file was to hold.
+    pub runs_planned: u64,
+    /// Rows written.
+    pub runs_finished: u64,
+    /// Every planned run has its row.
+    pub complete: bool,
+    /// The input columns.
+    pub inputs: Vec<String>,
+    /// The swept ones among them.
+    pub swept: Vec<String>,
+    /// The metric columns.
+    pub metrics: Vec<String>,
+    /// Metrics runs reported that are not columns, with their number of runs.
+    pub dropped_metrics: BTreeMap<String, u64>,
+    /// Worker threads (summed over shards after a merge).
+    pub threads: usize,
+    /// Wall time of the runs (s; summed over shards after a merge).
+    pub wall_time_s: f64,
+    /// Physics steps of all rows.
+    pub steps: u64,
+    /// The runs' simulation loops' wall times, summed (s): `wall_time_s × threads` minus this
+    /// is what the campaign machinery (drawing, building scenarios, rows) and idle workers cost.
+    #[serde(default)]
+    pub loop_time_s: f64,
+}
+
+/// Options of [`execute`].
+#[derive(Default)]
+pub struct CampaignOptions {
+    /// The output folder (created).
+    pub out: PathBuf,
+    /// Worker threads; 0: one per core.
+    pub threads: usize,
+    /// Run only shard `i` of `n`.
+    pub shard: Option<(u64, u64)>,
+    /// Write every run's MCAP log to `out/logs/`.
+    pub logs: bool,
+    /// Stop cleanly when set (Ctrl-C): finished rows are kept.
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Progress after each run.
+    pub progress: Option<Box<dyn FnMut(Progress)>>,
+}
+
+/// What a campaign (or a merge) produced.
+#[derive(Debug)]
+pub struct Report {
+    /// The description written.
+    pub meta: Meta,
+    /// The rows file.
+    pub rows: PathBuf,
+    /// Runs missing (interrupted, or in no shard), sorted.
+    pub missing: Vec<u64>,
+    /// The statistics (a whole campaign only).
+    pub stats: Option<Stats>,
+    /// Figures written.
+    pub plots: Vec<PathBuf>,
+    /// Wall time.
+    pub wall_time: Duration,
+}
+
+fn io(p: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
+    move |e| SimError::Io(format!("{}: {e}", p.display()))
+}
+
+fn write_json(p: &Path, v: &impl Serialize) -> Result<(), SimError> {
+    let text = serde_json::to_string_pretty(v).map_err(|e| SimError::Io(e.to_string()))?;
+    std::fs::write(p, text + "\n").map_err(io(p))
+}
+
+/// The file names of shard `i` of `n` (or of the whole campaign).
+pub fn file_names(shard: Option<(u64, u64)>) -> (String, String) {
+    match shard {
+        Some((i, n)) => (format!("runs-shard-{i}-of-{n}.csv"), format!("campaign-shard-{i}-of-{n}.json")),
+        None => ("runs.csv".into(), "campaign.json".into()),
+    }
+}
+
+/// Fly a campaign (or one shard of it) into `opts.out`.
+pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimError> {
+    let out = opts.out.clone();
+    std::fs::create_dir_all(&out).map_err(io(&out))?;
+    let indices = match opts.shard {
+        Some((i, n)) => c.shard(i, n)?,
+        None => (0..c.len()).collect(),
+    };
+    let logs = opts.logs.then(|| out.join("logs"));
+    if let Some(l) = &logs {
+        std::fs::create_dir_all(l).map_err(io(l))?;
+    }
+    let metrics = c.metric_columns()?;
+    let (rows_name, meta_name) = file_names(opts.shard);
+    let rows_path = out.join(&rows_name);
+    let mut meta = Meta {
+        name: c.file.name.clone(),
+        description: c.file.description.clone(),
+        scenario: c.scenario_name.clone(),
+        fingerprint: c.fingerprint().to_string(),
+        runs_total: c.len(),
+        runs_per_point: c.file.runs,
+        shard: opts.shard.map(|(i, n)| [i, n]),
+        runs_planned: indices.len() as u64,
+        runs_finished: 0,
+        complete: false,
+        inputs: c.input_names(),
+        swept: c.swept_names(),
+        metrics: metrics.clone(),
+        dropped_metrics: BTreeMap::new(),
+        threads: 0,
+        wall_time_s: 0.0,
+        steps: 0,
+        loop_time_s: 0.0,
+    };
+    let mut runner = Runner::new(opts.threads);
+    meta.threads = runner.threads();
+    // Written first, so a killed campaign still says what it was.
+    write_json(&out.join(&meta_name), &meta)?;
+    if let Some(f) = opts.interrupt.take() {
+        runner = runner.interrupt(f);
+    }
+    if let Some(p) = opts.progress.take() {
+        runner = runner.progress(p);
+    }
+    let mut writer = RowWriter::create(&rows_path, &meta.inputs, &metrics)?;
+    let start = Instant::now();
+    let steps = std::cell::Cell::new(0u64);
+    let loop_time = std::cell::Cell::new(Duration::ZERO);
+    let completion = c.each(
+        &mut runner,
+        &indices,
+        |s| hitch_scenario::RunOptions {
+            out: logs.as_deref().map(|d| super::log_path(d, s.index)),
+            ..Default::default()
+        },
+        super::Row::from_run,
+        |_, row| {
+            steps.set(steps.get() + row.steps);
+            loop_time.set(loop_time.get() + row.loop_time);
+            writer.write(&row)
+        },
+    )?;
+    let wall = start.elapsed();
+    meta.runs_finished = writer.rows();
+    meta.complete = completion.is_complete();
+    meta.dropped_metrics = writer.dropped().clone();
+    meta.wall_time_s = wall.as_secs_f64();
+    meta.steps = steps.get();
+    meta.loop_time_s = loop_time.get().as_secs_f64();
+    drop(writer);
+    write_json(&out.join(&meta_name), &meta)?;
+    let Completion { missing, .. } = completion;
+    if opts.shard.is_some() {
+        return Ok(Report { meta, rows: rows_path, missing, stats: None, plots: vec![], wall_time: wall });
+    }
+    summarize_folder(&out, meta, missing, wall)
+}
+
+/// The statistics, `summary.json`, `summary.md` and plots of a whole campaign's rows in `dir`.
+fn summarize_folder(dir: &Path, meta: Meta, missing: Vec<u64>, wall: Duration) -> Result<Report, SimError> {
+    let rows = dir.join("runs.csv");
+    let cols = Columns::read(&rows, &meta.swept)?;
+    let st = stats(&cols, &meta.swept);
+    let plots = plot::write_all(&dir.join("plots"), &meta.name, &cols, &st, &meta.swept, &meta.metrics)
+        .map_err(|e| SimError::Io(format!("plots: {e}")))?;
+    let missing_ranges = ranges(&missing);
+    write_json(
+        &dir.join("summary.json"),
+        &serde_json::json!({
+            "campaign": meta, "missing": missing.len(), "missing_runs": missing_ranges, "stats": st,
+        }),
+    )?;
+    let md = markdown(&meta, &st, &missing);
+    std::fs::write(dir.join("summary.md"), &md).map_err(io(&dir.join("summary.md")))?;
+    Ok(Report { meta, rows, missing, stats: Some(st), plots, wall_time: wall })
+}
+
+fn num(x: f64) -> String {
+    if x.is_nan() {
+        "—".into()
+    } else if x != 0.0 && (x.abs() >= 1e5 || x.abs() < 1e-3) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+/// The statistics as Markdown tables (what `hitch campaign` prints).
+pub fn markdown(meta: &Meta, st: &Stats, missing: &[u64]) -> String {
+    let o = &st.overall;
+    let mut s = format!("# campaign {} — scenario {}\n\n", meta.name, meta.scenario);
+    if !meta.description.is_empty() {
+        s += &format!("{}\n\n", meta.description);
+    }
+    let exits: Vec<String> = o.exits.iter().map(|(k, v)| format!("{v} {k}")).collect();
+    s += &format!(
+        "{} of {} runs ({}); failure rate {:.2} %\n\n",
+        o.runs,
+        meta.runs_total,
+        exits.join(", "),
+        100.0 * o.failure_rate
+    );
+    if !missing.is_empty() {
+        let shown: Vec<u64> = missing.iter().copied().take(50).collect();
+        s += &format!(
+            "**missing {} runs**: {}{}\n\n",
+            missing.len(),
+            ranges(&shown),
+            if missing.len() > 50 { ", …" } else { "" }
+        );
+    }
+    s += "| metric (completed runs) | n | mean | std | min | p5 | p50 | p95 | max |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (m, v) in &o.metrics {
+        s += &format!(
+            "| {m} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            v.n,
+            num(v.mean),
+            num(v.std),
+            num(v.min),
+            num(v.p5),
+            num(v.p50),
+            num(v.p95),
+            num(v.max)
+        );
+    }
+    if !st.grid.is_empty() {
+        let shown: Vec<&String> = meta.metrics.iter().take(4).collect();
+        s += &format!(
+            "\n| grid | {} | runs | failure rate |{}\n|---|{}---|---|{}\n",
+            meta.swept.join(" | "),
+            shown.iter().map(|m| format!(" {m} (p50) |")).collect::<String>(),
+            "---|".repeat(meta.swept.len()),
+            "---|".repeat(shown.len())
+        );
+        for g in &st.grid {
+            let vals: Vec<String> =
+                meta.swept.iter().map(|k| g.inputs.get(k).cloned().unwrap_or_default()).collect();
+            s += &format!(
+                "| {} | {} | {} | {:.2} % |{}\n",
+                g.grid,
+                vals.join(" | "),
+                g.stats.runs,
+                100.0 * g.stats.failure_rate,
+                shown
+                    .iter()
+                    .map(|m| format!(" {} |", g.stats.metrics.get(*m).map_or("—".into(), |v| num(v.p50))))
+                    .collect::<String>()
+            );
+        }
+    }
+    if !meta.dropped_metrics.is_empty() {
+        s += &format!(
+            "\nmetrics reported by runs but not columns (set `metrics` in the campaign file to keep them): {}\n",
+            meta.dropped_metrics
+                .iter()
+                .map(|(k, n)| format!("{k} ({n} runs)"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    s
+}
+
+/// Join the shards in `dir` (`runs-shard-<i>-of-<n>.csv` with their `campaign-shard-*.json`)
+/// into `out`'s `runs.csv`, `campaign.json`, statistics and plots. Every shard of one `n`
+/// must be there and from one campaign (same fingerprint).
+pub fn merge(dir: &Path, out: &Path) -> Result<Report, SimError> {
+    let mut metas: Vec<Meta> = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(io(dir))? {
+        let p = e.map_err(io(dir))?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        if name.starts_with("campaign-shard-") && name.ends_with(".json") {
+            let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+            let m: Meta = serde_json::from_str(&text)
+                .map_err(|e| SimError::Scenario(format!("{}: {e}", p.display())))?;
+            metas.push(m);
+        }
+    }
+    if metas.is_empty() {
+        return Err(SimError::Scenario(format!(
+            "{}: no campaign-shard-<i>-of-<n>.json files (run `hitch campaign <file> --shard i/n --out {}` first)",
+            dir.display(),
+            dir.display()
+        )));
+    }
+    metas.sort_by_key(|m| m.shard.map(|s| s[0]));
+    let m0 = metas[0].clone();
+    let n = m0.shard.map_or(1, |s| s[1]);
+    for m in &metas {
+        if m.fingerprint != m0.fingerprint || m.shard.map(|s| s[1]) != Some(n) {
+            return Err(SimError::Scenario(format!(
+                "{}: shards of different campaigns (fingerprints {} and {}, or shard counts)",
+                dir.display(),
+                m0.fingerprint,
+                m.fingerprint
+            )));
+        }
+    }
+    let have: Vec<u64> = metas.iter().filter_map(|m| m.shard.map(|s| s[0])).collect();
+    let absent: Vec<u64> = (0..n).filter(|i| !have.contains(i)).collect();
+    if !absent.is_empty() {
+        return Err(SimError::Scenario(format!(
+            "{}: shards {} of {n} are missing (their runs-shard-<i>-of-{n}.csv and campaign-shard-<i>-of-{n}.json)",
+            dir.display(),
+            ranges(&absent)
+        )));
+    }
+    let paths: Vec<PathBuf> = (0..n).map(|i| dir.join(file_names(Some((i, n))).0)).collect();
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let rows = out.join("runs.csv");
+    let start = Instant::now();
+    let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    merge_rows(&refs, &rows)?;
+    // Which runs are missing: every index without a row.
+    let cols = Columns::read(&rows, &[])?;
+    let mut present = vec![false; m0.runs_total as usize];
+    for r in cols.column("run").unwrap_or(&[]) {
+        if r.is_finite() && (*r as u64) < m0.runs_total {
+            present[*r as usize] = true;
+        }
+    }
+    let missing: Vec<u64> = (0..m0.runs_total).filter(|i| !present[*i as usize]).collect();
+    let mut dropped = BTreeMap::new();
+    for m in &metas {
+        for (k, v) in &m.dropped_metrics {
+            *dropped.entry(k.clone()).or_insert(0) += v;
+        }
+    }
+    let meta = Meta {
+        shard: None,
+        runs_planned: m0.runs_total,
+        runs_finished: cols.len() as u64,
+        complete: missing.is_empty(),
+        dropped_metrics: dropped,
+        threads: metas.iter().map(|m| m.threads).sum(),
+        wall_time_s: metas.iter().map(|m| m.wall_time_s).sum(),
+        steps: metas.iter().map(|m| m.steps).sum(),
+        loop_time_s: metas.iter().map(|m| m.loop_time_s).sum(),
+        inputs: input_names(&cols),
+        metrics: metric_names(&cols),
+        ..m0
+    };
+    write_json(&out.join("campaign.json"), &meta)?;
+    summarize_folder(out, meta, missing, start.elapsed())
+}

@@ -1,0 +1,816 @@
+//! `[tether]`: the vehicle tethered to a moving platform through a passive winch
+//! (`plant.kind = "tether"`, [`hitch_dynamics::tether`]), flown by the dynamic feedback
+//! linearization (`controller.type = "tether_dfl"`, [`hitch_control::tether_dfl`]).
+//!
+//! ```toml
+//! [plant]
+//! kind = "tether"
+//! [vehicle]
+//! preset = "tognon_tether"      # m = 1 kg, J = 0.25 I (Tognon & Franchi 2017, Sec. 5)
+//! actuation = "ideal"            # thrust and torque as commanded ("rotors": through the allocation and motors)
+//! [controller]
+//! type = "tether_dfl"
+//! poles = [-0.5, -1.0, -1.5, -2.0]   # of each of l, φ, δ (the paper's)
+//! yaw_poles = [-0.5, -1.0]
+//! [tether]
+//! winch_inertia = 0.15           # J_W (kg m²)
+//! winch_radius = 0.2             # r_W (m)
+//! steady_link_force = 5.0        # designs τ_W = −f* r_W (or give winch_torque, N m)
+//! wrench_lag = 0.0               # first-order lag on the thrust and torque (s; the paper's case d: 0.2)
+//! initial_offset = [0.5, 10.0, 5.0]   # q(0) − q_d(0): l (m), φ (deg), δ (deg)
+//! [tether.platform]
+//! type = "patrol"                # "at_rest" | "patrol" | "ship_deck"
+//! [tether.reference]
+//! type = "patrol"                # "patrol" | "hold" | "plan"
+//! [tether.encoders]              # noise of the winch and link-angle encoders (hitch_scenario::families::tether::LinkEncoders)
+//! length_std = 0.001
+//! [tether.model_error]           # relative errors of the controller's model (the paper's case b)
+//! all = 0.05
+//! [tether.score]
+//! transient = 10.0               # errors are scored after this time (s)
+//! ```
+//!
+//! | `platform.type` | fields (defaults) |
+//! |---|---|
+//! | `at_rest` | `position` (0), `yaw_deg` (0) |
+//! | `patrol` | `corner` ([−2, −1, 0]), `size` ([4, 2]), `speed` (0.25), `corner_time` (6): [`RectanglePatrol`] |
+//! | `ship_deck` | `position`, `yaw_deg`, `speed` (0), `heave` ([0.3, 8, 0]: m, s, rad), `roll_deg` ([5, 10, 0.5]), `pitch_deg` ([2, 6, 1]): [`ShipDeck`] |
+//!
+//! | `reference.type` | fields |
+//! |---|---|
+//! | `patrol` | `t_circ` (12), `t_land` (38), `t_end` (50), `yaw_deg` (0): [`patrol_reference`] |
+//! | `hold` | `q` ([l, φ_deg, δ_deg]), `yaw_deg` |
+//! | `plan` | `waypoints` ([[l, φ_deg, δ_deg], …]), `durations`, `f_min`, `f_max`, `yaw_deg`: [`TensionBoundedPlan`] |
+//!
+//! The controller sees the vehicle's true attitude and rate (`[estimator] type = "truth"`, the
+//! default), the truth with noise (`[tether.state_noise]`, the paper's case c), or the estimate
+//! of the IMU + motion-capture filter (`[estimator] type = "mocap_imu"` with `[estimator.imu]`
+//! and `[estimator.mocap]`: the vehicle's IMU in the loop). Every run adds the tether probe's
+//! metrics ([`crate::families::tether::TetherProbe`]).
+
+mod instruments;
+pub use instruments::{LinkEncoders, PlatformFeedSensor, TetherProbe};
+
+use crate::Scenario;
+use crate::fields::{at, v3};
+use crate::prepared::{PreparedRun, batched};
+use crate::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
+use hitch_control::prelude::*;
+use hitch_control::tether_dfl::{TetherDfl, TetherGains};
+use hitch_core::error::{check_non_negative, check_positive};
+use hitch_core::tether::{PlatformMotion, TetherModel, TetherReference, winch_torque_for};
+use hitch_core::{ParamError, RigidBodyState, Trajectory};
+use hitch_dynamics::Multirotor;
+use hitch_dynamics::platform::{AtRest, Oscillation, RectanglePatrol, ShipDeck};
+use hitch_dynamics::tether::{TetherParams, TetherState, TetheredVehicle};
+use hitch_sim::SimError;
+use hitch_sim::feedback::{Feedback, NoisyTruth, Truth};
+use hitch_sim::harness::Simulation;
+use hitch_sim::reference::{ReferenceContext, ReferenceSource};
+use hitch_sim::rng::SimRng;
+use hitch_trajectory::tether::{PatrolTimes, TensionBoundedPlan, TetherTrajectory, patrol_reference};
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// `[tether]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TetherSpec {
+    /// Winch inertia `J_W` (kg·m²).
+    pub winch_inertia: f64,
+    /// Winch drum radius `r_W` (m).
+    pub winch_radius: f64,
+    /// Winch torque `τ_W` (N·m); exclusive with `steady_link_force`.
+    pub winch_torque: Option<f64>,
+    /// The steady link force `f_L*` the winch is designed for (N): `τ_W = −f* r_W`.
+    pub steady_link_force: Option<f64>,
+    /// First-order lag on the ideal thrust and torque (s).
+    pub wrench_lag: f64,
+    /// Below this length the plant reports `tether_singularity` (m).
+    pub min_length: f64,
+    /// Beyond this azimuth the plant reports `tether_singularity` (deg).
+    pub max_azimuth_deg: f64,
+    /// `q(0) − q_d(0)`: `[l (m), φ (deg), δ (deg)]`.
+    pub initial_offset: [f64; 3],
+    /// The platform.
+    pub platform: PlatformSpec,
+    /// The link-coordinate reference.
+    pub reference: TetherReferenceSpec,
+    /// Encoder noise.
+    pub encoders: LinkEncoders,
+    /// Encoder period (s), a whole multiple of the physics step; default the control period.
+    pub encoder_period: Option<f64>,
+    /// Noise of the platform's feed.
+    pub platform_feed: PlatformFeedSensor,
+    /// Noise on the vehicle state the controller sees (position, velocity, attitude, rate).
+    pub state_noise: Option<NoisyTruth>,
+    /// Relative errors of the controller's model.
+    pub model_error: ModelErrorSpec,
+    /// Scoring.
+    pub score: ScoreSpec,
+}
+
+impl Default for TetherSpec {
+    fn default() -> Self {
+        Self {
+            winch_inertia: 0.15,
+            winch_radius: 0.2,
+            winch_torque: None,
+            steady_link_force: None,
+            wrench_lag: 0.0,
+            min_length: 0.05,
+            max_azimuth_deg: 80.0,
+            initial_offset: [0.0; 3],
+            platform: PlatformSpec::default(),
+            reference: TetherReferenceSpec::default(),
+            encoders: LinkEncoders::ideal(),
+            encoder_period: None,
+            platform_feed: PlatformFeedSensor::default(),
+            state_noise: None,
+            model_error: ModelErrorSpec::default(),
+            score: ScoreSpec::default(),
+        }
+    }
+}
+
+/// `[tether.platform]`; see the module docs.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlatformSpec {
+    /// `"at_rest"`, `"patrol"` or `"ship_deck"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Position (m): the resting platform's, the ship's at `t = 0`.
+    pub position: [f64; 3],
+    /// Heading (deg).
+    pub yaw_deg: f64,
+    /// Patrol: the rectangle's first corner (m).
+    pub corner: [f64; 3],
+    /// Patrol: sides along x and y (m).
+    pub size: [f64; 2],
+    /// Speed (m/s): the patrol's; the ship's forward speed.
+    pub speed: Option<f64>,
+    /// Patrol: duration of a quarter turn (s).
+    pub corner_time: f64,
+    /// Ship: heave `[amplitude (m), period (s), phase (rad)]`.
+    pub heave: [f64; 3],
+    /// Ship: roll `[amplitude (deg), period (s), phase (rad)]`.
+    pub roll_deg: [f64; 3],
+    /// Ship: pitch `[amplitude (deg), period (s), phase (rad)]`.
+    pub pitch_deg: [f64; 3],
+}
+
+impl Default for PlatformSpec {
+    fn default() -> Self {
+        let sea = ShipDeck::moderate_sea();
+        let osc = |o: Oscillation, k: f64| [o.amplitude * k, o.period, o.phase];
+        Self {
+            kind: "at_rest".into(),
+            position: [0.0; 3],
+            yaw_deg: 0.0,
+            corner: [-2.0, -1.0, 0.0],
+            size: [4.0, 2.0],
+            speed: None,
+            corner_time: 6.0,
+            heave: osc(sea.heave, 1.0),
+            roll_deg: osc(sea.roll, 180.0 / std::f64::consts::PI),
+            pitch_deg: osc(sea.pitch, 180.0 / std::f64::consts::PI),
+        }
+    }
+}
+
+impl PlatformSpec {
+    /// The platform's motion.
+    pub fn build(&self) -> Result<Arc<dyn PlatformMotion>, SimError> {
+        let p = v3(self.position);
+        hitch_core::error::check_vec3("tether.platform.position", &p, false)?;
+        hitch_core::error::check_finite("tether.platform.yaw_deg", self.yaw_deg)?;
+        let yaw = self.yaw_deg.to_radians();
+        Ok(match self.kind.as_str() {
+            "at_rest" => {
+                Arc::new(AtRest { p_w: p, q_wc: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) })
+            }
+            "patrol" => Arc::new(
+                RectanglePatrol::new(
+                    v3(self.corner),
+                    self.size[0],
+                    self.size[1],
+                    self.speed.unwrap_or(0.25),
+                    self.corner_time,
+                )
+                .map_err(at("tether.platform"))?,
+            ),
+            "ship_deck" => {
+                let osc =
+                    |a: [f64; 3], k: f64| Oscillation { amplitude: a[0] * k, period: a[1], phase: a[2] };
+                let deg = std::f64::consts::PI / 180.0;
+                let s = ShipDeck {
+                    p0: p,
+                    heading: yaw,
+                    speed: self.speed.unwrap_or(0.0),
+                    heave: osc(self.heave, 1.0),
+                    roll: osc(self.roll_deg, deg),
+                    pitch: osc(self.pitch_deg, deg),
+                };
+                s.validate().map_err(at("tether.platform"))?;
+                Arc::new(s)
+            }
+            other => {
+                return Err(ParamError::new(
+                    "tether.platform.type",
+                    format!("{other:?}"),
+                    "\"at_rest\", \"patrol\" or \"ship_deck\"",
+                )
+                .into());
+            }
+        })
+    }
+}
+
+/// `[tether.reference]`; see the module docs.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TetherReferenceSpec {
+    /// `"patrol"`, `"hold"` or `"plan"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Yaw (deg).
+    pub yaw_deg: f64,
+    /// Hold: `[l (m), φ (deg), δ (deg)]`.
+    pub q: [f64; 3],
+    /// Patrol: end of the take-off (s).
+    pub t_circ: f64,
+    /// Patrol: start of the landing (s).
+    pub t_land: f64,
+    /// Patrol: end (s).
+    pub t_end: f64,
+    /// Plan: waypoints `[l (m), φ (deg), δ (deg)]`.
+    pub waypoints: Vec<[f64; 3]>,
+    /// Plan: segment durations (s).
+    pub durations: Vec<f64>,
+    /// Plan: smallest link force (N).
+    pub f_min: f64,
+    /// Plan: largest link force (N).
+    pub f_max: f64,
+}
+
+impl Default for TetherReferenceSpec {
+    fn default() -> Self {
+        let p = PatrolTimes::paper();
+        Self {
+            kind: "hold".into(),
+            yaw_deg: 0.0,
+            q: [2.0, 60.0, 0.0],
+            t_circ: p.t_circ,
+            t_land: p.t_land,
+            t_end: p.t_end,
+            waypoints: Vec::new(),
+            durations: Vec::new(),
+            f_min: 2.0,
+            f_max: 8.0,
+        }
+    }
+}
+
+/// `[tether.model_error]`: relative errors of the controller's model parameters (`m = m_true
+/// (1 + e)`); `all` sets every one not given.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelErrorSpec {
+    /// Every parameter's error (when its own is not given).
+    pub all: Option<f64>,
+    /// Vehicle mass.
+    pub mass: Option<f64>,
+    /// Vehicle inertia (every axis).
+    pub inertia: Option<f64>,
+    /// Winch inertia.
+    pub winch_inertia: Option<f64>,
+    /// Winch radius.
+    pub winch_radius: Option<f64>,
+    /// Winch torque.
+    pub winch_torque: Option<f64>,
+}
+
+impl ModelErrorSpec {
+    /// The controller's model from the true one.
+    pub fn apply(&self, m: &TetherModel) -> Result<TetherModel, SimError> {
+        let e = |name: &str, v: Option<f64>| -> Result<f64, SimError> {
+            let x = v.or(self.all).unwrap_or(0.0);
+            if !(x.is_finite() && x > -1.0) {
+                return Err(ParamError::new(
+                    format!("tether.model_error.{name}"),
+                    x,
+                    "a finite number > -1 (relative)",
+                )
+                .into());
+            }
+            Ok(1.0 + x)
+        };
+        let out = TetherModel {
+            mass: m.mass * e("mass", self.mass)?,
+            inertia: m.inertia * e("inertia", self.inertia)?,
+            winch_inertia: m.winch_inertia * e("winch_inertia", self.winch_inertia)?,
+            winch_radius: m.winch_radius * e("winch_radius", self.winch_radius)?,
+            winch_torque: m.winch_torque * e("winch_torque", self.winch_torque)?,
+            gravity: m.gravity,
+        };
+        out.validate().map_err(at("tether.model_error"))?;
+        Ok(out)
+    }
+}
+
+/// `[tether.score]`.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScoreSpec {
+    /// Errors are scored from this time on (s).
+    pub transient: f64,
+    /// The window of the convergence-rate fit (s).
+    pub fit_window: [f64; 2],
+}
+
+impl Default for ScoreSpec {
+    fn default() -> Self {
+        Self { transient: 10.0, fit_window: [3.0, 10.0] }
+    }
+}
+
+/// A [`TetherTrajectory`] as the reference of a [`TetheredVehicle`] on the same platform: each
+/// reference carries the platform's state that the plant holds at its own clock (`x.t`, the
+/// step's time up to the rounding of the clock's sums) instead of evaluating the platform's
+/// motion a second time at the step's time; a moving platform's state costs about as much as the
+/// plant's derivative. Only the world-frame reference that the harness scores, checks and draws
+/// reads it (the controller has its own platform feed). On another platform than the plant's it
+/// is the trajectory itself.
+#[derive(Debug, Clone)]
+pub struct OnPlantPlatform(pub TetherTrajectory);
+
+impl ReferenceSource<TetheredVehicle> for OnPlantPlatform {
+    type Output = TetherReference;
+    fn reference(&mut self, c: &ReferenceContext<'_, TetheredVehicle>, _rng: &mut SimRng) -> TetherReference {
+        match &self.0.platform {
+            Some(p) if Arc::ptr_eq(p, c.plant.platform()) => TetherReference {
+                platform: Some(c.plant.platform_state(c.x.t)),
+                ..self.0.link_reference(c.t)
+            },
+            _ => self.0.eval(c.t),
+        }
+    }
+    fn preview(&self, t: f64) -> Option<TetherReference> {
+        Some(self.0.eval(t))
+    }
+    fn duration(&self) -> f64 {
+        Trajectory::duration(&self.0)
+    }
+    /// The same link path: the link part of the reference is then the same at every time, and
+    /// [`Self::reference_from`] adds this source's own platform state.
+    fn same_schedule(&self, other: &Self) -> bool {
+        self.0.path == other.0.path
+    }
+    fn reference_from(
+        &mut self,
+        c: &ReferenceContext<'_, TetheredVehicle>,
+        shared: &TetherReference,
+    ) -> TetherReference {
+        // `link_reference(c.t)` is `shared`'s link part: the same path at the same time.
+        let link = TetherReference { platform: None, ..*shared };
+        match &self.0.platform {
+            Some(p) if Arc::ptr_eq(p, c.plant.platform()) => {
+                TetherReference { platform: Some(c.plant.platform_state(c.x.t)), ..link }
+            }
+            Some(p) => TetherReference { platform: Some(p.state(c.t)), ..link },
+            None => link,
+        }
+    }
+}
+
+/// A validated `[tether]` section: what a run needs.
+#[derive(Debug, Clone)]
+pub struct TetherSetup {
+    /// The winch and link parameters.
+    pub params: TetherParams,
+    /// The platform's motion.
+    pub platform: Arc<dyn PlatformMotion>,
+    /// The link-coordinate reference.
+    pub reference: TetherTrajectory,
+    /// `q(0)`.
+    pub q0: Vector3<f64>,
+    /// The vehicle's initial rigid-body state.
+    pub initial: RigidBodyState,
+    /// The section as loaded.
+    pub spec: TetherSpec,
+    /// Whether the tether controller flies it (else a generic stack on the vehicle).
+    pub dfl: bool,
+}
+
+impl TetherSpec {
+    /// Validate the section against the vehicle and gravity.
+    pub fn build(
+        &self,
+        vehicle: &hitch_dynamics::MultirotorParams,
+        gravity: f64,
+    ) -> Result<TetherSetup, SimError> {
+        let winch_torque = match (self.winch_torque, self.steady_link_force) {
+            (Some(_), Some(_)) => {
+                return Err(ParamError::new(
+                    "tether.winch_torque",
+                    "given with tether.steady_link_force",
+                    "one of the two (steady_link_force designs the torque)",
+                )
+                .into());
+            }
+            (Some(t), None) => t,
+            (None, Some(f)) => winch_torque_for(f, self.winch_radius).map_err(at("tether"))?,
+            (None, None) => -1.0,
+        };
+        check_non_negative("tether.wrench_lag", self.wrench_lag)?;
+        let params = TetherParams {
+            winch_inertia: self.winch_inertia,
+            winch_radius: self.winch_radius,
+            winch_torque,
+            wrench_lag: self.wrench_lag,
+            min_length: self.min_length,
+            max_azimuth: self.max_azimuth_deg.to_radians(),
+        };
+        params.validate().map_err(at("tether"))?;
+        self.encoders.validate().map_err(at("tether.encoders"))?;
+        self.platform_feed.validate().map_err(at("tether.platform_feed"))?;
+        if let Some(n) = &self.state_noise {
+            n.validate().map_err(at("tether.state_noise"))?;
+        }
+        if let Some(p) = self.encoder_period {
+            check_positive("tether.encoder_period", p)?;
+        }
+        check_non_negative("tether.score.transient", self.score.transient)?;
+        let [a, b] = self.score.fit_window;
+        if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b) {
+            return Err(ParamError::new(
+                "tether.score.fit_window",
+                format!("[{a}, {b}]"),
+                "0 <= start < end (s)",
+            )
+            .into());
+        }
+        let platform = self.platform.build()?;
+        let r = &self.reference;
+        let yaw = r.yaw_deg.to_radians();
+        let deg = |q: [f64; 3]| Vector3::new(q[0], q[1].to_radians(), q[2].to_radians());
+        let model = TetherModel {
+            mass: vehicle.mass,
+            inertia: vehicle.inertia.diagonal(),
+            winch_inertia: params.winch_inertia,
+            winch_radius: params.winch_radius,
+            winch_torque,
+            gravity,
+        };
+        let reference = match r.kind.as_str() {
+            "patrol" => patrol_reference(
+                PatrolTimes { t_circ: r.t_circ, t_land: r.t_land, t_end: r.t_end },
+                yaw,
+                Some(platform.clone()),
+            )
+            .map_err(at("tether.reference"))?,
+            "hold" => {
+                let q = deg(r.q);
+                check_link("tether.reference.q", &q)?;
+                let path = hitch_trajectory::WaypointProblem {
+                    waypoints: vec![q, q],
+                    durations: vec![1.0],
+                    order: 4,
+                    start: hitch_trajectory::EndCondition::Rest,
+                    end: hitch_trajectory::EndCondition::Rest,
+                    t0: 0.0,
+                }
+                .solve()
+                .map_err(at("tether.reference"))?
+                .trajectory;
+                let mut path = path;
+                path.yaw = Some(
+                    hitch_trajectory::PiecewisePolynomial1::new(vec![0.0, 1.0], vec![vec![yaw]])
+                        .map_err(at("tether.reference"))?,
+                );
+                TetherTrajectory { path, platform: Some(platform.clone()) }
+            }
+            "plan" => {
+                let waypoints: Vec<Vector3<f64>> = r.waypoints.iter().map(|w| deg(*w)).collect();
+                for (i, w) in waypoints.iter().enumerate() {
+                    check_link(&format!("tether.reference.waypoints[{i}]"), w)?;
+                }
+                let plan = TensionBoundedPlan {
+                    waypoints,
+                    durations: r.durations.clone(),
+                    model,
+                    f_min: r.f_min,
+                    f_max: r.f_max,
+                    yaw,
+                };
+                plan.solve(Some(platform.clone())).map_err(|e| match e {
+                    hitch_trajectory::ConstrainedError::Invalid(p) => {
+                        SimError::Param(p.within("tether.reference"))
+                    }
+                    other => SimError::Scenario(format!("tether.reference: {other}")),
+                })?
+            }
+            other => {
+                return Err(ParamError::new(
+                    "tether.reference.type",
+                    format!("{other:?}"),
+                    "\"patrol\", \"hold\" or \"plan\"",
+                )
+                .into());
+            }
+        };
+        let r0 = reference.eval(0.0);
+        let off = deg(self.initial_offset);
+        let q0 = r0.q[0] + off;
+        check_link("tether.initial_offset (the start q_d(0) + offset)", &q0)?;
+        let quad = Multirotor::new(vehicle.clone()).map_err(at("vehicle"))?;
+        let plant = TetheredVehicle::new(quad, params, platform.clone()).map_err(at("tether"))?;
+        let x0 = plant.holding_state(q0, yaw, gravity);
+        use hitch_core::Plant;
+        let initial = plant.vehicle(&x0);
+        Ok(TetherSetup { params, platform, reference, q0, initial, spec: self.clone(), dfl: true })
+    }
+}
+
+/// `l > 0` and `|δ| < π/2`.
+fn check_link(field: &str, q: &Vector3<f64>) -> Result<(), SimError> {
+    if !(q.x.is_finite() && q.x > 0.0) {
+        return Err(ParamError::new(format!("{field}[0]"), q.x, "a link length > 0 (m)").into());
+    }
+    if !(q.z.is_finite() && q.z.abs() < std::f64::consts::FRAC_PI_2) {
+        return Err(
+            ParamError::new(format!("{field}[2]"), q.z.to_degrees(), "an azimuth in (-90, 90) deg").into()
+        );
+    }
+    if !q.y.is_finite() {
+        return Err(ParamError::new(format!("{field}[1]"), q.y, "a finite elevation").into());
+    }
+    Ok(())
+}
+
+impl TetherSetup {
+    /// The tethered vehicle under the tether controller, with its encoders and platform feed,
+    /// truth or noisy feedback, and the tether probe.
+    /// Built, then handed to `k` (flown now, or prepared for a campaign).
+    fn run_tether(&self, sc: &Scenario, opts: crate::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        let (setup, spec) = (self, &self.spec);
+        let quad = Multirotor::new(sc.params.clone()).map_err(at("vehicle"))?;
+        let plant = TetheredVehicle::new(quad, setup.params, setup.platform.clone()).map_err(at("tether"))?;
+        let yaw0 = setup.reference.eval(0.0).yaw[0];
+        let x0 = plant.holding_state(setup.q0, yaw0, sc.gravity);
+        let true_model = plant.model(sc.gravity);
+        let model = spec.model_error.apply(&true_model)?;
+        let c = &sc.file.controller;
+        let gains = TetherGains::from_poles(
+            c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),
+            c.yaw_poles.unwrap_or([-0.5, -1.0]),
+        )
+        .map_err(at("controller"))?;
+        let dfl = TetherDfl::new(model, gains).map_err(at("controller"))?;
+        let probe = TetherProbe::new(
+            spec.score.transient,
+            (spec.score.fit_window[0], spec.score.fit_window[1]),
+            true_model.steady_link_force(),
+        );
+        let e = &sc.file.estimator;
+        match e.kind.as_str() {
+            "mocap_imu" => {
+                // The vehicle's IMU and a motion-capture system feed the IMU + mocap filter,
+                // whose attitude and rate the controller uses ([estimator.imu], [estimator.mocap]).
+                let imu = hitch_sim::sensors::Imu::new(e.imu).map_err(at("estimator.imu"))?;
+                let mocap = hitch_sim::sensors::Mocap::new(e.mocap).map_err(at("estimator.mocap"))?;
+                let params = hitch_estimation::mocap_imu::MocapImuParams {
+                    mocap_position_std: e.mocap.position_std.max(1e-4),
+                    attitude_gain: e.attitude_gain,
+                    ..Default::default()
+                };
+                let filter = hitch_estimation::mocap_imu::MocapImuFilter::with_initial(params, &sc.initial);
+                let fb = hitch_sim::feedback::Estimated::new(filter, imu, mocap);
+                self.tether_stack(sc, plant, x0, dfl, fb, probe, opts)
+            }
+            _ => match &spec.state_noise {
+                Some(n) => self.tether_stack(sc, plant, x0, dfl, *n, probe, opts),
+                None => self.tether_stack(sc, plant, x0, dfl, Truth::default(), probe, opts),
+            },
+        }
+    }
+
+    /// The controller alone (ideal actuation) or followed by the allocation (rotors).
+    #[allow(clippy::too_many_arguments)]
+    fn tether_stack<F: Feedback<TetheredVehicle> + 'static>(
+        &self,
+        sc: &Scenario,
+        plant: TetheredVehicle,
+        x0: TetherState,
+        dfl: TetherDfl,
+        fb: F,
+        probe: TetherProbe,
+        opts: crate::RunOptions,
+    ) -> Result<Box<dyn PreparedRun>, SimError> {
+        if sc.file.vehicle.actuation == "ideal" {
+            return self.tether_sim(sc, plant, x0, dfl, fb, probe, opts);
+        }
+        let alloc = Allocator::new(
+            *plant.vehicle_model().layout(),
+            sc.params.min_rotor_thrust(),
+            sc.params.max_rotor_thrust(),
+        )
+        .map_err(at("vehicle"))?;
+        self.tether_sim(sc, plant, x0, dfl.then(alloc), fb, probe, opts)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn tether_sim<C, F>(
+        &self,
+        sc: &Scenario,
+        plant: TetheredVehicle,
+        x0: TetherState,
+        ctrl: C,
+        fb: F,
+        probe: TetherProbe,
+        opts: crate::RunOptions,
+    ) -> Result<Box<dyn PreparedRun>, SimError>
+    where
+        C: hitch_core::Controller<
+                Reference = TetherReference,
+                Aux = (hitch_core::tether::TetherCoordinates, hitch_core::tether::PlatformFeed),
+            > + 'static,
+        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+        F: Feedback<TetheredVehicle> + 'static,
+    {
+        let (setup, spec) = (self, &self.spec);
+        let cfg = sc.run_config(&opts);
+        let enc_period = spec.encoder_period.unwrap_or(cfg.control_period);
+        let reference = OnPlantPlatform(setup.reference.clone());
+        let b = Simulation::builder(plant, ctrl, reference)
+            .feedback(fb)
+            .aux_every(spec.platform_feed, cfg.control_period)
+            .aux_every(spec.encoders, enc_period)
+            .probe(probe)
+            .disturbances(sc.disturbances.clone())
+            .config(cfg);
+        let sim = sc.with_options(b, opts).build()?;
+        Ok(batched(sim, x0))
+    }
+}
+
+/// The tethered vehicle's family: `plant.kind = "tether"`, `[tether]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TetherFamily;
+
+impl Family for TetherFamily {
+    fn kind(&self) -> &'static str {
+        "tether"
+    }
+    fn summary(&self) -> &'static str {
+        "a multirotor tethered to a moving platform through a passive winch (Tognon & Franchi 2017)"
+    }
+    fn signals(&self) -> &'static [&'static str] {
+        &["tether_coordinates", "platform_feed"]
+    }
+    fn controllers(&self) -> Vec<ControllerInfo> {
+        vec![ControllerInfo {
+            name: "tether_dfl",
+            needs: &["tether_coordinates", "platform_feed"],
+            summary: "the paper's dynamic feedback linearization on the link coordinates",
+        }]
+    }
+    fn default_controller(&self) -> &'static str {
+        "tether_dfl"
+    }
+    fn load(&self, cx: &LoadContext<'_>, section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
+        let spec: TetherSpec = section.require(self.kind())?;
+        let e = &cx.file.estimator;
+        if cx.own_controller {
+            if !(e.kind == "truth" || (e.kind == "mocap_imu" && e.gnss.is_none())) {
+                return Err(ParamError::new(
+                    "estimator.type",
+                    format!("{:?}{}", e.kind, if e.gnss.is_some() { " with [estimator.gnss]" } else { "" }),
+                    "\"truth\" or \"mocap_imu\" (without GNSS) under the tether controller",
+                )
+                .into());
+            }
+            if e.kind != "truth" && spec.state_noise.is_some() {
+                return Err(ParamError::new(
+                    "tether.state_noise",
+                    "given with an estimator",
+                    "only with estimator.type = \"truth\" (the noise stands in for an estimator)",
+                )
+                .into());
+            }
+        } else if spec.state_noise.is_some() {
+            return Err(ParamError::new(
+                "tether.state_noise",
+                "given",
+                format!(
+                    "only under controller.type = \"tether_dfl\" ({:?} takes its state from [estimator])",
+                    cx.controller
+                ),
+            )
+            .into());
+        }
+        let mut setup = spec.build(cx.params, cx.gravity)?;
+        setup.dfl = cx.own_controller;
+        Ok(Box::new(setup))
+    }
+}
+
+impl Setup for TetherSetup {
+    fn section(&self) -> Option<toml::Value> {
+        toml::Value::try_from(&self.spec).ok()
+    }
+    fn start(&self) -> Option<RigidBodyState> {
+        Some(self.initial)
+    }
+    fn own_reference(&self) -> Option<(crate::AnyReference, String)> {
+        // The tether controller follows [tether.reference]; the vehicle reference is where the
+        // vehicle starts (what the log draws before the first update).
+        self.dfl.then(|| {
+            let hover = hitch_trajectory::Hover { p: self.initial.p_w, yaw: self.initial.yaw() };
+            (crate::AnyReference::Hover(hover), "[tether.reference]".to_string())
+        })
+    }
+    fn prepare(&self, sc: &Scenario, opts: crate::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        if self.dfl {
+            return self.run_tether(sc, opts);
+        }
+        // A generic stack flies the vehicle on its [reference]; the link is a disturbance it
+        // does not model.
+        let quad = Multirotor::new(sc.params.clone()).map_err(at("vehicle"))?;
+        let plant = TetheredVehicle::new(quad, self.params, self.platform.clone()).map_err(at("tether"))?;
+        let yaw0 = self.reference.eval(0.0).yaw[0];
+        let x0 = plant.holding_state(self.q0, yaw0, sc.gravity);
+        sc.generic_run(plant, x0, sc.reference.clone(), (), opts)
+    }
+    fn batches(&self) -> bool {
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn a_reference_on_the_plants_platform_is_the_trajectorys_with_the_plants_platform_state() {
+        let platform: Arc<dyn PlatformMotion> = Arc::new(RectanglePatrol::paper());
+        let quad = Multirotor::new(hitch_dynamics::params::tognon_tether()).unwrap();
+        let plant = TetheredVehicle::new(quad, TetherParams::paper(), platform.clone()).unwrap();
+        let traj = patrol_reference(PatrolTimes::paper(), 0.3, Some(platform.clone())).unwrap();
+        let mut rng = SimRng::seed_from_u64(7);
+        let estimate = RigidBodyState::default();
+        let mut x = plant.holding_state(Vector3::new(1.0, 1.2, 0.1), 0.3, 9.81);
+        for t in [0.0, 3.7, 12.25, 27.0, 41.5] {
+            // The plant's clock is the step's time up to the rounding of its sums.
+            x.t = t * (1.0 + 1e-15);
+            let c = ReferenceContext { t, plant: &plant, x: &x, estimate: &estimate };
+            let r = OnPlantPlatform(traj.clone()).reference(&c, &mut rng);
+            let e = traj.eval(t);
+            assert_eq!((r.q, r.yaw), (e.q, e.yaw), "t = {t}");
+            assert_eq!(r.platform, Some(plant.platform_state(x.t)));
+            let (pr, pe) = (r.vehicle_position().unwrap(), e.vehicle_position().unwrap());
+            assert!((pr - pe).norm() < 1e-12, "t = {t}: {:e}", (pr - pe).norm());
+            // On another platform than the plant's (even an equal motion), the trajectory's own.
+            let other = patrol_reference(PatrolTimes::paper(), 0.3, Some(Arc::new(RectanglePatrol::paper())))
+                .unwrap();
+            assert_eq!(OnPlantPlatform(other.clone()).reference(&c, &mut rng), other.eval(t));
+        }
+    }
+
+    #[test]
+    fn a_reference_handed_over_is_the_one_each_source_gives() {
+        // Sources on the same link path share a schedule; what one gives at a time, handed to
+        // another, is exactly what that one gives (its own platform's state on its own plant's,
+        // the trajectory's on another or none).
+        let mk = |slower: f64| -> Arc<dyn PlatformMotion> {
+            let p = RectanglePatrol::paper();
+            let speed = p.speed * slower;
+            Arc::new(RectanglePatrol::new(p.corner, p.length_x, p.length_y, speed, p.corner_time).unwrap())
+        };
+        let quad = Multirotor::new(hitch_dynamics::params::tognon_tether()).unwrap();
+        let (pa, pb) = (mk(1.0), mk(1.0));
+        let plant = TetheredVehicle::new(quad, TetherParams::paper(), pa.clone()).unwrap();
+        let path =
+            |p: Option<Arc<dyn PlatformMotion>>| patrol_reference(PatrolTimes::paper(), 0.3, p).unwrap();
+        let lead = OnPlantPlatform(path(Some(pa.clone())));
+        let mut rng = SimRng::seed_from_u64(3);
+        let estimate = RigidBodyState::default();
+        let mut x = plant.holding_state(Vector3::new(1.0, 1.2, 0.1), 0.3, 9.81);
+        let others = [path(Some(pa.clone())), path(Some(pb.clone())), path(Some(mk(0.9))), path(None)];
+        for t in [0.0, 6.1, 12.25, 30.0, 47.9] {
+            x.t = t * (1.0 + 1e-15);
+            let c = ReferenceContext { t, plant: &plant, x: &x, estimate: &estimate };
+            let shared = lead.clone().reference(&c, &mut rng);
+            for o in &others {
+                let mut src = OnPlantPlatform(o.clone());
+                assert!(lead.same_schedule(&src), "one link path");
+                assert_eq!(src.reference_from(&c, &shared), src.reference(&c, &mut rng), "t = {t}");
+            }
+        }
+        let yawed = OnPlantPlatform(patrol_reference(PatrolTimes::paper(), 0.4, Some(pa)).unwrap());
+        assert!(!lead.same_schedule(&yawed), "another yaw, another path");
+    }
+}

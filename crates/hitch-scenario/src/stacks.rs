@@ -1,0 +1,273 @@
+//! The generic controller stacks: controllers that need nothing but the vehicle's state, built
+//! from `[controller]` and `[estimator]` for **any** plant — hitch's or a user's.
+//!
+//! | `controller.type` | stack |
+//! |---|---|
+//! | `se3` | geometric SE(3) (Lee et al. 2010) with flatness feedforward → allocation |
+//! | `cascade` | position PD → acceleration inversion → attitude → rate → allocation |
+//! | `freyja` | Freyja's LQG (Kulkarni et al. 2021) → inversion → attitude → rate → allocation |
+//! | `euler_pid` | the Euler-angle position cascade of Mohammadi et al. (2021, eq. 5) → actuation |
+//! | `quad_backstepping` | Santos's backstepping position controller (Sec. 3.1, the paper's gains) → rate → allocation |
+//! | `quad_hierarchical` | Santos's hierarchical position controller (Sec. 3.2, default gains) → rate → allocation |
+//!
+//! The allocation is the vehicle's (`[vehicle]`, its rotor layout and thrust bounds) unless
+//! `vehicle.actuation = "ideal"`. The controller's model is the vehicle's ([`Scenario::model`]).
+//! The feedback is `[estimator]`'s: the truth, the IMU + motion-capture filter (optionally with
+//! GNSS), or the error-state EKF on IMU + GNSS (+ compass) — each generic over the plant, since
+//! an IMU feels the plant's own specific force ([`hitch_core::Plant::specific_force_b`]).
+//!
+//! A family builds a run of its plant under one of these with [`Scenario::generic_run`]; the
+//! result is a monomorphized simulation, flown alone or side by side in lanes.
+
+use crate::controller::ControllerInfo;
+use crate::fields::{at, v3};
+use crate::prepared::{Armed, Post, PreparedRun, batched_with_post};
+use crate::{RunOptions, Scenario};
+use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
+use hitch_control::force_control::{CascadeGains, PositionCascade};
+use hitch_control::hierarchical::{QuadHierarchical, QuadHierarchicalGains};
+use hitch_control::prelude::*;
+use hitch_core::lanes::BatchPlant;
+use hitch_core::{Controller, FlatReference, RotorLayout};
+use hitch_estimation::eskf::Eskf;
+use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
+use hitch_sim::SimError;
+use hitch_sim::feedback::{Aided, Estimated, Feedback, Scheduled, Truth};
+use hitch_sim::harness::{Integrator, Rk4, Simulation};
+use hitch_sim::probe::Probe;
+use hitch_sim::reference::ReferenceSource;
+use hitch_sim::sensors::{Imu, Mocap};
+
+/// The generic stacks, in report order: each needs nothing but the vehicle's state.
+pub const GENERIC: &[ControllerInfo] = &[
+    ControllerInfo { name: "se3", needs: &[], summary: "geometric SE(3) with flatness feedforward" },
+    ControllerInfo {
+        name: "freyja",
+        needs: &[],
+        summary: "Freyja's LQG with its bias observer over the lowering layers",
+    },
+    ControllerInfo {
+        name: "cascade",
+        needs: &[],
+        summary: "position PD over acceleration inversion, attitude and rate",
+    },
+    ControllerInfo {
+        name: "euler_pid",
+        needs: &[],
+        summary: "Mohammadi et al.'s Euler-angle position cascade (eq. 5)",
+    },
+    ControllerInfo {
+        name: "quad_backstepping",
+        needs: &[],
+        summary: "Santos's backstepping position controller over the rate loop",
+    },
+    ControllerInfo {
+        name: "quad_hierarchical",
+        needs: &[],
+        summary: "Santos's hierarchical position controller over the rate loop",
+    },
+];
+
+impl Scenario {
+    /// The vehicle's rotor layout (`[vehicle]`).
+    pub fn layout(&self) -> Result<RotorLayout, SimError> {
+        Ok(*hitch_dynamics::Multirotor::new(self.params.clone()).map_err(at("vehicle"))?.layout())
+    }
+
+    /// A run of `plant` from `x0` under the generic stack of `[controller]`, fed back as
+    /// `[estimator]` says, following `reference`, scored by `probe` (`()` for none), integrated
+    /// by RK4.
+    pub fn generic_run<P, R, Q>(
+        &self,
+        plant: P,
+        x0: P::State,
+        reference: R,
+        probe: Q,
+        opts: RunOptions,
+    ) -> Result<Box<dyn PreparedRun>, SimError>
+    where
+        P: BatchPlant + 'static,
+        P::State: 'static,
+        R: ReferenceSource<P, Output = FlatReference> + 'static,
+        Q: Probe<P, FlatReference, ()> + 'static,
+    {
+        self.generic_run_with::<P, R, Q, Rk4>(plant, x0, reference, probe, opts)
+    }
+
+    /// [`Scenario::generic_run`] with the integrator `I`.
+    pub fn generic_run_with<P, R, Q, I>(
+        &self,
+        plant: P,
+        x0: P::State,
+        reference: R,
+        probe: Q,
+        opts: RunOptions,
+    ) -> Result<Box<dyn PreparedRun>, SimError>
+    where
+        P: BatchPlant + 'static,
+        P::State: 'static,
+        R: ReferenceSource<P, Output = FlatReference> + 'static,
+        Q: Probe<P, FlatReference, ()> + 'static,
+        I: Integrator<P::State> + 'static,
+    {
+        let run = Run::<P, R, Q, I> { plant, x0, reference, probe, opts, _i: std::marker::PhantomData };
+        let model = self.model()?;
+        let c = &self.file.controller;
+        let p = &self.params;
+        let layout = self.layout()?;
+        let alloc =
+            Allocator::new(layout, p.min_rotor_thrust(), p.max_rotor_thrust()).map_err(at("vehicle"))?;
+        let ideal = self.file.vehicle.actuation == "ideal";
+        let lower = || {
+            AccelerationInversion::new(model, c.max_tilt_deg.to_radians())
+                .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
+                .then(RateController { model, k: v3(c.rate_gain) })
+        };
+        let rate = RateController { model, k: v3(c.rate_gain) };
+        macro_rules! fly {
+            ($stack:expr) => {{
+                let stack = $stack;
+                if ideal {
+                    self.with_feedback(run, stack)
+                } else {
+                    self.with_feedback(run, stack.then(alloc))
+                }
+            }};
+        }
+        match c.kind.as_str() {
+            "se3" => {
+                let mut se3 = Se3Controller::new(model, self.se3_gains()?);
+                se3.rate_feedforward = c.rate_feedforward;
+                fly!(se3)
+            }
+            "freyja" => fly!(self.freyja()?.then(lower())),
+            "cascade" => {
+                let g = self.se3_gains()?;
+                fly!(PositionPd { kp: g.kp, kv: g.kv }.then(lower()))
+            }
+            "quad_backstepping" => {
+                let law =
+                    QuadBackstepping::new(model, BacksteppingGains::paper()).map_err(at("controller"))?;
+                fly!(law.then(rate))
+            }
+            "quad_hierarchical" => {
+                let law = QuadHierarchical::new(model, QuadHierarchicalGains::default())
+                    .map_err(at("controller"))?;
+                fly!(law.then(rate))
+            }
+            "euler_pid" => {
+                let law = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal()))
+                    .map_err(at("controller"))?;
+                self.with_feedback(run, law.then(self.actuate(&layout)?))
+            }
+            other => Err(hitch_core::ParamError::new(
+                "controller.type",
+                format!("{other:?}"),
+                format!("a generic stack, one of {:?}", GENERIC.iter().map(|c| c.name).collect::<Vec<_>>()),
+            )
+            .into()),
+        }
+    }
+
+    /// The feedback `[estimator]` asks for, then the simulation.
+    fn with_feedback<P, R, Q, I, C>(
+        &self,
+        run: Run<P, R, Q, I>,
+        ctrl: C,
+    ) -> Result<Box<dyn PreparedRun>, SimError>
+    where
+        P: BatchPlant + 'static,
+        P::State: 'static,
+        R: ReferenceSource<P, Output = FlatReference> + 'static,
+        Q: Probe<P, FlatReference, ()> + 'static,
+        I: Integrator<P::State> + 'static,
+        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
+        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+    {
+        let e = &self.file.estimator;
+        if e.kind == "truth" {
+            return self.finish(run, ctrl, Truth::default());
+        }
+        if e.kind == "eskf" {
+            let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
+            let seed = run.opts.seed.unwrap_or(self.config.seed);
+            let filter = Eskf::new(e.eskf_params(), &e.initial_estimate(&self.initial, seed))
+                .map_err(at("estimator"))?;
+            let g = e.gnss.as_ref().expect("validated: eskf has a GNSS section");
+            let gnss = Scheduled::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
+            return match &e.compass {
+                None => self.finish(run, ctrl, Aided::new(filter, imu, gnss)),
+                Some(c) => {
+                    let compass = c.scheduled()?;
+                    self.finish(run, ctrl, Aided::new(filter, imu, (gnss, compass)))
+                }
+            };
+        }
+        let imu = Imu::new(e.imu).map_err(at("estimator.imu"))?;
+        let mocap = Mocap::new(e.mocap).map_err(at("estimator.mocap"))?;
+        let mut params = MocapImuParams {
+            mocap_position_std: e.mocap.position_std.max(1e-4),
+            attitude_gain: e.attitude_gain,
+            ..Default::default()
+        };
+        match &e.gnss {
+            None => {
+                let filter = MocapImuFilter::with_initial(params, &self.initial);
+                self.finish(run, ctrl, Estimated::new(filter, imu, mocap))
+            }
+            Some(g) => {
+                // Each aiding sensor on its own stream; the mocap keeps its own latency queue.
+                let r = &g.receiver;
+                params.gnss_position_std = r.horizontal_std.max(r.vertical_std).max(1e-3);
+                params.gyro_noise_density = e.imu.gyro_noise_density;
+                params.mocap_attitude_std = e.mocap.attitude_std;
+                let period = e.mocap.period;
+                let aiding = (
+                    Scheduled::new(mocap, "estimator.mocap", period, 0.0, 0.0)?,
+                    Scheduled::new(*r, "estimator.gnss", g.period, g.latency, g.dropout)?,
+                );
+                let filter = MocapImuFilter::with_initial(params, &self.initial);
+                self.finish(run, ctrl, Aided::new(filter, imu, aiding))
+            }
+        }
+    }
+
+    /// Build the simulation, ready to fly alone or in lanes.
+    fn finish<P, R, Q, I, C, F>(
+        &self,
+        run: Run<P, R, Q, I>,
+        ctrl: C,
+        fb: F,
+    ) -> Result<Box<dyn PreparedRun>, SimError>
+    where
+        P: BatchPlant + 'static,
+        P::State: 'static,
+        R: ReferenceSource<P, Output = FlatReference> + 'static,
+        Q: Probe<P, FlatReference, ()> + 'static,
+        I: Integrator<P::State> + 'static,
+        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
+        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
+        F: Feedback<P> + 'static,
+    {
+        let Run { plant, x0, reference, probe, opts, .. } = run;
+        let cfg = self.run_config(&opts);
+        let b = Simulation::builder(plant, ctrl, reference)
+            .feedback(fb)
+            .integrator::<I>()
+            .probe(probe)
+            .disturbances(self.disturbances.clone())
+            .config(cfg);
+        let sim = self.with_options(b, opts).build()?;
+        Ok(batched_with_post(Armed { sim, x0 }, Post::of(&self.reference)))
+    }
+}
+
+/// A run's plant, start, reference, probe and options on their way through the stack's layers.
+struct Run<P: hitch_core::Plant, R, Q, I> {
+    plant: P,
+    x0: P::State,
+    reference: R,
+    probe: Q,
+    opts: RunOptions,
+    _i: std::marker::PhantomData<I>,
+}
