@@ -124,3 +124,35 @@ fn every_slung_controller_type_flies_the_step_from_a_file() {
         }
     }
 }
+
+#[test]
+fn the_generic_wiring_flies_the_bare_vehicle_on_its_reference_and_holds_the_weight_with_an_offset() {
+    let r = hitch_scenario::Registry::standard();
+    let text = r.family("slung").unwrap().matrix().unwrap().scenario;
+    assert!(text.contains("wiring = \"generic\""));
+    let text = text.replace("duration = 30.0", "duration = 15.0");
+    let fly = |text: &str| {
+        let sc = r.load(&text.replace("[controller]", "[controller]\ntype = \"se3\"")).unwrap();
+        let run = sc.run(RunOptions::default()).unwrap();
+        *run.recorder.errors().values().last().unwrap()
+    };
+    // Generic: SE(3) on the bare 1 kg model, k_p,z = 8 s⁻², holds the 0.2 kg load's weight
+    // 0.2 g / 8 = 0.245 m low.
+    let generic = fly(&text);
+    assert!((generic - 0.2 * hitch_core::GRAVITY / 8.0).abs() < 3e-3, "{generic}");
+    // The family's own se3 carries the load's weight (model mass 1.2 kg): no offset.
+    let family = fly(&text.replace("wiring = \"generic\"", ""));
+    assert!(family < 3e-3, "{family}");
+    // Only a generic stack has a generic wiring; the field takes two values.
+    let e = r.load(&text.replace("[controller]", "[controller]\ntype = \"load_backstepping\"")).unwrap_err();
+    assert!(e.to_string().contains("controller.wiring"), "{e}");
+    assert!(e.to_string().contains("not a generic stack"), "{e}");
+    let e = r
+        .load(
+            &text
+                .replace("wiring = \"generic\"", "wiring = \"sideways\"")
+                .replace("[controller]", "[controller]\ntype = \"se3\""),
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("controller.wiring") && e.to_string().contains("sideways"), "{e}");
+}

@@ -54,6 +54,13 @@ pub struct ControllerSpec {
     /// plant family's own (`hitch list` shows which fit each plant); empty: the family's default.
     #[serde(rename = "type")]
     pub kind: String,
+    /// `"family"` (the default): `type` as the plant's family wires it; `"generic"`: the generic
+    /// stack of that name even where the family wires the name its own way (the slung load's
+    /// `se3`, `quad_backstepping` and `quad_hierarchical` follow the load's reference raised by
+    /// the cable, on the vehicle's and the load's mass; generic, they follow `[reference]` on
+    /// the controller's model, the load a disturbance they do not model).
+    #[serde(skip_serializing_if = "is_family_wiring")]
+    pub wiring: String,
     /// SE(3) gain preset: `"auto"` (by vehicle), `"crazyflie_100hz"`, `"rotorpy_crazyflie"`,
     /// `"medium_quad"`.
     pub gains: String,
@@ -137,6 +144,7 @@ impl Default for ControllerSpec {
     fn default() -> Self {
         Self {
             kind: String::new(),
+            wiring: "family".into(),
             gains: "auto".into(),
             kp: None,
             kv: None,
@@ -162,10 +170,34 @@ impl Default for ControllerSpec {
     }
 }
 
+fn is_family_wiring(w: &str) -> bool {
+    w == "family"
+}
+
 impl ControllerSpec {
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
+        match c.wiring.as_str() {
+            "family" => {}
+            "generic" if crate::stacks::GENERIC.iter().any(|g| g.name == c.kind) => {}
+            "generic" => {
+                return Err(ParamError::new(
+                    "controller.wiring",
+                    "\"generic\"",
+                    format!("\"family\" for controller.type {:?}, which is not a generic stack", c.kind),
+                )
+                .into());
+            }
+            other => {
+                return Err(ParamError::new(
+                    "controller.wiring",
+                    format!("{other:?}"),
+                    "\"family\" or \"generic\"",
+                )
+                .into());
+            }
+        }
         if c.poles.is_some() || c.yaw_poles.is_some() {
             hitch_control::tether_dfl::TetherGains::from_poles(
                 c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),

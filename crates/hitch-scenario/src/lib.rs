@@ -81,7 +81,9 @@ pub use families::tether::{TetherSetup, TetherSpec};
 pub use plant::PlantSpec;
 pub use prepared::PreparedRun;
 pub use reference::{AnyReference, ReferenceSpec, WaypointPlan};
-pub use registry::{Bound, CaseSpec, ControllerInfo, Family, LoadContext, Registry, Section, Setup};
+pub use registry::{
+    Bound, CaseSpec, ControllerInfo, Family, LoadContext, MatrixSpec, Registry, Section, Setup,
+};
 pub use vehicle::VehicleSpec;
 
 use fields::{at, v3};
@@ -347,6 +349,7 @@ impl Scenario {
         }
         let own_controller = registry.check_fit(family.as_ref(), &file.controller.kind)?;
         file.controller.validate()?;
+        let own_controller = own_controller && file.controller.wiring == "family";
         file.estimator.validate()?;
         let setup: Arc<dyn Setup> = {
             let cx = LoadContext {
@@ -456,6 +459,12 @@ impl Scenario {
     /// Whether runs of this scenario can fly side by side in lanes.
     pub fn batches(&self) -> bool {
         self.setup.batches()
+    }
+
+    /// The attachment's steady force on the vehicle held at rest at `p` (N, world), when the
+    /// family knows it ([`Setup::rest_force`]).
+    pub fn rest_force(&self, p: &nalgebra::Vector3<f64>) -> Option<nalgebra::Vector3<f64>> {
+        self.setup.rest_force(self, p)
     }
 
     /// Build the run `opts` describes without flying it: to fly it alone or beside others of

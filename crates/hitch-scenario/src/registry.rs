@@ -1,7 +1,8 @@
 //! The registry of plant families: what the scenario loader, `hitch run`, `hitch list`,
 //! campaigns and the validation suite (for the families' own cases) read to know which plants
-//! exist, which controllers fit them and how to build a run. (The controller × plant matrix
-//! still keeps its own list of plants: generating it from the registry is the next step.)
+//! exist, which controllers fit them and how to build a run; the controller × plant matrix
+//! reads it too ([`Family::matrix`]: a family that gives a matrix scenario is flown by every
+//! generic stack).
 //!
 //! A **family** ([`Family`]) is one value: a `plant.kind` id, the TOML section it reads (its
 //! own serde struct, strict about unknown fields), the signals its plant provides, the
@@ -34,6 +35,7 @@ use crate::{AnyReference, PreparedRun, RunOptions, Scenario, ScenarioFile};
 use hitch_core::RigidBodyState;
 use hitch_dynamics::MultirotorParams;
 use hitch_sim::SimError;
+use nalgebra::Vector3;
 use serde::de::DeserializeOwned;
 use std::any::Any;
 use std::fmt;
@@ -95,6 +97,30 @@ pub trait Family: Send + Sync + std::panic::RefUnwindSafe + std::panic::UnwindSa
     fn cases(&self) -> Vec<CaseSpec> {
         Vec::new()
     }
+    /// How the family enters the controller × plant matrix (hitch-validation's
+    /// `matrix.<controller>.<kind>`: every generic stack flies its plant), or `None` to stay out.
+    fn matrix(&self) -> Option<MatrixSpec> {
+        None
+    }
+}
+
+/// A family's entry in the controller × plant matrix: the scenario each generic stack flies
+/// and the pairings expected to fail.
+///
+/// The matrix reads `scenario` with the family's registry and sets, per run, `controller.type`
+/// (each generic stack the plant fits), `[reference]` (a hover at the start, or a 1 m smooth
+/// step along +x), `duration` and the logging; everything else is the file's. The plant should
+/// start at rest, and the controller's model should be the bare vehicle's, so that the
+/// attachment is a disturbance the controller does not model. The matrix predicts each
+/// controller's steady offset from [`Setup::rest_force`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MatrixSpec {
+    /// The scenario's TOML text.
+    pub scenario: &'static str,
+    /// `(controller, why)`: generic stacks expected to lose stability on this plant, and the
+    /// reason (the matrix marks their criteria as known deviations and also flies them on
+    /// rotors with thrust to spare).
+    pub saturating: Vec<(&'static str, &'static str)>,
 }
 
 /// A validation case a family declares: run one of its shipped scenarios and check its metrics.
@@ -158,6 +184,14 @@ pub trait Setup:
     /// Whether runs fly side by side in lanes ([`crate::PreparedRun::run_beside`]).
     fn batches(&self) -> bool {
         false
+    }
+    /// The steady force (N, world frame) the attachment applies to the vehicle held at rest at
+    /// `p`, everything else at rest too: what a controller without an integrator holds with a
+    /// position offset (the controller × plant matrix predicts that offset from it). `None`
+    /// when the family does not know it; the matrix then checks stability alone.
+    fn rest_force(&self, scenario: &Scenario, p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let _ = (scenario, p);
+        None
     }
 }
 

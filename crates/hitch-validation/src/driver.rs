@@ -85,10 +85,11 @@ pub fn run_all_with(
 }
 
 /// The validation cases the families of `registry` declare ([`hitch_scenario::Family::cases`]):
-/// each runs its family's shipped scenario (loaded with `registry`) and checks its criteria.
+/// each runs its family's shipped scenario (loaded with `registry`) and checks its criteria;
+/// then the controller × plant matrix over the registry's families ([`crate::matrix::cases`]).
 pub fn family_cases(registry: &hitch_scenario::Registry) -> Vec<Case> {
     use hitch_scenario::Bound;
-    registry
+    let mut cases: Vec<Case> = registry
         .cases()
         .into_iter()
         .map(|spec| {
@@ -112,7 +113,9 @@ pub fn family_cases(registry: &hitch_scenario::Registry) -> Vec<Case> {
                 Ok(CaseOutput::single(run, scenario_details(name, &scenario)))
             })
         })
-        .collect()
+        .collect();
+    cases.extend(crate::matrix::cases(registry));
+    cases
 }
 
 /// [`run_all_with`] over the cases `all`.
@@ -144,7 +147,7 @@ mod tests {
     #[test]
     fn a_group_selects_its_cases_and_a_prefix_that_is_not_one_is_an_error() {
         let all = crate::suite::cases();
-        let (controllers, plants) = (crate::matrix::CONTROLLERS.len(), crate::matrix::PLANTS.len());
+        let (controllers, plants) = (hitch_scenario::stacks::GENERIC.len(), 4);
         assert_eq!(select(&all, Some("matrix")).unwrap().len(), controllers * plants);
         assert_eq!(select(&all, Some("matrix.se3")).unwrap().len(), plants);
         assert_eq!(select(&all, Some("matrix.se3.tether")).unwrap().len(), 1);

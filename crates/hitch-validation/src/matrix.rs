@@ -14,13 +14,20 @@
 //! - `quad_hierarchical`: Santos's hierarchical position controller (Sec. 3.2, default gains)
 //!   over the rate loop.
 //!
-//! Plants, all on the generic 1 kg quadrotor and its controller model (the bare vehicle's mass
-//! and inertia):
+//! **Plants come from the registry.** Every family that gives a matrix scenario
+//! ([`hitch_scenario::Family::matrix`]) is a column, flown by every generic stack that fits it:
+//! [`cases`] takes the registry, so a user's family enters the matrix the way hitch's do. Each
+//! run is that scenario file with `controller.type`, `[reference]` (a hover at the start, or the
+//! step), `duration` and the logging set by the matrix; the case's details carry the file as
+//! flown, which `hitch run` reproduces. hitch's four, all on the generic 1 kg quadrotor and its
+//! controller model (the bare vehicle's mass and inertia):
 //!
 //! - `multirotor`: the vehicle alone;
 //! - `tether`: linked to a still winch by the taut link of Tognon & Franchi (2017), held 2 m out
 //!   at 60° elevation: the link's steady 5 N pull is the disturbance;
-//! - `slung`: a 0.2 kg load on a 0.5 m cable (hybrid model): its weight and swing;
+//! - `slung`: a 0.2 kg load on a 0.5 m cable (hybrid model): its weight and swing; the file asks
+//!   for the generic wiring (`controller.wiring = "generic"`), since the slung family's own
+//!   `se3` and Santos's quadrotor laws would carry the load's weight;
 //! - `contact`: the contact tool's vehicle (1.05 kg) in free flight, far from any surface.
 //!
 //! Each case flies two runs from the plant's equilibrium at the start point: a hover of 30 s and
@@ -47,7 +54,9 @@
 //! (`K_Ω r × r_d = (K_v/n) r_d × a`). `F` is zero on the multirotor and the contact tool in free
 //! flight, the load's weight `−m_L g e₃` under the slung load, and the winch's steady pull
 //! `−(−τ_W / r_W) d` = 5 N toward the winch on the tether, whose direction `d` depends on where
-//! the offset puts the vehicle (solved by bisection on the link's elevation).
+//! the offset puts the vehicle. Each family gives `F` at a point
+//! ([`hitch_scenario::Setup::rest_force`]); the matrix solves `e = offset(F(p_ref − e))` by
+//! Newton's method, and checks only stability where a family does not know `F`.
 //!
 //! Criteria: `stable` (the promise), the final errors within 3 mm of the closed-form offsets
 //! (the runs end 29 s after the last reference motion; Freyja's slow bias loop on the tether's
@@ -55,7 +64,8 @@
 //! the step tracked within 1 cm RMS (ours; measured 0.1–6.6 mm).
 //!
 //! One pairing loses stability: Santos's hierarchical controller on the tether, where the
-//! link's pull takes 73 % of the 1 kg vehicle's thrust at rest ([`saturates`] says why). Its
+//! link's pull takes 73 % of the 1 kg vehicle's thrust at rest (the tether family's
+//! [`hitch_scenario::MatrixSpec::saturating`] says why). Its
 //! criteria are marked as a known deviation, and the case also flies the same runs on rotors
 //! with thrust to spare (`roomy_*` metrics, logged as the case's run; the failing step is
 //! logged beside it as `<case>.saturating.mcap`), where the law holds the closed-form offsets.
@@ -67,189 +77,124 @@
 //! their error messages (`tether_dfl_on_multirotor`, `load_controller_on_tether`,
 //! `force_control_on_slung_load`, `controller_needs_signal_on_multirotor`).
 
-use crate::case::{CaseOutput, CaseRun};
+use crate::case::{CaseOutput, CaseRun, scenario_details};
 use crate::{Case, Criterion, ValidationError};
-use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
-use hitch_control::force_control::{CascadeGains, PositionCascade};
-use hitch_control::freyja::{FreyjaController, FreyjaParams};
-use hitch_control::hierarchical::{QuadHierarchical, QuadHierarchicalGains};
-use hitch_control::prelude::*;
-use hitch_core::Plant;
-use hitch_dynamics::contact_tool::{ContactTool, ContactToolParams, ToolParams};
-use hitch_dynamics::platform::AtRest;
-use hitch_dynamics::slung_load::{SlungLoad, SlungLoadParams};
-use hitch_dynamics::tether::{TetherParams, TetheredVehicle};
-use hitch_dynamics::{Multirotor, MultirotorParams, params};
-use hitch_scenario::ControllerSpec;
+use hitch_control::backstepping::BacksteppingGains;
+use hitch_control::force_control::CascadeGains;
+use hitch_control::hierarchical::QuadHierarchicalGains;
+use hitch_scenario::{Registry, RunOptions, Scenario};
 use hitch_sim::RunResult;
-use hitch_sim::harness::{SimConfig, Simulation, Termination};
+use hitch_sim::harness::Termination;
 use hitch_sim::metrics::Metrics;
-use hitch_trajectory::SmoothStep;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde_json::json;
 use std::path::Path;
-use std::sync::Arc;
-
-/// The generic controllers, in report order.
-pub const CONTROLLERS: [&str; 6] =
-    ["se3", "freyja", "cascade", "euler_pid", "quad_backstepping", "quad_hierarchical"];
-/// The plants, in report order.
-pub const PLANTS: [&str; 4] = ["multirotor", "tether", "slung", "contact"];
-/// The plant-specific controllers and the case groups that fly them.
-pub const SPECIFIC: [(&str, &str, &str); 3] = [
-    ("`TetherDfl`", "tether", "tether.*"),
-    ("`LoadBackstepping`, `LoadHierarchical`, `LoadGeometric`", "slung", "slung.*"),
-    ("`ParallelForceControl`", "contact", "contact.*"),
-];
 
 /// Hover duration (s).
 const HOVER: f64 = 30.0;
 /// Step run duration (s).
 const STEP_RUN: f64 = 30.0;
+/// The step: length along +x (m), onset (s), rise time (s).
+const STEP: (f64, f64, f64) = (1.0, 1.0, 3.0);
 /// Speed below which a run has settled (m/s).
 const SETTLED: f64 = 0.02;
+/// Rotor speed limit of the "roomy" variant (rad/s): thrust-to-weight 3.3 instead of 2 on the
+/// generic 1 kg quadrotor.
+const ROOMY_ROTOR_SPEED: f64 = 900.0;
 
 fn sim_err(id: &str) -> impl Fn(hitch_sim::SimError) -> ValidationError + '_ {
     move |e| ValidationError::Sim { case: id.into(), source: e }
 }
 
-/// The reference of a run: a hover (`to == from`) or the step.
-fn reference(from: Vector3<f64>, step: bool) -> SmoothStep {
-    let to = if step { from + Vector3::new(1.0, 0.0, 0.0) } else { from };
-    SmoothStep { from, to, yaw_from: 0.0, yaw_to: 0.0, t0: 1.0, duration: 3.0 }
+/// The generic stacks that fly the plant of `kind` (all of them on a registered plant: they
+/// need nothing but the vehicle's state), in report order.
+pub fn controllers(registry: &Registry, kind: &str) -> Vec<&'static str> {
+    let fit = registry.fitting(kind).unwrap_or_default();
+    hitch_scenario::stacks::GENERIC
+        .iter()
+        .map(|c| c.name)
+        .filter(|n| fit.iter().any(|f| f.name == *n))
+        .collect()
 }
 
-fn config(step: bool, logged: bool) -> SimConfig {
-    SimConfig {
-        duration: if step { STEP_RUN } else { HOVER },
-        log_period: logged.then_some(0.02),
-        trace_period: logged.then_some(0.02),
-        ..SimConfig::default()
-    }
+/// The plant kinds in the matrix: the families of `registry` that give a matrix scenario, in
+/// registration order.
+pub fn plants(registry: &Registry) -> Vec<&'static str> {
+    registry.families().filter(|f| f.matrix().is_some()).map(|f| f.kind()).collect()
 }
 
-/// Fly `$plant` from `$x0` under controller `$ctrl` (a name) with the bare vehicle's
-/// parameters `$p` and rotor layout `$layout`.
-macro_rules! fly {
-    ($id:expr, $ctrl:expr, $plant:expr, $x0:expr, $p:expr, $layout:expr, $step:expr, $mcap:expr) => {{
-        let id: &str = $id;
-        let p: &MultirotorParams = $p;
-        let perr = |e: hitch_core::ParamError| sim_err(id)(e.into());
-        let model = VehicleModel::new(p.mass, p.inertia.diagonal()).map_err(perr)?;
-        let alloc = Allocator::new($layout, p.min_rotor_thrust(), p.max_rotor_thrust()).map_err(perr)?;
-        let spec = ControllerSpec::default();
-        let v3 = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
-        let start = $x0;
-        let r = reference($plant.vehicle(&start).p_w, $step);
-        let mcap: Option<&Path> = $mcap;
-        macro_rules! go {
-            ($stack:expr) => {{
-                let mut b = Simulation::builder($plant, $stack, r).config(config($step, mcap.is_some()));
-                if let Some(m) = mcap {
-                    b = b.log_to(m, p.arm_length);
-                }
-                b.build().map_err(sim_err(id))?.run(start).map_err(sim_err(id))?
-            }};
-        }
-        let rate = RateController { model, k: v3(spec.rate_gain) };
-        let lower = AccelerationInversion::new(model, spec.max_tilt_deg.to_radians())
-            .then(AttitudeController { k: v3(spec.attitude_gain), max_rate: v3(spec.max_rate) })
-            .then(RateController { model, k: v3(spec.rate_gain) });
-        match $ctrl {
-            "se3" => go!(Se3Controller::new(model, Se3Gains::medium_quad()).then(alloc)),
-            "freyja" => {
-                let f = FreyjaController::new(FreyjaParams::default())
-                    .map_err(|e| sim_err(id)(hitch_sim::SimError::Scenario(e.to_string())))?;
-                go!(f.then(lower).then(alloc))
-            }
-            "cascade" => {
-                let g = Se3Gains::medium_quad();
-                go!(PositionPd { kp: g.kp, kv: g.kv }.then(lower).then(alloc))
-            }
-            "quad_backstepping" => {
-                let c = QuadBackstepping::new(model, BacksteppingGains::paper()).map_err(perr)?;
-                go!(c.then(rate).then(alloc))
-            }
-            "quad_hierarchical" => {
-                let c = QuadHierarchical::new(model, QuadHierarchicalGains::default()).map_err(perr)?;
-                go!(c.then(rate).then(alloc))
-            }
-            "euler_pid" => {
-                let c = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal()))
-                    .map_err(perr)?;
-                go!(c.then(Actuate::rotors(alloc)))
-            }
-            other => return Err(ValidationError::UnknownCase(format!("matrix controller {other:?}"))),
-        }
-    }};
-}
-
-/// One run of case `id`.
-/// `rotor_speed_max` overrides the vehicle's (rad/s).
-fn run(
-    id: &str,
-    ctrl: &str,
-    plant: &str,
+/// One run of the matrix: what the matrix sets in the family's scenario.
+#[derive(Debug, Clone, Copy)]
+struct RunSpec {
     step: bool,
-    mcap: Option<&Path>,
-    rotor_speed_max: Option<f64>,
-) -> Result<RunResult, ValidationError> {
-    let mut p = params::generic_1kg();
-    if let Some(w) = rotor_speed_max {
-        p.rotor_speed_max = w;
-    }
-    let g = hitch_core::GRAVITY;
-    let perr = |e: hitch_core::ParamError| sim_err(id)(e.into());
-    let quad = Multirotor::new(p.clone()).map_err(perr)?;
-    let layout = *quad.layout();
-    Ok(match plant {
-        "multirotor" => {
-            let x0 = quad.hover_state(Vector3::new(0.0, 0.0, 2.0));
-            fly!(id, ctrl, quad.clone(), x0, &p, layout, step, mcap)
-        }
-        "tether" => {
-            let pl = TetheredVehicle::new(quad, TetherParams::paper(), Arc::new(AtRest::default()))
-                .map_err(perr)?;
-            let x0 = pl.holding_state(Vector3::new(2.0, 60f64.to_radians(), 0.0), 0.0, g);
-            fly!(id, ctrl, pl.clone(), x0, &p, layout, step, mcap)
-        }
-        "slung" => {
-            let pl =
-                SlungLoad::new(quad, SlungLoadParams { load_mass: 0.2, cable_length: 0.5, hybrid: true })
-                    .map_err(perr)?;
-            let x0 = pl.hanging_state(Vector3::new(0.0, 0.0, 2.0));
-            fly!(id, ctrl, pl.clone(), x0, &p, layout, step, mcap)
-        }
-        "contact" => {
-            let pc = crate::contact::vehicle();
-            let v = Multirotor::new(pc.clone()).map_err(perr)?;
-            let layout = *v.layout();
-            let pl = ContactTool::new(
-                v,
-                ContactToolParams { tool: ToolParams::mohammadi2021(), surfaces: vec![], cart: None },
-            )
-            .map_err(perr)?;
-            let x0 = pl.hover_state(Vector3::new(0.0, 0.0, 2.0), 0.0);
-            fly!(id, ctrl, pl.clone(), x0, &pc, layout, step, mcap)
-        }
-        other => return Err(ValidationError::UnknownCase(format!("matrix plant {other:?}"))),
-    })
+    roomy: bool,
 }
 
-/// Rotor speed limit of the "roomy" variant (rad/s): thrust-to-weight 3.3 instead of 2.
-const ROOMY_ROTOR_SPEED: f64 = 900.0;
+/// The family's matrix scenario as a value, with `controller.type = ctrl`.
+fn base(registry: &Registry, kind: &str, ctrl: &str) -> Result<toml::Value, ValidationError> {
+    let family =
+        registry.family(kind).map_err(|e| ValidationError::UnknownCase(format!("matrix plant: {e}")))?;
+    let spec = family.matrix().ok_or_else(|| {
+        ValidationError::UnknownCase(format!("matrix plant {kind:?}: its family gives no matrix scenario"))
+    })?;
+    let mut v: toml::Value = toml::from_str(spec.scenario)
+        .map_err(|e| ValidationError::Io(format!("the {kind} family's matrix scenario: {e}")))?;
+    set(&mut v, &["controller", "type"], ctrl.into());
+    Ok(v)
+}
 
-/// Why pairing `ctrl` with `plant` is expected to lose stability on the rotors' thrust limit,
-/// when it is; see the module docs.
-pub fn saturates(ctrl: &str, plant: &str) -> Option<&'static str> {
-    (ctrl == "quad_hierarchical" && plant == "tether").then_some(
-        "the link's 5 N pull takes 73 % of the rotors' thrust at rest (14.4 of 19.6 N, \
-         thrust-to-weight 2): while the winch reels the vehicle in, the hierarchical law (which \
-         assumes its thrust is delivered) swings into an over-tilt at 2.45 s (hover) and \
-         diverges in the step; on rotors with thrust to spare (ω_max 900 rad/s, \
-         thrust-to-weight 3.3) the same law holds the closed-form offsets (`roomy_*`), so the \
-         loss is the thrust limit's",
-    )
+/// Set `path` in the table `v`, making the tables on the way.
+fn set(v: &mut toml::Value, path: &[&str], value: toml::Value) {
+    let (last, tables) = path.split_last().expect("a path");
+    let mut t = v;
+    for k in tables {
+        let table = t.as_table_mut().expect("tables on the way");
+        t = table.entry(*k).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    }
+    t.as_table_mut().expect("a table").insert((*last).into(), value);
+}
+
+fn array(p: Vector3<f64>) -> toml::Value {
+    toml::Value::Array(p.iter().map(|x| toml::Value::Float(*x)).collect())
+}
+
+/// The scenario of one run of `ctrl` on `kind`: the family's file with the matrix's reference,
+/// duration, logging and (roomy) rotor limit.
+fn scenario(
+    registry: &Registry,
+    kind: &str,
+    ctrl: &str,
+    run: RunSpec,
+) -> Result<Scenario, hitch_sim::SimError> {
+    let mut v = base(registry, kind, ctrl).map_err(|e| hitch_sim::SimError::Scenario(e.to_string()))?;
+    if run.roomy {
+        set(&mut v, &["vehicle", "rotor_speed_max"], ROOMY_ROTOR_SPEED.into());
+    }
+    // Where the plant starts: as the family sets it, or at `[initial] position` (held there,
+    // for the file without a reference to load).
+    let mut probe = v.clone();
+    let held = probe.get("initial").and_then(|i| i.get("position")).cloned();
+    if let (None, Some(p)) = (probe.get("reference"), held) {
+        set(&mut probe, &["reference", "type"], "hover".into());
+        set(&mut probe, &["reference", "position"], p);
+    }
+    let start = registry.load_value(probe)?.initial.p_w;
+    let mut r = toml::Table::new();
+    if run.step {
+        let (len, t0, rise) = STEP;
+        r.insert("type".into(), "step".into());
+        r.insert("from".into(), array(start));
+        r.insert("to".into(), array(start + Vector3::new(len, 0.0, 0.0)));
+        r.insert("t0".into(), t0.into());
+        r.insert("duration".into(), rise.into());
+    } else {
+        r.insert("type".into(), "hover".into());
+        r.insert("position".into(), array(start));
+    }
+    set(&mut v, &["reference"], toml::Value::Table(r));
+    set(&mut v, &["duration"], (if run.step { STEP_RUN } else { HOVER }).into());
+    set(&mut v, &["rates", "log_period"], 0.02.into());
+    registry.load_value(v)
 }
 
 /// The largest speed over the last 2 s of a run (from its control-rate positions).
@@ -266,42 +211,69 @@ fn final_error(run: &RunResult) -> f64 {
     run.recorder.errors().values().last().copied().unwrap_or(f64::NAN)
 }
 
-/// The position gains and the bias clamp (`None`: no compensation) of controller `ctrl`.
-fn stiffness(ctrl: &str) -> (Vector3<f64>, Option<Vector3<f64>>) {
+/// What sets a controller's steady offset: its position gains `k_p` (s⁻²), the clamp of its
+/// bias compensation (`None`: none), and whether its `r_d` rate leans (the backstepping law).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stiffness {
+    /// Position gains per axis (s⁻²).
+    pub kp: Vector3<f64>,
+    /// The bias estimate's clamp per axis (m/s²), when the controller compensates.
+    pub clamp: Option<Vector3<f64>>,
+    /// Santos's backstepping: `(K_Ω, K_v)` of its `r_d` rate (eq. 31).
+    pub lean: Option<(f64, f64)>,
+}
+
+/// The stiffness of generic stack `ctrl` as scenario `sc` configures it; `None` for a stack
+/// whose offset has no closed form here (Freyja with the discrete LQR design).
+pub fn stiffness(sc: &Scenario, ctrl: &str) -> Option<Stiffness> {
+    let plain = |kp| Some(Stiffness { kp, clamp: None, lean: None });
     match ctrl {
-        "se3" | "cascade" => (Se3Gains::medium_quad().kp, None),
+        "se3" | "cascade" => plain(sc.se3_gains().ok()?.kp),
         "freyja" => {
-            let f = FreyjaParams::default();
-            let kp = Vector3::new(f.q[0] / f.r[0], f.q[1] / f.r[1], f.q[2] / f.r[2]).map(f64::sqrt);
-            (kp, Some(f.observer.bias_limit))
+            let c = &sc.file.controller;
+            if c.lqr_design != "continuous" {
+                return None;
+            }
+            // The continuous LQR on a double integrator: k_p = √(q_p / r) per axis.
+            let kp = Vector3::new(c.q[0] / c.r[0], c.q[1] / c.r[1], c.q[2] / c.r[2]).map(f64::sqrt);
+            let clamp = c.bias_compensation.then(|| Vector3::from(c.observer.bias_limit));
+            Some(Stiffness { kp, clamp, lean: None })
         }
-        "quad_backstepping" => (Vector3::repeat(BacksteppingGains::paper().kp), None),
-        "quad_hierarchical" => (Vector3::repeat(QuadHierarchicalGains::default().kp), None),
-        _ => (CascadeGains::for_inertia(&Vector3::repeat(0.01)).kp, None),
+        "quad_backstepping" => {
+            let b = BacksteppingGains::paper();
+            Some(Stiffness { kp: Vector3::repeat(b.kp), clamp: None, lean: Some((b.k_omega, b.kv)) })
+        }
+        "quad_hierarchical" => plain(Vector3::repeat(QuadHierarchicalGains::default().kp)),
+        "euler_pid" => plain(CascadeGains::for_inertia(&sc.params.inertia.diagonal()).kp),
+        _ => None,
     }
 }
 
-/// The offset `e = p_ref − p` at which controller `ctrl` (mass `m`) holds the vehicle at rest
-/// against the steady force `f` (planar: `f` in the x–z plane).
-fn offset_for(ctrl: &str, f: &Vector3<f64>, m: f64) -> Vector3<f64> {
-    let (kp, clamp) = stiffness(ctrl);
+/// The offset `e = p_ref − p` at which a controller of stiffness `k` and model mass `m` holds
+/// the vehicle at rest against the steady force `f`, under gravity `g`.
+pub fn offset_for(k: &Stiffness, f: &Vector3<f64>, m: f64, g: f64) -> Vector3<f64> {
     // At rest the thrust balances gravity and `f`: thrust/m = g e₃ + a with a = −f/m, which is
     // also the acceleration the controllers' thrust model sees.
     let a = -f / m;
-    if ctrl == "quad_backstepping" {
+    let up = Vector3::new(0.0, 0.0, g);
+    if let Some((k_omega, kv)) = k.lean {
         // Its r_d rate carries −K_v a (eq. 31): at rest Ω = K_Ω r × r_d + r_d × ṙ_d = 0 with
-        // ṙ_d = −K_v Π_{r_d} a / n, so r_d leans off the thrust axis r. Angles β from +z
-        // toward +x: K_Ω sin(β_d − β) = (K_v/n)(cos β_d a_x − sin β_d a_z).
-        let b = BacksteppingGains::paper();
-        let t = Vector3::new(0.0, 0.0, hitch_core::GRAVITY) + a;
-        let (n, beta) = (t.norm(), t.x.atan2(t.z));
-        let h = |bd: f64| b.k_omega * (bd - beta).sin() - b.kv / n * (bd.cos() * a.x - bd.sin() * a.z);
-        let bd = bisect(h, beta - 1.0, beta + 1.0);
-        let u = Vector3::new(bd.sin(), 0.0, bd.cos()) * n;
-        return (u - Vector3::new(0.0, 0.0, hitch_core::GRAVITY)).component_div(&kp);
+        // ṙ_d = −K_v Π_{r_d} a / n, so r_d leans off the thrust axis r, in the plane of r and
+        // a: r_d = cos γ r + sin γ u and K_Ω sin γ = (K_v/n)(cos γ a·u − sin γ a·r).
+        let t = up + a;
+        let (n, r) = (t.norm(), t.normalize());
+        let across = a - r * a.dot(&r);
+        let Some(u) = across.try_normalize(1e-12) else {
+            return a.component_div(&k.kp);
+        };
+        let (ar, au) = (a.dot(&r), a.dot(&u));
+        let h = |gm: f64| k_omega * gm.sin() - kv / n * (gm.cos() * au - gm.sin() * ar);
+        let gm = bisect(h, -1.0, 1.0);
+        let rd = r * gm.cos() + u * gm.sin();
+        return (rd * n - up).component_div(&k.kp);
     }
-    let c = clamp.map_or(Vector3::zeros(), |l| (-a).zip_map(&l, |ai, li| ai.clamp(-li, li)));
-    (a + c).component_div(&kp)
+    let c = k.clamp.map_or(Vector3::zeros(), |l| (-a).zip_map(&l, |ai, li| ai.clamp(-li, li)));
+    (a + c).component_div(&k.kp)
 }
 
 /// A root of `h` in `[lo, hi]` (where it changes sign) by bisection.
@@ -317,35 +289,81 @@ fn bisect(h: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// The closed-form steady offset |e| of `ctrl` on `plant` for the reference `p_ref` (the
-/// module docs derive it).
-pub fn predicted_offset(ctrl: &str, plant: &str, p_ref: Vector3<f64>) -> f64 {
-    let m = params::generic_1kg().mass;
-    match plant {
-        "slung" => offset_for(ctrl, &Vector3::new(0.0, 0.0, -0.2 * hitch_core::GRAVITY), m).norm(),
-        "tether" => {
-            let t = TetherParams::paper();
-            let pull = -t.winch_torque / t.winch_radius;
-            // The link's elevation θ at rest: the vehicle p = p_ref − e(θ) lies along d(θ).
-            let e = |th: f64| offset_for(ctrl, &(-pull * Vector3::new(th.cos(), 0.0, th.sin())), m);
-            let r = |th: f64| {
-                let p = p_ref - e(th);
-                p.z.atan2(p.x) - th
-            };
-            e(bisect(r, 1e-6, std::f64::consts::FRAC_PI_2 - 1e-6)).norm()
+/// The closed-form steady offset `e` of a controller of stiffness `k` (model mass `m`, gravity
+/// `g`) holding the reference `p_ref` against the attachment's force `force(p)` at the
+/// vehicle's position `p = p_ref − e`: the root of `e − offset(force(p_ref − e))`, by Newton's
+/// method with a finite-difference Jacobian; `None` where `force` is unknown or the iteration
+/// does not converge.
+pub fn predicted_offset(
+    k: &Stiffness,
+    m: f64,
+    g: f64,
+    force: impl Fn(&Vector3<f64>) -> Option<Vector3<f64>>,
+    p_ref: Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let res = |e: &Vector3<f64>| force(&(p_ref - e)).map(|f| e - offset_for(k, &f, m, g));
+    let mut e = Vector3::zeros();
+    for _ in 0..50 {
+        let r = res(&e)?;
+        if r.norm() < 1e-13 {
+            return Some(e);
         }
-        _ => 0.0,
+        let h = 1e-7;
+        let mut jac = Matrix3::zeros();
+        for i in 0..3 {
+            let mut d = e;
+            d[i] += h;
+            jac.set_column(i, &((res(&d)? - r) / h));
+        }
+        e -= jac.try_inverse()? * r;
     }
+    (res(&e)?.norm() < 1e-10).then_some(e)
 }
 
-/// `matrix.<ctrl>.<plant>`; see the module docs.
-pub fn fly_case(id: &str, ctrl: &str, plant: &str, mcap: &Path) -> Result<CaseOutput, ValidationError> {
-    let saturating = saturates(ctrl, plant).is_some();
+/// The predicted |e| of the run of `sc` (its controller, model and attachment) at `p_ref`.
+fn predicted(sc: &Scenario, ctrl: &str, p_ref: Vector3<f64>) -> Option<f64> {
+    let k = stiffness(sc, ctrl)?;
+    let m = sc.model().ok()?.mass;
+    predicted_offset(&k, m, sc.gravity, |p| sc.rest_force(p), p_ref).map(|e| e.norm())
+}
+
+/// `matrix.<ctrl>.<kind>`: the generic stack `ctrl` on the plant of family `kind` of
+/// `registry`; see the module docs.
+pub fn fly_case(
+    id: &str,
+    registry: &Registry,
+    kind: &str,
+    ctrl: &str,
+    mcap: &Path,
+) -> Result<CaseOutput, ValidationError> {
+    let family = registry.family(kind).map_err(sim_err(id))?;
+    let spec = family
+        .matrix()
+        .ok_or_else(|| ValidationError::UnknownCase(format!("matrix plant {kind:?}: no matrix scenario")))?;
+    if !controllers(registry, kind).contains(&ctrl) {
+        return Err(ValidationError::UnknownCase(format!(
+            "matrix controller {ctrl:?} on {kind:?}: the generic stacks that fit it are {:?}",
+            controllers(registry, kind)
+        )));
+    }
+    let saturating = spec.saturating.iter().find(|(c, _)| *c == ctrl).map(|(_, why)| *why);
     // A pairing expected to lose stability logs its step beside the case's log, which then
     // holds the same step on the roomy rotors (a case's logged runs must complete).
     let aside = mcap.with_extension("saturating.mcap");
-    let hover = run(id, ctrl, plant, false, None, None)?;
-    let step = run(id, ctrl, plant, true, Some(if saturating { &aside } else { mcap }), None)?;
+    let fly = |run: RunSpec, log: Option<&Path>| -> Result<(Scenario, RunResult), ValidationError> {
+        let sc = scenario(registry, kind, ctrl, run).map_err(sim_err(id))?;
+        let opts = RunOptions {
+            out: log.map(Path::to_path_buf),
+            trace_period: log.map(|_| 0.02),
+            ..Default::default()
+        };
+        let result = sc.run(opts).map_err(sim_err(id))?;
+        Ok((sc, result))
+    };
+    let plain = RunSpec { step: false, roomy: false };
+    let (hover_sc, hover) = fly(plain, None)?;
+    let (step_sc, step) =
+        fly(RunSpec { step: true, ..plain }, Some(if saturating.is_some() { &aside } else { mcap }))?;
     let done = |r: &RunResult| matches!(r.termination, Termination::Completed);
     let speed = settle_speed(&hover).max(settle_speed(&step));
     let stable = done(&hover) && done(&step) && speed < SETTLED;
@@ -356,79 +374,135 @@ pub fn fly_case(id: &str, ctrl: &str, plant: &str, mcap: &Path) -> Result<CaseOu
     m.insert("step_rms_err_m", step.recorder.rms_after(f64::NEG_INFINITY));
     m.insert("step_final_err_m", final_error(&step));
     m.insert("settle_speed_mps", speed);
-    let start = hover.recorder.positions().first().copied().unwrap_or_default();
-    let hover_pred = predicted_offset(ctrl, plant, start);
-    let step_pred = predicted_offset(ctrl, plant, start + Vector3::new(1.0, 0.0, 0.0));
-    m.insert("hover_offset_dev_m", (final_error(&hover) - hover_pred).abs());
-    m.insert("step_offset_dev_m", (final_error(&step) - step_pred).abs());
+    let start = hover_sc.initial.p_w;
+    let hover_pred = predicted(&hover_sc, ctrl, start);
+    let step_pred = predicted(&step_sc, ctrl, start + Vector3::new(STEP.0, 0.0, 0.0));
+    if let (Some(h), Some(s)) = (hover_pred, step_pred) {
+        m.insert("hover_offset_dev_m", (final_error(&hover) - h).abs());
+        m.insert("step_offset_dev_m", (final_error(&step) - s).abs());
+    }
     let (hover_end, step_end) = (hover.termination.kind(), step.termination.kind());
+    let mut details = scenario_details(&format!("{kind} matrix scenario"), &step_sc);
     let mut logged = CaseRun { label: "1 m step".into(), result: step };
-    if saturating {
+    if saturating.is_some() {
         // The same runs on rotors with thrust to spare: the closed-form offsets, when the loss
         // of stability is the rotors' saturation.
-        let hover = run(id, ctrl, plant, false, None, Some(ROOMY_ROTOR_SPEED))?;
-        let step = run(id, ctrl, plant, true, Some(mcap), Some(ROOMY_ROTOR_SPEED))?;
+        let roomy = RunSpec { step: false, roomy: true };
+        let (_, hover) = fly(roomy, None)?;
+        let (_, step) = fly(RunSpec { step: true, ..roomy }, Some(mcap))?;
         let speed = settle_speed(&hover).max(settle_speed(&step));
         let ok = done(&hover) && done(&step) && speed < SETTLED;
         m.insert("roomy_stable", f64::from(u8::from(ok)));
-        m.insert("roomy_hover_offset_dev_m", (final_error(&hover) - hover_pred).abs());
-        m.insert("roomy_step_offset_dev_m", (final_error(&step) - step_pred).abs());
+        if let (Some(h), Some(s)) = (hover_pred, step_pred) {
+            m.insert("roomy_hover_offset_dev_m", (final_error(&hover) - h).abs());
+            m.insert("roomy_step_offset_dev_m", (final_error(&step) - s).abs());
+        }
         logged = CaseRun { label: "1 m step, ω_max 900 rad/s".into(), result: step };
     }
-    let details = json!({
-        "controller": ctrl, "plant": plant,
+    let own: Vec<&str> =
+        family.controllers().iter().filter(|c| !c.needs.is_empty()).map(|c| c.name).collect();
+    let extra = json!({
+        "controller": ctrl, "plant": kind,
         "predicted_offset_m": {"hover": hover_pred, "step": step_pred},
         "hover": {"termination": hover_end, "duration_s": HOVER},
-        "step": {"termination": step_end, "duration_s": STEP_RUN, "length_m": 1.0, "rise_s": 3.0},
-        "saturating_log": saturating.then(|| aside.file_name().map(|n| n.to_string_lossy().into_owned())),
+        "step": {"termination": step_end, "duration_s": STEP_RUN, "length_m": STEP.0, "rise_s": STEP.2},
+        "saturating": saturating,
+        "saturating_log": saturating.map(|_| aside.file_name().map(|n| n.to_string_lossy().into_owned())),
+        "plant_controllers": own,
     });
+    if let (Some(d), Some(e)) = (details.as_object_mut(), extra.as_object()) {
+        d.extend(e.clone());
+    }
     Ok(CaseOutput { metrics: m, runs: vec![logged], details })
 }
 
-/// The matrix's cases, in report order (controller-major).
-pub fn cases() -> Vec<Case> {
+/// The matrix's cases for the families of `registry`, in report order (controller-major): each
+/// generic stack on each family that gives a matrix scenario.
+pub fn cases(registry: &Registry) -> Vec<Case> {
     let promise = "issue #12: any controller runs on any plant — both runs complete and settle (speed < 2 cm/s over the last 2 s)";
     let offset = "closed form (module docs): the controller's stiffness holds the attachment's steady force, less its bias compensation";
     let tracked = "ours: a 1 m smooth step over 3 s, no steady force, controller tuned for the vehicle (measured 0.1–6.6 mm)";
+    let plants = plants(registry);
     let mut out = Vec::new();
-    for ctrl in CONTROLLERS {
-        for plant in PLANTS {
-            let id = format!("matrix.{ctrl}.{plant}");
+    for ctrl in hitch_scenario::stacks::GENERIC.iter().map(|c| c.name) {
+        for &kind in &plants {
+            if !controllers(registry, kind).contains(&ctrl) {
+                continue;
+            }
+            // The family's scenario tells whether the offsets have a closed form.
+            let saturating = registry
+                .family(kind)
+                .ok()
+                .and_then(|f| f.matrix())
+                .and_then(|s| s.saturating.iter().find(|(c, _)| *c == ctrl).map(|(_, w)| *w));
+            let hover = scenario(registry, kind, ctrl, RunSpec { step: false, roomy: false }).ok();
+            let known_force = hover.as_ref().is_some_and(|sc| predicted(sc, ctrl, sc.initial.p_w).is_some());
+            let at_rest = known_force
+                && hover.as_ref().and_then(|sc| sc.rest_force(&sc.initial.p_w)) == Some(Vector3::zeros());
+            let id = format!("matrix.{ctrl}.{kind}");
             let title = format!(
-                "The {ctrl} stack on the {plant} plant: a 30 s hover and a 1 m step from the plant's equilibrium, the attachment as an unmodelled disturbance"
+                "The {ctrl} stack on the {kind} plant: a 30 s hover and a 1 m step from the plant's equilibrium, the attachment as an unmodelled disturbance"
             );
-            let mut criteria = vec![
-                Criterion::ge("stable", 1.0, promise),
-                Criterion::le("hover_offset_dev_m", 0.003, offset),
-                Criterion::le("step_offset_dev_m", 0.003, offset),
-            ];
-            if let Some(why) = saturates(ctrl, plant) {
+            let mut criteria = vec![Criterion::ge("stable", 1.0, promise)];
+            if known_force {
+                criteria.push(Criterion::le("hover_offset_dev_m", 0.003, offset));
+                criteria.push(Criterion::le("step_offset_dev_m", 0.003, offset));
+            }
+            if let Some(why) = saturating {
                 for c in &mut criteria {
                     *c = c.clone().known_deviation(why);
                 }
                 criteria.push(Criterion::ge("roomy_stable", 1.0, promise));
-                criteria.push(Criterion::le("roomy_hover_offset_dev_m", 0.003, offset));
-                criteria.push(Criterion::le("roomy_step_offset_dev_m", 0.003, offset));
+                if known_force {
+                    criteria.push(Criterion::le("roomy_hover_offset_dev_m", 0.003, offset));
+                    criteria.push(Criterion::le("roomy_step_offset_dev_m", 0.003, offset));
+                }
             }
-            if matches!(plant, "multirotor" | "contact") {
+            if at_rest {
                 criteria.push(Criterion::le("step_rms_err_m", 0.01, tracked));
             }
-            let case_id = id.clone();
-            out.push(Case::code(id, title, criteria, move |c| fly_case(&case_id, ctrl, plant, &c.mcap)));
+            let (case_id, registry) = (id.clone(), registry.clone());
+            out.push(Case::code(id, title, criteria, move |c| {
+                fly_case(&case_id, &registry, kind, ctrl, &c.mcap)
+            }));
         }
     }
     out
 }
 
-/// The matrix as a Markdown table (rows: controllers, columns: plants; each cell: stable or
-/// not, the step's RMS error and the steady offset), followed by the plant-specific
-/// controllers; `None` when `results` holds no matrix case.
+/// The matrix as a Markdown table (rows: controllers, columns: plants, as they appear in
+/// `results`; each cell: stable or not, the step's RMS error and the steady offset), followed by
+/// the plant-specific controllers; `None` when `results` holds no matrix case.
 pub fn table(results: &[crate::CaseResult]) -> Option<String> {
     use std::fmt::Write as _;
-    let cell = |ctrl: &str, plant: &str| {
-        let r = results.iter().find(|r| r.id == format!("matrix.{ctrl}.{plant}"))?;
+    let matrix: Vec<(&str, &str, &crate::CaseResult)> = results
+        .iter()
+        .filter_map(|r| {
+            let rest = r.id.strip_prefix("matrix.")?;
+            let (c, p) = rest.split_once('.')?;
+            Some((c, p, r))
+        })
+        .collect();
+    if matrix.is_empty() {
+        return None;
+    }
+    let mut ctrls: Vec<&str> = Vec::new();
+    let mut plants: Vec<&str> = Vec::new();
+    for (c, p, _) in &matrix {
+        if !ctrls.contains(c) {
+            ctrls.push(c);
+        }
+        if !plants.contains(p) {
+            plants.push(p);
+        }
+    }
+    let find = |c: &str, p: &str| matrix.iter().find(|(x, y, _)| *x == c && *y == p).map(|t| t.2);
+    let saturating =
+        |r: &crate::CaseResult| r.details.get("saturating").and_then(|s| s.as_str()).map(String::from);
+    let cell = |c: &str, p: &str| {
+        let r = find(c, p)?;
         let m = |k: &str| r.metrics.get(k).unwrap_or(f64::NAN);
-        let mark = match (m("stable") >= 1.0, saturates(ctrl, plant).is_some()) {
+        let mark = match (m("stable") >= 1.0, saturating(r).is_some()) {
             (true, _) => "stable",
             (false, true) => "**not stable** (thrust limit, see below)",
             (false, false) => "**not stable**",
@@ -436,28 +510,36 @@ pub fn table(results: &[crate::CaseResult]) -> Option<String> {
         let len = |v: f64| if v < 0.01 { format!("{:.1} mm", v * 1e3) } else { format!("{v:.3} m") };
         Some(format!("{mark}, RMS {}, offset {}", len(m("step_rms_err_m")), len(m("hover_final_err_m"))))
     };
-    if !CONTROLLERS.iter().any(|c| PLANTS.iter().any(|p| cell(c, p).is_some())) {
-        return None;
-    }
     let mut s = String::from("| controller \\ plant |");
-    for p in PLANTS {
+    for p in &plants {
         let _ = write!(s, " {p} |");
     }
     s.push_str("\n|---|");
-    s.push_str(&"---|".repeat(PLANTS.len()));
+    s.push_str(&"---|".repeat(plants.len()));
     s.push('\n');
-    for c in CONTROLLERS {
+    for c in &ctrls {
         let _ = write!(s, "| `{c}` |");
-        for p in PLANTS {
+        for p in &plants {
             let _ = write!(s, " {} |", cell(c, p).unwrap_or_else(|| "not run".into()));
         }
         s.push('\n');
     }
     s.push_str("| plant-specific |");
-    for p in PLANTS {
-        let v: Vec<String> =
-            SPECIFIC.iter().filter(|x| x.1 == p).map(|x| format!("{} (`{}`)", x.0, x.2)).collect();
-        let _ = write!(s, " {} |", if v.is_empty() { "— (generic only)".into() } else { v.join("; ") });
+    for p in &plants {
+        let own: Vec<String> = matrix
+            .iter()
+            .find(|(_, y, _)| y == p)
+            .and_then(|(_, _, r)| r.details.get("plant_controllers")?.as_array().cloned())
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|v| v.as_str().map(|n| format!("`{n}`")))
+            .collect();
+        let v = if own.is_empty() {
+            "— (generic only)".into()
+        } else {
+            format!("{} (`{p}.*`)", own.join(", "))
+        };
+        let _ = write!(s, " {v} |");
     }
     s.push_str(
         "\n\nCells: the 1 m step's RMS position error and the hover's final error (the steady offset \
@@ -465,11 +547,9 @@ pub fn table(results: &[crate::CaseResult]) -> Option<String> {
          load's weight; see `hitch_validation::matrix`). A plant-specific controller on a plant \
          without its signals does not compile: `tests/signals/ui/`.\n",
     );
-    for c in CONTROLLERS {
-        for p in PLANTS {
-            if let Some(why) = saturates(c, p) {
-                let _ = writeln!(s, "\n`{c}` on `{p}`: {why}.");
-            }
+    for (c, p, r) in &matrix {
+        if let Some(why) = saturating(r) {
+            let _ = writeln!(s, "\n`{c}` on `{p}`: {why}.");
         }
     }
     Some(s)
@@ -479,36 +559,97 @@ pub fn table(results: &[crate::CaseResult]) -> Option<String> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn offsets_agree_with_hand_derivations() {
-        let start = Vector3::new(1.0, 0.0, 3f64.sqrt());
-        // Isotropic stiffness 4 s⁻² against the 5 N pull: the offset lies along the link, so
-        // l + 5/4 = 2.
-        assert!((predicted_offset("euler_pid", "tether", start) - 1.25).abs() < 1e-9);
-        // SE(3)'s (6, 6, 8): d_x (l + 5/6) = 1, d_z (l + 5/8) = √3 on the unit circle, solved
-        // separately (Python bisection on l): l = 1.32860115, |e| = 0.67500190.
-        assert!((predicted_offset("se3", "tether", start) - 0.675_001_901_5).abs() < 1e-9);
-        // The load's weight against k_z = 8 s⁻² on 1 kg; Freyja's bias (1.96 < 3 m/s²) takes it all.
-        assert!((predicted_offset("se3", "slung", start) - 0.2 * hitch_core::GRAVITY / 8.0).abs() < 1e-12);
-        assert_eq!(predicted_offset("freyja", "slung", start), 0.0);
-        // Backstepping with no force across its thrust axis is the PD.
-        let bs = predicted_offset("quad_backstepping", "slung", start);
-        assert!((bs - 0.2 * hitch_core::GRAVITY / 8.0).abs() < 1e-9, "{bs}");
-        assert_eq!(predicted_offset("se3", "multirotor", start), 0.0);
+    fn stiff(kp: Vector3<f64>) -> Stiffness {
+        Stiffness { kp, clamp: None, lean: None }
+    }
+
+    /// The winch's 5 N pull toward the origin, at `p`.
+    fn pull(p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        Some(-p.normalize() * 5.0)
     }
 
     #[test]
-    fn every_pairing_is_a_case() {
-        let ids: Vec<String> = cases().into_iter().map(|c| c.id).collect();
-        assert_eq!(ids.len(), CONTROLLERS.len() * PLANTS.len());
+    fn offsets_agree_with_hand_derivations() {
+        let g = hitch_core::GRAVITY;
+        let start = Vector3::new(1.0, 0.0, 3f64.sqrt());
+        // Isotropic stiffness 4 s⁻² against the 5 N pull: the offset lies along the link, so
+        // l + 5/4 = 2.
+        let e = predicted_offset(&stiff(Vector3::repeat(4.0)), 1.0, g, pull, start).unwrap();
+        assert!((e.norm() - 1.25).abs() < 1e-9, "{e}");
+        // SE(3)'s (6, 6, 8): d_x (l + 5/6) = 1, d_z (l + 5/8) = √3 on the unit circle, solved
+        // separately (Python bisection on l): l = 1.32860115, |e| = 0.67500190.
+        let e = predicted_offset(&stiff(Vector3::new(6.0, 6.0, 8.0)), 1.0, g, pull, start).unwrap();
+        assert!((e.norm() - 0.675_001_901_5).abs() < 1e-9, "{e}");
+        // The load's weight against k_z = 8 s⁻² on 1 kg; Freyja's bias (1.96 < 3 m/s²) takes it all.
+        let load = |_: &Vector3<f64>| Some(Vector3::new(0.0, 0.0, -0.2 * g));
+        let e = predicted_offset(&stiff(Vector3::new(6.0, 6.0, 8.0)), 1.0, g, load, start).unwrap();
+        assert!((e - Vector3::new(0.0, 0.0, 0.2 * g / 8.0)).norm() < 1e-12, "{e}");
+        let freyja = Stiffness { clamp: Some(Vector3::new(2.0, 2.0, 3.0)), ..stiff(Vector3::repeat(1.0)) };
+        assert_eq!(predicted_offset(&freyja, 1.0, g, load, start).unwrap().norm(), 0.0);
+        // Backstepping with no force across its thrust axis is the PD.
+        let bs = Stiffness { lean: Some((7.0, 4.0)), ..stiff(Vector3::repeat(8.0)) };
+        let e = predicted_offset(&bs, 1.0, g, load, start).unwrap();
+        assert!((e.norm() - 0.2 * g / 8.0).abs() < 1e-9, "{e}");
+        // A force across the thrust axis leans it: the planar balance, turned about z by 90°,
+        // gives the same offset turned likewise (the lean lies in the plane of thrust and force).
+        let fx = |_: &Vector3<f64>| Some(Vector3::new(1.0, 0.0, 0.0));
+        let fy = |_: &Vector3<f64>| Some(Vector3::new(0.0, 1.0, 0.0));
+        let ex = predicted_offset(&bs, 1.0, g, fx, start).unwrap();
+        let ey = predicted_offset(&bs, 1.0, g, fy, start).unwrap();
+        assert!((Vector3::new(ey.y, -ey.x, ey.z) - ex).norm() < 1e-12, "{ex} {ey}");
+        assert!((ex.x + 1.0 / 8.0).abs() > 1e-3, "the lean moves it off the PD's offset: {ex}");
+        // Nothing attached: no offset.
+        let none = |_: &Vector3<f64>| Some(Vector3::zeros());
+        assert_eq!(
+            predicted_offset(&stiff(Vector3::repeat(6.0)), 1.0, g, none, start),
+            Some(Vector3::zeros())
+        );
+        // An unknown force: no prediction.
+        assert_eq!(predicted_offset(&stiff(Vector3::repeat(6.0)), 1.0, g, |_| None, start), None);
+    }
+
+    #[test]
+    fn the_matrix_is_every_generic_stack_on_every_family_with_a_matrix_scenario() {
+        let r = Registry::standard();
+        let ids: Vec<String> = cases(&r).into_iter().map(|c| c.id).collect();
+        assert_eq!(ids.len(), hitch_scenario::stacks::GENERIC.len() * 4);
+        assert_eq!(ids[0], "matrix.se3.multirotor");
         assert!(ids.contains(&"matrix.freyja.slung".to_string()));
+        assert_eq!(plants(&r), ["multirotor", "tether", "slung", "contact"]);
+        assert!(cases(&Registry::empty()).is_empty());
+    }
+
+    #[test]
+    fn the_files_predict_the_offsets_of_the_hand_derivations() {
+        // The matrix's tether file: 2 m out at 60°, the 5 N pull; SE(3)'s gains from the file.
+        let r = Registry::standard();
+        let sc = scenario(&r, "tether", "se3", RunSpec { step: false, roomy: false }).unwrap();
+        assert!((sc.initial.p_w - Vector3::new(1.0, 0.0, 3f64.sqrt())).norm() < 1e-12, "{}", sc.initial.p_w);
+        let e = predicted(&sc, "se3", sc.initial.p_w).unwrap();
+        assert!((e - 0.675_001_901_5).abs() < 1e-9, "{e}");
+        let sc = scenario(&r, "tether", "euler_pid", RunSpec { step: false, roomy: false }).unwrap();
+        assert!((predicted(&sc, "euler_pid", sc.initial.p_w).unwrap() - 1.25).abs() < 1e-9);
+        // The slung file: the load's weight on the bare 1 kg model (the generic wiring).
+        let sc = scenario(&r, "slung", "se3", RunSpec { step: false, roomy: false }).unwrap();
+        assert_eq!(sc.model().unwrap().mass, 1.0);
+        let e = predicted(&sc, "se3", sc.initial.p_w).unwrap();
+        assert!((e - 0.2 * hitch_core::GRAVITY / 8.0).abs() < 1e-12, "{e}");
+        assert_eq!(predicted(&sc, "freyja", sc.initial.p_w), Some(0.0));
+        // The contact tool 48 m from its one surface, and the multirotor: no force.
+        let sc = scenario(&r, "contact", "cascade", RunSpec { step: true, roomy: false }).unwrap();
+        assert_eq!(sc.rest_force(&sc.initial.p_w), Some(Vector3::zeros()));
     }
 
     #[test]
     fn a_plant_or_controller_the_matrix_does_not_know_is_an_error_not_another_plant() {
-        let e = run("matrix.se3.zeppelin", "se3", "zeppelin", false, None, None).unwrap_err();
+        let (r, out) = (Registry::standard(), std::env::temp_dir().join("hitch-matrix-unknown.mcap"));
+        let e = fly_case("matrix.se3.zeppelin", &r, "zeppelin", "se3", &out).unwrap_err();
         assert!(e.to_string().contains("zeppelin"), "{e}");
-        let e = run("matrix.pid.multirotor", "pid", "multirotor", false, None, None).unwrap_err();
+        let e = fly_case("matrix.pid.multirotor", &r, "multirotor", "pid", &out).unwrap_err();
         assert!(e.to_string().contains("pid"), "{e}");
+        // A registry without the tether: no tether column.
+        let r = Registry::empty().with(hitch_scenario::families::MultirotorFamily);
+        let e = fly_case("matrix.se3.tether", &r, "tether", "se3", &out).unwrap_err();
+        assert!(e.to_string().contains("tether"), "{e}");
     }
 }

@@ -29,7 +29,7 @@ pub fn cases() -> Vec<Case> {
     all.extend(crate::tether::cases());
     all.extend(crate::slung::cases());
     all.extend(crate::contact::cases());
-    all.extend(crate::matrix::cases());
+    all.extend(crate::matrix::cases(&hitch_scenario::Registry::standard()));
     all
 }
 

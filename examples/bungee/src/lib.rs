@@ -8,16 +8,12 @@
 //! assert!((run.metrics.get("stretch_m").unwrap() - 2.0 / 3.0).abs() < 1e-3); // m k_p D / (m k_p + k)
 //! ```
 
-use hitch_core::error::{check_non_negative, check_positive, check_vec3};
-use hitch_core::{Actuation, Environment, Plant, RigidBodyState};
-use hitch_dynamics::multirotor::MultirotorTangent;
-use hitch_dynamics::{Multirotor, MultirotorState};
-use hitch_scenario::{
-    Bound, CaseSpec, Family, LoadContext, PreparedRun, RunOptions, Scenario, Section, Setup,
-};
-use hitch_sim::SimError;
-use hitch_sim::metrics::Metrics;
+use hitch_core::{Actuation, Environment, Plant, RigidBodyState, error::*};
+use hitch_dynamics::{Multirotor, MultirotorState, multirotor::MultirotorTangent};
+use hitch_scenario::{Bound, CaseSpec, Family, LoadContext, MatrixSpec, Section, Setup};
+use hitch_scenario::{PreparedRun, RunOptions, Scenario};
 use hitch_sim::probe::{Probe, ProbeContext, ProbeLog};
+use hitch_sim::{SimError, metrics::Metrics};
 use nalgebra::Vector3;
 
 /// `[bungee]`: the cord, from its anchor (world, m) to the vehicle's centre of mass.
@@ -48,10 +44,9 @@ pub struct Bungee {
 impl Bungee {
     /// The cord's pull on the vehicle (N, world).
     pub fn pull(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-        let d = p - Vector3::from(self.cord.anchor);
-        let (l, u) = (d.norm(), d.normalize());
+        let (u, l) = nalgebra::Unit::new_and_get(p - Vector3::from(self.cord.anchor));
         let t = self.cord.stiffness * (l - self.cord.rest_length) + self.cord.damping * v.dot(&u);
-        if l > self.cord.rest_length { -t.max(0.0) * u } else { Vector3::zeros() }
+        if l > self.cord.rest_length { -t.max(0.0) * *u } else { Vector3::zeros() }
     }
 
     fn pulled(&self, x: &MultirotorState, env: &Environment) -> Environment {
@@ -122,15 +117,17 @@ impl Family for BungeeFamily {
     fn campaigns(&self) -> Vec<(&'static str, &'static str)> {
         vec![("bungee_stiffness", include_str!("../campaigns/bungee_stiffness.toml"))]
     }
+    fn matrix(&self) -> Option<MatrixSpec> {
+        Some(MatrixSpec { scenario: include_str!("../scenarios/bungee_hover.toml"), saturating: vec![] })
+    }
     fn cases(&self) -> Vec<CaseSpec> {
         let src = "closed form s = m k_p D / (m k_p + k) = 2/3 m (m = 1 kg, k_p,z = 8 s^-2, k = 4 N/m, D = 1 m), within 1 mm";
-        let (s, tol) = (2.0 / 3.0, 1e-3);
         let c = |b| ("stretch_m".to_string(), b, src.to_string());
         vec![CaseSpec {
             id: "bungee.hover_stretch".into(),
             title: "SE(3) holds a 1 kg quad above its anchor against a 4 N/m bungee: the stretch SE(3)'s stiffness predicts".into(),
             scenario: "bungee_hover",
-            criteria: vec![c(Bound::AtLeast(s - tol)), c(Bound::AtMost(s + tol))],
+            criteria: vec![c(Bound::AtLeast(2.0 / 3.0 - 1e-3)), c(Bound::AtMost(2.0 / 3.0 + 1e-3))],
         }]
     }
 }
@@ -146,5 +143,8 @@ impl Setup for BungeeSetup {
     fn prepare(&self, sc: &Scenario, opts: RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
         let x0 = self.0.quad.state_with_rotors_at_hover_under(sc.initial, sc.gravity);
         sc.generic_run(self.0.clone(), x0, sc.reference.clone(), CordProbe::default(), opts)
+    }
+    fn rest_force(&self, _: &Scenario, p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        Some(self.0.pull(p, &Vector3::zeros()))
     }
 }

@@ -1,5 +1,6 @@
 //! The bungee family, as a user would test it: the cord's force in closed form, the hover
-//! stretch SE(3)'s stiffness predicts, on the truth and on the error-state EKF, from files.
+//! stretch SE(3)'s stiffness predicts, on the truth and on the error-state EKF, from files, and
+//! every generic stack on it in the controller × plant matrix.
 
 use hitch_example_bungee::{Bungee, BungeeFamily, BungeeSpec};
 use hitch_scenario::{Registry, RunOptions};
@@ -71,4 +72,29 @@ fn a_registry_of_the_bungee_alone_loads_it_and_knows_no_other_kind() {
     let bad = r.scenario("bungee_hover").unwrap().replace("damping = 1.0", "dampign = 1.0");
     let e = r.load(&bad).unwrap_err().to_string();
     assert!(e.contains("dampign") && e.contains("line"), "{e}");
+}
+
+#[test]
+fn in_the_matrix_every_generic_stack_holds_the_offset_its_stiffness_predicts() {
+    let r = registry();
+    let cases: Vec<_> =
+        hitch_validation::matrix::cases(&r).into_iter().filter(|c| c.id.ends_with(".bungee")).collect();
+    let ids: Vec<&str> = cases.iter().map(|c| c.id.as_str()).collect();
+    assert_eq!(ids.len(), 6, "{ids:?}");
+    let out = std::env::temp_dir().join(format!("hitch-bungee-matrix-{}", std::process::id()));
+    for case in cases.iter().filter(|c| c.id == "matrix.se3.bungee" || c.id == "matrix.freyja.bungee") {
+        let res = hitch_validation::run_case(case, &out).unwrap();
+        assert!(res.pass, "{}: {:?}", case.id, res.metrics);
+        // The offset is checked against its closed form (the cord's pull at rest).
+        assert!(case.criteria.iter().any(|c| c.metric == "hover_offset_dev_m"), "{}", case.id);
+        let predicted = res.details["predicted_offset_m"]["hover"].as_f64().unwrap();
+        if case.id == "matrix.se3.bungee" {
+            // 8 e = 4 (1 − e): e = 1/3 m (the stretch 2/3 m of bungee.hover_stretch).
+            assert!((predicted - 1.0 / 3.0).abs() < 1e-9, "{predicted}");
+        } else {
+            // Freyja's bias takes 3 m/s² of the 4 (1 − e) N pull: √10 e = 1 − 4 e.
+            assert!((predicted - 1.0 / (10f64.sqrt() + 4.0)).abs() < 1e-9, "{predicted}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
 }

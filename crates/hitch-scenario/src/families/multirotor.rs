@@ -4,7 +4,7 @@
 
 use crate::fields::at;
 use crate::prepared::PreparedRun;
-use crate::registry::{Family, LoadContext, Section, Setup};
+use crate::registry::{Family, LoadContext, MatrixSpec, Section, Setup};
 use crate::{RunOptions, Scenario};
 use hitch_core::{FlatReference, ParamError};
 use hitch_dynamics::Multirotor;
@@ -12,6 +12,7 @@ use hitch_sim::harness::SemiImplicitEuler;
 use hitch_sim::probe::Probe;
 use hitch_sim::reference::ReferenceSource;
 use hitch_sim::{RunResult, SimError};
+use nalgebra::Vector3;
 
 /// The multirotor's family.
 #[derive(Debug, Clone, Copy, Default)]
@@ -33,6 +34,9 @@ impl Family for MultirotorFamily {
     fn load(&self, _cx: &LoadContext<'_>, _section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
         Ok(Box::new(MultirotorSetup))
     }
+    fn matrix(&self) -> Option<MatrixSpec> {
+        Some(MatrixSpec { scenario: include_str!("multirotor_matrix.toml"), saturating: Vec::new() })
+    }
 }
 
 /// The multirotor's setup: everything is in the common sections.
@@ -48,6 +52,10 @@ impl Setup for MultirotorSetup {
     }
     fn batches(&self) -> bool {
         true
+    }
+    fn rest_force(&self, _scenario: &Scenario, _p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        // Nothing is attached.
+        Some(Vector3::zeros())
     }
 }
 

@@ -44,7 +44,7 @@ pub use teleop::{ForceKey, MasterDevice, Operator, Phase, Teleoperator};
 use crate::Scenario;
 use crate::fields::{at, v3};
 use crate::prepared::PreparedRun;
-use crate::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
+use crate::registry::{ControllerInfo, Family, LoadContext, MatrixSpec, Section, Setup};
 use hitch_control::force_control::{CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade};
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
@@ -375,6 +375,9 @@ impl Family for ContactFamily {
         setup.own = cx.own_controller;
         Ok(Box::new(setup))
     }
+    fn matrix(&self) -> Option<MatrixSpec> {
+        Some(MatrixSpec { scenario: include_str!("matrix.toml"), saturating: Vec::new() })
+    }
 }
 
 impl Setup for ContactSetup {
@@ -399,5 +402,11 @@ impl Setup for ContactSetup {
         }
         let (me, sc) = (self.clone(), sc.clone());
         Ok(crate::prepared::lazy(move || me.run_contact(&sc, opts)))
+    }
+    /// Zero in free flight (the tool's link is massless); `None` when the tool touches a
+    /// surface with the vehicle level at `p` (the steady force then depends on the contact).
+    fn rest_force(&self, _scenario: &Scenario, p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let touching = self.plant.tool_wrench(&self.plant.hover_state(*p, 0.0)).touching;
+        (!touching).then(Vector3::zeros)
     }
 }

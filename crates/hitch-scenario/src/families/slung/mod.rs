@@ -72,7 +72,7 @@ pub use instruments::{LoadMarkers, LoadPosition, SlungProbe, load_step_metrics, 
 use crate::Scenario;
 use crate::fields::{at, check_fields, present, v3};
 use crate::prepared::PreparedRun;
-use crate::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
+use crate::registry::{ControllerInfo, Family, LoadContext, MatrixSpec, Section, Setup};
 use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
 use hitch_control::hierarchical::{
     LoadHierarchical, LoadHierarchicalGains, QuadHierarchical, QuadHierarchicalGains,
@@ -746,6 +746,9 @@ impl Family for SlungFamily {
         setup.own = cx.own_controller;
         Ok(Box::new(setup))
     }
+    fn matrix(&self) -> Option<MatrixSpec> {
+        Some(MatrixSpec { scenario: include_str!("matrix.toml"), saturating: Vec::new() })
+    }
 }
 
 impl Setup for SlungSetup {
@@ -772,5 +775,9 @@ impl Setup for SlungSetup {
         }
         let (me, sc) = (self.clone(), sc.clone());
         Ok(crate::prepared::lazy(move || me.run_slung(&sc, opts)))
+    }
+    /// The load's weight, hanging still under the vehicle on the taut cable.
+    fn rest_force(&self, scenario: &Scenario, _p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        Some(Vector3::new(0.0, 0.0, -self.spec.load_mass * scenario.gravity))
     }
 }

@@ -54,7 +54,7 @@ pub use instruments::{LinkEncoders, PlatformFeedSensor, TetherProbe};
 use crate::Scenario;
 use crate::fields::{at, v3};
 use crate::prepared::{PreparedRun, batched};
-use crate::registry::{ControllerInfo, Family, LoadContext, Section, Setup};
+use crate::registry::{ControllerInfo, Family, LoadContext, MatrixSpec, Section, Setup};
 use hitch_control::prelude::*;
 use hitch_control::tether_dfl::{TetherDfl, TetherGains};
 use hitch_core::error::{check_non_negative, check_positive};
@@ -715,7 +715,21 @@ impl Family for TetherFamily {
         setup.dfl = cx.own_controller;
         Ok(Box::new(setup))
     }
+    fn matrix(&self) -> Option<MatrixSpec> {
+        Some(MatrixSpec {
+            scenario: include_str!("matrix.toml"),
+            saturating: vec![("quad_hierarchical", HIERARCHICAL_SATURATES)],
+        })
+    }
 }
+
+/// Why Santos's hierarchical quadrotor controller loses the matrix's tethered vehicle
+/// (`matrix.quad_hierarchical.tether`, measured with hitch-validation's matrix).
+const HIERARCHICAL_SATURATES: &str = "the link's 5 N pull takes 73 % of the rotors' thrust at rest \
+     (14.4 of 19.6 N, thrust-to-weight 2): while the winch reels the vehicle in, the hierarchical \
+     law (which assumes its thrust is delivered) swings into an over-tilt at 2.45 s (hover) and \
+     diverges in the step; on rotors with thrust to spare (ω_max 900 rad/s, thrust-to-weight 3.3) \
+     the same law holds the closed-form offsets (`roomy_*`), so the loss is the thrust limit's";
 
 impl Setup for TetherSetup {
     fn section(&self) -> Option<toml::Value> {
@@ -746,6 +760,15 @@ impl Setup for TetherSetup {
     }
     fn batches(&self) -> bool {
         true
+    }
+    /// The link's steady pull on the vehicle: at rest the link force is `f_L = −τ_W / r_W`
+    /// (Tognon & Franchi 2017, eq. 4 with `l̈ = 0`), toward the winch; `None` on a platform
+    /// that moves at t = 0.
+    fn rest_force(&self, _scenario: &Scenario, p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let c = self.platform.state(0.0);
+        let still = c.p_w[1..].iter().all(|d| d.norm() == 0.0) && c.w_c.iter().all(|w| w.norm() == 0.0);
+        let d = (p - c.p_w[0]).try_normalize(1e-9)?;
+        still.then(|| d * (self.params.winch_torque / self.params.winch_radius))
     }
 }
 
