@@ -224,3 +224,64 @@ fn every_schema_is_complete_and_estimate_is_declared_only_with_an_estimator() {
     let first = mcap::MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
     assert_eq!(first.log_time, hitch_sim::log::LOG_EPOCH_NS);
 }
+
+/// `(log time s, message)` of every message on `topic`.
+fn messages_on(path: &Path, topic: &str) -> Vec<(f64, serde_json::Value)> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            (v["t"].as_f64().unwrap(), v)
+        })
+        .collect()
+}
+
+fn v3(v: &serde_json::Value) -> nalgebra::Vector3<f64> {
+    let a: Vec<f64> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    nalgebra::Vector3::new(a[0], a[1], a[2])
+}
+
+#[test]
+fn the_attachment_wrench_is_logged_for_attached_plants_and_absent_for_the_bare_vehicle() {
+    let run = |name: &str| {
+        let path = tmp(&format!("attachment-{name}.mcap"));
+        scenario(name).run(RunOptions { out: Some(path.clone()), ..Default::default() }).unwrap();
+        path
+    };
+    // The bare vehicle: nothing attached, no topic.
+    assert!(!topics(&run("circle_crazyflie")).contains_key("/attachment"));
+    // The tether: the link's pull f_L toward the winch, as the tether probe logs f_L.
+    let path = run("tether_case_a");
+    let (wrench, link) = (messages_on(&path, "/attachment"), messages_on(&path, "/tether"));
+    assert!(wrench.len() > 100);
+    let mut compared = 0;
+    for (t, w) in &wrench {
+        if let Some((_, l)) = link.iter().find(|(tl, _)| (tl - t).abs() < 1e-9) {
+            let f = v3(&w["force_w"]);
+            let f_l = l["link_force"].as_f64().unwrap();
+            assert!(
+                (f.norm() - f_l.abs()).abs() < 1e-9 * (1.0 + f_l.abs()),
+                "t = {t}: |f| {} vs f_L {f_l}",
+                f.norm()
+            );
+            assert_eq!(v3(&w["torque_b"]), nalgebra::Vector3::zeros());
+            compared += 1;
+        }
+    }
+    assert!(compared > 100, "{compared} samples compared");
+    // The slung load at t = 0, hanging still under a hovering vehicle: its weight, straight down.
+    let path = run("slung_step_load");
+    let (_, first) = &messages_on(&path, "/attachment")[0];
+    let f = v3(&first["force_w"]);
+    let weight = 0.2 * hitch_core::GRAVITY;
+    assert!((f - nalgebra::Vector3::new(0.0, 0.0, -weight)).norm() < 0.02 * weight, "{f}");
+    // The contact tool: nothing in free flight at the start, the surface's push once it touches.
+    let path = run("contact_stationary");
+    let wrench = messages_on(&path, "/attachment");
+    assert_eq!(v3(&wrench[0].1["force_w"]), nalgebra::Vector3::zeros());
+    let most = wrench.iter().map(|(_, w)| v3(&w["force_w"]).norm()).fold(0.0, f64::max);
+    assert!(most > 0.5, "largest tool force on the vehicle {most} N");
+}

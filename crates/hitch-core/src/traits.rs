@@ -41,6 +41,15 @@ impl Default for Environment {
     }
 }
 
+impl Environment {
+    /// This environment with `w` added to its external wrench: how a plant built on another
+    /// applies its attachment's pull through the inner plant's dynamics (and its IMU).
+    #[must_use]
+    pub fn with_wrench(&self, w: Wrench) -> Self {
+        Self { ext: self.ext + w, ..*self }
+    }
+}
+
 /// Something a plant reports about a discrete change of its state (a cable going slack, a tool
 /// touching a surface), logged as an event by the harness, with named numeric payload values
 /// (an impulse, a contact force) beside its kind and detail.
@@ -107,6 +116,17 @@ pub trait Plant {
         events: &mut Vec<PlantEvent>,
     ) {
         let _ = (t, x, u, env, events);
+    }
+
+    /// The wrench the attachment applies to the vehicle at `x` under `u`: the force in the world
+    /// frame at the centre of mass (N) and the torque about it in the body frame (N·m), the
+    /// convention of [`Environment::ext`]. The harness logs it on `/attachment`, so a plant's
+    /// pull on its vehicle (a tether's tension, a cable's, a tool's contact) can be plotted
+    /// beside the disturbances of `/environment`. `None` (the default): nothing is attached, and
+    /// the topic is absent.
+    fn attachment_wrench(&self, t: f64, x: &Self::State, u: &Actuation, env: &Environment) -> Option<Wrench> {
+        let _ = (t, x, u, env);
+        None
     }
 
     /// Check a state before a run starts from it (a tool tip inside a surface, a cable longer

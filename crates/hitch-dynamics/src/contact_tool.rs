@@ -60,7 +60,7 @@ use hitch_core::error::{check_non_negative, check_positive, check_vec3};
 use hitch_core::manifold::Manifold;
 use hitch_core::{
     Actuation, DescribeVehicle, Environment, ParamError, Plant, PlantEvent, Provides, RigidBodyState,
-    VehicleDescription, so3,
+    VehicleDescription, Wrench, so3,
 };
 use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector2, Vector3};
 
@@ -518,6 +518,18 @@ impl Plant for ContactTool {
 
     fn vehicle(&self, x: &ContactToolState) -> RigidBodyState {
         x.vehicle.body
+    }
+
+    /// What the tool passes to the vehicle from the surface it touches (zero in free flight).
+    fn attachment_wrench(
+        &self,
+        _t: f64,
+        x: &ContactToolState,
+        _: &Actuation,
+        _: &Environment,
+    ) -> Option<Wrench> {
+        let w = self.tool_wrench(x);
+        Some(Wrench { force: w.vehicle_force_w, torque: w.vehicle_torque_b })
     }
 
     fn specific_force_b(

@@ -47,7 +47,7 @@ use hitch_core::manifold::Manifold;
 use hitch_core::slung::{LoadMeasurement, LoadSignal};
 use hitch_core::{
     Actuation, DescribeVehicle, Environment, ParamError, Plant, PlantEvent, Provides, RigidBodyState, S2,
-    VehicleDescription, so3,
+    VehicleDescription, Wrench, so3,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 
@@ -319,6 +319,13 @@ impl Plant for SlungLoad {
     fn vehicle(&self, x: &SlungState) -> RigidBodyState {
         let (p, v) = self.vehicle_pv(x);
         RigidBodyState { p_w: p, v_w: v, q_wb: x.q_wb, w_b: x.w_b }
+    }
+
+    /// The cable's tension along `q`, toward the load (zero while slack; negative when the
+    /// taut-only model pushes); no torque (the cable holds the centre of mass).
+    fn attachment_wrench(&self, _t: f64, x: &SlungState, u: &Actuation, env: &Environment) -> Option<Wrench> {
+        let tension = self.cable_dynamics(x, u, env).tension;
+        Some(Wrench { force: x.q.vec() * tension, torque: Vector3::zeros() })
     }
 
     fn specific_force_b(&self, _t: f64, x: &SlungState, u: &Actuation, env: &Environment) -> Vector3<f64> {

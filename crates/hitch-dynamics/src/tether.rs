@@ -72,7 +72,7 @@ use hitch_core::tether::{
 };
 use hitch_core::{
     Actuation, DescribeVehicle, Environment, ParamError, Plant, PlantEvent, Provides, RigidBodyState,
-    ThrustTorqueCmd, VehicleDescription, so3,
+    ThrustTorqueCmd, VehicleDescription, Wrench, so3,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3, Vector4};
 use std::cell::{Ref, RefCell};
@@ -599,6 +599,20 @@ impl Plant for TetheredVehicle {
 
     fn vehicle(&self, x: &TetherState) -> RigidBodyState {
         self.body(x)
+    }
+
+    /// The link's pull: `f_L` (eq. 4) along the link, from the vehicle toward the winch; no
+    /// torque (the link holds the centre of mass).
+    fn attachment_wrench(
+        &self,
+        _t: f64,
+        x: &TetherState,
+        u: &Actuation,
+        env: &Environment,
+    ) -> Option<Wrench> {
+        let winch = self.platform.state(x.t).p_w[0];
+        let along = (self.body(x).p_w - winch).try_normalize(1e-12)?;
+        Some(Wrench { force: -self.link_force(x, u, env) * along, torque: Vector3::zeros() })
     }
 
     fn specific_force_b(&self, _t: f64, x: &TetherState, u: &Actuation, env: &Environment) -> Vector3<f64> {

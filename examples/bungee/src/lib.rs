@@ -8,7 +8,7 @@
 //! assert!((run.metrics.get("stretch_m").unwrap() - 2.0 / 3.0).abs() < 1e-3); // m k_p D / (m k_p + k)
 //! ```
 
-use hitch_core::{Actuation, Environment, Plant, RigidBodyState, error::*};
+use hitch_core::{Actuation, Environment, Plant, RigidBodyState, Wrench, error::*};
 use hitch_dynamics::{Multirotor, MultirotorState, multirotor::MultirotorTangent};
 use hitch_scenario::{Bound, CaseSpec, Family, LoadContext, MatrixSpec, Section, Setup};
 use hitch_scenario::{PreparedRun, RunOptions, Scenario};
@@ -42,30 +42,27 @@ pub struct Bungee {
 }
 
 impl Bungee {
-    /// The cord's pull on the vehicle (N, world).
-    pub fn pull(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    /// The cord's pull on the vehicle at `p` moving at `v` (force in the world frame, N).
+    pub fn pull(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Wrench {
         let (u, l) = nalgebra::Unit::new_and_get(p - Vector3::from(self.cord.anchor));
         let t = self.cord.stiffness * (l - self.cord.rest_length) + self.cord.damping * v.dot(&u);
-        if l > self.cord.rest_length { -t.max(0.0) * *u } else { Vector3::zeros() }
-    }
-
-    fn pulled(&self, x: &MultirotorState, env: &Environment) -> Environment {
-        let mut e = *env;
-        e.ext.force += self.pull(&x.body.p_w, &x.body.v_w);
-        e
+        Wrench::force(if l > self.cord.rest_length { -t.max(0.0) * *u } else { Vector3::zeros() })
     }
 }
 
 impl Plant for Bungee {
     type State = MultirotorState;
     fn derivative(&self, t: f64, x: &MultirotorState, u: &Actuation, env: &Environment) -> MultirotorTangent {
-        self.quad.derivative(t, x, u, &self.pulled(x, env))
+        self.quad.derivative(t, x, u, &env.with_wrench(self.pull(&x.body.p_w, &x.body.v_w)))
     }
     fn vehicle(&self, x: &Self::State) -> RigidBodyState {
         self.quad.vehicle(x)
     }
     fn specific_force_b(&self, t: f64, x: &Self::State, u: &Actuation, env: &Environment) -> Vector3<f64> {
-        self.quad.specific_force_b(t, x, u, &self.pulled(x, env))
+        self.quad.specific_force_b(t, x, u, &env.with_wrench(self.pull(&x.body.p_w, &x.body.v_w)))
+    }
+    fn attachment_wrench(&self, _: f64, x: &Self::State, _: &Actuation, _: &Environment) -> Option<Wrench> {
+        Some(self.pull(&x.body.p_w, &x.body.v_w)) // logged on /attachment
     }
 }
 hitch_core::unbatched!(Bungee);
@@ -82,7 +79,7 @@ impl<R, D> Probe<Bungee, R, D> for CordProbe {
     ) -> Result<(), SimError> {
         let b = &c.x.body;
         self.0 = (b.p_w - Vector3::from(c.plant.cord.anchor)).norm() - c.plant.cord.rest_length;
-        self.1 = c.plant.pull(&b.p_w, &b.v_w).norm();
+        self.1 = c.plant.pull(&b.p_w, &b.v_w).force.norm();
         Ok(())
     }
     fn finish(&mut self, _: f64, m: &mut Metrics) {
@@ -145,6 +142,6 @@ impl Setup for BungeeSetup {
         sc.generic_run(self.0.clone(), x0, sc.reference.clone(), CordProbe::default(), opts)
     }
     fn rest_force(&self, _: &Scenario, p: &Vector3<f64>) -> Option<Vector3<f64>> {
-        Some(self.0.pull(p, &Vector3::zeros()))
+        Some(self.0.pull(p, &Vector3::zeros()).force)
     }
 }

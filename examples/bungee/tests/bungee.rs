@@ -16,12 +16,12 @@ fn the_cord_pulls_only_when_stretched_and_never_pushes() {
     let quad = hitch_dynamics::Multirotor::new(hitch_dynamics::params::generic_1kg()).unwrap();
     let b = Bungee { quad, cord };
     let still = Vector3::zeros();
-    assert_eq!(b.pull(&Vector3::new(0.0, 0.3, 0.9), &still), Vector3::zeros(), "slack");
+    assert_eq!(b.pull(&Vector3::new(0.0, 0.3, 0.9), &still).force, Vector3::zeros(), "slack");
     // 0.5 m stretched along x, at rest: k s toward the anchor.
-    let f = b.pull(&Vector3::new(1.5, 0.0, 0.0), &still);
+    let f = b.pull(&Vector3::new(1.5, 0.0, 0.0), &still).force;
     assert!((f - Vector3::new(-2.0, 0.0, 0.0)).norm() < 1e-12, "{f}");
     // Closing fast on a taut cord: the damper would push; the cord goes slack instead.
-    assert_eq!(b.pull(&Vector3::new(1.5, 0.0, 0.0), &Vector3::new(-3.0, 0.0, 0.0)), Vector3::zeros());
+    assert_eq!(b.pull(&Vector3::new(1.5, 0.0, 0.0), &Vector3::new(-3.0, 0.0, 0.0)).force, Vector3::zeros());
 }
 
 #[test]

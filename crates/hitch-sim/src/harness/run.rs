@@ -323,6 +323,9 @@ where
                     env: &self.env,
                     thrust_acc: sf,
                 })?;
+                if let Some(w) = sim.plant.attachment_wrench(t, &self.x, &self.u, &self.env) {
+                    l.attachment(t, &w)?;
+                }
                 let diag = &self.diag;
                 if !(diag.values.is_empty() && diag.commands.is_empty() && diag.faults.is_empty()) {
                     l.controller(t, diag)?;

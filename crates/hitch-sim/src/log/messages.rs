@@ -128,6 +128,14 @@ pub(super) struct RefMsg {
     pub(super) yaw_acc: f64,
 }
 
+/// JSON form of the attachment's wrench on the vehicle (`/attachment`).
+#[derive(Serialize)]
+pub(super) struct AttachmentMsg {
+    pub(super) t: f64,
+    pub(super) force_w: [f64; 3],
+    pub(super) torque_b: [f64; 3],
+}
+
 /// JSON form of the environment (`/environment`).
 #[derive(Serialize)]
 pub(super) struct EnvMsg {

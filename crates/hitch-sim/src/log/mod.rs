@@ -15,6 +15,7 @@
 //! | `/reference` | `hitch.FlatReference` | position to snap, yaw and derivatives |
 //! | `/command` | `hitch.VehicleCommand` | the stack's output command |
 //! | `/environment` | `hitch.Environment` | wind and external wrench |
+//! | `/attachment` | `hitch.AttachmentWrench` | the wrench the plant's attachment applies to the vehicle: force (world) and torque (body) of a tether, a cable, a tool ([`hitch_core::Plant::attachment_wrench`]); absent for a plant with nothing attached |
 //! | `/metrics` | `hitch.Metrics` | final metrics of the run |
 //! | `/controller` | `hitch.ControllerDiagnostics` | the controller's named signals, faults and the command of every upper layer |
 //! | `/events` | `hitch.Event` | start, plant events (with payload), controller faults, estimator health, divergence, interruption, end |
@@ -110,6 +111,8 @@ pub struct McapLog {
     /// The latest entity of each id from probes.
     pending: Vec<fg::SceneEntity>,
     next_scene: f64,
+    /// `/attachment`, registered with its first message (plants with nothing attached have none).
+    attachment: Option<u16>,
 }
 
 impl std::fmt::Debug for McapLog {
@@ -252,6 +255,7 @@ impl McapLog {
             path: None,
             pending: Vec::new(),
             next_scene: 0.0,
+            attachment: None,
         })
     }
 
@@ -316,6 +320,26 @@ impl McapLog {
             commands: d.commands.iter().map(|c| CommandMsg::new(t, c)).collect(),
         };
         self.write_json(self.ch.controller, t, &msg)
+    }
+
+    /// Log the wrench the attachment applies to the vehicle on `/attachment`
+    /// ([`hitch_core::Plant::attachment_wrench`]): force in the world frame (N), torque about
+    /// the centre of mass in the body frame (N·m). The channel is registered with the first
+    /// message.
+    pub fn attachment(&mut self, t: f64, w: &hitch_core::Wrench) -> Result<(), SimError> {
+        let ch = match self.attachment {
+            Some(ch) => ch,
+            None => {
+                let schema = schema_object(
+                    "hitch.AttachmentWrench",
+                    &[("t", NUM), ("force_w", ARR3), ("torque_b", ARR3)],
+                );
+                let ch = json_channel(&mut self.w, "hitch.AttachmentWrench", &schema, "/attachment")?;
+                *self.attachment.insert(ch)
+            }
+        };
+        let msg = AttachmentMsg { t, force_w: arr3(&w.force), torque_b: arr3(&w.torque) };
+        self.write_json(ch, t, &msg)
     }
 
     /// Log the estimator's status on `/estimator` (when the log was created with an estimate):
