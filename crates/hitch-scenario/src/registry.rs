@@ -119,7 +119,8 @@ pub struct MatrixSpec {
     pub scenario: &'static str,
     /// `(controller, why)`: generic stacks expected to lose stability on this plant, and the
     /// reason (the matrix marks their criteria as known deviations and also flies them on
-    /// rotors with thrust to spare).
+    /// rotors with thrust to spare: `vehicle.rotor_speed_max = 900` rad/s, thrust-to-weight 3.3
+    /// on the generic 1 kg quadrotor).
     pub saturating: Vec<(&'static str, &'static str)>,
 }
 

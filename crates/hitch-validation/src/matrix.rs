@@ -137,21 +137,27 @@ fn base(registry: &Registry, kind: &str, ctrl: &str) -> Result<toml::Value, Vali
     let spec = family.matrix().ok_or_else(|| {
         ValidationError::UnknownCase(format!("matrix plant {kind:?}: its family gives no matrix scenario"))
     })?;
-    let mut v: toml::Value = toml::from_str(spec.scenario)
-        .map_err(|e| ValidationError::Io(format!("the {kind} family's matrix scenario: {e}")))?;
-    set(&mut v, &["controller", "type"], ctrl.into());
+    let bad = |e: String| ValidationError::Io(format!("the {kind} family's matrix scenario: {e}"));
+    let mut v: toml::Value = toml::from_str(spec.scenario).map_err(|e| bad(e.to_string()))?;
+    set(&mut v, &["controller", "type"], ctrl.into()).map_err(bad)?;
     Ok(v)
 }
 
-/// Set `path` in the table `v`, making the tables on the way.
-fn set(v: &mut toml::Value, path: &[&str], value: toml::Value) {
-    let (last, tables) = path.split_last().expect("a path");
+/// Set `path` in the table `v`, making the tables on the way; an error naming the field on the
+/// way that is not a table (`controller = 5` in a family's file).
+fn set(v: &mut toml::Value, path: &[&str], value: toml::Value) -> Result<(), String> {
     let mut t = v;
-    for k in tables {
-        let table = t.as_table_mut().expect("tables on the way");
+    for (i, k) in path.iter().enumerate() {
+        let table = t.as_table_mut().ok_or_else(|| {
+            format!("`{}` is not a table, which the matrix sets `{}` in", path[..i].join("."), path.join("."))
+        })?;
+        if i + 1 == path.len() {
+            table.insert((*k).into(), value);
+            return Ok(());
+        }
         t = table.entry(*k).or_insert_with(|| toml::Value::Table(toml::Table::new()));
     }
-    t.as_table_mut().expect("a table").insert((*last).into(), value);
+    Ok(())
 }
 
 fn array(p: Vector3<f64>) -> toml::Value {
@@ -166,17 +172,18 @@ fn scenario(
     ctrl: &str,
     run: RunSpec,
 ) -> Result<Scenario, hitch_sim::SimError> {
+    let bad = |e: String| hitch_sim::SimError::Scenario(format!("the {kind} family's matrix scenario: {e}"));
     let mut v = base(registry, kind, ctrl).map_err(|e| hitch_sim::SimError::Scenario(e.to_string()))?;
     if run.roomy {
-        set(&mut v, &["vehicle", "rotor_speed_max"], ROOMY_ROTOR_SPEED.into());
+        set(&mut v, &["vehicle", "rotor_speed_max"], ROOMY_ROTOR_SPEED.into()).map_err(bad)?;
     }
     // Where the plant starts: as the family sets it, or at `[initial] position` (held there,
     // for the file without a reference to load).
     let mut probe = v.clone();
     let held = probe.get("initial").and_then(|i| i.get("position")).cloned();
     if let (None, Some(p)) = (probe.get("reference"), held) {
-        set(&mut probe, &["reference", "type"], "hover".into());
-        set(&mut probe, &["reference", "position"], p);
+        set(&mut probe, &["reference", "type"], "hover".into()).map_err(bad)?;
+        set(&mut probe, &["reference", "position"], p).map_err(bad)?;
     }
     let start = registry.load_value(probe)?.initial.p_w;
     let mut r = toml::Table::new();
@@ -191,9 +198,9 @@ fn scenario(
         r.insert("type".into(), "hover".into());
         r.insert("position".into(), array(start));
     }
-    set(&mut v, &["reference"], toml::Value::Table(r));
-    set(&mut v, &["duration"], (if run.step { STEP_RUN } else { HOVER }).into());
-    set(&mut v, &["rates", "log_period"], 0.02.into());
+    set(&mut v, &["reference"], toml::Value::Table(r)).map_err(bad)?;
+    set(&mut v, &["duration"], (if run.step { STEP_RUN } else { HOVER }).into()).map_err(bad)?;
+    set(&mut v, &["rates", "log_period"], 0.02.into()).map_err(bad)?;
     registry.load_value(v)
 }
 
@@ -647,6 +654,34 @@ mod tests {
         assert!(e.to_string().contains("zeppelin"), "{e}");
         let e = fly_case("matrix.pid.multirotor", &r, "multirotor", "pid", &out).unwrap_err();
         assert!(e.to_string().contains("pid"), "{e}");
+        // A family whose matrix file has `controller` as a value, not a table: an error that
+        // names it, not a panic.
+        #[derive(Debug)]
+        struct Odd;
+        impl hitch_scenario::Family for Odd {
+            fn kind(&self) -> &'static str {
+                "odd"
+            }
+            fn summary(&self) -> &'static str {
+                "a matrix file the matrix cannot edit"
+            }
+            fn section(&self) -> Option<&'static str> {
+                None
+            }
+            fn load(
+                &self,
+                _: &hitch_scenario::LoadContext<'_>,
+                _: hitch_scenario::Section<'_>,
+            ) -> Result<Box<dyn hitch_scenario::Setup>, hitch_sim::SimError> {
+                Ok(Box::new(hitch_scenario::families::MultirotorSetup))
+            }
+            fn matrix(&self) -> Option<hitch_scenario::MatrixSpec> {
+                Some(hitch_scenario::MatrixSpec { scenario: "controller = 5", saturating: Vec::new() })
+            }
+        }
+        let odd = Registry::empty().with(Odd);
+        let e = fly_case("matrix.se3.odd", &odd, "odd", "se3", &out).unwrap_err();
+        assert!(e.to_string().contains("`controller` is not a table"), "{e}");
         // A registry without the tether: no tether column.
         let r = Registry::empty().with(hitch_scenario::families::MultirotorFamily);
         let e = fly_case("matrix.se3.tether", &r, "tether", "se3", &out).unwrap_err();
