@@ -9,7 +9,7 @@
 //! the command at every level.
 
 use hitch_core::signals::Join;
-use hitch_core::{Controller, Diagnostics, RigidBodyState, SignalSet, VehicleCommand};
+use hitch_core::{Actuation, Controller, Diagnostics, RigidBodyState, SignalSet, VehicleCommand};
 
 /// Two layers in series; see the module docs.
 #[derive(Debug, Clone)]
@@ -81,6 +81,82 @@ pub trait ControllerExt: Controller + Sized {
 
 impl<C: Controller> ControllerExt for C {}
 
+/// A whole stack behind one box, its command lifted to the plant's [`Actuation`].
+///
+/// Stacks of different layers are different types; a simulation generic over its controller is
+/// compiled once per stack. Where many stacks fly the same plants (a scenario file may name any
+/// generic stack, under any feedback, on any plant), boxing the stack compiles the simulation
+/// once for all of them, at the price of one indirect call per control tick (the layers inside
+/// stay monomorphized and inlined into each other). The commands, diagnostics and results are
+/// exactly the boxed stack's: [`Actuation`] holds the thrust–torque or rotor command as it was,
+/// and converts to the same [`VehicleCommand`] the stack's own output does.
+pub struct Boxed<R> {
+    inner: Box<dyn Controller<Reference = R, Aux = (), Output = Actuation>>,
+}
+
+impl<R: 'static> Boxed<R> {
+    /// Box `stack`, a stack of generic layers (it needs no plant signals) ending at the
+    /// thrust–torque or rotor level.
+    pub fn new<C>(stack: C) -> Self
+    where
+        C: Controller<Reference = R, Aux = ()> + 'static,
+        C::Output: Into<Actuation>,
+    {
+        Self { inner: Box::new(Lift(stack)) }
+    }
+}
+
+impl<R> std::fmt::Debug for Boxed<R> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Boxed(..)")
+    }
+}
+
+impl<R> Controller for Boxed<R> {
+    type Reference = R;
+    type Aux = ();
+    type Output = Actuation;
+
+    #[inline]
+    fn update(&mut self, t: f64, x: &RigidBodyState, aux: &(), r: &R) -> Actuation {
+        self.inner.update(t, x, aux, r)
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    fn diagnostics(&self, d: &mut Diagnostics) {
+        self.inner.diagnostics(d);
+    }
+}
+
+/// A stack whose command is lifted to [`Actuation`].
+struct Lift<C>(C);
+
+impl<C> Controller for Lift<C>
+where
+    C: Controller<Aux = ()>,
+    C::Output: Into<Actuation>,
+{
+    type Reference = C::Reference;
+    type Aux = ();
+    type Output = Actuation;
+
+    #[inline]
+    fn update(&mut self, t: f64, x: &RigidBodyState, aux: &(), r: &C::Reference) -> Actuation {
+        self.0.update(t, x, aux, r).into()
+    }
+
+    fn reset(&mut self) {
+        self.0.reset();
+    }
+
+    fn diagnostics(&self, d: &mut Diagnostics) {
+        self.0.diagnostics(d);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,6 +188,39 @@ mod tests {
         match d.commands[0] {
             VehicleCommand::Acceleration(a) => assert!((a.a_w.x - 2.0).abs() < 1e-12),
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_boxed_stack_commands_and_reports_exactly_what_the_stack_does() {
+        let model = VehicleModel::new(1.0, Vector3::new(0.01, 0.01, 0.02)).unwrap();
+        let alloc = Allocator::new(RotorLayout::x_quad(0.2, 0.016).unwrap(), 0.0, 10.0).unwrap();
+        let stack = || {
+            PositionPd { kp: Vector3::repeat(4.0), kv: Vector3::repeat(3.0) }
+                .then(AccelerationInversion::new(model, 0.6))
+                .then(AttitudeController { k: Vector3::repeat(8.0), max_rate: Vector3::repeat(6.0) })
+                .then(RateController { model, k: Vector3::repeat(20.0) })
+        };
+        let mut plain = stack().then(alloc);
+        let mut boxed = Boxed::new(stack().then(alloc));
+        let mut ideal = stack();
+        let mut boxed_ideal = Boxed::new(stack());
+        let r = FlatReference::hover(Vector3::new(0.5, -0.2, 1.0), 0.3);
+        for k in 0..50 {
+            let t = 0.01 * k as f64;
+            let mut x = RigidBodyState::at_rest(Vector3::new(0.01 * t, 0.0, 1.0 - t));
+            x.v_w = Vector3::new(0.2, -0.1 * t, 0.05);
+            let a = plain.update(t, &x, &(), &r);
+            let b = boxed.update(t, &x, &(), &r);
+            assert_eq!(Actuation::from(a), b, "t = {t}");
+            assert_eq!(VehicleCommand::from(a), VehicleCommand::from(b));
+            let c = ideal.update(t, &x, &(), &r);
+            let e = boxed_ideal.update(t, &x, &(), &r);
+            assert_eq!(VehicleCommand::from(c), VehicleCommand::from(e));
+            let (mut d1, mut d2) = (Diagnostics::default(), Diagnostics::default());
+            plain.diagnostics(&mut d1);
+            boxed.diagnostics(&mut d2);
+            assert_eq!(d1.commands, d2.commands);
         }
     }
 }

@@ -27,8 +27,9 @@ use hitch_control::backstepping::{BacksteppingGains, QuadBackstepping};
 use hitch_control::force_control::{CascadeGains, PositionCascade};
 use hitch_control::hierarchical::{QuadHierarchical, QuadHierarchicalGains};
 use hitch_control::prelude::*;
+use hitch_control::stack::Boxed;
 use hitch_core::lanes::BatchPlant;
-use hitch_core::{Controller, FlatReference, RotorLayout};
+use hitch_core::{FlatReference, RotorLayout};
 use hitch_estimation::eskf::Eskf;
 use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
 use hitch_sim::SimError;
@@ -128,9 +129,9 @@ impl Scenario {
             ($stack:expr) => {{
                 let stack = $stack;
                 if ideal {
-                    self.with_feedback(run, stack)
+                    self.with_feedback(run, Boxed::new(stack))
                 } else {
-                    self.with_feedback(run, stack.then(alloc))
+                    self.with_feedback(run, Boxed::new(stack.then(alloc)))
                 }
             }};
         }
@@ -158,7 +159,7 @@ impl Scenario {
             "euler_pid" => {
                 let law = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal()))
                     .map_err(at("controller"))?;
-                self.with_feedback(run, law.then(self.actuate(&layout)?))
+                self.with_feedback(run, Boxed::new(law.then(self.actuate(&layout)?)))
             }
             other => Err(hitch_core::ParamError::new(
                 "controller.type",
@@ -170,10 +171,10 @@ impl Scenario {
     }
 
     /// The feedback `[estimator]` asks for, then the simulation.
-    fn with_feedback<P, R, Q, I, C>(
+    fn with_feedback<P, R, Q, I>(
         &self,
         run: Run<P, R, Q, I>,
-        ctrl: C,
+        ctrl: Stack,
     ) -> Result<Box<dyn PreparedRun>, SimError>
     where
         P: BatchPlant + 'static,
@@ -181,8 +182,6 @@ impl Scenario {
         R: ReferenceSource<P, Output = FlatReference> + 'static,
         Q: Probe<P, FlatReference, ()> + 'static,
         I: Integrator<P::State> + 'static,
-        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
-        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
     {
         let e = &self.file.estimator;
         if e.kind == "truth" {
@@ -233,10 +232,10 @@ impl Scenario {
     }
 
     /// Build the simulation, ready to fly alone or in lanes.
-    fn finish<P, R, Q, I, C, F>(
+    fn finish<P, R, Q, I, F>(
         &self,
         run: Run<P, R, Q, I>,
-        ctrl: C,
+        ctrl: Stack,
         fb: F,
     ) -> Result<Box<dyn PreparedRun>, SimError>
     where
@@ -245,8 +244,6 @@ impl Scenario {
         R: ReferenceSource<P, Output = FlatReference> + 'static,
         Q: Probe<P, FlatReference, ()> + 'static,
         I: Integrator<P::State> + 'static,
-        C: Controller<Reference = FlatReference, Aux = ()> + 'static,
-        C::Output: Into<hitch_core::Actuation> + Into<hitch_core::VehicleCommand> + Copy,
         F: Feedback<P> + 'static,
     {
         let Run { plant, x0, reference, probe, opts, .. } = run;
@@ -261,6 +258,12 @@ impl Scenario {
         Ok(batched_with_post(Armed { sim, x0 }, Post::of(&self.reference)))
     }
 }
+
+/// Every generic stack, boxed: the simulation is compiled once per plant, reference, probe,
+/// integrator and feedback, not once more for each of the stacks' types (eleven with and without
+/// the allocation), for one indirect call per control tick ([`Boxed`]). Before the box,
+/// `hitch-scenario` took 393 s of a fresh `cargo test --workspace` on 2 cores.
+type Stack = Boxed<FlatReference>;
 
 /// A run's plant, start, reference, probe and options on their way through the stack's layers.
 struct Run<P: hitch_core::Plant, R, Q, I> {
