@@ -277,3 +277,7 @@ impl<R, D> Probe<RodQuad, R, D> for SwingProbe {
 /// The README, so that its Rust example is compiled and run as a doctest.
 #[doc = include_str!("../../README.md")]
 pub mod readme {}
+
+/// `docs/plants.md`, so that its Rust example is compiled and run as a doctest.
+#[doc = include_str!("../../docs/plants.md")]
+pub mod plants_guide {}

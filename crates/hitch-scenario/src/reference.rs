@@ -354,24 +354,3 @@ impl ReferenceSpec {
         Ok(r)
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn references_share_a_schedule_when_of_one_kind_and_equal() {
-        let circle =
-            Circle { center: Vector3::new(0.0, 0.0, 1.0), radius: 1.0, period: 4.0, ramp: 0.0, yaw: 0.0 };
-        let a = AnyReference::Circle(circle);
-        assert!(a.same_as(&AnyReference::Circle(circle)));
-        assert!(!a.same_as(&AnyReference::Circle(Circle { radius: 1.5, ..circle })));
-        let hover = AnyReference::Hover(Hover { p: circle.center, yaw: 0.0 });
-        assert!(hover.same_as(&hover.clone()) && !a.same_as(&hover) && !hover.same_as(&a));
-        // Equal values at every time, as the harness relies on.
-        let b = AnyReference::Circle(circle);
-        for t in [0.0, 0.7, 3.9, 11.0] {
-            assert_eq!(a.eval(t), b.eval(t));
-        }
-    }
-}

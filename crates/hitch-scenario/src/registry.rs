@@ -582,17 +582,3 @@ pub fn closest(word: &str, known: &[String]) -> Option<String> {
         .min_by_key(|(n, _)| *n)
         .map(|(_, k)| k.clone())
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_closest_kind_is_the_one_fewest_edits_away() {
-        let known: Vec<String> = ["multirotor", "tether", "slung", "contact"].map(String::from).into();
-        assert_eq!(closest("tehter", &known).as_deref(), Some("tether"));
-        assert_eq!(closest("slnug", &known).as_deref(), Some("slung"));
-        assert_eq!(closest("multirotr", &known).as_deref(), Some("multirotor"));
-        assert_eq!(closest("zeppelin", &known), None, "nothing close");
-    }
-}

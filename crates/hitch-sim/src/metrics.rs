@@ -4,6 +4,48 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+/// One error's samples as a running sum of squares, count and largest magnitude: the same sums,
+/// in the same order, as [`ErrorSeries::rms_after`] and [`ErrorSeries::max_after`] give over the
+/// stored series, without storing it (a probe that scores a long run keeps 24 bytes, not a
+/// series).
+#[derive(Debug, Clone, Copy)]
+pub struct RunningError {
+    sum_sq: f64,
+    n: usize,
+    max: f64,
+}
+
+impl Default for RunningError {
+    fn default() -> Self {
+        Self { sum_sq: 0.0, n: 0, max: f64::NAN }
+    }
+}
+
+impl RunningError {
+    /// Add the error `e`.
+    #[inline]
+    pub fn add(&mut self, e: f64) {
+        self.sum_sq += e * e;
+        self.n += 1;
+        self.max = self.max.max(e.abs());
+    }
+
+    /// Root mean square of the errors added; NaN without any.
+    pub fn rms(&self) -> f64 {
+        if self.n == 0 { f64::NAN } else { (self.sum_sq / self.n as f64).sqrt() }
+    }
+
+    /// Largest magnitude added; NaN without any.
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// How many errors were added.
+    pub fn count(&self) -> usize {
+        self.n
+    }
+}
+
 /// A time series of one error (norm or component) with its summary statistics.
 #[derive(Debug, Clone, Default)]
 pub struct ErrorSeries {
@@ -255,6 +297,26 @@ impl Metrics {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn running_sums_are_a_stored_series_statistics_bit_for_bit() {
+        // Errors of mixed sign and scale, scored from t = 1 s on (a sample 1e-13 s before it
+        // counts, as in `ErrorSeries::rms_after`).
+        let (mut series, mut running) = (ErrorSeries::default(), RunningError::default());
+        let t0 = 1.0;
+        assert!(running.rms().is_nan() && running.max().is_nan());
+        for k in 0..500 {
+            let t = if k == 100 { t0 - 1e-13 } else { k as f64 * 0.01 };
+            let e = ((k * 7919) % 1013) as f64 * 1e-3 - 0.5;
+            series.push(t, e);
+            if t >= t0 - 1e-12 {
+                running.add(e);
+            }
+        }
+        assert_eq!(running.count(), 400);
+        assert_eq!(running.rms().to_bits(), series.rms_after(t0).to_bits());
+        assert_eq!(running.max().to_bits(), series.max_after(t0).to_bits());
+    }
+
     use super::*;
 
     #[test]

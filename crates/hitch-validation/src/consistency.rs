@@ -287,22 +287,3 @@ pub fn ekf_consistency(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     });
     Ok(CaseOutput { metrics: m, runs, details })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn poisson_interval_matches_tables() {
-        // Poisson mean 10: P(K <= 2) = 0.00277, P(K <= 3) = 0.0103; P(K >= 19) = 0.00719,
-        // P(K >= 20) = 0.00345 (scipy.stats.poisson). So the 99 % interval is [3, 19].
-        assert_eq!(poisson_interval(10.0, 0.01), (3.0, 19.0));
-        // Mean 0: nothing but zero.
-        assert_eq!(poisson_interval(0.0, 0.01), (0.0, 0.0));
-        // p-values: 2 P(K <= 3) = 0.0207 and 2 P(K >= 20) = 0.00690 for mean 10; the mean
-        // itself is not unusual.
-        assert!((poisson_p_value(10.0, 3) - 0.020_67).abs() < 1e-4);
-        assert!((poisson_p_value(10.0, 20) - 0.006_90).abs() < 1e-4);
-        assert_eq!(poisson_p_value(10.0, 10), 1.0);
-    }
-}

@@ -476,24 +476,3 @@ pub fn run(mcap: &Path) -> Result<CaseOutput, ValidationError> {
         details,
     })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn zipline_derivatives_match_finite_differences_and_its_sag() {
-        let z = Zipline::case();
-        let (p_mid, _, _) = z.state(20.0);
-        assert!((p_mid - Vector3::new(0.0, 12.0, 5.0)).norm() < 1e-12, "mid-span 5 m below the anchors");
-        let h = 1e-5;
-        for t in [1.0, 7.3, 15.0] {
-            let (_, v, a) = z.state(t);
-            let (pp, vp, _) = z.state(t + h);
-            let (pm, vm, _) = z.state(t - h);
-            assert!(((pp - pm) / (2.0 * h) - v).norm() < 1e-8);
-            assert!(((vp - vm) / (2.0 * h) - a).norm() < 1e-6);
-        }
-        assert_eq!(z.state(40.0).1, Vector3::zeros(), "stopped at the end anchor");
-    }
-}

@@ -139,18 +139,3 @@ pub fn run_cases(
     crate::report::write_markdown(out_dir, &run)?;
     Ok(run)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_group_selects_its_cases_and_a_prefix_that_is_not_one_is_an_error() {
-        let all = crate::suite::cases();
-        let (controllers, plants) = (hitch_scenario::stacks::GENERIC.len(), 4);
-        assert_eq!(select(&all, Some("matrix")).unwrap().len(), controllers * plants);
-        assert_eq!(select(&all, Some("matrix.se3")).unwrap().len(), plants);
-        assert_eq!(select(&all, Some("matrix.se3.tether")).unwrap().len(), 1);
-        assert!(select(&all, Some("matri")).is_err());
-    }
-}

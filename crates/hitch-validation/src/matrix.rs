@@ -125,9 +125,11 @@ pub fn plants(registry: &Registry) -> Vec<&'static str> {
 
 /// One run of the matrix: what the matrix sets in the family's scenario.
 #[derive(Debug, Clone, Copy)]
-struct RunSpec {
-    step: bool,
-    roomy: bool,
+pub struct RunSpec {
+    /// The smooth 1 m step (else the hover).
+    pub step: bool,
+    /// The family's saturating rotors given room (`MatrixSpec::saturating`).
+    pub roomy: bool,
 }
 
 /// The family's matrix scenario as a value, with `controller.type = ctrl`.
@@ -166,7 +168,7 @@ fn array(p: Vector3<f64>) -> toml::Value {
 
 /// The scenario of one run of `ctrl` on `kind`: the family's file with the matrix's reference,
 /// duration, logging and (roomy) rotor limit.
-fn scenario(
+pub fn scenario(
     registry: &Registry,
     kind: &str,
     ctrl: &str,
@@ -328,7 +330,7 @@ pub fn predicted_offset(
 }
 
 /// The predicted |e| of the run of `sc` (its controller, model and attachment) at `p_ref`.
-fn predicted(sc: &Scenario, ctrl: &str, p_ref: Vector3<f64>) -> Option<f64> {
+pub fn predicted(sc: &Scenario, ctrl: &str, p_ref: Vector3<f64>) -> Option<f64> {
     let k = stiffness(sc, ctrl)?;
     let m = sc.model().ok()?.mass;
     predicted_offset(&k, m, sc.gravity, |p| sc.rest_force(p), p_ref).map(|e| e.norm())
@@ -560,131 +562,4 @@ pub fn table(results: &[crate::CaseResult]) -> Option<String> {
         }
     }
     Some(s)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn stiff(kp: Vector3<f64>) -> Stiffness {
-        Stiffness { kp, clamp: None, lean: None }
-    }
-
-    /// The winch's 5 N pull toward the origin, at `p`.
-    fn pull(p: &Vector3<f64>) -> Option<Vector3<f64>> {
-        Some(-p.normalize() * 5.0)
-    }
-
-    #[test]
-    fn offsets_agree_with_hand_derivations() {
-        let g = hitch_core::GRAVITY;
-        let start = Vector3::new(1.0, 0.0, 3f64.sqrt());
-        // Isotropic stiffness 4 s⁻² against the 5 N pull: the offset lies along the link, so
-        // l + 5/4 = 2.
-        let e = predicted_offset(&stiff(Vector3::repeat(4.0)), 1.0, g, pull, start).unwrap();
-        assert!((e.norm() - 1.25).abs() < 1e-9, "{e}");
-        // SE(3)'s (6, 6, 8): d_x (l + 5/6) = 1, d_z (l + 5/8) = √3 on the unit circle, solved
-        // separately (Python bisection on l): l = 1.32860115, |e| = 0.67500190.
-        let e = predicted_offset(&stiff(Vector3::new(6.0, 6.0, 8.0)), 1.0, g, pull, start).unwrap();
-        assert!((e.norm() - 0.675_001_901_5).abs() < 1e-9, "{e}");
-        // The load's weight against k_z = 8 s⁻² on 1 kg; Freyja's bias (1.96 < 3 m/s²) takes it all.
-        let load = |_: &Vector3<f64>| Some(Vector3::new(0.0, 0.0, -0.2 * g));
-        let e = predicted_offset(&stiff(Vector3::new(6.0, 6.0, 8.0)), 1.0, g, load, start).unwrap();
-        assert!((e - Vector3::new(0.0, 0.0, 0.2 * g / 8.0)).norm() < 1e-12, "{e}");
-        let freyja = Stiffness { clamp: Some(Vector3::new(2.0, 2.0, 3.0)), ..stiff(Vector3::repeat(1.0)) };
-        assert_eq!(predicted_offset(&freyja, 1.0, g, load, start).unwrap().norm(), 0.0);
-        // Backstepping with no force across its thrust axis is the PD.
-        let bs = Stiffness { lean: Some((7.0, 4.0)), ..stiff(Vector3::repeat(8.0)) };
-        let e = predicted_offset(&bs, 1.0, g, load, start).unwrap();
-        assert!((e.norm() - 0.2 * g / 8.0).abs() < 1e-9, "{e}");
-        // A force across the thrust axis leans it: the planar balance, turned about z by 90°,
-        // gives the same offset turned likewise (the lean lies in the plane of thrust and force).
-        let fx = |_: &Vector3<f64>| Some(Vector3::new(1.0, 0.0, 0.0));
-        let fy = |_: &Vector3<f64>| Some(Vector3::new(0.0, 1.0, 0.0));
-        let ex = predicted_offset(&bs, 1.0, g, fx, start).unwrap();
-        let ey = predicted_offset(&bs, 1.0, g, fy, start).unwrap();
-        assert!((Vector3::new(ey.y, -ey.x, ey.z) - ex).norm() < 1e-12, "{ex} {ey}");
-        assert!((ex.x + 1.0 / 8.0).abs() > 1e-3, "the lean moves it off the PD's offset: {ex}");
-        // Nothing attached: no offset.
-        let none = |_: &Vector3<f64>| Some(Vector3::zeros());
-        assert_eq!(
-            predicted_offset(&stiff(Vector3::repeat(6.0)), 1.0, g, none, start),
-            Some(Vector3::zeros())
-        );
-        // An unknown force: no prediction.
-        assert_eq!(predicted_offset(&stiff(Vector3::repeat(6.0)), 1.0, g, |_| None, start), None);
-    }
-
-    #[test]
-    fn the_matrix_is_every_generic_stack_on_every_family_with_a_matrix_scenario() {
-        let r = Registry::standard();
-        let ids: Vec<String> = cases(&r).into_iter().map(|c| c.id).collect();
-        assert_eq!(ids.len(), hitch_scenario::stacks::GENERIC.len() * 4);
-        assert_eq!(ids[0], "matrix.se3.multirotor");
-        assert!(ids.contains(&"matrix.freyja.slung".to_string()));
-        assert_eq!(plants(&r), ["multirotor", "tether", "slung", "contact"]);
-        assert!(cases(&Registry::empty()).is_empty());
-    }
-
-    #[test]
-    fn the_files_predict_the_offsets_of_the_hand_derivations() {
-        // The matrix's tether file: 2 m out at 60°, the 5 N pull; SE(3)'s gains from the file.
-        let r = Registry::standard();
-        let sc = scenario(&r, "tether", "se3", RunSpec { step: false, roomy: false }).unwrap();
-        assert!((sc.initial.p_w - Vector3::new(1.0, 0.0, 3f64.sqrt())).norm() < 1e-12, "{}", sc.initial.p_w);
-        let e = predicted(&sc, "se3", sc.initial.p_w).unwrap();
-        assert!((e - 0.675_001_901_5).abs() < 1e-9, "{e}");
-        let sc = scenario(&r, "tether", "euler_pid", RunSpec { step: false, roomy: false }).unwrap();
-        assert!((predicted(&sc, "euler_pid", sc.initial.p_w).unwrap() - 1.25).abs() < 1e-9);
-        // The slung file: the load's weight on the bare 1 kg model (the generic wiring).
-        let sc = scenario(&r, "slung", "se3", RunSpec { step: false, roomy: false }).unwrap();
-        assert_eq!(sc.model().unwrap().mass, 1.0);
-        let e = predicted(&sc, "se3", sc.initial.p_w).unwrap();
-        assert!((e - 0.2 * hitch_core::GRAVITY / 8.0).abs() < 1e-12, "{e}");
-        assert_eq!(predicted(&sc, "freyja", sc.initial.p_w), Some(0.0));
-        // The contact tool 48 m from its one surface, and the multirotor: no force.
-        let sc = scenario(&r, "contact", "cascade", RunSpec { step: true, roomy: false }).unwrap();
-        assert_eq!(sc.rest_force(&sc.initial.p_w), Some(Vector3::zeros()));
-    }
-
-    #[test]
-    fn a_plant_or_controller_the_matrix_does_not_know_is_an_error_not_another_plant() {
-        let (r, out) = (Registry::standard(), std::env::temp_dir().join("hitch-matrix-unknown.mcap"));
-        let e = fly_case("matrix.se3.zeppelin", &r, "zeppelin", "se3", &out).unwrap_err();
-        assert!(e.to_string().contains("zeppelin"), "{e}");
-        let e = fly_case("matrix.pid.multirotor", &r, "multirotor", "pid", &out).unwrap_err();
-        assert!(e.to_string().contains("pid"), "{e}");
-        // A family whose matrix file has `controller` as a value, not a table: an error that
-        // names it, not a panic.
-        #[derive(Debug)]
-        struct Odd;
-        impl hitch_scenario::Family for Odd {
-            fn kind(&self) -> &'static str {
-                "odd"
-            }
-            fn summary(&self) -> &'static str {
-                "a matrix file the matrix cannot edit"
-            }
-            fn section(&self) -> Option<&'static str> {
-                None
-            }
-            fn load(
-                &self,
-                _: &hitch_scenario::LoadContext<'_>,
-                _: hitch_scenario::Section<'_>,
-            ) -> Result<Box<dyn hitch_scenario::Setup>, hitch_sim::SimError> {
-                Ok(Box::new(hitch_scenario::families::MultirotorSetup))
-            }
-            fn matrix(&self) -> Option<hitch_scenario::MatrixSpec> {
-                Some(hitch_scenario::MatrixSpec { scenario: "controller = 5", saturating: Vec::new() })
-            }
-        }
-        let odd = Registry::empty().with(Odd);
-        let e = fly_case("matrix.se3.odd", &odd, "odd", "se3", &out).unwrap_err();
-        assert!(e.to_string().contains("`controller` is not a table"), "{e}");
-        // A registry without the tether: no tether column.
-        let r = Registry::empty().with(hitch_scenario::families::MultirotorFamily);
-        let e = fly_case("matrix.se3.tether", &r, "tether", "se3", &out).unwrap_err();
-        assert!(e.to_string().contains("tether"), "{e}");
-    }
 }

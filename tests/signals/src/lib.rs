@@ -2,7 +2,8 @@
 //! pair controllers and plants by their signals.
 //!
 //! [`LineForce`] is a signal only [`ElasticLineQuad`] provides; [`LoadCell`] measures it and
-//! [`LineForceFeedforward`] needs it. `tests/compile_fail.rs` checks with trybuild that flying
+//! [`LineForceFeedforward`] needs it. `tests/compile_fail.rs` (`cargo test -p hitch-signal-tests
+//! --features compile-fail`, as CI runs it) checks with trybuild that flying
 //! that controller on a plant without the signal, or forgetting its sensor, does not compile and
 //! that the error names the controller, the signal and the plant (`ui/*.stderr`).
 //!

@@ -38,33 +38,3 @@ impl Registry {
         Self::empty().with(MultirotorFamily).with(TetherFamily).with(SlungFamily).with(ContactFamily)
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::registry::{Family, LoadContext, RegistryError, Section, Setup};
-    use hitch_sim::SimError;
-
-    #[test]
-    fn a_kind_or_a_section_registered_twice_is_refused() {
-        let mut r = Registry::standard();
-        assert_eq!(r.register(TetherFamily), Err(RegistryError::DuplicateKind("tether".into())));
-        struct Squatter;
-        impl Family for Squatter {
-            fn kind(&self) -> &'static str {
-                "squatter"
-            }
-            fn summary(&self) -> &'static str {
-                "reads a section that is taken"
-            }
-            fn section(&self) -> Option<&'static str> {
-                Some("slung")
-            }
-            fn load(&self, _: &LoadContext<'_>, _: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
-                unreachable!("never registered")
-            }
-        }
-        assert!(matches!(r.register(Squatter), Err(RegistryError::DuplicateSection { .. })));
-        assert_eq!(r.families().count(), 4);
-    }
-}

@@ -307,39 +307,3 @@ where
     m.insert("final_load_err_m", errs.last().copied().unwrap_or(f64::NAN));
     m
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use hitch_dynamics::slung_load::SlungLoadParams;
-    use hitch_dynamics::{Multirotor, params};
-    use rand::SeedableRng;
-
-    #[test]
-    fn markers_keep_the_direction_unit_and_the_rate_orthogonal_with_the_stated_noise() {
-        let pl = SlungLoad::new(
-            Multirotor::new(params::generic_1kg()).unwrap(),
-            SlungLoadParams { load_mass: 0.2, cable_length: 0.5, hybrid: true },
-        )
-        .unwrap();
-        let mut x = pl.hanging_state(Vector3::new(0.0, 0.0, 2.0));
-        x.w = Vector3::new(0.3, -0.2, 0.0);
-        let (u, env) = (hitch_core::Actuation::default(), hitch_core::Environment::default());
-        let c = SensorContext { t: 0.0, plant: &pl, x: &x, u: &u, env: &env };
-        let mut s = LoadMarkers::default();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let n = 4000;
-        let (mut sp, mut sa) = (0.0, 0.0);
-        for _ in 0..n {
-            let y = s.sample(&c, &mut rng).unwrap();
-            assert!((y.q.norm() - 1.0).abs() < 1e-14 && y.q.dot(&y.w).abs() < 1e-14);
-            sp += (y.x_l - x.x_l).x.powi(2);
-            sa += y.q.dot(&x.q.vec()).clamp(-1.0, 1.0).acos().powi(2);
-        }
-        // Position: per axis σ; direction: the angle of a 2-D normal, E[θ²] = 2σ².
-        let (sd_p, sd_a) = ((sp / n as f64).sqrt(), (sa / (2.0 * n as f64)).sqrt());
-        assert!((sd_p / s.position_std - 1.0).abs() < 0.05, "{sd_p}");
-        assert!((sd_a / s.direction_std - 1.0).abs() < 0.05, "{sd_a}");
-        assert_eq!(LoadMarkers { rate_std: -1.0, ..s }.validate().unwrap_err().field, "rate_std");
-    }
-}

@@ -24,7 +24,7 @@ use hitch_dynamics::tether::TetheredVehicle;
 use hitch_sim::SimError;
 use hitch_sim::log::scene::{Color, Entity};
 use hitch_sim::log::schema::NUM;
-use hitch_sim::metrics::{ErrorSeries, Metrics};
+use hitch_sim::metrics::{ErrorSeries, Metrics, RunningError};
 use hitch_sim::probe::{ChannelId, Probe, ProbeContext, ProbeLog};
 use hitch_sim::sensors::normal3;
 use hitch_sim::tracking::wrap_angle;
@@ -152,7 +152,7 @@ pub struct TetherProbe {
     /// The steady link force of the plant's winch, `−τ̄_W` (N).
     pub steady_force: f64,
     /// The scored (`t ≥ transient`) errors of `l`, `φ`, `δ` and yaw, summed as they come.
-    scored: [Scored; 4],
+    scored: [RunningError; 4],
     /// The scored length errors, kept for the growth ratio (its midpoint is known at the end).
     l_err: ErrorSeries,
     fit: Vec<(f64, f64)>,
@@ -308,7 +308,7 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
         {
             // Both statistics are of |e| already (the RMS squares it, the max takes it).
             let s = &self.scored[i];
-            m.insert(&format!("max_{name}_err_{unit}"), s.max);
+            m.insert(&format!("max_{name}_err_{unit}"), s.max());
             m.insert(&format!("rms_{name}_err_{unit}"), s.rms());
         }
         // Growth: the largest length error over the second half of the scored time against the
@@ -357,97 +357,7 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
     }
 }
 
-/// One error's scored samples as a running sum of squares, count and largest magnitude: the
-/// same sums, in the same order, as [`ErrorSeries::rms_after`] and [`ErrorSeries::max_after`]
-/// over a stored series, without storing it.
-#[derive(Debug, Clone, Copy)]
-struct Scored {
-    sum_sq: f64,
-    n: usize,
-    max: f64,
-}
-
-impl Default for Scored {
-    fn default() -> Self {
-        Self { sum_sq: 0.0, n: 0, max: f64::NAN }
-    }
-}
-
-impl Scored {
-    #[inline]
-    fn add(&mut self, e: f64) {
-        self.sum_sq += e * e;
-        self.n += 1;
-        self.max = self.max.max(e.abs());
-    }
-    /// NaN without samples.
-    fn rms(&self) -> f64 {
-        if self.n == 0 { f64::NAN } else { (self.sum_sq / self.n as f64).sqrt() }
-    }
-}
-
 /// True when the series runs past `t0`.
 fn t_end_after(times: &[f64], t0: f64) -> bool {
     times.last().is_some_and(|t| *t > t0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use hitch_core::SensorContext;
-    use hitch_dynamics::platform::AtRest;
-    use hitch_dynamics::tether::TetherParams;
-    use hitch_dynamics::{Multirotor, params};
-    use rand::SeedableRng;
-    use std::sync::Arc;
-
-    #[test]
-    fn scored_sums_are_a_stored_series_statistics_bit_for_bit() {
-        // Errors of mixed sign and scale, scored from t = 1 s on (a sample 1e-13 s before it
-        // counts, as in `ErrorSeries::rms_after`).
-        let (mut series, mut scored) = (ErrorSeries::default(), Scored::default());
-        let t0 = 1.0;
-        assert!(scored.rms().is_nan() && scored.max.is_nan());
-        for k in 0..500 {
-            let t = if k == 100 { t0 - 1e-13 } else { k as f64 * 0.01 };
-            let e = ((k * 7919) % 1013) as f64 * 1e-3 - 0.5;
-            series.push(t, e);
-            if t >= t0 - 1e-12 {
-                scored.add(e);
-            }
-        }
-        assert_eq!(scored.n, 400);
-        assert_eq!(scored.rms().to_bits(), series.rms_after(t0).to_bits());
-        assert_eq!(scored.max.to_bits(), series.max_after(t0).to_bits());
-    }
-
-    #[test]
-    fn encoder_noise_has_the_stated_spread() {
-        let plant = TetheredVehicle::new(
-            Multirotor::new(params::tognon_tether()).unwrap(),
-            TetherParams::paper(),
-            Arc::new(AtRest::default()),
-        )
-        .unwrap();
-        let x = plant.holding_state(Vector3::new(2.0, 1.0, 0.2), 0.0, hitch_core::GRAVITY);
-        let u = hitch_core::Actuation::default();
-        let env = hitch_core::Environment::default();
-        let c = SensorContext { t: 0.0, plant: &plant, x: &x, u: &u, env: &env };
-        let mut enc = LinkEncoders::default();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let n = 4000;
-        let (mut s_l, mut s_phi) = (0.0, 0.0);
-        for _ in 0..n {
-            let y = enc.sample(&c, &mut rng).unwrap();
-            s_l += (y.q.x - 2.0).powi(2);
-            s_phi += (y.q.y - 1.0).powi(2);
-        }
-        let (sd_l, sd_phi) = ((s_l / n as f64).sqrt(), (s_phi / n as f64).sqrt());
-        // Within 5 % (the standard error of a standard deviation from 4000 draws is 1.1 %).
-        assert!((sd_l / enc.length_std - 1.0).abs() < 0.05, "{sd_l}");
-        assert!((sd_phi / enc.angle_std - 1.0).abs() < 0.05, "{sd_phi}");
-        assert_eq!(LinkEncoders { angle_std: -1.0, ..enc }.validate().unwrap_err().field, "angle_std");
-        let mut ideal = LinkEncoders::ideal();
-        assert_eq!(ideal.sample(&c, &mut rng).unwrap().q, x.q);
-    }
 }
