@@ -25,11 +25,7 @@ fn hover(m_model: f64, wind: Vector3<f64>, compensation: bool, duration: f64) ->
     })
     .unwrap();
     let alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).unwrap();
-    let stack = freyja
-        .then(AccelerationInversion::new(model, 35f64.to_radians()))
-        .then(AttitudeController { k: Vector3::new(8.0, 8.0, 4.0), max_rate: Vector3::new(6.0, 6.0, 3.0) })
-        .then(RateController { model, k: Vector3::new(25.0, 25.0, 12.0) })
-        .then(alloc);
+    let stack = freyja.then(lowering(model, LoweringGains::default())).then(alloc);
     let x0 = quad.hover_state(TARGET);
     let mut sim = Simulation::builder(quad, stack, Hover { p: TARGET, yaw: 0.0 })
         .disturbances(Disturbances { wind_w: wind, ..Default::default() })

@@ -5,6 +5,7 @@
 
 use crate::geometric::Se3Controller;
 use crate::model::VehicleModel;
+use crate::stack::{ControllerExt, Then};
 use hitch_core::so3::log;
 use hitch_core::{
     AccelerationCmd, AttitudeThrustCmd, Controller, FlatReference, RatesThrustCmd, RigidBodyState,
@@ -154,6 +155,75 @@ impl Controller for RateController {
         let torque_b = j * self.k.component_mul(&(r.w_b - x.w_b)) + x.w_b.cross(&(j * x.w_b));
         ThrustTorqueCmd { thrust: r.thrust, torque_b }
     }
+}
+
+/// The gains of the lowering layers under a position or acceleration law: the acceleration
+/// inversion's tilt limit, the attitude loop and the body-rate loop.
+///
+/// The defaults are the ones hitch's generic stacks fly (a scenario file's `[controller]`
+/// `attitude_gain`, `max_rate`, `rate_gain` and `max_tilt_deg` default to them): hitch's own
+/// tuning for 0.03–2 kg vehicles, a rate loop about three times faster than the attitude loop
+/// (25 vs 8 s⁻¹ in roll and pitch, half of each in yaw), under a position loop of a few s⁻¹.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoweringGains {
+    /// Attitude gain per body axis (1/s).
+    pub attitude: Vector3<f64>,
+    /// Body-rate limit per axis (rad/s).
+    pub max_rate: Vector3<f64>,
+    /// Body-rate gain per body axis (1/s).
+    pub rate: Vector3<f64>,
+    /// Largest commanded tilt (rad).
+    pub max_tilt: f64,
+}
+
+impl Default for LoweringGains {
+    fn default() -> Self {
+        Self {
+            attitude: Vector3::new(8.0, 8.0, 4.0),
+            max_rate: Vector3::new(6.0, 6.0, 3.0),
+            rate: Vector3::new(25.0, 25.0, 12.0),
+            max_tilt: 35f64.to_radians(),
+        }
+    }
+}
+
+/// Acceleration inversion → attitude → body rate: an acceleration command down to collective
+/// thrust and body torque. Put it under any law that commands an acceleration (Freyja's LQG,
+/// a position PD) and, for a vehicle with rotors, an allocation after it.
+pub type Lowering = Then<Then<AccelerationInversion, AttitudeController>, RateController>;
+
+/// The [`Lowering`] layers on the controller's `model` with gains `g`.
+pub fn lowering(model: VehicleModel, g: LoweringGains) -> Lowering {
+    AccelerationInversion::new(model, g.max_tilt)
+        .then(AttitudeController { k: g.attitude, max_rate: g.max_rate })
+        .then(RateController { model, k: g.rate })
+}
+
+/// The position cascade: position PD (gains `kp` in 1/s², `kv` in 1/s) over the [`Lowering`]
+/// layers, from a [`FlatReference`] to thrust and torque — the stack a scenario file names
+/// `cascade`.
+///
+/// ```
+/// use hitch_control::prelude::*;
+/// use hitch_core::{Controller, FlatReference, RigidBodyState};
+/// use nalgebra::Vector3;
+///
+/// let model = VehicleModel::new(1.0, Vector3::new(0.01, 0.01, 0.02)).unwrap();
+/// let gains = Se3Gains::medium_quad();
+/// let mut c = cascade(model, gains.kp, gains.kv, LoweringGains::default());
+/// // At rest on the reference, it holds the weight: thrust m g, no torque.
+/// let x = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
+/// let cmd = c.update(0.0, &x, &(), &FlatReference::hover(x.p_w, 0.0));
+/// assert!((cmd.thrust - model.mass * model.gravity).abs() < 1e-12);
+/// assert!(cmd.torque_b.norm() < 1e-12);
+/// ```
+pub fn cascade(
+    model: VehicleModel,
+    kp: Vector3<f64>,
+    kv: Vector3<f64>,
+    g: LoweringGains,
+) -> Then<PositionPd, Lowering> {
+    PositionPd { kp, kv }.then(lowering(model, g))
 }
 
 #[cfg(test)]

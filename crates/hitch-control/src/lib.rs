@@ -72,7 +72,10 @@ pub mod wrench_observer;
 pub mod prelude {
     pub use crate::allocation::{Actuate, Allocator};
     pub use crate::geometric::{Se3Controller, Se3Gains};
-    pub use crate::layers::{AccelerationInversion, AttitudeController, PositionPd, RateController};
+    pub use crate::layers::{
+        AccelerationInversion, AttitudeController, Lowering, LoweringGains, PositionPd, RateController,
+        cascade, lowering,
+    };
     pub use crate::model::VehicleModel;
     pub use crate::stack::{ControllerExt, Then};
 }

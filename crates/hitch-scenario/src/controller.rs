@@ -33,17 +33,7 @@ use hitch_core::error::{check_positive, check_range, check_vec3};
 use hitch_sim::SimError;
 use serde::{Deserialize, Serialize};
 
-/// A controller a family offers (beyond the generic stacks), or a generic stack.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ControllerInfo {
-    /// `controller.type` in a scenario file.
-    pub name: &'static str,
-    /// The plant signals it reads besides the vehicle's state ([`crate::Family::signals`] names
-    /// them).
-    pub needs: &'static [&'static str],
-    /// One line for `hitch list`.
-    pub summary: &'static str,
-}
+pub use crate::stacks::ControllerInfo;
 
 /// `[controller]`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -153,6 +143,8 @@ impl Default for ControllerSpec {
             rate_feedforward: true,
             model_mass: None,
             drag_compensation: true,
+            // The lowering layers' defaults: `hitch_control::layers::LoweringGains::default()`
+            // (tests/parts.rs holds them equal).
             attitude_gain: [8.0, 8.0, 4.0],
             rate_gain: [25.0, 25.0, 12.0],
             max_rate: [6.0, 6.0, 3.0],

@@ -30,7 +30,7 @@
 //! controllers that fit. A family may wire a generic controller its own way by listing it
 //! among its own (the slung load's `se3` follows the load's reference raised by the cable).
 
-pub use crate::controller::ControllerInfo;
+pub use crate::stacks::ControllerInfo;
 use crate::{AnyReference, PreparedRun, RunOptions, Scenario, ScenarioFile};
 use hitch_core::RigidBodyState;
 use hitch_dynamics::MultirotorParams;

@@ -19,7 +19,6 @@
 //! A family builds a run of its plant under one of these with [`Scenario::generic_run`]; the
 //! result is a monomorphized simulation, flown alone or side by side in lanes.
 
-use crate::controller::ControllerInfo;
 use crate::fields::{at, v3};
 use crate::prepared::{Armed, Post, PreparedRun, batched_with_post};
 use crate::{RunOptions, Scenario};
@@ -38,6 +37,18 @@ use hitch_sim::harness::{Integrator, Rk4, Simulation};
 use hitch_sim::probe::Probe;
 use hitch_sim::reference::ReferenceSource;
 use hitch_sim::sensors::{Imu, Mocap};
+
+/// A controller a family offers (beyond the generic stacks), or a generic stack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ControllerInfo {
+    /// `controller.type` in a scenario file.
+    pub name: &'static str,
+    /// The plant signals it reads besides the vehicle's state ([`crate::Family::signals`] names
+    /// them).
+    pub needs: &'static [&'static str],
+    /// One line for `hitch list`.
+    pub summary: &'static str,
+}
 
 /// The generic stacks, in report order: each needs nothing but the vehicle's state.
 pub const GENERIC: &[ControllerInfo] = &[
@@ -119,11 +130,13 @@ impl Scenario {
         let alloc =
             Allocator::new(layout, p.min_rotor_thrust(), p.max_rotor_thrust()).map_err(at("vehicle"))?;
         let ideal = self.file.vehicle.actuation == "ideal";
-        let lower = || {
-            AccelerationInversion::new(model, c.max_tilt_deg.to_radians())
-                .then(AttitudeController { k: v3(c.attitude_gain), max_rate: v3(c.max_rate) })
-                .then(RateController { model, k: v3(c.rate_gain) })
+        let lowering_gains = LoweringGains {
+            attitude: v3(c.attitude_gain),
+            max_rate: v3(c.max_rate),
+            rate: v3(c.rate_gain),
+            max_tilt: c.max_tilt_deg.to_radians(),
         };
+        let lower = || lowering(model, lowering_gains);
         let rate = RateController { model, k: v3(c.rate_gain) };
         macro_rules! fly {
             ($stack:expr) => {{
@@ -144,7 +157,7 @@ impl Scenario {
             "freyja" => fly!(self.freyja()?.then(lower())),
             "cascade" => {
                 let g = self.se3_gains()?;
-                fly!(PositionPd { kp: g.kp, kv: g.kv }.then(lower()))
+                fly!(cascade(model, g.kp, g.kv, lowering_gains))
             }
             "quad_backstepping" => {
                 let law =
@@ -195,10 +208,10 @@ impl Scenario {
             let g = e.gnss.as_ref().expect("validated: eskf has a GNSS section");
             let gnss = Scheduled::new(g.receiver, "estimator.gnss", g.period, g.latency, g.dropout)?;
             return match &e.compass {
-                None => self.finish(run, ctrl, Aided::new(filter, imu, gnss)),
+                None => self.finish(run, ctrl, boxed(Aided::new(filter, imu, gnss))),
                 Some(c) => {
                     let compass = c.scheduled()?;
-                    self.finish(run, ctrl, Aided::new(filter, imu, (gnss, compass)))
+                    self.finish(run, ctrl, boxed(Aided::new(filter, imu, (gnss, compass))))
                 }
             };
         }
@@ -212,7 +225,7 @@ impl Scenario {
         match &e.gnss {
             None => {
                 let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.finish(run, ctrl, Estimated::new(filter, imu, mocap))
+                self.finish(run, ctrl, boxed(Estimated::new(filter, imu, mocap)))
             }
             Some(g) => {
                 // Each aiding sensor on its own stream; the mocap keeps its own latency queue.
@@ -226,7 +239,7 @@ impl Scenario {
                     Scheduled::new(*r, "estimator.gnss", g.period, g.latency, g.dropout)?,
                 );
                 let filter = MocapImuFilter::with_initial(params, &self.initial);
-                self.finish(run, ctrl, Aided::new(filter, imu, aiding))
+                self.finish(run, ctrl, boxed(Aided::new(filter, imu, aiding)))
             }
         }
     }
@@ -260,10 +273,18 @@ impl Scenario {
 }
 
 /// Every generic stack, boxed: the simulation is compiled once per plant, reference, probe,
-/// integrator and feedback, not once more for each of the stacks' types (eleven with and without
-/// the allocation), for one indirect call per control tick ([`Boxed`]). Before the box,
-/// `hitch-scenario` took 393 s of a fresh `cargo test --workspace` on 2 cores.
+/// integrator and feedback (the truth, or any estimator boxed), not once more for each of the
+/// stacks' types (eleven with and without the allocation) and each estimator's wiring (four),
+/// for one indirect call per control tick ([`Boxed`]). Before the boxes, `hitch-scenario`'s
+/// library took 206 s to build alone on 2 cores (48 s with the stacks boxed).
 type Stack = Boxed<FlatReference>;
+
+/// An estimator's feedback, boxed: the truth flies monomorphized (the campaigns' usual case, at
+/// a few thousand instructions a step), every estimator under one simulation type (its IMU
+/// draws and prediction dwarf the indirect call).
+fn boxed<P: hitch_core::Plant + 'static>(f: impl Feedback<P> + 'static) -> Box<dyn Feedback<P>> {
+    Box::new(f)
+}
 
 /// A run's plant, start, reference, probe and options on their way through the stack's layers.
 struct Run<P: hitch_core::Plant, R, Q, I> {

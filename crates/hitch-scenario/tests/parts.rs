@@ -263,3 +263,20 @@ mod slung_instruments {
         assert_eq!(LoadMarkers { rate_std: -1.0, ..s }.validate().unwrap_err().field, "rate_std");
     }
 }
+
+mod controller {
+    use hitch_control::prelude::LoweringGains;
+    use hitch_scenario::ControllerSpec;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn the_files_lowering_defaults_are_the_public_stacks() {
+        // A cascade built in Rust with `LoweringGains::default()` flies the gains a scenario
+        // file's `[controller]` defaults to.
+        let (c, g) = (ControllerSpec::default(), LoweringGains::default());
+        assert_eq!(Vector3::from(c.attitude_gain), g.attitude);
+        assert_eq!(Vector3::from(c.max_rate), g.max_rate);
+        assert_eq!(Vector3::from(c.rate_gain), g.rate);
+        assert_eq!(c.max_tilt_deg.to_radians().to_bits(), g.max_tilt.to_bits());
+    }
+}

@@ -11,6 +11,8 @@
 //!   with its own period, latency and dropout, and its own random stream), e.g. RTK-GNSS plus
 //!   motion capture plus a compass.
 //!
+//! A `Box<dyn Feedback<P>>` is a feedback too (one simulation type for every boxed one).
+//!
 //! Every feedback exposes the estimator's covariance and health, so probes compute consistency
 //! (NEES) per step ([`crate::probe::NeesProbe`]).
 
@@ -51,6 +53,35 @@ pub trait Feedback<P: Plant> {
     /// The estimator's named values ([`Estimator::diagnostics`]).
     fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
         let _ = out;
+    }
+}
+
+/// Any feedback behind a box: a simulation generic over its feedback is compiled once for all
+/// the boxed ones (hitch's scenario files box their estimators, which then cost one indirect
+/// call per physics step beside the IMU's draws and the filter's prediction).
+impl<P: Plant> Feedback<P> for Box<dyn Feedback<P>> {
+    fn bind(&mut self, dt: f64, seed: u64) -> Result<(), SimError> {
+        (**self).bind(dt, seed)
+    }
+    #[inline]
+    fn on_step(&mut self, k: u64, c: &SensorContext<'_, P>, rng: &mut SimRng) {
+        (**self).on_step(k, c, rng);
+    }
+    #[inline]
+    fn state(&self) -> RigidBodyState {
+        (**self).state()
+    }
+    fn is_estimate(&self) -> bool {
+        (**self).is_estimate()
+    }
+    fn covariance(&self) -> Option<ErrorCovariance> {
+        (**self).covariance()
+    }
+    fn health(&self) -> Health {
+        (**self).health()
+    }
+    fn diagnostics(&self, out: &mut Vec<(&'static str, f64)>) {
+        (**self).diagnostics(out);
     }
 }
 
