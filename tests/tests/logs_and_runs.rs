@@ -253,19 +253,29 @@ fn the_attachment_wrench_is_logged_for_attached_plants_and_absent_for_the_bare_v
     };
     // The bare vehicle: nothing attached, no topic.
     assert!(!topics(&run("circle_crazyflie")).contains_key("/attachment"));
-    // The tether: the link's pull f_L toward the winch, as the tether probe logs f_L.
+    // The tether: the link pulls the vehicle toward the winch, −f_L R_C d_C(φ, δ) (Tognon &
+    // Franchi 2017, Sec. 2; `hitch_core::tether`), rebuilt here from the coordinates the tether
+    // probe logs and the platform's attitude on its patrol (the scenario's is the paper's).
+    // And f_L is the winch's balance (the paper's eq. 4), J̄_W l̈ − τ̄_W, with J̄_W = J_W / r_W² =
+    // 0.15 / 0.2² and τ̄_W = −5 N (the file's steady link force).
+    use hitch_core::tether::{PlatformMotion, link_direction};
     let path = run("tether_case_a");
     let (wrench, link) = (messages_on(&path, "/attachment"), messages_on(&path, "/tether"));
     assert!(wrench.len() > 100);
+    let patrol = hitch_dynamics::platform::RectanglePatrol::paper();
+    let j_bar = 0.15 / (0.2 * 0.2);
     let mut compared = 0;
     for (t, w) in &wrench {
         if let Some((_, l)) = link.iter().find(|(tl, _)| (tl - t).abs() < 1e-9) {
             let f = v3(&w["force_w"]);
-            let f_l = l["link_force"].as_f64().unwrap();
+            let num = |k: &str| l[k].as_f64().unwrap();
+            let f_l = num("link_force");
+            let d_w = patrol.state(*t).q_wc * link_direction(num("phi"), num("delta"));
+            let want = -d_w * f_l;
+            assert!((f - want).norm() < 1e-6 * (1.0 + f_l.abs()), "t = {t}: {f} vs {want}");
             assert!(
-                (f.norm() - f_l.abs()).abs() < 1e-9 * (1.0 + f_l.abs()),
-                "t = {t}: |f| {} vs f_L {f_l}",
-                f.norm()
+                (f_l - (j_bar * num("l_ddot") + 5.0)).abs() < 1e-9 * (1.0 + f_l.abs()),
+                "t = {t}: f_L {f_l}"
             );
             assert_eq!(v3(&w["torque_b"]), nalgebra::Vector3::zeros());
             compared += 1;
