@@ -180,6 +180,9 @@ pub struct Case {
     pub criteria: Vec<Criterion>,
     /// How far its metrics may move from the baseline.
     pub tolerance: Tolerance,
+    /// The figure's panels, read from the case's log ([`crate::plot::log_figure`]); `None`: the
+    /// main run's position against its reference ([`crate::plot::tracking_figure`]).
+    pub figure: Option<Vec<crate::plot::Panel>>,
     run: CaseFn,
 }
 
@@ -202,6 +205,7 @@ impl Case {
             title: title.into(),
             criteria,
             tolerance: Tolerance::deterministic(),
+            figure: None,
             run: Box::new(f),
         }
     }
@@ -217,6 +221,13 @@ impl Case {
             let (scenario, run) = run_shipped(&c.id, name, None, Some(&c.mcap))?;
             Ok(CaseOutput::single(run, scenario_details(name, &scenario)))
         })
+    }
+
+    /// Draw the figure from the case's log, these panels (for a case whose scored output is not
+    /// the vehicle's position).
+    pub fn with_figure(mut self, panels: Vec<crate::plot::Panel>) -> Self {
+        self.figure = Some(panels);
+        self
     }
 
     /// Replace the regression tolerance.

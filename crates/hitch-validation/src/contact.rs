@@ -314,7 +314,7 @@ pub fn observer_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
 /// The contact-tool cases.
 pub fn cases() -> Vec<crate::Case> {
     use crate::{Case, Criterion};
-    vec![
+    let cases = vec![
         Case::code(
             "contact.stationary_object",
             "Mohammadi et al. 2021 Sec. 5.2.1 / Figs. 8-10 (left): teleoperated docking on a 0.15 m plate 1 m ahead and 0.85 m up, a time-varying 3-D press, release and return, through the haptic master, the parallel position/force controller and the friction-cone projection",
@@ -407,5 +407,36 @@ pub fn cases() -> Vec<crate::Case> {
             ],
             |c| cart_case(&c.mcap),
         ),
+    ];
+    cases.into_iter().map(|c| c.with_figure(figure())).collect()
+}
+
+/// The contact cases' figure, from each case's log: the force on the object along the surface
+/// normal against the commands, the tangential forces, the tool tip's position and the cart's
+/// travel, and whether the tool touches.
+fn figure() -> Vec<crate::plot::Panel> {
+    use crate::plot::Panel;
+    vec![
+        Panel::new(
+            "normal force [N]",
+            &[
+                ("/contact", "fd_raw_n", "operator's command"),
+                ("/contact", "fd_n", "command after the cone projection"),
+                ("/contact", "f_n", "force on the object"),
+            ],
+        ),
+        Panel::new(
+            "tangential force [N]",
+            &[("/contact", "f_o", "f_o on the object"), ("/contact", "f_t", "f_t on the object")],
+        ),
+        Panel::new(
+            "position [m]",
+            &[
+                ("/contact", "tip_x", "tool tip x"),
+                ("/contact", "tip_z", "tool tip z"),
+                ("/contact", "cart_m", "cart travel"),
+            ],
+        ),
+        Panel::new("in contact", &[("/contact", "in_contact", "in contact (1) or free (0)")]),
     ]
 }

@@ -33,7 +33,11 @@ pub fn run_case(case: &Case, out_dir: &Path) -> Result<CaseResult, ValidationErr
             .filter(|c| c.known_deviation.is_none())
             .all(|c| out.metrics.get(&c.metric).is_some_and(|v| c.holds(v)));
     let figure = out_dir.join(format!("{}.svg", case.id));
-    crate::plot::tracking_figure(&figure, &case.id, &first.result).map_err(ValidationError::Io)?;
+    match &case.figure {
+        Some(panels) => crate::plot::log_figure(&figure, &case.id, &mcap, panels),
+        None => crate::plot::tracking_figure(&figure, &case.id, &first.result),
+    }
+    .map_err(ValidationError::Io)?;
     Ok(CaseResult {
         id: case.id.clone(),
         pass,

@@ -177,7 +177,7 @@ pub fn robustness_sweep(mcap: &Path) -> Result<CaseOutput, ValidationError> {
 pub fn cases() -> Vec<crate::Case> {
     use crate::{Case, Criterion};
     let paper = "Tognon & Franchi 2017";
-    vec![
+    let cases = vec![
         Case::scenario(
             "tether.case_a_initial_error",
             "Tognon & Franchi Fig. 3 (case a): the 50 s patrol on a ground vehicle driving a 4 m x 2 m rectangle, from initial errors of 0.5 m, 10 deg elevation, 5 deg azimuth; exact model, 1 kHz",
@@ -261,5 +261,24 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::ge("min_link_force_n", 4.5, "hitch requirement: the link stays taut, within 10 % of f_L*"),
             ],
         ),
+    ];
+    cases
+        .into_iter()
+        .map(|c| if c.id == "tether.robustness_sweep" { c.with_figure(sweep_figure()) } else { c })
+        .collect()
+}
+
+/// The robustness sweep's figure, from its log (the run it logs): the link coordinates against
+/// their references and the link force.
+fn sweep_figure() -> Vec<crate::plot::Panel> {
+    use crate::plot::Panel;
+    vec![
+        Panel::new("l [m]", &[("/tether", "l_ref", "l reference"), ("/tether", "l", "l")]),
+        Panel::new("phi [rad]", &[("/tether", "phi_ref", "phi reference"), ("/tether", "phi", "phi")]),
+        Panel::new(
+            "delta [rad]",
+            &[("/tether", "delta_ref", "delta reference"), ("/tether", "delta", "delta")],
+        ),
+        Panel::new("link force [N]", &[("/tether", "link_force", "link force f_L")]),
     ]
 }

@@ -222,3 +222,58 @@ mod consistency {
         assert_eq!(poisson_p_value(10.0, 10), 1.0);
     }
 }
+
+mod plot {
+    use hitch_scenario::{Registry, RunOptions};
+    use hitch_validation::plot::{Panel, log_figure, log_series};
+
+    #[test]
+    fn a_log_figure_plots_exactly_what_the_log_holds_and_names_what_it_lacks() {
+        // A short hover logged at 20 ms and traced at the same period: the figure's series of
+        // `/state.p_w[2]` is the trace's altitude, sample for sample, bit for bit (JSON keeps
+        // the shortest decimal that reads back as the same double).
+        let dir = std::env::temp_dir().join("hitch-log-figure");
+        std::fs::create_dir_all(&dir).unwrap();
+        let mcap = dir.join("hover.mcap");
+        let text = r#"
+            name = "hover"
+            duration = 2.0
+            [rates]
+            log_period = 0.02
+            [vehicle]
+            preset = "generic_1kg"
+            [reference]
+            type = "hover"
+            position = [0.0, 0.0, 1.0]
+            [initial]
+            position = [0.1, 0.0, 0.8]
+        "#;
+        let sc = Registry::standard().load(text).unwrap();
+        let run = sc
+            .run(RunOptions { out: Some(mcap.clone()), trace_period: Some(0.02), ..Default::default() })
+            .unwrap();
+        let panels =
+            vec![Panel::new("z [m]", &[("/state", "p_w/2", "z"), ("/reference", "p/2", "reference z")])];
+        let series = log_series(&mcap, &panels).unwrap();
+        let (z, z_ref) = (&series[0][0], &series[0][1]);
+        assert!(z.len() >= run.trace.len() && !run.trace.is_empty(), "{} vs {}", z.len(), run.trace.len());
+        let mut matched = 0;
+        for row in &run.trace {
+            let (_, v) = z
+                .iter()
+                .find(|(t, _)| (t - row.t).abs() < 1e-9)
+                .expect("a logged sample at every traced time");
+            assert_eq!(v.to_bits(), row.x.p_w.z.to_bits(), "t = {}", row.t);
+            matched += 1;
+        }
+        assert_eq!(matched, run.trace.len());
+        assert!(z_ref.iter().all(|(_, v)| *v == 1.0), "the hover's reference altitude");
+        // The figure is written; a field the log lacks is an error that names it.
+        let svg = dir.join("hover.svg");
+        log_figure(&svg, "hover", &mcap, &panels).unwrap();
+        assert!(std::fs::metadata(&svg).unwrap().len() > 1000);
+        let bad = vec![Panel::new("m", &[("/state", "p_w/7", "nothing")])];
+        let e = log_series(&mcap, &bad).unwrap_err();
+        assert!(e.contains("p_w/7") && e.contains("/state"), "{e}");
+    }
+}

@@ -292,7 +292,7 @@ pub use maneuvers::{circle, circle_load, eight, geometric_flatness, slack_recove
 /// The slung-load cases.
 pub fn cases() -> Vec<crate::Case> {
     use crate::{Case, Criterion};
-    vec![
+    let cases = vec![
         Case::code(
             "slung.step_quad_controller",
             "Santos Sec. 6 / Figs. 8-9: a 1 m load step in 2 s flown by the quadrotor backstepping controller with the 0.2 kg load on 0.5 m as a disturbance (1 kg quad)",
@@ -423,5 +423,33 @@ pub fn cases() -> Vec<crate::Case> {
             ],
             |c| slack_recovery(&c.mcap),
         ),
+    ];
+    cases.into_iter().map(|c| c.with_figure(figure())).collect()
+}
+
+/// The slung-load cases' figure, from each case's log: the load and the vehicle against the
+/// reference (the load's under a load controller, the vehicle's under a vehicle controller),
+/// the swing and the cable's tension.
+fn figure() -> Vec<crate::plot::Panel> {
+    use crate::plot::Panel;
+    vec![
+        Panel::new(
+            "x [m]",
+            &[
+                ("/reference", "p/0", "reference x"),
+                ("/load", "x", "load x"),
+                ("/state", "p_w/0", "vehicle x"),
+            ],
+        ),
+        Panel::new(
+            "z [m]",
+            &[
+                ("/reference", "p/2", "reference z"),
+                ("/load", "z", "load z"),
+                ("/state", "p_w/2", "vehicle z"),
+            ],
+        ),
+        Panel::new("swing [rad]", &[("/load", "swing", "cable swing from the vertical")]),
+        Panel::new("tension [N]", &[("/load", "tension", "cable tension")]),
     ]
 }
