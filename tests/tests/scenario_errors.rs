@@ -140,7 +140,12 @@ fn a_missing_file_is_an_io_error_naming_the_path() {
 fn a_vehicle_that_cannot_lift_itself_is_rejected_with_its_thrust_to_weight() {
     let text = "name = \"heavy\"\nduration = 1.0\n[vehicle]\npreset = \"generic_1kg\"\nmass = 500.0\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n";
     let e = hitch_scenario::Scenario::from_toml(text).unwrap_err().to_string();
-    assert!(e.contains("vehicle.thrust_to_weight") && e.contains("cannot lift"), "{e}");
+    assert!(
+        e.contains("`vehicle.mass` = 500 kg")
+            && e.contains("thrust-to-weight 0.")
+            && e.contains("cannot lift"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -445,7 +450,7 @@ fn contact_files_name_the_bad_field_value_and_range() {
     let m = err(&good.replace("tip_start = [0.5, 0.0, 0.85]", "tip_start = [1.005, 0.0, 0.85]"));
     assert_mentions(
         &m,
-        &["contact.tip_start", "initial tool tip", "inside surface 0", "outside every surface"],
+        &["`contact.tip_start` = [1.005, 0.0, 0.85]", "0.0050 m inside surface 0", "outside every surface"],
     );
     // Negative stiffness and friction.
     let m =
@@ -474,4 +479,131 @@ fn contact_files_name_the_bad_field_value_and_range() {
     assert_mentions(&m, &["contact", "read by plant.kind = \"contact\""]);
     let m = err(&format!("{good}\n[reference]\ntype = \"hover\"\nposition = [0.0, 0.0, 1.0]\n"));
     assert_mentions(&m, &["reference", "absent for the contact plant"]);
+}
+
+/// Every field path of `v` (tables and leaves, array indices dropped: `contact.surfaces.yaw_deg`).
+fn paths(v: &toml::Value, prefix: &str, out: &mut std::collections::BTreeSet<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                out.insert(p.clone());
+                paths(x, &p, out);
+            }
+        }
+        toml::Value::Array(a) => a.iter().for_each(|x| paths(x, prefix, out)),
+        _ => {}
+    }
+}
+
+/// Every numeric leaf of `v` as a path of keys and indices.
+fn numeric_leaves(v: &toml::Value, at: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                at.push(k.clone());
+                numeric_leaves(x, at, out);
+                at.pop();
+            }
+        }
+        toml::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                at.push(format!("[{i}]"));
+                numeric_leaves(x, at, out);
+                at.pop();
+            }
+        }
+        toml::Value::Float(_) | toml::Value::Integer(_) => out.push(at.clone()),
+        _ => {}
+    }
+}
+
+fn set_leaf(v: &mut toml::Value, path: &[String], x: toml::Value) {
+    let mut cur = v;
+    for k in path {
+        cur = match k.strip_prefix('[').and_then(|k| k.strip_suffix(']')) {
+            Some(i) => &mut cur.as_array_mut().unwrap()[i.parse::<usize>().unwrap()],
+            None => cur.get_mut(k).unwrap(),
+        };
+    }
+    *cur = x;
+}
+
+/// The fields an error names (`invalid `tether.max_azimuth_deg` = …`), indices dropped.
+fn named_fields(msg: &str) -> Vec<String> {
+    msg.match_indices("invalid `")
+        .filter_map(|(i, m)| {
+            let rest = &msg[i + m.len()..];
+            rest.find('`').map(|j| {
+                let mut f = rest[..j].to_string();
+                while let (Some(a), Some(b)) = (f.find('['), f.find(']')) {
+                    f.replace_range(a..=b, "");
+                }
+                f
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn every_numeric_field_of_every_family_when_bad_is_named_as_the_file_names_it() {
+    // Each family's scenario with every default written out (the common sections and the
+    // family's own), each number in turn made NaN, infinite, negative, zero or huge: whatever
+    // the loader refuses, it names a field the file format has (never the plant's or the
+    // harness's internal name, in the file's units), and it never panics.
+    let registry = hitch_scenario::Registry::standard();
+    let (mut checked, mut wrong) = (0, std::collections::BTreeSet::<String>::new());
+    for name in ["hover", "tether_case_a", "slung_step_load", "contact_stationary"] {
+        let sc = registry.load(hitch_validation::scenarios::shipped(name).unwrap()).unwrap();
+        let mut full = toml::Value::try_from(&sc.file).unwrap();
+        if let (Some(section), Some(value)) = (sc.family.section(), sc.setup.section()) {
+            full.as_table_mut().unwrap().insert(section.to_string(), value);
+        }
+        let mut known = std::collections::BTreeSet::new();
+        paths(&full, "", &mut known);
+        let mut leaves = Vec::new();
+        numeric_leaves(&full, &mut Vec::new(), &mut leaves);
+        assert!(leaves.len() > 40, "{name}: {} numbers", leaves.len());
+        for leaf in &leaves {
+            for bad in [f64::NAN, f64::INFINITY, -1.0, 0.0, 1e12] {
+                let mut v = full.clone();
+                let is_int = matches!(
+                    leaf.iter().try_fold(&full, |c, k| {
+                        match k.strip_prefix('[').and_then(|k| k.strip_suffix(']')) {
+                            Some(i) => c.as_array().and_then(|a| a.get(i.parse::<usize>().ok()?)),
+                            None => c.get(k),
+                        }
+                    }),
+                    Some(toml::Value::Integer(_))
+                );
+                if is_int && !bad.is_finite() {
+                    continue;
+                }
+                let x = if is_int { toml::Value::Integer(bad as i64) } else { toml::Value::Float(bad) };
+                set_leaf(&mut v, leaf, x);
+                let text = toml::to_string(&v).unwrap();
+                let r = std::panic::catch_unwind(|| registry.load(&text).map(|_| ()));
+                let at = leaf.join(".").replace(".[", "[");
+                match r {
+                    Err(_) => panic!("{name}: `{at}` = {bad} panicked"),
+                    Ok(Ok(())) => {}
+                    Ok(Err(e)) => {
+                        let msg = e.to_string();
+                        for f in named_fields(&msg) {
+                            if !known.contains(&f) {
+                                wrong.insert(format!("{name}: `{at}` = {bad}: names `{f}`: {msg}"));
+                            }
+                        }
+                    }
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "errors naming fields the file does not have:\n{}",
+        wrong.into_iter().collect::<Vec<_>>().join("\n")
+    );
+    assert!(checked > 1000, "{checked} files checked");
 }

@@ -110,14 +110,15 @@ impl MultirotorParams {
         self.validate()?;
         let tw = self.thrust_to_weight(g);
         if tw <= 1.0 {
+            // Named by the mass (a field of the vehicle's parameters), the thrust beside it.
             return Err(ParamError::new(
-                "thrust_to_weight",
+                "mass",
                 format!(
-                    "{tw:.3} (mass {} kg, max thrust {:.3} N)",
+                    "{} kg (thrust-to-weight {tw:.3}, max thrust {:.3} N)",
                     self.mass,
                     self.rotors as f64 * self.max_rotor_thrust()
                 ),
-                "> 1: the rotors cannot lift the vehicle",
+                "a thrust-to-weight > 1: the rotors cannot lift the vehicle",
             ));
         }
         Ok(())

@@ -162,12 +162,15 @@ pub fn patrol_reference(
     platform: Option<Arc<dyn PlatformMotion>>,
 ) -> Result<TetherTrajectory, ParamError> {
     let PatrolTimes { t_circ, t_land, t_end } = times;
-    if !(t_circ > 0.0 && t_land > t_circ && t_end > t_land) {
-        return Err(ParamError::new(
-            "patrol times",
-            format!("t_circ {t_circ}, t_land {t_land}, t_end {t_end}"),
-            "0 < t_circ < t_land < t_end (s)",
-        ));
+    // Each time named by its field (PatrolTimes'), with the one it must follow.
+    if t_circ.is_nan() || t_circ <= 0.0 {
+        return Err(ParamError::new("t_circ", t_circ, "> 0 (s)"));
+    }
+    if t_land.is_nan() || t_land <= t_circ {
+        return Err(ParamError::new("t_land", t_land, format!("> t_circ = {t_circ} (s)")));
+    }
+    if t_end.is_nan() || t_end <= t_land {
+        return Err(ParamError::new("t_end", t_end, format!("> t_land = {t_land} (s)")));
     }
     let q_of = |s: Vector3<f64>| {
         let l = s.norm();

@@ -237,6 +237,11 @@ impl ContactSpec {
             }
             SimError::Param(e.within("contact.tool"))
         })?;
+        for (i, s) in self.surfaces.iter().enumerate() {
+            // Named as the file names it (the geometry would name its pose's rotation).
+            hitch_core::error::check_vec3(&format!("contact.surfaces[{i}].center"), &v3(s.center), false)?;
+            hitch_core::error::check_finite(&format!("contact.surfaces[{i}].yaw_deg"), s.yaw_deg)?;
+        }
         let surfaces: Vec<Surface> = self
             .surfaces
             .iter()
@@ -267,7 +272,14 @@ impl ContactSpec {
         check_vec3("contact.tip_start", &tip, false)?;
         let x0 = plant.hover_state(tip - tool.d, 0.0);
         use hitch_core::Plant;
-        plant.check_state(&x0).map_err(|e| SimError::Param(e.within("contact.tip_start")))?;
+        plant.check_state(&x0).map_err(|e| {
+            // The tip's start is the file's `tip_start`; the plant's check names its own words.
+            SimError::Param(ParamError::new(
+                "contact.tip_start",
+                format!("{:?}: {}", self.tip_start, e.value),
+                e.expected,
+            ))
+        })?;
         self.sensor.validate().map_err(at("contact.sensor"))?;
         let f = &self.force;
         check_positive("contact.force.k_position", f.k_position)?;

@@ -742,6 +742,10 @@ impl Family for SlungFamily {
             )
             .into());
         }
+        // A whole number of physics steps, named as the file names it.
+        if let Some(p) = spec.markers_period {
+            hitch_sim::timing::steps_per_period("slung.markers_period", p, cx.file.rates.physics_dt)?;
+        }
         let mut setup = spec.build(cx.params, cx.controller)?;
         setup.own = cx.own_controller;
         Ok(Box::new(setup))

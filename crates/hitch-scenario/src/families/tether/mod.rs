@@ -199,7 +199,15 @@ impl PlatformSpec {
                     self.speed.unwrap_or(0.25),
                     self.corner_time,
                 )
-                .map_err(at("tether.platform"))?,
+                .map_err(|mut e| {
+                    // The file gives the sides as `size = [x, y]`.
+                    e.field = match e.field.as_str() {
+                        "length_x" => "size[0]".into(),
+                        "length_y" => "size[1]".into(),
+                        _ => e.field,
+                    };
+                    SimError::Param(e.within("tether.platform"))
+                })?,
             ),
             "ship_deck" => {
                 let osc =
@@ -425,6 +433,12 @@ impl TetherSpec {
             (None, None) => -1.0,
         };
         check_non_negative("tether.wrench_lag", self.wrench_lag)?;
+        // In the file's own unit (the plant checks its radians, a name the file does not have).
+        if !(self.max_azimuth_deg > 0.0 && self.max_azimuth_deg < 90.0) {
+            return Err(
+                ParamError::new("tether.max_azimuth_deg", self.max_azimuth_deg, "in (0, 90) deg").into()
+            );
+        }
         let params = TetherParams {
             winch_inertia: self.winch_inertia,
             winch_radius: self.winch_radius,
@@ -454,6 +468,7 @@ impl TetherSpec {
         }
         let platform = self.platform.build()?;
         let r = &self.reference;
+        hitch_core::error::check_finite("tether.reference.yaw_deg", r.yaw_deg)?;
         let yaw = r.yaw_deg.to_radians();
         let deg = |q: [f64; 3]| Vector3::new(q[0], q[1].to_radians(), q[2].to_radians());
         let model = TetherModel {
@@ -524,7 +539,13 @@ impl TetherSpec {
         let r0 = reference.eval(0.0);
         let off = deg(self.initial_offset);
         let q0 = r0.q[0] + off;
-        check_link("tether.initial_offset (the start q_d(0) + offset)", &q0)?;
+        check_link("tether.initial_offset", &q0).map_err(|e| match e {
+            SimError::Param(mut p) => {
+                p.expected = format!("a start q_d(0) + offset with {} ([l, φ, δ] at t = 0)", p.expected);
+                SimError::Param(p)
+            }
+            other => other,
+        })?;
         let quad = Multirotor::new(vehicle.clone()).map_err(at("vehicle"))?;
         let plant = TetheredVehicle::new(quad, params, platform.clone()).map_err(at("tether"))?;
         let x0 = plant.holding_state(q0, yaw, gravity);
@@ -710,6 +731,11 @@ impl Family for TetherFamily {
                 ),
             )
             .into());
+        }
+        // A whole number of physics steps, named as the file names it (the harness would name
+        // its own sensor's period).
+        if let Some(p) = spec.encoder_period {
+            hitch_sim::timing::steps_per_period("tether.encoder_period", p, cx.file.rates.physics_dt)?;
         }
         let mut setup = spec.build(cx.params, cx.gravity)?;
         setup.dfl = cx.own_controller;
