@@ -607,3 +607,24 @@ fn every_numeric_field_of_every_family_when_bad_is_named_as_the_file_names_it() 
     );
     assert!(checked > 1000, "{checked} files checked");
 }
+
+#[test]
+fn the_fields_an_error_names_are_the_files_in_the_files_units() {
+    // Issue "Campaigns and files that never lie": each of these was reported by an internal
+    // name (`aux.tether_coordinates.period`, `aux.slung_load.period`,
+    // `contact.surfaces[0].pose.rotation`, `tether.max_azimuth = 3.49 rad`).
+    let dt = "whole multiple of the physics step dt = 0.001 s";
+    let m =
+        err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 5.0\nencoder_period = 0.0015"));
+    assert_mentions(&m, &["`tether.encoder_period` = 0.0015 s", dt]);
+    let m = err(&SLUNG.replace("cable_length = 0.5", "cable_length = 0.5\nmarkers_period = 0.0015"));
+    assert_mentions(&m, &["`slung.markers_period` = 0.0015 s", dt]);
+    let m =
+        err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 5.0\nmax_azimuth_deg = 200.0"));
+    assert_mentions(&m, &["`tether.max_azimuth_deg` = 200", "(0, 90) deg"]);
+    let contact = hitch_validation::scenarios::shipped("contact_stationary").unwrap();
+    let at = contact.find("[[contact.surfaces]]").expect("a surface");
+    let nan_yaw = format!("{}[[contact.surfaces]]\nyaw_deg = nan{}", &contact[..at], &contact[at + 20..]);
+    let m = err(&nan_yaw);
+    assert_mentions(&m, &["`contact.surfaces[0].yaw_deg` = NaN", "a finite number"]);
+}
