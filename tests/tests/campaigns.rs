@@ -422,3 +422,121 @@ fn a_drawn_value_that_makes_the_scenario_invalid_is_a_row_not_an_abort() {
     let rows = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     assert!(rows.lines().any(|l| l.contains(",invalid,") && l.contains("vehicle.mass")), "{rows}");
 }
+
+/// Options flying `c` into `out` on two threads, stopped after `stop_after` results (never for
+/// `None`).
+fn flown(
+    c: &Campaign,
+    out: &Path,
+    stop_after: Option<u64>,
+    overwrite: bool,
+) -> Result<hitch_campaign::Report, hitch_sim::SimError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    execute(
+        c,
+        CampaignOptions {
+            out: out.to_path_buf(),
+            threads: 2,
+            interrupt: Some(stop),
+            progress: Some(Box::new(move |p| {
+                if Some(p.done) == stop_after {
+                    s2.store(true, Ordering::Relaxed);
+                }
+            })),
+            overwrite,
+            ..Default::default()
+        },
+    )
+}
+
+#[test]
+fn an_interrupted_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
+    let c = campaign("runs = 30\nseed = 9\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let full = tmp("resume-full");
+    flown(&c, &full, None, false).unwrap();
+    let want = std::fs::read(full.join("runs.csv")).unwrap();
+
+    // Interrupted twice, resumed each time into the same folder.
+    let dir = tmp("resume-cut");
+    let r = flown(&c, &dir, Some(5), false).unwrap();
+    assert!(!r.meta.complete && r.meta.runs_finished >= 5, "{:?}", r.meta);
+    let r = flown(&c, &dir, Some(6), false).unwrap();
+    assert!(!r.meta.complete, "the second invocation was stopped too");
+    let kept = r.meta.runs_finished;
+    assert!((11..30).contains(&kept), "{kept} rows kept over two invocations");
+    // campaign.json agrees with the rows.
+    let rows = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    assert_eq!(rows.lines().count() as u64 - 1, kept);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(meta["runs_finished"], kept);
+    let r = flown(&c, &dir, None, false).unwrap();
+    assert!(r.meta.complete && r.missing.is_empty());
+    assert_eq!(r.meta.runs_finished, 30);
+    assert_eq!(
+        std::fs::read(dir.join("runs.csv")).unwrap(),
+        want,
+        "resumed rows differ from the uninterrupted"
+    );
+    // The statistics are the uninterrupted campaign's (only the times differ).
+    let stats = |d: &Path| {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+        v["stats"].clone()
+    };
+    assert_eq!(stats(&dir), stats(&full));
+    // Resuming a complete campaign flies nothing and changes no row.
+    let r = flown(&c, &dir, None, false).unwrap();
+    assert!(r.meta.complete);
+    assert_eq!(std::fs::read(dir.join("runs.csv")).unwrap(), want);
+}
+
+#[test]
+fn a_killed_campaign_resumes_dropping_the_row_cut_short() {
+    // What a kill leaves: the description written at the start (nothing finished), whole rows,
+    // and a last row cut in the middle; a kill during a resume leaves `runs.csv.part` too.
+    let c = campaign("runs = 24\nseed = 4\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let full = tmp("kill-full");
+    flown(&c, &full, None, false).unwrap();
+    let want = std::fs::read_to_string(full.join("runs.csv")).unwrap();
+    let lines: Vec<&str> = want.lines().collect();
+    let dir = tmp("kill-cut");
+    let r = flown(&c, &dir, Some(3), false).unwrap();
+    let meta_at_start = serde_json::json!({"runs_finished": 0, "complete": false});
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
+    for (k, v) in meta_at_start.as_object().unwrap() {
+        meta[k] = v.clone();
+    }
+    std::fs::write(dir.join("campaign.json"), meta.to_string()).unwrap();
+    let kept = r.meta.runs_finished as usize;
+    // Rows 0..kept whole, then half of the next row.
+    let cut = format!("{}\n{}", lines[..=kept].join("\n"), &lines[kept + 1][..lines[kept + 1].len() / 2]);
+    std::fs::write(dir.join("runs.csv"), cut).unwrap();
+    // A resume's rows not yet merged: two whole rows further on, and a third cut short.
+    let part = format!("{}\n{}\n{}\n{}", lines[0], lines[kept + 3], lines[kept + 5], &lines[kept + 7][..10]);
+    std::fs::write(dir.join("runs.csv.part"), part).unwrap();
+    let r = flown(&c, &dir, None, false).unwrap();
+    assert!(r.meta.complete, "{:?}", r.meta);
+    assert_eq!(r.meta.runs_finished, 24);
+    assert_eq!(std::fs::read_to_string(dir.join("runs.csv")).unwrap(), want);
+    assert!(!dir.join("runs.csv.part").exists());
+}
+
+#[test]
+fn another_campaign_into_a_campaigns_folder_is_refused_unless_overwriting() {
+    let a = campaign("runs = 4\nseed = 1\n").unwrap();
+    let b = campaign("runs = 4\nseed = 2\n").unwrap();
+    let dir = tmp("other");
+    flown(&a, &dir, None, false).unwrap();
+    let before = std::fs::read(dir.join("runs.csv")).unwrap();
+    let e = flown(&b, &dir, None, false).unwrap_err().to_string();
+    assert!(e.contains("holds campaign") && e.contains("--overwrite") && e.contains(a.fingerprint()), "{e}");
+    assert_eq!(std::fs::read(dir.join("runs.csv")).unwrap(), before, "the refused campaign touched the rows");
+    // With `overwrite`, the other campaign starts afresh there: its rows are its own.
+    flown(&b, &dir, None, true).unwrap();
+    let fresh = tmp("other-fresh");
+    flown(&b, &fresh, None, false).unwrap();
+    assert_eq!(std::fs::read(dir.join("runs.csv")).unwrap(), std::fs::read(fresh.join("runs.csv")).unwrap());
+}

@@ -13,6 +13,19 @@
 //!
 //! A shard writes `runs-shard-<i>-of-<n>.csv` and `campaign-shard-<i>-of-<n>.json` only;
 //! [`merge`] joins a folder's shards into the files above.
+//!
+//! **Resume.** [`execute`] into a folder that already holds this campaign (the same file, by
+//! its fingerprint, and the same shard) keeps every complete row there and flies only the
+//! runs without one: its `runs.csv` is then byte for byte the uninterrupted campaign's. A row
+//! is one line written and flushed at once; a line cut short by a kill (no newline at its end)
+//! is dropped and its run flown again. The new rows go to `runs.csv.part` and are merged in
+//! run order when the campaign ends or is interrupted, so a kill during a resume loses nothing
+//! already kept either. A folder holding another campaign is refused, unless
+//! [`CampaignOptions::overwrite`]. `campaign.json` is written atomically (a temporary file,
+//! synced, renamed over it), so it is always a whole description, never half of one; its
+//! `runs_finished` counts the rows when it was written (a killed campaign's says what was
+//! planned; resuming it counts the rows again, and their steps). `dropped_metrics` and
+//! `wall_time_s` count over the invocations that ended, not over one that was killed.
 
 use super::rows::{Columns, RowWriter, merge as merge_rows};
 use super::runner::{Completion, Progress, Runner, ranges};
@@ -84,6 +97,9 @@ pub struct CampaignOptions {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Progress after each run.
     pub progress: Option<Box<dyn FnMut(Progress)>>,
+    /// Start afresh in `out` even when it holds another campaign's (or this one's) results;
+    /// otherwise this campaign resumes there and another is refused.
+    pub overwrite: bool,
 }
 
 /// What a campaign (or a merge) produced.
@@ -107,9 +123,147 @@ fn io(p: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
     move |e| SimError::Io(format!("{}: {e}", p.display()))
 }
 
+/// Write `v` to `p` atomically: to a temporary file beside it, synced, then renamed over it, so
+/// that `p` is always a whole file (the old one or the new one).
 fn write_json(p: &Path, v: &impl Serialize) -> Result<(), SimError> {
+    use std::io::Write;
     let text = serde_json::to_string_pretty(v).map_err(|e| SimError::Io(e.to_string()))?;
-    std::fs::write(p, text + "\n").map_err(io(p))
+    let tmp = p.with_extension("json.tmp");
+    let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+    f.write_all((text + "\n").as_bytes()).map_err(io(&tmp))?;
+    f.sync_all().map_err(io(&tmp))?;
+    drop(f);
+    std::fs::rename(&tmp, p).map_err(io(p))
+}
+
+/// Cut a rows file after its last whole line (a row cut short by a kill has no newline at its
+/// end). Returns whether a whole header line remains.
+fn drop_partial_line(p: &Path) -> Result<bool, SimError> {
+    let bytes = std::fs::read(p).map_err(io(p))?;
+    let keep = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
+    if keep < bytes.len() {
+        let f = std::fs::OpenOptions::new().write(true).open(p).map_err(io(p))?;
+        f.set_len(keep as u64).map_err(io(p))?;
+        f.sync_all().map_err(io(p))?;
+    }
+    Ok(keep > 0)
+}
+
+/// The run indices of a rows file's rows, checked: the header is `header`, every run is one of
+/// `planned` (sorted), and the runs increase.
+fn rows_runs(p: &Path, header: &[String], planned: &[u64]) -> Result<Vec<u64>, SimError> {
+    let bad =
+        |why: String| SimError::Scenario(format!("{}: {why}; pass --overwrite to start afresh", p.display()));
+    let mut r = csv::Reader::from_path(p).map_err(|e| bad(e.to_string()))?;
+    let h: Vec<String> = r.headers().map_err(|e| bad(e.to_string()))?.iter().map(String::from).collect();
+    if h != header {
+        return Err(bad("its columns are not this campaign's".into()));
+    }
+    let mut runs: Vec<u64> = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| bad(e.to_string()))?;
+        let run: u64 =
+            rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| bad("a row without a run".into()))?;
+        if planned.binary_search(&run).is_err() {
+            return Err(bad(format!("run {run} is not one of this campaign's (or this shard's)")));
+        }
+        if runs.last().is_some_and(|l| *l >= run) {
+            return Err(bad(format!("run {run} out of order or twice")));
+        }
+        runs.push(run);
+    }
+    Ok(runs)
+}
+
+/// Merge the rows of `part` into `rows` (both sorted by run), through a temporary file renamed
+/// over `rows`; then remove `part`. Returns the rows.
+fn fold_in(rows: &Path, part: &Path) -> Result<u64, SimError> {
+    let tmp = rows.with_extension("csv.tmp");
+    let n = merge_rows(&[rows, part], &tmp)?;
+    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, rows).map_err(io(rows))?;
+    std::fs::remove_file(part).map_err(io(part))?;
+    Ok(n)
+}
+
+/// The `steps` column of a rows file, summed (streaming).
+fn rows_steps(p: &Path) -> Result<u64, SimError> {
+    let mut r = csv::Reader::from_path(p).map_err(|e| SimError::Io(format!("{}: {e}", p.display())))?;
+    let j = r
+        .headers()
+        .map_err(|e| SimError::Io(format!("{}: {e}", p.display())))?
+        .iter()
+        .position(|h| h == "steps")
+        .ok_or_else(|| SimError::Io(format!("{}: no steps column", p.display())))?;
+    let mut n = 0u64;
+    for rec in r.records() {
+        let rec = rec.map_err(|e| SimError::Io(format!("{}: {e}", p.display())))?;
+        n += rec.get(j).and_then(|c| c.parse::<u64>().ok()).unwrap_or(0);
+    }
+    Ok(n)
+}
+
+/// What a folder already holds of this campaign.
+struct Kept {
+    /// The description found there.
+    meta: Meta,
+    /// The runs with a row, sorted.
+    runs: Vec<u64>,
+}
+
+/// The state of `out` for this campaign: `None` to start afresh (nothing there, or
+/// `overwrite`); the kept rows to resume; an error for another campaign's folder.
+fn kept(
+    out: &Path,
+    meta_path: &Path,
+    rows_path: &Path,
+    meta: &Meta,
+    indices: &[u64],
+    overwrite: bool,
+) -> Result<Option<Kept>, SimError> {
+    if overwrite || !meta_path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(meta_path).map_err(io(meta_path))?;
+    let old: Meta = serde_json::from_str(&text).map_err(|e| {
+        SimError::Scenario(format!(
+            "{}: not a campaign description ({e}); pass --overwrite to start the campaign afresh in {}",
+            meta_path.display(),
+            out.display()
+        ))
+    })?;
+    if old.fingerprint != meta.fingerprint || old.shard != meta.shard {
+        let shard = |s: Option<[u64; 2]>| s.map_or("whole".to_string(), |[i, n]| format!("shard {i}/{n}"));
+        return Err(SimError::Scenario(format!(
+            "{} holds campaign {:?} ({}, fingerprint {}), not this one ({:?}, {}, fingerprint {}): \
+             pass --overwrite to replace it, or another --out",
+            out.display(),
+            old.name,
+            shard(old.shard),
+            old.fingerprint,
+            meta.name,
+            shard(meta.shard),
+            meta.fingerprint
+        )));
+    }
+    let header = super::rows::header(&meta.inputs, &meta.metrics);
+    let part = rows_path.with_extension("csv.part");
+    let has = |p: &Path| -> Result<bool, SimError> { Ok(p.exists() && drop_partial_line(p)?) };
+    if !has(rows_path)? {
+        // Killed before its header: nothing kept.
+        let _ = std::fs::remove_file(&part);
+        return Ok(Some(Kept { meta: old, runs: Vec::new() }));
+    }
+    rows_runs(rows_path, &header, indices)?;
+    if has(&part)? {
+        // A resume killed before it merged its rows: merge them now.
+        rows_runs(&part, &header, indices)?;
+        fold_in(rows_path, &part)?;
+    } else if part.exists() {
+        std::fs::remove_file(&part).map_err(io(&part))?;
+    }
+    let runs = rows_runs(rows_path, &header, indices)?;
+    Ok(Some(Kept { meta: old, runs }))
 }
 
 /// The file names of shard `i` of `n` (or of the whole campaign).
@@ -155,23 +309,39 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         steps: 0,
         loop_time_s: 0.0,
     };
+    let meta_path = out.join(&meta_name);
+    let kept = kept(&out, &meta_path, &rows_path, &meta, &indices, opts.overwrite)?;
     let mut runner = Runner::new(opts.threads);
     meta.threads = runner.threads();
+    // The runs to fly: those without a row.
+    let todo: Vec<u64> = match &kept {
+        Some(k) => {
+            let mut have = k.runs.iter().peekable();
+            indices.iter().copied().filter(|i| have.next_if_eq(&i).is_none()).collect()
+        }
+        None => indices.clone(),
+    };
+    if let Some(k) = &kept {
+        meta.runs_finished = k.runs.len() as u64;
+        meta.dropped_metrics = k.meta.dropped_metrics.clone();
+    }
     // Written first, so a killed campaign still says what it was.
-    write_json(&out.join(&meta_name), &meta)?;
+    write_json(&meta_path, &meta)?;
     if let Some(f) = opts.interrupt.take() {
         runner = runner.interrupt(f);
     }
     if let Some(p) = opts.progress.take() {
         runner = runner.progress(p);
     }
-    let mut writer = RowWriter::create(&rows_path, &meta.inputs, &metrics)?;
+    let part_path = rows_path.with_extension("csv.part");
+    let write_to = if kept.is_some() && rows_path.exists() { &part_path } else { &rows_path };
+    let mut writer = RowWriter::create(write_to, &meta.inputs, &metrics)?;
     let start = Instant::now();
     let steps = std::cell::Cell::new(0u64);
     let loop_time = std::cell::Cell::new(Duration::ZERO);
     let completion = c.each(
         &mut runner,
-        &indices,
+        &todo,
         |s| hitch_scenario::RunOptions {
             out: logs.as_deref().map(|d| super::log_path(d, s.index)),
             ..Default::default()
@@ -184,14 +354,22 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         },
     )?;
     let wall = start.elapsed();
-    meta.runs_finished = writer.rows();
-    meta.complete = completion.is_complete();
-    meta.dropped_metrics = writer.dropped().clone();
-    meta.wall_time_s = wall.as_secs_f64();
-    meta.steps = steps.get();
-    meta.loop_time_s = loop_time.get().as_secs_f64();
+    for (k, v) in writer.dropped() {
+        *meta.dropped_metrics.entry(k.clone()).or_insert(0) += v;
+    }
+    let new_rows = writer.rows();
     drop(writer);
-    write_json(&out.join(&meta_name), &meta)?;
+    meta.runs_finished = match &kept {
+        Some(_) if write_to == &part_path => fold_in(&rows_path, &part_path)?,
+        _ => meta.runs_finished + new_rows,
+    };
+    meta.complete = completion.is_complete();
+    meta.wall_time_s = wall.as_secs_f64() + kept.as_ref().map_or(0.0, |k| k.meta.wall_time_s);
+    // Resumed: the steps of every row, counted from the rows (a killed run's description did not
+    // get to count them).
+    meta.steps = if kept.is_some() { rows_steps(&rows_path)? } else { steps.get() };
+    meta.loop_time_s = loop_time.get().as_secs_f64() + kept.as_ref().map_or(0.0, |k| k.meta.loop_time_s);
+    write_json(&meta_path, &meta)?;
     let Completion { missing, .. } = completion;
     if opts.shard.is_some() {
         return Ok(Report { meta, rows: rows_path, missing, stats: None, plots: vec![], wall_time: wall });

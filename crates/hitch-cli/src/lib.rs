@@ -99,6 +99,10 @@ enum Cmd {
         /// The log of `--replay`.
         #[arg(long, requires = "replay")]
         log: Option<PathBuf>,
+        /// Start afresh in `--out` even when it holds results (otherwise the same campaign
+        /// resumes there, keeping its rows, and another campaign is refused).
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Run the validation suite. Exit status 0 when every case passes and no metric regressed
     /// against the baseline, 1 otherwise, 2 on an error.
@@ -385,6 +389,7 @@ struct CampaignArgs {
     logs: bool,
     replay: Option<u64>,
     log: Option<PathBuf>,
+    overwrite: bool,
 }
 
 fn parse_shard(s: &str) -> Result<(u64, u64), String> {
@@ -468,7 +473,12 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
             shard,
             logs: args.logs,
             interrupt: Some(stop.clone()),
-            progress: Some(Box::new(move |p| pb2.set_position(p.done))),
+            // The runs still to fly (all of them, unless resuming).
+            progress: Some(Box::new(move |p| {
+                pb2.set_length(p.total);
+                pb2.set_position(p.done);
+            })),
+            overwrite: args.overwrite,
         },
     )
     .map_err(|e| e.to_string())?;
@@ -555,11 +565,13 @@ pub fn main_with(registry: Registry) -> ExitCode {
             validate(&registry, case, json, out, baseline, accept)
         }
         Cmd::Campaign { action: Some(CampaignCmd::Merge { dir, out }), .. } => campaign_merge(&dir, out),
-        Cmd::Campaign { action: None, campaign: name, out, threads, shard, logs, replay, log } => campaign(
-            &registry,
-            name.as_deref().unwrap_or_default(),
-            CampaignArgs { out, threads, shard, logs, replay, log },
-        ),
+        Cmd::Campaign { action: None, campaign: name, out, threads, shard, logs, replay, log, overwrite } => {
+            campaign(
+                &registry,
+                name.as_deref().unwrap_or_default(),
+                CampaignArgs { out, threads, shard, logs, replay, log, overwrite },
+            )
+        }
     };
     match r {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -119,3 +119,53 @@ fn list_shows_every_family_with_the_generic_controllers_that_fit_it() {
     assert_eq!(families.matches("(generic").count(), 6 + 6 + 3 + 6, "{families}");
     assert!(families.contains("tether_dfl") && families.contains("parallel_force"), "{families}");
 }
+
+#[test]
+fn a_campaign_killed_mid_run_resumes_to_the_rows_of_one_never_killed() {
+    // SIGKILL (no chance to clean up) while rows are being written; `hitch campaign` again into
+    // the same folder keeps the whole rows, drops a row cut short, flies the rest, and its
+    // runs.csv is byte for byte the uninterrupted campaign's.
+    let dir = std::env::temp_dir().join(format!("hitch_killed_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("killed.toml");
+    std::fs::write(
+        &file,
+        "name = \"killed\"\nscenario = \"hover\"\nruns = 100\nseed = 3\nmetrics = [\"rms_pos_err_m\"]\n",
+    )
+    .unwrap();
+    let (f, cut, whole) = (file.to_str().unwrap(), dir.join("cut"), dir.join("whole"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["campaign", f, "--out", cut.to_str().unwrap(), "--threads", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows = cut.join("runs.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&rows).map_or(0, |s| s.lines().count()) < 4 {
+        assert!(t0.elapsed().as_secs() < 60, "no rows after a minute");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    assert!(child.try_wait().unwrap().is_none(), "the campaign ended before it could be killed");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let at_kill = std::fs::read_to_string(&rows).unwrap().lines().count() - 1;
+    assert!(at_kill < 100, "{at_kill} rows at the kill");
+    let meta = std::fs::read_to_string(cut.join("campaign.json")).unwrap();
+    assert!(meta.contains("\"complete\": false"), "{meta}");
+    let (code, text) = hitch(&["campaign", f, "--out", cut.to_str().unwrap(), "--threads", "1"]);
+    assert_eq!(code, 0, "{text}");
+    let (code, text) = hitch(&["campaign", f, "--out", whole.to_str().unwrap(), "--threads", "1"]);
+    assert_eq!(code, 0, "{text}");
+    assert_eq!(std::fs::read(&rows).unwrap(), std::fs::read(whole.join("runs.csv")).unwrap());
+    let meta: String = std::fs::read_to_string(cut.join("campaign.json")).unwrap();
+    assert!(meta.contains("\"runs_finished\": 100") && meta.contains("\"complete\": true"), "{meta}");
+    // Another campaign into that folder: refused (exit 2), naming the way out.
+    let other = dir.join("other.toml");
+    std::fs::write(&other, "name = \"other\"\nscenario = \"hover\"\nruns = 2\nseed = 3\n").unwrap();
+    let (code, text) = hitch(&["campaign", other.to_str().unwrap(), "--out", cut.to_str().unwrap()]);
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("holds campaign \"killed\"") && text.contains("--overwrite"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
