@@ -452,7 +452,9 @@ fn flown(
 
 #[test]
 fn an_interrupted_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
-    let c = campaign("runs = 30\nseed = 9\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    // Enough runs that a stop after a few leaves most unflown (the workers fly on while the
+    // sink catches up, so a stop keeps a few more rows than it asked for).
+    let c = campaign("runs = 120\nseed = 9\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
     let full = tmp("resume-full");
     flown(&c, &full, None, false).unwrap();
     let want = std::fs::read(full.join("runs.csv")).unwrap();
@@ -461,10 +463,12 @@ fn an_interrupted_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
     let dir = tmp("resume-cut");
     let r = flown(&c, &dir, Some(5), false).unwrap();
     assert!(!r.meta.complete && r.meta.runs_finished >= 5, "{:?}", r.meta);
+    let first = r.meta.runs_finished;
+    // The second stop may come after the workers have flown the rest (the sink sees results
+    // after they finish), so this invocation may or may not complete; it keeps the first's rows.
     let r = flown(&c, &dir, Some(6), false).unwrap();
-    assert!(!r.meta.complete, "the second invocation was stopped too");
     let kept = r.meta.runs_finished;
-    assert!((11..30).contains(&kept), "{kept} rows kept over two invocations");
+    assert!(kept >= first + 6 && r.resumed == first, "{kept} rows after {first}, {} resumed", r.resumed);
     // campaign.json agrees with the rows.
     let rows = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
     assert_eq!(rows.lines().count() as u64 - 1, kept);
@@ -473,7 +477,7 @@ fn an_interrupted_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
     assert_eq!(meta["runs_finished"], kept);
     let r = flown(&c, &dir, None, false).unwrap();
     assert!(r.meta.complete && r.missing.is_empty());
-    assert_eq!(r.meta.runs_finished, 30);
+    assert_eq!(r.meta.runs_finished, 120);
     assert_eq!(
         std::fs::read(dir.join("runs.csv")).unwrap(),
         want,
@@ -496,7 +500,7 @@ fn an_interrupted_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
 fn a_killed_campaign_resumes_dropping_the_row_cut_short() {
     // What a kill leaves: the description written at the start (nothing finished), whole rows,
     // and a last row cut in the middle; a kill during a resume leaves `runs.csv.part` too.
-    let c = campaign("runs = 24\nseed = 4\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let c = campaign("runs = 96\nseed = 4\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
     let full = tmp("kill-full");
     flown(&c, &full, None, false).unwrap();
     let want = std::fs::read_to_string(full.join("runs.csv")).unwrap();
@@ -511,6 +515,7 @@ fn a_killed_campaign_resumes_dropping_the_row_cut_short() {
     }
     std::fs::write(dir.join("campaign.json"), meta.to_string()).unwrap();
     let kept = r.meta.runs_finished as usize;
+    assert!(kept + 8 < 96, "the stop came after {kept} of 96 runs");
     // Rows 0..kept whole, then half of the next row.
     let cut = format!("{}\n{}", lines[..=kept].join("\n"), &lines[kept + 1][..lines[kept + 1].len() / 2]);
     std::fs::write(dir.join("runs.csv"), cut).unwrap();
@@ -519,7 +524,7 @@ fn a_killed_campaign_resumes_dropping_the_row_cut_short() {
     std::fs::write(dir.join("runs.csv.part"), part).unwrap();
     let r = flown(&c, &dir, None, false).unwrap();
     assert!(r.meta.complete, "{:?}", r.meta);
-    assert_eq!(r.meta.runs_finished, 24);
+    assert_eq!(r.meta.runs_finished, 96);
     assert_eq!(std::fs::read_to_string(dir.join("runs.csv")).unwrap(), want);
     assert!(!dir.join("runs.csv.part").exists());
 }

@@ -80,6 +80,10 @@ pub struct Meta {
     /// is what the campaign machinery (drawing, building scenarios, rows) and idle workers cost.
     #[serde(default)]
     pub loop_time_s: f64,
+    /// The hitch version that flew the rows: a resume by another version is refused (its rows
+    /// might not be the ones this version flies).
+    #[serde(default)]
+    pub hitch_version: String,
 }
 
 /// Options of [`execute`].
@@ -117,6 +121,8 @@ pub struct Report {
     pub plots: Vec<PathBuf>,
     /// Wall time.
     pub wall_time: Duration,
+    /// Rows kept from earlier invocations (a resumed campaign), 0 when it started afresh.
+    pub resumed: u64,
 }
 
 fn io(p: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
@@ -232,6 +238,14 @@ fn kept(
             out.display()
         ))
     })?;
+    if old.hitch_version != meta.hitch_version {
+        return Err(SimError::Scenario(format!(
+            "{} holds rows flown by hitch {:?}, this is hitch {}: pass --overwrite to fly them again, or another --out",
+            out.display(),
+            old.hitch_version,
+            meta.hitch_version
+        )));
+    }
     if old.fingerprint != meta.fingerprint || old.shard != meta.shard {
         let shard = |s: Option<[u64; 2]>| s.map_or("whole".to_string(), |[i, n]| format!("shard {i}/{n}"));
         return Err(SimError::Scenario(format!(
@@ -308,6 +322,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         wall_time_s: 0.0,
         steps: 0,
         loop_time_s: 0.0,
+        hitch_version: env!("CARGO_PKG_VERSION").into(),
     };
     let meta_path = out.join(&meta_name);
     let kept = kept(&out, &meta_path, &rows_path, &meta, &indices, opts.overwrite)?;
@@ -371,10 +386,21 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
     meta.loop_time_s = loop_time.get().as_secs_f64() + kept.as_ref().map_or(0.0, |k| k.meta.loop_time_s);
     write_json(&meta_path, &meta)?;
     let Completion { missing, .. } = completion;
+    let resumed = kept.as_ref().map_or(0, |k| k.runs.len() as u64);
     if opts.shard.is_some() {
-        return Ok(Report { meta, rows: rows_path, missing, stats: None, plots: vec![], wall_time: wall });
+        return Ok(Report {
+            meta,
+            rows: rows_path,
+            missing,
+            stats: None,
+            plots: vec![],
+            wall_time: wall,
+            resumed,
+        });
     }
-    summarize_folder(&out, meta, missing, wall)
+    let mut report = summarize_folder(&out, meta, missing, wall)?;
+    report.resumed = resumed;
+    Ok(report)
 }
 
 /// The statistics, `summary.json`, `summary.md` and plots of a whole campaign's rows in `dir`.
@@ -393,7 +419,7 @@ fn summarize_folder(dir: &Path, meta: Meta, missing: Vec<u64>, wall: Duration) -
     )?;
     let md = markdown(&meta, &st, &missing);
     std::fs::write(dir.join("summary.md"), &md).map_err(io(&dir.join("summary.md")))?;
-    Ok(Report { meta, rows, missing, stats: Some(st), plots, wall_time: wall })
+    Ok(Report { meta, rows, missing, stats: Some(st), plots, wall_time: wall, resumed: 0 })
 }
 
 fn num(x: f64) -> String {

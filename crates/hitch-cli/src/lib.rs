@@ -493,6 +493,13 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
 
 fn print_report(r: &hitch_campaign::Report) {
     let m = &r.meta;
+    if r.resumed > 0 {
+        eprintln!(
+            "resumed: {} rows kept from before, {} flown now (--overwrite starts afresh)",
+            r.resumed,
+            m.runs_finished - r.resumed
+        );
+    }
     if let Some(st) = &r.stats {
         print!("{}", hitch_campaign::output::markdown(m, st, &r.missing));
     } else {

@@ -131,7 +131,7 @@ fn a_campaign_killed_mid_run_resumes_to_the_rows_of_one_never_killed() {
     let file = dir.join("killed.toml");
     std::fs::write(
         &file,
-        "name = \"killed\"\nscenario = \"hover\"\nruns = 100\nseed = 3\nmetrics = [\"rms_pos_err_m\"]\n",
+        "name = \"killed\"\nscenario = \"hover\"\nruns = 500\nseed = 3\nmetrics = [\"rms_pos_err_m\"]\n",
     )
     .unwrap();
     let (f, cut, whole) = (file.to_str().unwrap(), dir.join("cut"), dir.join("whole"));
@@ -151,7 +151,7 @@ fn a_campaign_killed_mid_run_resumes_to_the_rows_of_one_never_killed() {
     child.kill().unwrap();
     child.wait().unwrap();
     let at_kill = std::fs::read_to_string(&rows).unwrap().lines().count() - 1;
-    assert!(at_kill < 100, "{at_kill} rows at the kill");
+    assert!(at_kill < 500, "{at_kill} rows at the kill");
     let meta = std::fs::read_to_string(cut.join("campaign.json")).unwrap();
     assert!(meta.contains("\"complete\": false"), "{meta}");
     let (code, text) = hitch(&["campaign", f, "--out", cut.to_str().unwrap(), "--threads", "1"]);
@@ -160,7 +160,7 @@ fn a_campaign_killed_mid_run_resumes_to_the_rows_of_one_never_killed() {
     assert_eq!(code, 0, "{text}");
     assert_eq!(std::fs::read(&rows).unwrap(), std::fs::read(whole.join("runs.csv")).unwrap());
     let meta: String = std::fs::read_to_string(cut.join("campaign.json")).unwrap();
-    assert!(meta.contains("\"runs_finished\": 100") && meta.contains("\"complete\": true"), "{meta}");
+    assert!(meta.contains("\"runs_finished\": 500") && meta.contains("\"complete\": true"), "{meta}");
     // Another campaign into that folder: refused (exit 2), naming the way out.
     let other = dir.join("other.toml");
     std::fs::write(&other, "name = \"other\"\nscenario = \"hover\"\nruns = 2\nseed = 3\n").unwrap();
