@@ -545,3 +545,55 @@ fn another_campaign_into_a_campaigns_folder_is_refused_unless_overwriting() {
     flown(&b, &fresh, None, false).unwrap();
     assert_eq!(std::fs::read(dir.join("runs.csv")).unwrap(), std::fs::read(fresh.join("runs.csv")).unwrap());
 }
+
+#[test]
+fn a_merge_that_fails_leaves_the_previous_result_byte_for_byte() {
+    let c = campaign("runs = 12\nseed = 6\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let sh = tmp("merge-atomic");
+    for i in 0..3 {
+        fly(&c, &sh, 1, Some((i, 3)), false);
+    }
+    merge(&sh, &sh).unwrap();
+    let outputs = ["runs.csv", "campaign.json", "summary.json", "summary.md"];
+    let snapshot = || outputs.map(|f| std::fs::read(sh.join(f)).unwrap());
+    let good = snapshot();
+    let shard = |i: u64| sh.join(format!("runs-shard-{i}-of-3.csv"));
+    let original = std::fs::read_to_string(shard(1)).unwrap();
+    let lines: Vec<&str> = original.lines().collect();
+    let fails = |text: String, says: &str| {
+        std::fs::write(shard(1), text).unwrap();
+        let e = merge(&sh, &sh).unwrap_err().to_string();
+        assert!(e.contains(says), "`{e}` does not say `{says}`");
+        assert_eq!(snapshot(), good, "a failed merge ({says}) changed the previous result");
+        assert!(!sh.join(".merging").exists());
+    };
+    // A shard cut in the middle of its last row, one missing its last row, one holding another
+    // shard's run in place of its own.
+    fails(format!("{}\n{}", lines[..lines.len() - 1].join("\n"), &lines[lines.len() - 1][..8]), "cut short");
+    fails(lines[..lines.len() - 1].join("\n") + "\n", "3 rows where its description counts 4");
+    let other = std::fs::read_to_string(shard(0)).unwrap();
+    let stolen = other.lines().nth(2).unwrap();
+    fails(format!("{}\n{}\n{}\n", lines[0], stolen, lines[2..].join("\n")), "two shards");
+    std::fs::write(shard(1), &original).unwrap();
+    // A shard that did not finish: refused unless the partial result is asked for.
+    let cut = tmp("merge-partial");
+    for i in 0..3 {
+        let stop = Arc::new(AtomicBool::new(i == 2));
+        execute(
+            &c,
+            CampaignOptions {
+                out: cut.clone(),
+                threads: 1,
+                shard: Some((i, 3)),
+                interrupt: Some(stop),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    }
+    let e = merge(&cut, &cut).unwrap_err().to_string();
+    assert!(e.contains("shards 2 of 3 did not finish") && e.contains("--partial"), "{e}");
+    let r = hitch_campaign::merge_partial(&cut, &cut).unwrap();
+    assert!(!r.meta.complete && r.missing.len() == 4, "{:?}", r.missing);
+    assert!(r.missing.iter().all(|i| i % 3 == 2));
+}

@@ -510,8 +510,31 @@ pub fn markdown(meta: &Meta, st: &Stats, missing: &[u64]) -> String {
 
 /// Join the shards in `dir` (`runs-shard-<i>-of-<n>.csv` with their `campaign-shard-*.json`)
 /// into `out`'s `runs.csv`, `campaign.json`, statistics and plots. Every shard of one `n`
-/// must be there and from one campaign (same fingerprint).
+/// must be there, from one campaign (same fingerprint), complete, and hold the rows its
+/// description counts; [`merge_partial`] merges incomplete shards too.
+///
+/// All or nothing: the outputs are written to a folder beside them and moved into place only
+/// when the whole merge succeeded, so a merge that fails (a truncated, doubled or missing
+/// shard) leaves the previous result as it was.
 pub fn merge(dir: &Path, out: &Path) -> Result<Report, SimError> {
+    merge_with(dir, out, false)
+}
+
+/// [`merge`], accepting shards that did not finish (interrupted): the result is marked
+/// incomplete (`complete: false`) and lists the missing runs.
+pub fn merge_partial(dir: &Path, out: &Path) -> Result<Report, SimError> {
+    merge_with(dir, out, true)
+}
+
+/// The rows of a rows file (streaming), and whether its last line is whole.
+fn count_rows(p: &Path) -> Result<(u64, bool), SimError> {
+    let bytes = std::fs::read(p).map_err(io(p))?;
+    let whole = bytes.last() == Some(&b'\n');
+    let lines = bytes.iter().filter(|b| **b == b'\n').count() as u64 + u64::from(!whole && !bytes.is_empty());
+    Ok((lines.saturating_sub(1), whole))
+}
+
+fn merge_with(dir: &Path, out: &Path, partial: bool) -> Result<Report, SimError> {
     let mut metas: Vec<Meta> = Vec::new();
     for e in std::fs::read_dir(dir).map_err(io(dir))? {
         let p = e.map_err(io(dir))?.path();
@@ -552,23 +575,105 @@ pub fn merge(dir: &Path, out: &Path) -> Result<Report, SimError> {
             ranges(&absent)
         )));
     }
+    if m0.runs_total > super::MAX_RUNS {
+        return Err(SimError::Scenario(format!(
+            "{}: the shards' campaign has {} runs, more than a campaign may ({}): not a campaign hitch wrote",
+            dir.display(),
+            m0.runs_total,
+            super::MAX_RUNS
+        )));
+    }
+    let planned: u64 = metas.iter().map(|m| m.runs_planned).sum();
+    if metas.iter().any(|m| m.runs_total != m0.runs_total) || planned != m0.runs_total {
+        return Err(SimError::Scenario(format!(
+            "{}: the shards plan {planned} runs between them, their descriptions say the campaign has {}: not shards of one campaign",
+            dir.display(),
+            m0.runs_total
+        )));
+    }
     let paths: Vec<PathBuf> = (0..n).map(|i| dir.join(file_names(Some((i, n))).0)).collect();
+    // Each shard's rows are the ones its description counts, its last row whole; an
+    // unfinished shard only when asked.
+    let mut wrong = Vec::new();
+    let mut unfinished = Vec::new();
+    for (m, p) in metas.iter().zip(&paths) {
+        let i = m.shard.map_or(0, |s| s[0]);
+        let (rows, whole) = count_rows(p)?;
+        if !whole {
+            wrong.push(format!("shard {i}: its last row is cut short"));
+        } else if rows != m.runs_finished {
+            wrong.push(format!("shard {i}: {rows} rows where its description counts {}", m.runs_finished));
+        }
+        if !m.complete {
+            unfinished.push(i);
+        }
+    }
+    if !wrong.is_empty() {
+        return Err(SimError::Scenario(format!(
+            "{}: shards that do not hold what they say ({}): fly them again (they resume)",
+            dir.display(),
+            wrong.join("; ")
+        )));
+    }
+    if !unfinished.is_empty() && !partial {
+        return Err(SimError::Scenario(format!(
+            "{}: shards {} of {n} did not finish (fly them again, they resume; or merge the partial results with --partial)",
+            dir.display(),
+            ranges(&unfinished)
+        )));
+    }
     std::fs::create_dir_all(out).map_err(io(out))?;
-    let rows = out.join("runs.csv");
+    // Everything is written here first and moved into `out` once all of it succeeded.
+    let stage = out.join(".merging");
+    if stage.exists() {
+        std::fs::remove_dir_all(&stage).map_err(io(&stage))?;
+    }
+    std::fs::create_dir_all(&stage).map_err(io(&stage))?;
+    let staged = merge_staged(&metas, &paths, &stage, m0);
+    let report = match staged {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&stage);
+            return Err(e);
+        }
+    };
+    // Into place: each file renamed over its old one; the figures' folder replaced.
+    let moved = |name: &str| -> Result<(), SimError> {
+        let (from, to) = (stage.join(name), out.join(name));
+        if from.is_dir() && to.exists() {
+            std::fs::remove_dir_all(&to).map_err(io(&to))?;
+        }
+        std::fs::rename(&from, &to).map_err(io(&to))
+    };
+    for name in ["runs.csv", "summary.json", "summary.md", "plots", "campaign.json"] {
+        if stage.join(name).exists() {
+            moved(name)?;
+        }
+    }
+    std::fs::remove_dir_all(&stage).map_err(io(&stage))?;
+    let at = |p: &Path| out.join(p.strip_prefix(&stage).unwrap_or(p));
+    Ok(Report { rows: at(&report.rows), plots: report.plots.iter().map(|p| at(p)).collect(), ..report })
+}
+
+/// The merge of `paths` written into `stage`.
+fn merge_staged(metas: &[Meta], paths: &[PathBuf], stage: &Path, m0: Meta) -> Result<Report, SimError> {
+    let rows = stage.join("runs.csv");
     let start = Instant::now();
     let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
     merge_rows(&refs, &rows)?;
     // Which runs are missing: every index without a row.
     let cols = Columns::read(&rows, &[])?;
-    let mut present = vec![false; m0.runs_total as usize];
+    // The rows are sorted by run: the gaps between them (memory for the missing, not for all).
+    let mut missing = Vec::new();
+    let mut next = 0u64;
     for r in cols.column("run").unwrap_or(&[]) {
-        if r.is_finite() && (*r as u64) < m0.runs_total {
-            present[*r as usize] = true;
-        }
+        let r = *r as u64;
+        missing.extend(next..r.min(m0.runs_total));
+        next = next.max(r + 1);
     }
-    let missing: Vec<u64> = (0..m0.runs_total).filter(|i| !present[*i as usize]).collect();
+    missing.extend(next..m0.runs_total);
     let mut dropped = BTreeMap::new();
-    for m in &metas {
+    for m in metas {
         for (k, v) in &m.dropped_metrics {
             *dropped.entry(k.clone()).or_insert(0) += v;
         }
@@ -587,6 +692,6 @@ pub fn merge(dir: &Path, out: &Path) -> Result<Report, SimError> {
         metrics: metric_names(&cols),
         ..m0
     };
-    write_json(&out.join("campaign.json"), &meta)?;
-    summarize_folder(out, meta, missing, start.elapsed())
+    write_json(&stage.join("campaign.json"), &meta)?;
+    summarize_folder(stage, meta, missing, start.elapsed())
 }

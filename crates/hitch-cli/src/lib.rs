@@ -14,7 +14,7 @@
 //! hitch run <scenario.toml | shipped-name> [--out FILE.mcap] [--seed N] [--no-log]
 //! hitch list
 //! hitch campaign <campaign.toml | shipped-name> [--out DIR] [--threads N] [--shard i/N] [--logs] [--replay I]
-//! hitch campaign merge <DIR> [--out DIR]
+//! hitch campaign merge <DIR> [--out DIR] [--partial]
 //! hitch validate [--case ID] [--json] [--out DIR] [--baseline FILE [--accept]]
 //! ```
 //!
@@ -135,6 +135,10 @@ enum CampaignCmd {
         /// Output folder (default: DIR).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Merge shards that did not finish too (the result is marked incomplete and lists the
+        /// missing runs; exit 1); otherwise they are refused.
+        #[arg(long)]
+        partial: bool,
     },
 }
 
@@ -545,9 +549,10 @@ fn print_report(r: &hitch_campaign::Report) {
     }
 }
 
-fn campaign_merge(dir: &std::path::Path, out: Option<PathBuf>) -> Result<Outcome, String> {
+fn campaign_merge(dir: &std::path::Path, out: Option<PathBuf>, partial: bool) -> Result<Outcome, String> {
     let out = out.unwrap_or_else(|| dir.to_path_buf());
-    let r = hitch_campaign::merge(dir, &out).map_err(|e| e.to_string())?;
+    let merge = if partial { hitch_campaign::merge_partial } else { hitch_campaign::merge };
+    let r = merge(dir, &out).map_err(|e| e.to_string())?;
     print_report(&r);
     if !r.missing.is_empty() {
         eprintln!("{} runs are missing from the shards (interrupted?): rerun their shards", r.missing.len());
@@ -571,7 +576,9 @@ pub fn main_with(registry: Registry) -> ExitCode {
         Cmd::Validate { case, json, out, baseline, accept } => {
             validate(&registry, case, json, out, baseline, accept)
         }
-        Cmd::Campaign { action: Some(CampaignCmd::Merge { dir, out }), .. } => campaign_merge(&dir, out),
+        Cmd::Campaign { action: Some(CampaignCmd::Merge { dir, out, partial }), .. } => {
+            campaign_merge(&dir, out, partial)
+        }
         Cmd::Campaign { action: None, campaign: name, out, threads, shard, logs, replay, log, overwrite } => {
             campaign(
                 &registry,
