@@ -628,3 +628,29 @@ fn the_fields_an_error_names_are_the_files_in_the_files_units() {
     let m = err(&nan_yaw);
     assert_mentions(&m, &["`contact.surfaces[0].yaw_deg` = NaN", "a finite number"]);
 }
+
+#[test]
+fn a_load_or_a_pull_the_vehicle_cannot_hold_with_room_to_steer_is_refused_with_its_figures() {
+    // Issue "Campaigns and files that never lie": load_mass = 1e6 flew (and "completed").
+    // The 1 kg vehicle's four rotors give 19.6 N at most; hovering may take 90 % of it.
+    let m = err(&SLUNG.replace("load_mass = 0.2", "load_mass = 1e6"));
+    assert_mentions(
+        &m,
+        &[
+            "`slung.load_mass` = 1000000 kg",
+            "hovering with the load needs",
+            "of the vehicle's 19.6",
+            "at most 90 %",
+        ],
+    );
+    // 0.8 kg: (1 + 0.8) 9.80665 = 17.65 N = 90.06 % of 19.6 N, just over.
+    let m = err(&SLUNG.replace("load_mass = 0.2", "load_mass = 0.8"));
+    assert_mentions(&m, &["17.65 N", "90 %"]);
+    assert!(Scenario::from_toml(&SLUNG.replace("load_mass = 0.2", "load_mass = 0.75")).is_ok());
+    // The tether's steady pull on top of the weight, along the link toward the winch.
+    let m = err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 500.0"));
+    assert_mentions(
+        &m,
+        &["`tether.steady_link_force` = 500 N", "holding the start against the link's pull", "at most 90 %"],
+    );
+}

@@ -540,3 +540,33 @@ fn initial_state(i: &InitialSpec, r: &AnyReference, gravity: f64) -> Result<Rigi
     x.q_wb = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, i.yaw_deg.to_radians());
     Ok(x)
 }
+
+/// The largest share of the vehicle's thrust a steady hover may take with everything it carries
+/// or is pulled by: the rest is the room its controller needs to steer (hitch's margin; a
+/// vehicle at 90 % of its thrust in hover has about 0.1 g of vertical authority left).
+pub const HOVER_THRUST_SHARE: f64 = 0.9;
+
+/// Refuse, by `field` (the file's name of what adds the force, with its `value` as the file
+/// gave it), a steady hover that needs `need` newtons of thrust when the vehicle of `params`
+/// gives at most [`HOVER_THRUST_SHARE`] of its maximum.
+pub fn check_lift(
+    field: &str,
+    value: impl std::fmt::Display,
+    what: &str,
+    need: f64,
+    params: &MultirotorParams,
+) -> Result<(), SimError> {
+    let max = params.rotors as f64 * params.max_rotor_thrust();
+    if need.is_finite() && need <= HOVER_THRUST_SHARE * max {
+        return Ok(());
+    }
+    Err(hitch_core::ParamError::new(
+        field,
+        format!(
+            "{value}: {what} needs {need:.2} N of thrust, {:.0} % of the vehicle's {max:.2} N",
+            100.0 * need / max
+        ),
+        format!("at most {:.0} % of the vehicle's thrust (room to steer)", 100.0 * HOVER_THRUST_SHARE),
+    )
+    .into())
+}

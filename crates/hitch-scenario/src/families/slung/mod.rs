@@ -747,6 +747,13 @@ impl Family for SlungFamily {
             hitch_sim::timing::steps_per_period("slung.markers_period", p, cx.file.rates.physics_dt)?;
         }
         let mut setup = spec.build(cx.params, cx.controller)?;
+        crate::check_lift(
+            "slung.load_mass",
+            format!("{} kg", spec.load_mass),
+            "hovering with the load",
+            (cx.params.mass + spec.load_mass) * cx.gravity,
+            cx.params,
+        )?;
         setup.own = cx.own_controller;
         Ok(Box::new(setup))
     }

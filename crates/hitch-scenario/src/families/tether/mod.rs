@@ -548,6 +548,17 @@ impl TetherSpec {
         })?;
         let quad = Multirotor::new(vehicle.clone()).map_err(at("vehicle"))?;
         let plant = TetheredVehicle::new(quad, params, platform.clone()).map_err(at("tether"))?;
+        // Held at the start against gravity and the winch's steady pull f_L = −τ_W / r_W
+        // (Tognon & Franchi eq. 4 at l'' = 0), along the link toward the winch.
+        let f_l = -params.winch_torque / params.winch_radius;
+        let d_w = platform.state(0.0).q_wc * hitch_core::tether::link_direction(q0.y, q0.z);
+        let need = (Vector3::z() * vehicle.mass * gravity + d_w * f_l).norm();
+        let (field, value) = match (self.winch_torque, self.steady_link_force) {
+            (Some(t), _) => ("tether.winch_torque", format!("{t} N m")),
+            (None, Some(f)) => ("tether.steady_link_force", format!("{f} N")),
+            (None, None) => ("tether.steady_link_force", format!("{f_l} N (the default)")),
+        };
+        crate::check_lift(field, value, "holding the start against the link's pull", need, vehicle)?;
         let x0 = plant.holding_state(q0, yaw, gravity);
         use hitch_core::Plant;
         let initial = plant.vehicle(&x0);
