@@ -354,6 +354,12 @@ fn bad_campaign_files_are_refused_by_field() {
     let err = |extra: &str| campaign(extra).unwrap_err().to_string();
     let cases: &[(&str, &[&str])] = &[
         ("runs = 0", &["runs", "0", ">= 1"]),
+        // The last replicate's scenario seed must be a TOML integer (issue "never lie": runs
+        // were marked invalid with an integer-conversion message).
+        (
+            "runs = 10\nseed = 9223372036854775800",
+            &["`seed` = 9223372036854775800", "at most 9223372036854775798"],
+        ),
         (
             "[[perturb]]\npath = \"vehicle.mas\"\nuniform = [1.0, 2.0]",
             &["perturb[0].path", "vehicle.mas", "unknown field `mas`"],
@@ -596,4 +602,17 @@ fn a_merge_that_fails_leaves_the_previous_result_byte_for_byte() {
     let r = hitch_campaign::merge_partial(&cut, &cut).unwrap();
     assert!(!r.meta.complete && r.missing.len() == 4, "{:?}", r.missing);
     assert!(r.missing.iter().all(|i| i % 3 == 2));
+}
+
+#[test]
+fn more_workers_than_a_few_per_core_are_refused_by_name() {
+    let c = campaign("runs = 2\nseed = 1\n").unwrap();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let out = tmp("threads");
+    let e = execute(&c, CampaignOptions { out: out.clone(), threads: 100_000, ..Default::default() })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`threads` = 100000") && e.contains(&format!("at most {}", 4 * cores)), "{e}");
+    assert!(!out.join("runs.csv").exists(), "nothing flown");
+    execute(&c, CampaignOptions { out, threads: 4 * cores, ..Default::default() }).unwrap();
 }

@@ -355,6 +355,19 @@ impl Campaign {
         if total.is_none_or(|t| t > MAX_RUNS) {
             return Err(perr("runs", file.runs, format!("at most {MAX_RUNS} runs over the whole grid")));
         }
+        // Replicate r flies with the scenario seed `seed + r`, written into its scenario as a
+        // TOML integer: the last one must be at most i64::MAX.
+        let largest = i64::MAX as u64;
+        if file.seed.checked_add(file.runs.saturating_sub(1)).is_none_or(|s| s > largest) {
+            return Err(perr(
+                "seed",
+                file.seed,
+                format!(
+                    "at most {} (= {largest} - runs + 1: replicate r flies with seed + r, a scenario's seed is at most {largest})",
+                    largest - file.runs.saturating_sub(1)
+                ),
+            ));
+        }
         let fingerprint = format!(
             "{:016x}",
             fnv(format!(

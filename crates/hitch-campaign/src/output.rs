@@ -326,6 +326,17 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
     };
     let meta_path = out.join(&meta_name);
     let kept = kept(&out, &meta_path, &rows_path, &meta, &indices, opts.overwrite)?;
+    // More workers than a few per core only slow the campaign down (and each takes a while to
+    // start, deaf to Ctrl-C meanwhile).
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if opts.threads > 4 * cores {
+        return Err(hitch_core::ParamError::new(
+            "threads",
+            opts.threads,
+            format!("at most {} (4 per core on the {cores} here), or 0 for one per core", 4 * cores),
+        )
+        .into());
+    }
     let mut runner = Runner::new(opts.threads);
     meta.threads = runner.threads();
     // The runs to fly: those without a row.
