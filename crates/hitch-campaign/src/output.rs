@@ -539,9 +539,21 @@ pub fn merge_partial(dir: &Path, out: &Path) -> Result<Report, SimError> {
 
 /// The rows of a rows file (streaming), and whether its last line is whole.
 fn count_rows(p: &Path) -> Result<(u64, bool), SimError> {
-    let bytes = std::fs::read(p).map_err(io(p))?;
-    let whole = bytes.last() == Some(&b'\n');
-    let lines = bytes.iter().filter(|b| **b == b'\n').count() as u64 + u64::from(!whole && !bytes.is_empty());
+    use std::io::Read;
+    let mut f = std::fs::File::open(p).map_err(io(p))?;
+    let mut buf = vec![0u8; 1 << 16];
+    let (mut newlines, mut last, mut any) = (0u64, b'\n', false);
+    loop {
+        let n = f.read(&mut buf).map_err(io(p))?;
+        if n == 0 {
+            break;
+        }
+        newlines += buf[..n].iter().filter(|b| **b == b'\n').count() as u64;
+        last = buf[n - 1];
+        any = true;
+    }
+    let whole = !any || last == b'\n';
+    let lines = newlines + u64::from(!whole);
     Ok((lines.saturating_sub(1), whole))
 }
 
