@@ -648,6 +648,13 @@ fn a_load_or_a_pull_the_vehicle_cannot_hold_with_room_to_steer_is_refused_with_i
     assert_mentions(&m, &["17.65 N", "90 %"]);
     assert!(Scenario::from_toml(&SLUNG.replace("load_mass = 0.2", "load_mass = 0.75")).is_ok());
     // The tether's steady pull on top of the weight, along the link toward the winch.
+    // The contact tool's largest force command, on top of the weight (a surface may face down).
+    let contact = hitch_validation::scenarios::shipped("contact_stationary").unwrap();
+    let m = err(&contact.replace("[contact.force]           #", "[contact.force]\nmax_force = 60.0 #"));
+    assert_mentions(
+        &m,
+        &["`contact.force.max_force` = 60 N", "pressing with the largest force command", "at most 90 %"],
+    );
     let m = err(&TETHER.replace("steady_link_force = 5.0", "steady_link_force = 500.0"));
     assert_mentions(
         &m,

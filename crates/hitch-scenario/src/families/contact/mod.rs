@@ -384,6 +384,17 @@ impl Family for ContactFamily {
             .into());
         }
         let mut setup = spec.build(cx.params)?;
+        if cx.own_controller {
+            // The force loop may press with up to `max_force` against a surface facing any way:
+            // at worst (a ceiling) on top of the weight.
+            crate::check_lift(
+                "contact.force.max_force",
+                format!("{} N", spec.force.max_force),
+                "hovering while pressing with the largest force command",
+                cx.params.mass * cx.gravity + spec.force.max_force,
+                cx.params,
+            )?;
+        }
         setup.own = cx.own_controller;
         Ok(Box::new(setup))
     }
