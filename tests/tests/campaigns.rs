@@ -616,3 +616,32 @@ fn more_workers_than_a_few_per_core_are_refused_by_name() {
     assert!(!out.join("runs.csv").exists(), "nothing flown");
     execute(&c, CampaignOptions { out, threads: 4 * cores, ..Default::default() }).unwrap();
 }
+
+#[test]
+fn a_killed_campaign_is_summarized_from_its_rows_without_flying_more() {
+    // The description a kill leaves says nothing finished; `summarize` counts the rows (the
+    // last one, cut short, dropped), writes the statistics and names the missing runs.
+    let c = campaign("runs = 40\nseed = 8\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let dir = tmp("summarize");
+    let r = flown(&c, &dir, Some(4), false).unwrap();
+    let kept = r.meta.runs_finished;
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
+    meta["runs_finished"] = 0.into();
+    std::fs::write(dir.join("campaign.json"), meta.to_string()).unwrap();
+    std::fs::remove_file(dir.join("summary.json")).unwrap();
+    let mut rows = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    rows.push_str("39,0,39,47,comp");
+    std::fs::write(dir.join("runs.csv"), rows).unwrap();
+    let s = hitch_campaign::summarize(&dir).unwrap();
+    assert_eq!(s.meta.runs_finished, kept);
+    assert_eq!(s.missing.len() as u64, 40 - kept);
+    assert!(!s.meta.complete);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(meta["runs_finished"], kept);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["missing"], 40 - kept);
+    assert!(std::fs::read_to_string(dir.join("runs.csv")).unwrap().ends_with('\n'));
+}

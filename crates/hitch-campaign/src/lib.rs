@@ -91,7 +91,7 @@ pub mod runner;
 pub mod stats;
 
 pub use file::{CampaignFile, Distribution, PerturbSpec, ScenarioRef, SweepSpec};
-pub use output::{CampaignOptions, Meta, Report, execute, merge, merge_partial};
+pub use output::{CampaignOptions, Meta, Report, execute, merge, merge_partial, summarize};
 pub use path::FieldPath;
 pub use rows::{Exit, Row, RowWriter};
 pub use runner::{Completion, Outcome, Progress, Runner};

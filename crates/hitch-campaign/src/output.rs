@@ -155,9 +155,9 @@ fn drop_partial_line(p: &Path) -> Result<bool, SimError> {
     Ok(keep > 0)
 }
 
-/// The run indices of a rows file's rows, checked: the header is `header`, every run is one of
-/// `planned` (sorted), and the runs increase.
-fn rows_runs(p: &Path, header: &[String], planned: &[u64]) -> Result<Vec<u64>, SimError> {
+/// The run indices of a rows file's rows, checked: the header is `header`, every run is
+/// `planned`, and the runs increase.
+fn rows_runs(p: &Path, header: &[String], planned: impl Fn(u64) -> bool) -> Result<Vec<u64>, SimError> {
     let bad =
         |why: String| SimError::Scenario(format!("{}: {why}; pass --overwrite to start afresh", p.display()));
     let mut r = csv::Reader::from_path(p).map_err(|e| bad(e.to_string()))?;
@@ -170,7 +170,7 @@ fn rows_runs(p: &Path, header: &[String], planned: &[u64]) -> Result<Vec<u64>, S
         let rec = rec.map_err(|e| bad(e.to_string()))?;
         let run: u64 =
             rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| bad("a row without a run".into()))?;
-        if planned.binary_search(&run).is_err() {
+        if !planned(run) {
             return Err(bad(format!("run {run} is not one of this campaign's (or this shard's)")));
         }
         if runs.last().is_some_and(|l| *l >= run) {
@@ -268,15 +268,16 @@ fn kept(
         let _ = std::fs::remove_file(&part);
         return Ok(Some(Kept { meta: old, runs: Vec::new() }));
     }
-    rows_runs(rows_path, &header, indices)?;
+    let planned = |r: u64| indices.binary_search(&r).is_ok();
+    rows_runs(rows_path, &header, planned)?;
     if has(&part)? {
         // A resume killed before it merged its rows: merge them now.
-        rows_runs(&part, &header, indices)?;
+        rows_runs(&part, &header, planned)?;
         fold_in(rows_path, &part)?;
     } else if part.exists() {
         std::fs::remove_file(&part).map_err(io(&part))?;
     }
-    let runs = rows_runs(rows_path, &header, indices)?;
+    let runs = rows_runs(rows_path, &header, planned)?;
     Ok(Some(Kept { meta: old, runs }))
 }
 
@@ -517,6 +518,51 @@ pub fn markdown(meta: &Meta, st: &Stats, missing: &[u64]) -> String {
         );
     }
     s
+}
+
+/// The statistics, `summary.json`, `summary.md` and plots of the whole (unsharded) campaign in
+/// `dir` from the rows it holds, without flying anything: for a campaign that was killed (its
+/// `campaign.json` still says what was planned). A row cut short at the end is dropped;
+/// `campaign.json` is rewritten (atomically) with the rows counted; the runs without a row are
+/// the missing ones.
+pub fn summarize(dir: &Path) -> Result<Report, SimError> {
+    let meta_path = dir.join("campaign.json");
+    let text = std::fs::read_to_string(&meta_path).map_err(io(&meta_path))?;
+    let mut meta: Meta = serde_json::from_str(&text).map_err(|e| {
+        SimError::Scenario(format!("{}: not a campaign description ({e})", meta_path.display()))
+    })?;
+    if meta.shard.is_some() {
+        return Err(SimError::Scenario(format!(
+            "{}: a shard's description; merge the shards (`hitch campaign merge`)",
+            meta_path.display()
+        )));
+    }
+    let rows = dir.join("runs.csv");
+    let part = rows.with_extension("csv.part");
+    if !(rows.exists() && drop_partial_line(&rows)?) {
+        return Err(SimError::Scenario(format!("{}: no rows to summarize", rows.display())));
+    }
+    let header = super::rows::header(&meta.inputs, &meta.metrics);
+    let total = meta.runs_total;
+    let planned = |r: u64| r < total;
+    rows_runs(&rows, &header, planned)?;
+    if part.exists() && drop_partial_line(&part)? {
+        rows_runs(&part, &header, planned)?;
+        fold_in(&rows, &part)?;
+    }
+    let runs = rows_runs(&rows, &header, planned)?;
+    let mut missing = Vec::new();
+    let mut next = 0u64;
+    for &r in &runs {
+        missing.extend(next..r);
+        next = r + 1;
+    }
+    missing.extend(next..meta.runs_total);
+    meta.runs_finished = runs.len() as u64;
+    meta.complete = missing.is_empty();
+    meta.steps = rows_steps(&rows)?;
+    write_json(&meta_path, &meta)?;
+    summarize_folder(dir, meta, missing, Duration::ZERO)
 }
 
 /// Join the shards in `dir` (`runs-shard-<i>-of-<n>.csv` with their `campaign-shard-*.json`)

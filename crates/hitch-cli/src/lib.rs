@@ -15,6 +15,7 @@
 //! hitch list
 //! hitch campaign <campaign.toml | shipped-name> [--out DIR] [--threads N] [--shard i/N] [--logs] [--replay I]
 //! hitch campaign merge <DIR> [--out DIR] [--partial]
+//! hitch campaign summarize <DIR>
 //! hitch validate [--case ID] [--json] [--out DIR] [--baseline FILE [--accept]]
 //! ```
 //!
@@ -139,6 +140,12 @@ enum CampaignCmd {
         /// missing runs; exit 1); otherwise they are refused.
         #[arg(long)]
         partial: bool,
+    },
+    /// The statistics and plots of a campaign in DIR from the rows it holds, flying nothing (a
+    /// campaign that was killed; running it again into DIR resumes it instead).
+    Summarize {
+        /// The campaign's output folder.
+        dir: PathBuf,
     },
 }
 
@@ -578,6 +585,12 @@ pub fn main_with(registry: Registry) -> ExitCode {
         }
         Cmd::Campaign { action: Some(CampaignCmd::Merge { dir, out, partial }), .. } => {
             campaign_merge(&dir, out, partial)
+        }
+        Cmd::Campaign { action: Some(CampaignCmd::Summarize { dir }), .. } => {
+            hitch_campaign::summarize(&dir).map_err(|e| e.to_string()).map(|r| {
+                print_report(&r);
+                if r.missing.is_empty() { Outcome::Ok } else { Outcome::Failed }
+            })
         }
         Cmd::Campaign { action: None, campaign: name, out, threads, shard, logs, replay, log, overwrite } => {
             campaign(
