@@ -83,6 +83,7 @@
 //! (statistics over rows) and [`plot`] (histograms and metric-versus-parameter figures).
 
 pub mod file;
+pub mod merge;
 pub mod output;
 pub mod path;
 pub mod plot;
@@ -91,7 +92,8 @@ pub mod runner;
 pub mod stats;
 
 pub use file::{CampaignFile, Distribution, PerturbSpec, ScenarioRef, SweepSpec};
-pub use output::{CampaignOptions, Meta, Report, execute, merge, merge_partial, summarize};
+pub use merge::{merge, merge_partial, summarize};
+pub use output::{CampaignOptions, Meta, Report, execute};
 pub use path::FieldPath;
 pub use rows::{Exit, Row, RowWriter};
 pub use runner::{Completion, Outcome, Progress, Runner};
