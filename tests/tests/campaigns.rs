@@ -270,7 +270,7 @@ fn an_interrupted_campaign_keeps_its_finished_rows_and_names_the_missing_ones() 
     // Kept and missing together are every run, once.
     let mut all: Vec<u64> = kept.iter().map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
     assert!(all.windows(2).all(|w| w[0] < w[1]), "rows not in run order");
-    all.extend(&r.missing);
+    all.extend(r.missing.iter());
     all.sort();
     assert_eq!(all, (0..40).collect::<Vec<_>>());
     let summary = std::fs::read_to_string(cut.join("summary.md")).unwrap();
@@ -635,7 +635,7 @@ fn a_killed_campaign_is_summarized_from_its_rows_without_flying_more() {
     std::fs::write(dir.join("runs.csv"), rows).unwrap();
     let s = hitch_campaign::summarize(&dir).unwrap();
     assert_eq!(s.meta.runs_finished, kept);
-    assert_eq!(s.missing.len() as u64, 40 - kept);
+    assert_eq!(s.missing.len(), 40 - kept);
     assert!(!s.meta.complete);
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
@@ -644,4 +644,35 @@ fn a_killed_campaign_is_summarized_from_its_rows_without_flying_more() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["missing"], 40 - kept);
     assert!(std::fs::read_to_string(dir.join("runs.csv")).unwrap().ends_with('\n'));
+}
+
+#[test]
+fn ctrl_c_before_the_first_run_changes_nothing() {
+    // Interrupted while preparing: while flying run 0 to learn the metric columns (no
+    // `metrics` in the file), and while reading a resumed campaign's rows. Both stop with an
+    // error that says so, fly nothing, and leave the folder as it was.
+    let set = || Some(Arc::new(AtomicBool::new(true)));
+    let c = campaign("runs = 40\nseed = 9\n").unwrap();
+    let dir = tmp("ctrl-c-columns");
+    let e = execute(&c, CampaignOptions { out: dir.clone(), interrupt: set(), ..Default::default() })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("interrupted while flying run 0") && e.contains("nothing was flown"), "{e}");
+    assert!(!dir.join("campaign.json").exists() && !dir.join("runs.csv").exists());
+
+    let c = campaign("runs = 40\nseed = 9\nmetrics = [\"rms_pos_err_m\"]\n").unwrap();
+    let dir = tmp("ctrl-c-resume");
+    let r = flown(&c, &dir, Some(3), false).unwrap();
+    assert!(!r.meta.complete);
+    let before: Vec<(String, Vec<u8>)> = ["runs.csv", "campaign.json", "summary.json"]
+        .iter()
+        .map(|n| (n.to_string(), std::fs::read(dir.join(n)).unwrap()))
+        .collect();
+    let e = execute(&c, CampaignOptions { out: dir.clone(), interrupt: set(), ..Default::default() })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("interrupted while reading the rows") && e.contains("nothing was flown"), "{e}");
+    for (n, bytes) in before {
+        assert_eq!(std::fs::read(dir.join(&n)).unwrap(), bytes, "{n} changed");
+    }
 }

@@ -79,7 +79,8 @@
 //! so nothing is lost to formatting.
 //!
 //! The pieces: [`runner`] (the parallel, ordered, interruptible runner, usable for any batch
-//! of independent jobs), [`rows`] (the CSV rows, their reader and the shard merge), [`stats`]
+//! of independent jobs), [`runs`] (sets of runs held as progressions: memory flat in the run
+//! count), [`rows`] (the CSV rows, their reader and the shard merge), [`stats`]
 //! (statistics over rows) and [`plot`] (histograms and metric-versus-parameter figures).
 
 pub mod file;
@@ -89,6 +90,7 @@ pub mod path;
 pub mod plot;
 pub mod rows;
 pub mod runner;
+pub mod runs;
 pub mod stats;
 
 pub use file::{CampaignFile, Distribution, PerturbSpec, ScenarioRef, SweepSpec};
@@ -97,6 +99,7 @@ pub use output::{CampaignOptions, Meta, Report, execute};
 pub use path::FieldPath;
 pub use rows::{Exit, Row, RowWriter};
 pub use runner::{Completion, Outcome, Progress, Runner};
+pub use runs::Runs;
 
 use hitch_core::lanes::LANES;
 use hitch_scenario::{Registry, RunOptions, Scenario};
@@ -487,11 +490,11 @@ impl Campaign {
 
     /// The runs of shard `i` of `n`: `i, i + n, i + 2n, …` (interleaved, so every shard gets
     /// its share of each grid point and of slow and fast runs).
-    pub fn shard(&self, i: u64, n: u64) -> Result<Vec<u64>, SimError> {
+    pub fn shard(&self, i: u64, n: u64) -> Result<Runs, SimError> {
         if n == 0 || i >= n {
             return Err(perr("--shard", format!("{i}/{n}"), "i/N with N >= 1 and 0 <= i < N"));
         }
-        Ok((i..self.len()).step_by(n as usize).collect())
+        Ok(Runs::progression(i, n, self.len().saturating_sub(i).div_ceil(n)))
     }
 
     /// The scenario table of grid point `g` (sweeps applied).
@@ -549,12 +552,12 @@ impl Campaign {
         Ok((spec, self.registry.load_value(f)))
     }
 
-    /// Fly the runs `indices` on `runner`, each with the options `opts` gives it (the runner's
+    /// Fly the runs `runs` on `runner`, each with the options `opts` gives it (the runner's
     /// interrupt flag is added), and hand `extract`'s value of each to `sink` in index order.
     pub fn each<T, E>(
         &self,
         runner: &mut Runner,
-        indices: &[u64],
+        runs: &Runs,
         opts: impl Fn(&RunSpec) -> RunOptions + Sync,
         extract: impl Fn(&RunSpec, Result<RunResult, RunError>) -> T + Sync,
         sink: impl FnMut(u64, T) -> Result<(), E>,
@@ -576,10 +579,9 @@ impl Campaign {
         // do not depend on how the runs are grouped.
         // Plants without a batched vector field fly one by one: no groups (which would only
         // hold runs back from idle workers).
-        let batches =
-            matches!(indices.first().map(|&i| self.scenario(i)), Some(Ok((_, Ok(sc)))) if sc.batches());
+        let batches = matches!(runs.first().map(|i| self.scenario(i)), Some(Ok((_, Ok(sc)))) if sc.batches());
         runner.run_grouped(
-            indices,
+            runs,
             if batches { LANES } else { 1 },
             |ix| {
                 let built: Vec<(RunSpec, Result<Prepared, RunError>)> =
@@ -649,18 +651,18 @@ impl Campaign {
         (spec, p)
     }
 
-    /// Fly the runs `indices` and write one row each to `writer`, in index order. With
+    /// Fly the runs `runs` and write one row each to `writer`, in index order. With
     /// `logs`, every run writes its MCAP log there as `run-<index>.mcap`.
     pub fn run_rows(
         &self,
         runner: &mut Runner,
-        indices: &[u64],
+        runs: &Runs,
         logs: Option<&Path>,
         writer: &mut RowWriter,
     ) -> Result<Completion, SimError> {
         self.each(
             runner,
-            indices,
+            runs,
             |s| RunOptions { out: logs.map(|d| log_path(d, s.index)), ..Default::default() },
             Row::from_run,
             |_, row| writer.write(&row),
@@ -680,11 +682,32 @@ impl Campaign {
     /// The metric columns: the file's `metrics`, or every metric of run 0 (flown here when
     /// the list is empty, in every shard alike, so shards agree on their columns).
     pub fn metric_columns(&self) -> Result<Vec<String>, SimError> {
+        self.metric_columns_or_interrupt(None)
+    }
+
+    /// [`Campaign::metric_columns`], with run 0 (when flown) stopping at `interrupt`: an
+    /// error then, since the columns are not known.
+    pub(crate) fn metric_columns_or_interrupt(
+        &self,
+        interrupt: Option<&std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    ) -> Result<Vec<String>, SimError> {
         if !self.file.metrics.is_empty() {
             return Ok(self.file.metrics.clone());
         }
-        let row = self.replay(0, None)?;
-        Ok(row.metrics.0.keys().cloned().collect())
+        let (spec, sc) = self.scenario(0)?;
+        let r = match sc {
+            Err(e) => Err(RunError::Invalid(e)),
+            Ok(sc) => {
+                let o = RunOptions { interrupt: interrupt.cloned(), ..Default::default() };
+                sc.run(o).map_err(RunError::Failed)
+            }
+        };
+        if let Ok(run) = &r
+            && matches!(run.termination, Termination::Interrupted { .. })
+        {
+            return Err(output::interrupted("while flying run 0 for the metric columns"));
+        }
+        Ok(Row::from_run(&spec, r).metrics.0.keys().cloned().collect())
     }
 }
 

@@ -6,7 +6,7 @@ use super::output::{
     write_json,
 };
 use super::rows::{Columns, merge as merge_rows};
-use super::runner::ranges;
+use super::runs::Runs;
 use super::stats::{input_names, metric_names};
 use hitch_sim::SimError;
 use std::collections::BTreeMap;
@@ -38,20 +38,14 @@ pub fn summarize(dir: &Path) -> Result<Report, SimError> {
     let header = super::rows::header(&meta.inputs, &meta.metrics);
     let total = meta.runs_total;
     let planned = |r: u64| r < total;
-    rows_runs(&rows, &header, planned)?;
+    rows_runs(&rows, &header, planned, None)?;
     if part.exists() && drop_partial_line(&part)? {
-        rows_runs(&part, &header, planned)?;
+        rows_runs(&part, &header, planned, None)?;
         fold_in(&rows, &part)?;
     }
-    let runs = rows_runs(&rows, &header, planned)?;
-    let mut missing = Vec::new();
-    let mut next = 0u64;
-    for &r in &runs {
-        missing.extend(next..r);
-        next = r + 1;
-    }
-    missing.extend(next..meta.runs_total);
-    meta.runs_finished = runs.len() as u64;
+    let runs = rows_runs(&rows, &header, planned, None)?;
+    let missing = Runs::range(0..meta.runs_total).without(runs.iter());
+    meta.runs_finished = runs.len();
     meta.complete = missing.is_empty();
     meta.steps = rows_steps(&rows)?;
     write_json(&meta_path, &meta)?;
@@ -128,13 +122,15 @@ fn merge_with(dir: &Path, out: &Path, partial: bool) -> Result<Report, SimError>
             )));
         }
     }
-    let have: Vec<u64> = metas.iter().filter_map(|m| m.shard.map(|s| s[0])).collect();
-    let absent: Vec<u64> = (0..n).filter(|i| !have.contains(i)).collect();
+    let mut have: Vec<u64> = metas.iter().filter_map(|m| m.shard.map(|s| s[0])).collect();
+    have.sort_unstable();
+    // (Not a list of the absent: a shard file may claim any count.)
+    let absent = Runs::range(0..n).without(have);
     if !absent.is_empty() {
         return Err(SimError::Scenario(format!(
             "{}: shards {} of {n} are missing (their runs-shard-<i>-of-{n}.csv and campaign-shard-<i>-of-{n}.json)",
             dir.display(),
-            ranges(&absent)
+            absent
         )));
     }
     if m0.runs_total > super::MAX_RUNS {
@@ -181,7 +177,7 @@ fn merge_with(dir: &Path, out: &Path, partial: bool) -> Result<Report, SimError>
         return Err(SimError::Scenario(format!(
             "{}: shards {} of {n} did not finish (fly them again, they resume; or merge the partial results with --partial)",
             dir.display(),
-            ranges(&unfinished)
+            Runs::from_iter(unfinished)
         )));
     }
     std::fs::create_dir_all(out).map_err(io(out))?;
@@ -226,14 +222,8 @@ fn merge_staged(metas: &[Meta], paths: &[PathBuf], stage: &Path, m0: Meta) -> Re
     // Which runs are missing: every index without a row.
     let cols = Columns::read(&rows, &[])?;
     // The rows are sorted by run: the gaps between them (memory for the missing, not for all).
-    let mut missing = Vec::new();
-    let mut next = 0u64;
-    for r in cols.column("run").unwrap_or(&[]) {
-        let r = *r as u64;
-        missing.extend(next..r.min(m0.runs_total));
-        next = next.max(r + 1);
-    }
-    missing.extend(next..m0.runs_total);
+    let have = cols.column("run").unwrap_or(&[]).iter().map(|&r| r as u64);
+    let missing = Runs::range(0..m0.runs_total).without(have);
     let mut dropped = BTreeMap::new();
     for m in metas {
         for (k, v) in &m.dropped_metrics {

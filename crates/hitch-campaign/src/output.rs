@@ -29,7 +29,8 @@
 //! `wall_time_s` count over the invocations that ended, not over one that was killed.
 
 use super::rows::{Columns, RowWriter, merge as merge_rows};
-use super::runner::{Completion, Progress, Runner, ranges};
+use super::runner::{Completion, Progress, Runner};
+use super::runs::Runs;
 use super::stats::{Stats, stats};
 use super::{Campaign, plot};
 use hitch_sim::SimError;
@@ -37,7 +38,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// What `campaign.json` (or a shard's) records.
@@ -114,8 +115,8 @@ pub struct Report {
     pub meta: Meta,
     /// The rows file.
     pub rows: PathBuf,
-    /// Runs missing (interrupted, or in no shard), sorted.
-    pub missing: Vec<u64>,
+    /// Runs missing (interrupted, or in no shard).
+    pub missing: Runs,
     /// The statistics (a whole campaign only).
     pub stats: Option<Stats>,
     /// Figures written.
@@ -162,7 +163,8 @@ pub(crate) fn rows_runs(
     p: &Path,
     header: &[String],
     planned: impl Fn(u64) -> bool,
-) -> Result<Vec<u64>, SimError> {
+    interrupt: Option<&AtomicBool>,
+) -> Result<Runs, SimError> {
     let bad =
         |why: String| SimError::Scenario(format!("{}: {why}; pass --overwrite to start afresh", p.display()));
     let mut r = csv::Reader::from_path(p).map_err(|e| bad(e.to_string()))?;
@@ -170,20 +172,32 @@ pub(crate) fn rows_runs(
     if h != header {
         return Err(bad("its columns are not this campaign's".into()));
     }
-    let mut runs: Vec<u64> = Vec::new();
-    for rec in r.records() {
+    // As progressions: a killed campaign's rows are one run after another, one piece.
+    let mut runs = Runs::new();
+    let mut last: Option<u64> = None;
+    for (k, rec) in r.records().enumerate() {
+        // Millions of rows take seconds: Ctrl-C is heard meanwhile.
+        if k % 4096 == 0 && interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            return Err(interrupted(&format!("while reading the rows of {}", p.display())));
+        }
         let rec = rec.map_err(|e| bad(e.to_string()))?;
         let run: u64 =
             rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| bad("a row without a run".into()))?;
         if !planned(run) {
             return Err(bad(format!("run {run} is not one of this campaign's (or this shard's)")));
         }
-        if runs.last().is_some_and(|l| *l >= run) {
+        if last.is_some_and(|l| l >= run) {
             return Err(bad(format!("run {run} out of order or twice")));
         }
+        last = Some(run);
         runs.push(run);
     }
     Ok(runs)
+}
+
+/// The error of a campaign interrupted before its first run: nothing was changed.
+pub(crate) fn interrupted(when: &str) -> SimError {
+    SimError::Scenario(format!("interrupted {when}, before any run: nothing was flown or changed"))
 }
 
 /// Merge the rows of `part` into `rows` (both sorted by run), through a temporary file renamed
@@ -218,8 +232,8 @@ pub(crate) fn rows_steps(p: &Path) -> Result<u64, SimError> {
 struct Kept {
     /// The description found there.
     meta: Meta,
-    /// The runs with a row, sorted.
-    runs: Vec<u64>,
+    /// The runs with a row.
+    runs: Runs,
 }
 
 /// The state of `out` for this campaign: `None` to start afresh (nothing there, or
@@ -229,8 +243,9 @@ fn kept(
     meta_path: &Path,
     rows_path: &Path,
     meta: &Meta,
-    indices: &[u64],
+    planned: &Runs,
     overwrite: bool,
+    interrupt: Option<&AtomicBool>,
 ) -> Result<Option<Kept>, SimError> {
     if overwrite || !meta_path.exists() {
         return Ok(None);
@@ -271,18 +286,18 @@ fn kept(
     if !has(rows_path)? {
         // Killed before its header: nothing kept.
         let _ = std::fs::remove_file(&part);
-        return Ok(Some(Kept { meta: old, runs: Vec::new() }));
+        return Ok(Some(Kept { meta: old, runs: Runs::new() }));
     }
-    let planned = |r: u64| indices.binary_search(&r).is_ok();
-    rows_runs(rows_path, &header, planned)?;
+    let planned = |r: u64| planned.contains(r);
+    rows_runs(rows_path, &header, planned, interrupt)?;
     if has(&part)? {
         // A resume killed before it merged its rows: merge them now.
-        rows_runs(&part, &header, planned)?;
+        rows_runs(&part, &header, planned, interrupt)?;
         fold_in(rows_path, &part)?;
     } else if part.exists() {
         std::fs::remove_file(&part).map_err(io(&part))?;
     }
-    let runs = rows_runs(rows_path, &header, planned)?;
+    let runs = rows_runs(rows_path, &header, planned, interrupt)?;
     Ok(Some(Kept { meta: old, runs }))
 }
 
@@ -298,15 +313,16 @@ pub fn file_names(shard: Option<(u64, u64)>) -> (String, String) {
 pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimError> {
     let out = opts.out.clone();
     std::fs::create_dir_all(&out).map_err(io(&out))?;
-    let indices = match opts.shard {
+    // The runs to fly, computed (one progression), never listed.
+    let planned = match opts.shard {
         Some((i, n)) => c.shard(i, n)?,
-        None => (0..c.len()).collect(),
+        None => Runs::range(0..c.len()),
     };
     let logs = opts.logs.then(|| out.join("logs"));
     if let Some(l) = &logs {
         std::fs::create_dir_all(l).map_err(io(l))?;
     }
-    let metrics = c.metric_columns()?;
+    let metrics = c.metric_columns_or_interrupt(opts.interrupt.as_ref())?;
     let (rows_name, meta_name) = file_names(opts.shard);
     let rows_path = out.join(&rows_name);
     let mut meta = Meta {
@@ -317,7 +333,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         runs_total: c.len(),
         runs_per_point: c.file.runs,
         shard: opts.shard.map(|(i, n)| [i, n]),
-        runs_planned: indices.len() as u64,
+        runs_planned: planned.len(),
         runs_finished: 0,
         complete: false,
         inputs: c.input_names(),
@@ -331,7 +347,8 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
         hitch_version: env!("CARGO_PKG_VERSION").into(),
     };
     let meta_path = out.join(&meta_name);
-    let kept = kept(&out, &meta_path, &rows_path, &meta, &indices, opts.overwrite)?;
+    let kept =
+        kept(&out, &meta_path, &rows_path, &meta, &planned, opts.overwrite, opts.interrupt.as_deref())?;
     // More workers than a few per core only slow the campaign down (and each takes a while to
     // start, deaf to Ctrl-C meanwhile).
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -346,15 +363,12 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
     let mut runner = Runner::new(opts.threads);
     meta.threads = runner.threads();
     // The runs to fly: those without a row.
-    let todo: Vec<u64> = match &kept {
-        Some(k) => {
-            let mut have = k.runs.iter().peekable();
-            indices.iter().copied().filter(|i| have.next_if_eq(&i).is_none()).collect()
-        }
-        None => indices.clone(),
+    let todo = match &kept {
+        Some(k) => planned.without(k.runs.iter()),
+        None => planned,
     };
     if let Some(k) = &kept {
-        meta.runs_finished = k.runs.len() as u64;
+        meta.runs_finished = k.runs.len();
         meta.dropped_metrics = k.meta.dropped_metrics.clone();
     }
     // Written first, so a killed campaign still says what it was.
@@ -403,7 +417,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
     meta.loop_time_s = loop_time.get().as_secs_f64() + kept.as_ref().map_or(0.0, |k| k.meta.loop_time_s);
     write_json(&meta_path, &meta)?;
     let Completion { missing, .. } = completion;
-    let resumed = kept.as_ref().map_or(0, |k| k.runs.len() as u64);
+    let resumed = kept.as_ref().map_or(0, |k| k.runs.len());
     if opts.shard.is_some() {
         return Ok(Report {
             meta,
@@ -424,7 +438,7 @@ pub fn execute(c: &Campaign, mut opts: CampaignOptions) -> Result<Report, SimErr
 pub(crate) fn summarize_folder(
     dir: &Path,
     meta: Meta,
-    missing: Vec<u64>,
+    missing: Runs,
     wall: Duration,
 ) -> Result<Report, SimError> {
     let rows = dir.join("runs.csv");
@@ -432,7 +446,7 @@ pub(crate) fn summarize_folder(
     let st = stats(&cols, &meta.swept);
     let plots = plot::write_all(&dir.join("plots"), &meta.name, &cols, &st, &meta.swept, &meta.metrics)
         .map_err(|e| SimError::Io(format!("plots: {e}")))?;
-    let missing_ranges = ranges(&missing);
+    let missing_ranges = missing.to_string();
     write_json(
         &dir.join("summary.json"),
         &serde_json::json!({
@@ -455,7 +469,7 @@ fn num(x: f64) -> String {
 }
 
 /// The statistics as Markdown tables (what `hitch campaign` prints).
-pub fn markdown(meta: &Meta, st: &Stats, missing: &[u64]) -> String {
+pub fn markdown(meta: &Meta, st: &Stats, missing: &Runs) -> String {
     let o = &st.overall;
     let mut s = format!("# campaign {} — scenario {}\n\n", meta.name, meta.scenario);
     if !meta.description.is_empty() {
@@ -470,13 +484,15 @@ pub fn markdown(meta: &Meta, st: &Stats, missing: &[u64]) -> String {
         100.0 * o.failure_rate
     );
     if !missing.is_empty() {
-        let shown: Vec<u64> = missing.iter().copied().take(50).collect();
-        s += &format!(
-            "**missing {} runs**: {}{}\n\n",
-            missing.len(),
-            ranges(&shown),
-            if missing.len() > 50 { ", …" } else { "" }
-        );
+        // The ranges, cut after a few hundred characters (an interrupted campaign misses a
+        // few runs in flight and one tail; a sparse resume could miss many pieces).
+        let mut shown = missing.to_string();
+        if shown.len() > 400 {
+            let cut = shown[..400].rfind(", ").unwrap_or(0);
+            shown.truncate(cut);
+            shown += ", …";
+        }
+        s += &format!("**missing {} runs**: {shown}\n\n", missing.len());
     }
     s += "| metric (completed runs) | n | mean | std | min | p5 | p50 | p95 | max |\n|---|---|---|---|---|---|---|---|---|\n";
     for (m, v) in &o.metrics {

@@ -7,10 +7,11 @@
 //! number of jobs). When the interrupt flag is set, no new job starts; the sink still gets
 //! every job that finished, in order, and [`Completion::missing`] lists the others.
 
-use std::collections::BTreeMap;
+use crate::runs::Runs;
+use std::collections::{BTreeMap, BTreeSet};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -21,7 +22,7 @@ pub struct Completion {
     pub finished: u64,
     /// Jobs that did not run, or whose run was cut short, because the batch was interrupted
     /// (or the sink failed), in index order.
-    pub missing: Vec<u64>,
+    pub missing: Runs,
 }
 
 impl Completion {
@@ -101,28 +102,32 @@ impl Runner {
         self
     }
 
-    /// Run `job` for every index in `indices` and pass each result to `sink` in the order of
-    /// `indices`. A job that panics stops the batch and the panic is resumed here, after the
+    /// Run `job` for every run in `runs` and pass each result to `sink` in the order of
+    /// `runs`. A job that panics stops the batch and the panic is resumed here, after the
     /// finished results have reached the sink. A sink error stops the batch and is returned.
     pub fn run<T, E>(
         &mut self,
-        indices: &[u64],
+        runs: &Runs,
         job: impl Fn(u64) -> Outcome<T> + Sync,
         sink: impl FnMut(u64, T) -> Result<(), E>,
     ) -> Result<Completion, E>
     where
         T: Send,
     {
-        self.run_grouped(indices, 1, |ix| vec![job(ix[0])], sink)
+        self.run_grouped(runs, 1, |ix| vec![job(ix[0])], sink)
     }
 
-    /// [`Runner::run`] with jobs that take `group` consecutive indices of `indices` at once (the
-    /// last group may be shorter) and give one outcome per index, in order: runs flown side by
-    /// side in vector lanes. The sink, the order, the progress (per index) and the interrupt
-    /// behave as in [`Runner::run`]; a group that panics loses all its indices.
+    /// [`Runner::run`] with jobs that take `group` consecutive runs of `runs` at once (the
+    /// last group may be shorter) and give one outcome per run, in order: runs flown side by
+    /// side in vector lanes. The sink, the order, the progress (per run) and the interrupt
+    /// behave as in [`Runner::run`]; a group that panics loses all its runs.
+    ///
+    /// Memory is flat in the number of runs: the runs are looked up one group at a time
+    /// ([`Runs::get`]), and what the runner holds is the reorder buffer (a few groups per
+    /// worker) and the runs it lost to an interrupt.
     pub fn run_grouped<T, E>(
         &mut self,
-        indices: &[u64],
+        runs: &Runs,
         group: usize,
         job: impl Fn(&[u64]) -> Vec<Outcome<T>> + Sync,
         mut sink: impl FnMut(u64, T) -> Result<(), E>,
@@ -130,18 +135,23 @@ impl Runner {
     where
         T: Send,
     {
-        let group = group.max(1);
-        let total = indices.len();
+        let group = group.max(1) as u64;
+        let total = runs.len();
         let groups = total.div_ceil(group);
-        let next = AtomicUsize::new(0);
+        let next = AtomicU64::new(0);
         let stop = AtomicBool::new(false);
         let start = Instant::now();
-        let workers = self.threads.min(groups).max(1);
-        let (tx, rx) = mpsc::channel::<(usize, std::thread::Result<Vec<Outcome<T>>>)>();
-        let mut finished = vec![false; total];
+        let workers = (self.threads as u64).min(groups).max(1) as usize;
+        let (tx, rx) = mpsc::channel::<(u64, std::thread::Result<Vec<Outcome<T>>>)>();
         let mut done = 0u64;
         let mut sink_error = None;
         let mut panic = None;
+        // Runs passed over in order because they will never deliver (interrupted, panicked),
+        // and the position up to which everything else was delivered.
+        let mut lost: Vec<u64> = Vec::new();
+        let mut want = 0u64;
+        // Runs delivered after the in-order front stopped (finished out of order).
+        let mut late: Vec<u64> = Vec::new();
         // Like `std::thread::spawn`, this panics only when the OS cannot start a thread.
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(workers)
@@ -165,8 +175,8 @@ impl Runner {
                         if k >= groups {
                             break;
                         }
-                        let span = &indices[k * group..((k + 1) * group).min(total)];
-                        let r = catch_unwind(AssertUnwindSafe(|| job(span)));
+                        let span: Vec<u64> = runs.slice(k * group..(k + 1) * group).iter().collect();
+                        let r = catch_unwind(AssertUnwindSafe(|| job(&span)));
                         if tx.send((k, r)).is_err() {
                             break;
                         }
@@ -174,62 +184,71 @@ impl Runner {
                 });
             }
             drop(tx);
-            // The reorder buffer: results that finished before an earlier one.
-            let mut held: BTreeMap<usize, T> = BTreeMap::new();
-            let mut want = 0usize;
-            let mut deliver = |k: usize, t: T, sink_error: &mut Option<E>, done: &mut u64| {
+            // The reorder buffer: results that finished before an earlier one, by position.
+            let mut held: BTreeMap<u64, (u64, T)> = BTreeMap::new();
+            let mut deliver = |run: u64, t: T, sink_error: &mut Option<E>, done: &mut u64| -> bool {
                 if sink_error.is_some() {
-                    return;
+                    return false;
                 }
-                match sink(indices[k], t) {
+                match sink(run, t) {
                     Ok(()) => {
-                        finished[k] = true;
                         *done += 1;
                         if let Some(p) = progress.as_mut() {
-                            p(Progress { done: *done, total: total as u64, elapsed: start.elapsed() });
+                            p(Progress { done: *done, total, elapsed: start.elapsed() });
                         }
+                        true
                     }
                     Err(e) => {
                         *sink_error = Some(e);
                         stop.store(true, Ordering::Relaxed);
+                        false
                     }
                 }
             };
-            // Jobs that will never deliver (interrupted, panicked): the buffer skips them.
-            let mut gone = vec![false; total];
+            // Positions that will never deliver (interrupted, panicked): the front skips them.
+            let mut gone: BTreeSet<u64> = BTreeSet::new();
             for (g, r) in rx.iter() {
                 let span = g * group..((g + 1) * group).min(total);
                 match r {
                     Ok(outcomes) => {
                         let mut outcomes = outcomes.into_iter();
                         for k in span {
-                            // A job that gave fewer outcomes than indices lost the rest.
+                            // A job that gave fewer outcomes than runs lost the rest.
                             match outcomes.next() {
                                 Some(Outcome::Done(t)) => {
-                                    held.insert(k, t);
+                                    let run = runs.get(k).expect("a position of the batch");
+                                    held.insert(k, (run, t));
                                 }
-                                Some(Outcome::Interrupted) | None => gone[k] = true,
+                                Some(Outcome::Interrupted) | None => {
+                                    gone.insert(k);
+                                }
                             }
                         }
                     }
                     Err(p) => {
-                        span.for_each(|k| gone[k] = true);
+                        gone.extend(span);
                         stop.store(true, Ordering::Relaxed);
                         panic.get_or_insert(p);
                     }
                 }
                 while want < total {
-                    if let Some(t) = held.remove(&want) {
-                        deliver(want, t, &mut sink_error, &mut done);
-                    } else if !gone[want] {
+                    if let Some((run, t)) = held.remove(&want) {
+                        if !deliver(run, t, &mut sink_error, &mut done) {
+                            break;
+                        }
+                    } else if gone.remove(&want) {
+                        lost.push(runs.get(want).expect("a position of the batch"));
+                    } else {
                         break;
                     }
                     want += 1;
                 }
             }
             // Interrupted or stopped: what finished out of order still goes out, in order.
-            for (k, t) in std::mem::take(&mut held) {
-                deliver(k, t, &mut sink_error, &mut done);
+            for (_, (run, t)) in std::mem::take(&mut held) {
+                if deliver(run, t, &mut sink_error, &mut done) {
+                    late.push(run);
+                }
             }
         });
         if let Some(p) = panic {
@@ -238,24 +257,10 @@ impl Runner {
         if let Some(e) = sink_error {
             return Err(e);
         }
-        let missing = indices.iter().zip(&finished).filter(|(_, f)| !**f).map(|(i, _)| *i).collect();
+        // Missing: the runs passed over, then everything from the front on but the late ones.
+        let missing = Runs::from_iter(lost).then(&runs.slice(want..total).without(late));
         Ok(Completion { finished: done, missing })
     }
-}
-
-/// `3, 5-9, 12` for a sorted list of indices (for messages).
-pub fn ranges(indices: &[u64]) -> String {
-    let mut out: Vec<String> = Vec::new();
-    let mut i = 0;
-    while i < indices.len() {
-        let mut j = i;
-        while j + 1 < indices.len() && indices[j + 1] == indices[j] + 1 {
-            j += 1;
-        }
-        out.push(if j == i { indices[i].to_string() } else { format!("{}-{}", indices[i], indices[j]) });
-        i = j + 1;
-    }
-    out.join(", ")
 }
 
 #[cfg(test)]
@@ -264,7 +269,7 @@ mod tests {
 
     fn squares(threads: usize) -> Vec<(u64, u64)> {
         let mut got = Vec::new();
-        let idx: Vec<u64> = (0..200).collect();
+        let idx = Runs::range(0..200);
         let c = Runner::new(threads)
             .run(
                 &idx,
@@ -300,7 +305,7 @@ mod tests {
     fn an_interrupt_keeps_finished_results_and_lists_the_rest() {
         let flag = Arc::new(AtomicBool::new(false));
         let f2 = flag.clone();
-        let idx: Vec<u64> = (10..60).collect();
+        let idx = Runs::range(10..60);
         let mut got = Vec::new();
         let c = Runner::new(2)
             .interrupt(flag.clone())
@@ -322,17 +327,50 @@ mod tests {
             .unwrap();
         // Sorted, no duplicates, and finished + missing is the whole batch.
         assert!(got.windows(2).all(|w| w[0] < w[1]));
-        assert!(!got.contains(&30) && c.missing.contains(&30));
-        assert_eq!(got.len() as u64 + c.missing.len() as u64, 50);
+        assert!(!got.contains(&30) && c.missing.contains(30));
+        assert_eq!(got.len() as u64 + c.missing.len(), 50);
         assert_eq!(c.finished, got.len() as u64);
-        let mut all: Vec<u64> = got.iter().chain(&c.missing).copied().collect();
+        let mut all: Vec<u64> = got.iter().copied().chain(c.missing.iter()).collect();
         all.sort();
-        assert_eq!(all, idx);
+        assert_eq!(all, idx.iter().collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_batch_of_a_trillion_runs_is_never_listed() {
+        // 2^40 runs (the campaign's limit): the runner hands them out from one piece and an
+        // interrupt after a thousand results leaves one tail and a few runs in flight missing:
+        // memory in the workers, not the runs (listing them would take 8 TiB).
+        let flag = Arc::new(AtomicBool::new(false));
+        let total = 1u64 << 40;
+        let idx = Runs::range(0..total);
+        let mut got: Vec<u64> = Vec::new();
+        let f2 = flag.clone();
+        let c = Runner::new(2)
+            .interrupt(flag.clone())
+            .run(
+                &idx,
+                |i| if f2.load(Ordering::Relaxed) { Outcome::Interrupted } else { Outcome::Done(i) },
+                |i, v| {
+                    assert_eq!(i, v);
+                    got.push(i);
+                    if got.len() == 1000 {
+                        flag.store(true, Ordering::Relaxed);
+                    }
+                    Ok::<(), ()>(())
+                },
+            )
+            .unwrap();
+        assert!(got.windows(2).all(|w| w[0] < w[1]) && got.len() >= 1000);
+        assert_eq!(c.finished, got.len() as u64);
+        assert_eq!(c.missing.len(), total - got.len() as u64);
+        assert!(got.iter().all(|&i| !c.missing.contains(i)));
+        assert!(c.missing.first().is_some_and(|m| m >= 1000));
+        assert!(c.missing.to_string().len() < 80, "{}", c.missing);
     }
 
     #[test]
     fn a_sink_error_stops_the_batch() {
-        let idx: Vec<u64> = (0..100).collect();
+        let idx = Runs::range(0..100);
         let mut seen = 0;
         let e = Runner::new(2).run(&idx, Outcome::Done, |i, _| {
             seen += 1;
@@ -340,11 +378,5 @@ mod tests {
         });
         assert_eq!(e.unwrap_err(), "disk full at 5");
         assert_eq!(seen, 6);
-    }
-
-    #[test]
-    fn ranges_are_compact() {
-        assert_eq!(ranges(&[1, 2, 3, 7, 9, 10]), "1-3, 7, 9-10");
-        assert_eq!(ranges(&[]), "");
     }
 }

@@ -462,7 +462,7 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
         let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
     }
     let planned = match shard {
-        Some((i, n)) => c.shard(i, n).map_err(|e| e.to_string())?.len() as u64,
+        Some((i, n)) => c.shard(i, n).map_err(|e| e.to_string())?.len(),
         None => c.len(),
     };
     let pb = ProgressBar::new(planned);
@@ -491,9 +491,18 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
             })),
             overwrite: args.overwrite,
         },
-    )
-    .map_err(|e| e.to_string())?;
+    );
     pb.finish_and_clear();
+    let report = match report {
+        Ok(r) => r,
+        // Ctrl-C before the first run (while reading kept rows, or flying run 0 for the
+        // columns): nothing was changed.
+        Err(e) if stop.load(Ordering::Relaxed) => {
+            eprintln!("{e}");
+            return Ok(Outcome::Interrupted);
+        }
+        Err(e) => return Err(e.to_string()),
+    };
     print_report(&report);
     Ok(if stop.load(Ordering::Relaxed) && !report.missing.is_empty() {
         Outcome::Interrupted
@@ -522,7 +531,7 @@ fn print_report(r: &hitch_campaign::Report) {
             m.runs_planned
         );
         if !r.missing.is_empty() {
-            println!("missing {} runs: {}", r.missing.len(), hitch_campaign::runner::ranges(&r.missing));
+            println!("missing {} runs: {}", r.missing.len(), r.missing);
         }
     }
     let wall = m.wall_time_s.max(1e-9);

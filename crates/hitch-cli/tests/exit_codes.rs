@@ -169,3 +169,83 @@ fn a_campaign_killed_mid_run_resumes_to_the_rows_of_one_never_killed() {
     assert!(text.contains("holds campaign \"killed\"") && text.contains("--overwrite"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A field of `/proc/<pid>/status` in KiB (`VmHWM`: the peak resident set).
+#[cfg(target_os = "linux")]
+fn status_kib(pid: u32, field: &str) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let line = s.lines().find(|l| l.starts_with(field)).unwrap_or_else(|| panic!("{field} in {s}"));
+    line.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn campaigns_of_any_size_fly_in_flat_memory_and_stop_on_ctrl_c_within_a_second() {
+    // 10^4 to 10^12 runs (the limit is 2^40): the run index is computed, never listed, so the
+    // peak resident memory after a second of flying is the same for all of them, within a
+    // bound of 8 MiB (a listed index would take 8 MB at 10^6 runs, 8 GB at 10^9 and abort at
+    // 10^12). SIGINT then stops each within a second with exit 130, its rows and description
+    // written and the rest counted missing.
+    use std::time::{Duration, Instant};
+    let dir = std::env::temp_dir().join(format!("hitch_flat_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut peaks = Vec::new();
+    for runs in [10_000u64, 1_000_000, 1_000_000_000, 1_000_000_000_000] {
+        let file = dir.join(format!("big{runs}.toml"));
+        std::fs::write(
+            &file,
+            format!("name = \"big\"\nscenario = \"hover\"\nruns = {runs}\nseed = 3\nmetrics = [\"rms_pos_err_m\"]\n"),
+        )
+        .unwrap();
+        let out = dir.join(format!("out{runs}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hitch"))
+            .args(["campaign", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let rows = out.join("runs.csv");
+        let t0 = Instant::now();
+        while std::fs::read_to_string(&rows).map_or(0, |s| s.lines().count()) < 3 {
+            assert!(t0.elapsed().as_secs() < 60, "{runs} runs: no rows after a minute");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_secs(1));
+        assert!(child.try_wait().unwrap().is_none(), "{runs} runs: the campaign ended early");
+        peaks.push((runs, status_kib(child.id(), "VmHWM:")));
+        let sent = Instant::now();
+        assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+        let code = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s.code();
+            }
+            if sent.elapsed() > Duration::from_secs(10) {
+                child.kill().unwrap();
+                panic!("{runs} runs: still running 10 s after SIGINT");
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        };
+        let took = sent.elapsed();
+        assert_eq!(code, Some(130), "{runs} runs");
+        assert!(took < Duration::from_secs(1), "{runs} runs: {took:?} from SIGINT to exit");
+        let meta = std::fs::read_to_string(out.join("campaign.json")).unwrap();
+        assert!(
+            meta.contains(&format!("\"runs_total\": {runs}")) && meta.contains("\"complete\": false"),
+            "{meta}"
+        );
+        let flown = std::fs::read_to_string(&rows).unwrap().lines().count() as u64 - 1;
+        assert!(meta.contains(&format!("\"runs_finished\": {flown}")), "{flown} rows: {meta}");
+        let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+        assert!(summary.contains(&format!("**missing {} runs**", runs - flown)), "{summary}");
+    }
+    eprintln!("peak resident memory by run count (KiB): {peaks:?}");
+    let base = peaks[0].1;
+    for &(runs, kib) in &peaks {
+        assert!(
+            kib <= base + 8 * 1024,
+            "peak resident memory {kib} KiB at {runs} runs, {base} KiB at 10^4: {peaks:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -190,11 +190,10 @@ pub fn ekf_consistency(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let campaign = Campaign::new(file, name.into(), &scenario).map_err(sim_err)?;
     type Out = Result<(Result<RunSummary, String>, Option<RunResult>), ValidationError>;
     let mut results: Vec<Out> = Vec::new();
-    let indices: Vec<u64> = (0..RUNS).collect();
     campaign
         .each(
             &mut Runner::new(0),
-            &indices,
+            &(0..RUNS).into(),
             |s| RunOptions {
                 out: (s.index == 0).then(|| mcap.to_path_buf()),
                 trace_period: Some(TRACE),

@@ -55,10 +55,9 @@ fn sweep(values: Option<Vec<f64>>) -> Result<Vec<Row>, ValidationError> {
     let scenario = Scenario::from_toml(shipped("tether_case_b").expect("shipped")).map_err(sim)?;
     let c = Campaign::new(file, "tether_case_b".into(), &scenario).map_err(sim)?;
     let mut rows = Vec::new();
-    let all: Vec<u64> = (0..c.len()).collect();
     c.each(
         &mut Runner::new(0),
-        &all,
+        &(0..c.len()).into(),
         |_| RunOptions::default(),
         Row::from_run,
         |_, r| {
