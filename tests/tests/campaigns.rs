@@ -581,6 +581,39 @@ fn a_merge_that_fails_leaves_the_previous_result_byte_for_byte() {
     let stolen = other.lines().nth(2).unwrap();
     fails(format!("{}\n{}\n{}\n", lines[0], stolen, lines[2..].join("\n")), "two shards");
     std::fs::write(shard(1), &original).unwrap();
+    // A shard missing altogether (its rows and its description).
+    let desc1 = sh.join("campaign-shard-1-of-3.json");
+    let hidden = (std::fs::read(shard(1)).unwrap(), std::fs::read(&desc1).unwrap());
+    std::fs::remove_file(shard(1)).unwrap();
+    std::fs::remove_file(&desc1).unwrap();
+    let e = merge(&sh, &sh).unwrap_err().to_string();
+    assert!(e.contains("shards 1 of 3 are missing"), "{e}");
+    assert_eq!(snapshot(), good, "a failed merge (a missing shard) changed the previous result");
+    std::fs::write(shard(1), hidden.0).unwrap();
+    std::fs::write(&desc1, hidden.1).unwrap();
+    // Descriptions claiming a campaign far beyond the limit, or 10^15 shards: refused at once
+    // by the figures (nothing is listed or allocated per run or per shard).
+    let desc = |i: u64| sh.join(format!("campaign-shard-{i}-of-3.json"));
+    let originals: Vec<String> = (0..3).map(|i| std::fs::read_to_string(desc(i)).unwrap()).collect();
+    let claims = |key: &str, value: serde_json::Value, says: &str| {
+        for i in 0..3 {
+            let mut m: serde_json::Value = serde_json::from_str(&originals[i as usize]).unwrap();
+            m[key] = if key == "shard" { serde_json::json!([i, value]) } else { value.clone() };
+            std::fs::write(desc(i), serde_json::to_string(&m).unwrap()).unwrap();
+        }
+        let e = merge(&sh, &sh).unwrap_err().to_string();
+        assert!(e.contains(says), "`{e}` does not say `{says}`");
+        assert_eq!(snapshot(), good, "a failed merge ({says}) changed the previous result");
+        (0..3).for_each(|i| std::fs::write(desc(i), &originals[i as usize]).unwrap());
+    };
+    claims("runs_total", serde_json::json!(1_000_000_000_000_000u64), "more than a campaign may");
+    claims(
+        "shard",
+        serde_json::json!(1_000_000_000_000_000u64),
+        "shards 3-999999999999999 of 1000000000000000 are missing",
+    );
+    merge(&sh, &sh).unwrap();
+    assert_eq!(snapshot(), good);
     // A shard that did not finish: refused unless the partial result is asked for.
     let cut = tmp("merge-partial");
     for i in 0..3 {
