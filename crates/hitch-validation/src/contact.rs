@@ -96,8 +96,39 @@ pub fn stationary_object(
     operator: Operator,
     mcap: Option<&Path>,
 ) -> Result<ContactRun, ValidationError> {
-    let tool = ToolParams::mohammadi2021();
-    fly(&Scene::plate(), &tool, &force_params(&tool), None, duration, operator, mcap)
+    fly(&Setup::plate(), duration, operator, mcap)
+}
+
+/// Everything a contact case flies with but the operator: the scene, the tool, the force
+/// controller's parameters, the position cascade's gains, and the wrench observer's gain when
+/// the force loop is closed on the observer instead of the force sensor.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// What the tool touches.
+    pub scene: Scene,
+    /// The tool.
+    pub tool: ToolParams,
+    /// The force controller's parameters.
+    pub force: ForceControlParams,
+    /// The position cascade's gains.
+    pub cascade: CascadeGains,
+    /// The wrench observer's gain (1/s), when the force loop runs on it.
+    pub observer_gain: Option<f64>,
+}
+
+impl Setup {
+    /// The stationary plate with the paper's tool, [`force_params`] and
+    /// [`CascadeGains::for_inertia`] of the vehicle, on the force sensor.
+    pub fn plate() -> Self {
+        let tool = ToolParams::mohammadi2021();
+        Self {
+            scene: Scene::plate(),
+            tool,
+            force: force_params(&tool),
+            cascade: CascadeGains::for_inertia(&vehicle().inertia.diagonal()),
+            observer_gain: None,
+        }
+    }
 }
 
 /// What the tool touches: the surfaces, the cart, and where the tip starts (m).
@@ -122,14 +153,9 @@ impl Scene {
     }
 }
 
-/// Fly `operator`'s script on `scene` with the tool, the force controller's parameters `fp` (the
-/// cascade's gains are [`CascadeGains::for_inertia`] of the vehicle), and the force loop closed
-/// on a wrench observer of gain `observer_gain` (1/s) instead of the force sensor when given.
+/// Fly `operator`'s script with `setup` for `duration` seconds (a log at `mcap`).
 pub fn fly(
-    scene: &Scene,
-    tool: &ToolParams,
-    fp: &ForceControlParams,
-    observer_gain: Option<f64>,
+    setup: &Setup,
     duration: f64,
     operator: Operator,
     mcap: Option<&Path>,
@@ -137,7 +163,7 @@ pub fn fly(
     let err = |e: hitch_sim::SimError| ValidationError::Sim { case: "contact".into(), source: e };
     let perr = |e: hitch_core::ParamError| err(e.into());
     let p = vehicle();
-    let tool = *tool;
+    let (scene, tool, fp) = (&setup.scene, setup.tool, &setup.force);
     let quad = Multirotor::new(p.clone()).map_err(perr)?;
     let alloc = Allocator::new(*quad.layout(), p.min_rotor_thrust(), p.max_rotor_thrust()).map_err(perr)?;
     let plant = ContactTool::new(
@@ -146,11 +172,10 @@ pub fn fly(
     )
     .map_err(perr)?;
     let model = VehicleModel::new(p.mass, p.inertia.diagonal()).map_err(perr)?;
-    let cascade =
-        PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal())).map_err(perr)?;
+    let cascade = PositionCascade::new(model, setup.cascade).map_err(perr)?;
     let fp = *fp;
     let mut pfc = ParallelForceControl::new(cascade, fp).map_err(perr)?;
-    if let Some(k) = observer_gain {
+    if let Some(k) = setup.observer_gain {
         pfc = pfc.with_observer(MomentumObserver::new(model, k, k).map_err(perr)?);
     }
     let ctrl = pfc.then(Actuate::rotors(alloc));
@@ -278,9 +303,8 @@ pub fn cart_operator() -> Operator {
 
 /// `contact.movable_cart`: the paper's Sec. 5.2.2, 40 s.
 pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
-    let tool = ToolParams::mohammadi2021();
-    let fp = force_params(&tool);
-    let out = fly(&cart_scene(), &tool, &fp, None, 40.0, cart_operator(), Some(mcap))?;
+    let setup = Setup { scene: cart_scene(), ..Setup::plate() };
+    let out = fly(&setup, 40.0, cart_operator(), Some(mcap))?;
     Ok(CaseOutput {
         metrics: out.run.metrics.clone(),
         runs: vec![CaseRun { label: "teleoperated push".into(), result: out.run }],
@@ -298,9 +322,8 @@ pub const OBSERVER_GAIN: f64 = 10.0;
 /// `contact.wrench_observer`: the stationary-object case with the force loop closed on the
 /// momentum observer (no force sensor in the loop).
 pub fn observer_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
-    let tool = ToolParams::mohammadi2021();
-    let fp = force_params(&tool);
-    let out = fly(&Scene::plate(), &tool, &fp, Some(OBSERVER_GAIN), 40.0, Operator::default(), Some(mcap))?;
+    let setup = Setup { observer_gain: Some(OBSERVER_GAIN), ..Setup::plate() };
+    let out = fly(&setup, 40.0, Operator::default(), Some(mcap))?;
     Ok(CaseOutput {
         metrics: out.run.metrics.clone(),
         runs: vec![CaseRun { label: "force loop on the wrench observer".into(), result: out.run }],
