@@ -44,12 +44,11 @@ fn the_shipped_files_reproduce_the_validation_cases_exactly() {
     // The same plant, controller, operator, sensor, ripple and seed, built from the file by the
     // scenario loader and by hand in hitch-validation: the same run, to the last bit.
     use hitch_scenario::{RunOptions, Scenario};
-    use hitch_validation::contact::{cart_operator, cart_scene, fly, force_params};
-    let tool = hitch_dynamics::contact_tool::ToolParams::mohammadi2021();
-    let fp = force_params(&tool);
+    use hitch_validation::contact::{Setup, cart_operator, cart_scene, fly};
+    let cart = Setup { scene: cart_scene(), ..Setup::plate() };
     let by_hand = [
         ("contact_stationary", stationary_object(40.0, Operator::default(), None).unwrap().run),
-        ("contact_cart", fly(&cart_scene(), &tool, &fp, None, 40.0, cart_operator(), None).unwrap().run),
+        ("contact_cart", fly(&cart, 40.0, cart_operator(), None).unwrap().run),
     ];
     for (name, case) in by_hand {
         let s = Scenario::from_toml(hitch_validation::scenarios::shipped(name).unwrap()).unwrap();
