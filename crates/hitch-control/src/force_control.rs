@@ -457,16 +457,25 @@ impl Controller for ParallelForceControl {
         let u = self.switch.update(c.force_c.z, f_star.z);
         // Eq. (8): the free-flight command integrates the master's position. Its integral is
         // frozen in contact, at where the contact began; after pushing a movable object that
-        // is far behind the tip, so at the release the command starts again from the tip (the
-        // paper's 75 cm undocking error, Sec. 5.2.2, came from the frozen command).
-        let p_p = if was_in_contact && !u { tip } else { p_p };
+        // is far behind the tip, so at the release the command starts again from the tip the
+        // force loop was commanding, `p_p + p_f` (the paper's 75 cm undocking error, Sec.
+        // 5.2.2, came from the frozen command). Not from the tip itself: the release follows a
+        // pull the loop tracks by backing the command off the surface, and a command put back
+        // on the surface flew the tool into it again.
+        let p_p = if was_in_contact && !u { self.out.p_p + self.out.p_f } else { p_p };
         let p_p = if u { p_p } else { p_p + p.k_position * r.x_m * dt };
         self.p_p = Some(p_p);
         let (mut p_f, mut yaw_f) = (Vector3::zeros(), 0.0);
         let mut out = ForceLoopState { in_contact: u, p_p, ..ForceLoopState::default() };
         if u {
-            // Eqs. (10)–(11): the command made feasible for the torque the contact carries.
-            let f_d = p.friction.project(&f_star, &c.torque_c);
+            // Eqs. (10)–(11): the command made feasible for the torque the contact carries. A
+            // pull (the operator releasing, f*_n < 0) is left as it is (the paper's σ is not
+            // defined for it): the loop tracks the pull, so the tool backs off at a rate the
+            // pull keeps up until the measured force is zero and eq. (7) switches off. Projected
+            // to the cone's apex, the pull became the normal force that holds the disk against
+            // its torque, and the tool stayed pressed (the paper's "sticky" release, Sec. 5.3:
+            // 7.6 s in the stationary-object case; 4.9 s towards a target of zero force).
+            let f_d = if f_star.z < 0.0 { f_star } else { p.friction.project(&f_star, &c.torque_c) };
             // Eq. (12): PI on the force error with a bounded integral.
             let err = c.force_c - f_d;
             let lim = p.integral_limit;

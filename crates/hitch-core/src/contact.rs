@@ -23,8 +23,8 @@
 //! ```
 //!
 //! ([`FrictionLimits::holds`]). [`FrictionLimits::project`] is the paper's `σ`: a commanded
-//! force outside the cone is rotated onto it (norm kept) and the normal force the torque needs
-//! is added.
+//! force outside the cone is rotated onto it (norm kept) and its normal force raised to what
+//! the torque needs, if it is short of it.
 
 use crate::error::{ParamError, check_non_negative, check_positive};
 use crate::signals::Signal;
@@ -76,38 +76,42 @@ impl FrictionLimits {
     }
 
     /// The paper's `σ` (eqs. 10–11): a commanded force `f*` (in `C`) made feasible for the
-    /// torque `tau` the contact carries.
+    /// torque `tau` the contact carries, with the minimum rotation and the minimum increase of
+    /// the normal force (the paper's words).
     ///
-    /// With `f_τ` = [`Self::torque_normal_force`], `f*` is kept when `|f*_o, f*_t| / μ_s + f_τ ≤
-    /// f*_n`; otherwise it is rotated about `a = f* × n / |f* × n|` by `α = β − γ` (`β` its angle
-    /// from `n`, `γ = atan μ_s`) onto the cone's surface, its norm kept, and `f_τ n` is added.
-    /// The result satisfies eq. (3) for `tau` with the tangential bound active.
+    /// `f*` is kept when it satisfies eq. (3) for `tau` ([`Self::holds`]). Otherwise, outside
+    /// the translational cone it is rotated about `a = f* × n / |f* × n|` by `α = β − γ` (`β`
+    /// its angle from `n`, `γ = atan μ_s`) onto the cone's surface, its norm kept; then its
+    /// normal component is raised, if need be, to `f_τ` = [`Self::torque_normal_force`], the
+    /// least normal force that carries the torque. The result satisfies eq. (3).
     ///
-    /// The paper adds `(r_d² + μ_t²)^{-1/2} |τ| n` instead of `f_τ n`; that term does not imply
+    /// Two departures from the text, both towards eq. (3) itself. The paper's test and
+    /// increase, `|f*_o, f*_t| / μ_s + (r_d² + μ_t²)^{-1/2} |τ| ≤ f*_n`, (i) do not imply
     /// eq. (3)'s torsion and tilt bounds (a pure twist `τ_n` needs `|τ_n| / μ_t`, more than
-    /// `|τ_n| / (r_d² + μ_t²)^{1/2}`), so we reserve the normal force eq. (3) itself asks for.
-    /// A command that does not push (`f*_n ≤ 0`) goes to the apex, `f_τ n`: rotated onto the
-    /// cone, the operator's pull away from the surface would become a push into it and the
-    /// contact could never be released (measured: a −1 N pull became a 1.2 N push, and the
-    /// tool stayed on the plate).
+    /// `|τ_n| / (r_d² + μ_t²)^{1/2}`), and (ii) *add* the torque's share to a command that may
+    /// already carry it, while eq. (3)'s bounds are separate (the plant's disk slides, twists
+    /// and rolls onto its edge each at its own limit, `hitch_dynamics::contact_tool`). The sum
+    /// feeds back: pushing tilts the vehicle, the tilt loads the tool's joint, the joint's
+    /// torque raised the command, which pushed harder (measured in the stationary-object case
+    /// with a 2 N press held with 0.5 N and 0.3 N along the plate: the command rose to 3.7 N
+    /// and the contact was lost 8 s into the press; with the bounds taken separately the
+    /// command stays the operator's). A command that does not push (`f*_n ≤ 0`) goes to the
+    /// apex, `f_τ n`: rotated onto the cone, a pull away from the surface would become a push
+    /// into it.
     pub fn project(&self, f: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
         let n = Vector3::z();
-        let f_tau = self.torque_normal_force(tau);
-        let tangential = (f.x * f.x + f.y * f.y).sqrt();
-        if tangential / self.mu_s + f_tau <= f.z {
+        if self.holds(f, tau, 0.0) {
             return *f;
         }
+        let f_tau = self.torque_normal_force(tau);
         let norm = f.norm();
         if norm == 0.0 || f.z <= 0.0 {
-            // Zero, or a command out of the surface (a pull): its rotation onto the cone would
-            // turn the pull into a push, so it goes to the cone's apex, no force beyond what
-            // the torque needs. The operator's release then happens (the paper's eq. 7).
             return n * f_tau;
         }
         let gamma = self.mu_s.atan();
         let beta = (f.z / norm).clamp(-1.0, 1.0).acos();
-        let on_cone = if beta <= gamma {
-            // Inside the cone already: only the torque's normal force is missing.
+        let mut on_cone = if beta <= gamma {
+            // Inside the cone already: only the torque's normal force can be missing.
             *f
         } else {
             let axis = f.cross(&n);
@@ -116,7 +120,8 @@ impl FrictionLimits {
             // Rodrigues' formula; a ⊥ f, so the (1 − cos α)(a·f) a term vanishes.
             f * alpha.cos() + a.cross(f) * alpha.sin()
         };
-        on_cone + n * f_tau
+        on_cone.z = on_cone.z.max(f_tau);
+        on_cone
     }
 }
 
@@ -238,8 +243,7 @@ mod tests {
             let p = l.project(&f, &tau);
             assert!(l.holds(&p, &tau, 1e-12), "f {f:?} tau {tau:?} -> {p:?}");
             let f_tau = l.torque_normal_force(&tau);
-            let tangential = (f.x * f.x + f.y * f.y).sqrt();
-            if tangential / l.mu_s + f_tau <= f.z {
+            if l.holds(&f, &tau, 0.0) {
                 assert_eq!(p, f);
                 kept += 1;
             } else if f.z <= 0.0 {
@@ -247,16 +251,22 @@ mod tests {
                 assert_eq!(p, Vector3::z() * f_tau);
                 moved += 1;
             } else {
-                // Norm kept but for the added normal term; the tangential bound is active.
-                let rotated = p - Vector3::z() * f_tau;
-                assert_relative_eq!(rotated.norm(), f.norm(), epsilon = 1e-12 * (1.0 + f.norm()));
-                if (f.z / f.norm()).acos() > l.mu_s.atan() {
-                    let pt = (rotated.x * rotated.x + rotated.y * rotated.y).sqrt();
-                    assert_relative_eq!(pt, l.mu_s * rotated.z, epsilon = 1e-9 * (1.0 + f.norm()));
+                // Rotated onto the cone (norm kept) when outside it, then the normal raised to
+                // the torque's need, never beyond: the least normal force eq. (3) allows.
+                let tangential = (f.x * f.x + f.y * f.y).sqrt();
+                let outside = (f.z / f.norm()).acos() > l.mu_s.atan();
+                let pt = (p.x * p.x + p.y * p.y).sqrt();
+                if outside {
+                    let rotated_z = (f.norm().powi(2) - pt * pt).sqrt();
+                    assert_relative_eq!(p.z, rotated_z.max(f_tau), epsilon = 1e-9 * (1.0 + f.norm()));
+                    assert_relative_eq!(pt, l.mu_s * rotated_z, epsilon = 1e-9 * (1.0 + f.norm()));
                     // The rotation stays in the plane of f and n: the tangential direction is kept.
                     if tangential > 1e-9 {
-                        assert_relative_eq!(rotated.x * f.y - rotated.y * f.x, 0.0, epsilon = 1e-9);
+                        assert_relative_eq!(p.x * f.y - p.y * f.x, 0.0, epsilon = 1e-9);
                     }
+                } else {
+                    assert_eq!((p.x, p.y), (f.x, f.y));
+                    assert_eq!(p.z, f_tau);
                 }
                 moved += 1;
             }

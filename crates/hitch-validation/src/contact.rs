@@ -10,6 +10,31 @@
 //! start and 0.85 m up (the paper's `[1.0, 0, −0.85]` in its z-down frame), faced by the tool;
 //! the vehicle starts hovering with the tool's tip 0.5 m from it. The propellers' "AC part" is
 //! a 0.05 N, 25 Hz force on the vehicle (our choice: the paper names it, not its size).
+//!
+//! **Scoring.** The force error is the press's: from 1 s after the contact function switches
+//! on (the docking transient, reported apart as `docking_*`) to the operator's release command
+//! (after it, `release_*` and `release_time_s`); see
+//! [`hitch_scenario::families::contact::ContactProbe`].
+//!
+//! **Open gap: the paper's 0.11 N.** Over the press hitch tracks to 0.33 N mean, 0.74 N max
+//! (the paper: 0.11 N and 0.51 N). What was measured towards it (stationary object, default
+//! operator; `mean / max` over the press):
+//!
+//! - The loop is slow: the force per metre of position command is the cascade's `m k_p =
+//!   4.2 N/m` in series with the tool, so the velocity constant is `m k_p k_if / (1 + m k_p
+//!   k_pf) ≈ 0.44 1/s`, and the 0.3 N/s ramps lag by about 0.5 N.
+//! - The normal axis alone takes more integral gain: `k_if,n` 0.6 gives 0.23 / 0.58 N (0.05
+//!   m/N proportional: 0.18 / 0.52 N); 0.75 and above rocks the docked vehicle.
+//! - The tangential axes do not: `k_if,o` or `k_if,t` at 0.3 loses the contact. A faster
+//!   cascade (3 rad/s instead of 2) gives 0.19 / 0.41 N at the shipped force gains but loses
+//!   the contact with any force gain raised.
+//! - The `t` axis acts through the yaw, `ψ_f = u_t / lever`, but eq. (6)'s `−R d` with the
+//!   current `R` moves the vehicle's position command with every turn of the vehicle so that
+//!   the tip stays where it was: the yaw reaches `f_t` only through the joint's torsional
+//!   spring (`d_o k_rn / |d|² ≈ 0.17 N/rad`, eq. 13), the integral winds up, and a 2 N press
+//!   held with 0.5 N and 0.3 N along the plate loses the contact after 8 s. With `−R d` taken
+//!   at the contact's start (the turn then moves the tip, as the lever assumes), that press
+//!   holds for 30 s at 0.10 N mean, but the faster gains are no more stable.
 
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
@@ -350,7 +375,7 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::le(
                     "max_free_flight_pos_err_m",
                     0.07,
-                    "Mohammadi et al., Sec. 5.2.1: the free-flight position error stays below 7 cm (4.0 cm measured)",
+                    "Mohammadi et al., Sec. 5.2.1: the free-flight position error stays below 7 cm (6.7 cm measured, in the second after the release, as the vehicle backs off the plate; 4.0 cm when the release took 7.6 s)",
                 ),
                 Criterion::le(
                     "contact_bounces",
@@ -365,12 +390,17 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::le(
                     "mean_abs_force_err_n",
                     0.4,
-                    "hitch requirement (0.32 N measured; the paper reports 0.11 N on its hardware: our force loop's integral gain is held at 0.15 m/(N s) because pitching to push swings the 0.5 m arm's tip against the plate and a larger gain rocks the docked vehicle, so the loop lags the operator's 0.3 N/s ramps)",
+                    "hitch requirement, over the press (from 1 s after the contact function switches on to the operator's release command; 0.33 N measured, 0.47 N in the docking second before it): the paper reports 0.11 N on its hardware; our force loop's gains are held at 0.1 m/N and 0.15 m/(N s) because larger ones rock the docked vehicle (pitching to push swings the 0.5 m arm's tip against the plate), so the loop lags the operator's 0.3 N/s ramps: an open gap (issue 30)",
                 ),
                 Criterion::le(
                     "max_abs_force_err_n",
                     1.0,
-                    "hitch requirement (0.76 N measured, at the docking and the profile's turns; the paper: 0.51 N)",
+                    "hitch requirement, over the press (0.74 N measured, at the profile's turns; the paper: 0.51 N)",
+                ),
+                Criterion::le(
+                    "release_time_s",
+                    2.0,
+                    "hitch requirement: from the operator's release command to the release (eq. 7) within 2 s (1.15 s measured; 7.6 s when the projection turned the pull into the normal force that held the disk against its torque, the paper's sticky effect, Sec. 5.3)",
                 ),
             ],
             |c| stationary_case(&c.mcap),
@@ -382,12 +412,12 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::le(
                     "rms_observer_err_n",
                     0.1,
-                    "hitch requirement: the observer's error against the true contact force in contact (0.063 N measured; its 0.1 s lag on the operator's ramps and the propellers' ripple)",
+                    "hitch requirement: the observer's error against the true contact force in contact (0.082 N measured; its 0.1 s lag on the operator's ramps and on the release, and the propellers' ripple)",
                 ),
                 Criterion::le(
                     "mean_abs_force_err_n",
                     0.45,
-                    "hitch requirement: force tracking without a sensor close to the sensor's (0.36 N measured; 0.32 N with the sensor)",
+                    "hitch requirement: force tracking over the press without a sensor close to the sensor's (0.33 N measured, as with the sensor)",
                 ),
                 Criterion::le(
                     "cone_violations",
@@ -415,12 +445,12 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::le(
                     "peak_undock_pos_err_m",
                     0.2,
-                    "Mohammadi et al., Sec. 5.2.2, reports 0.75 m after a false contact detection and asks for better; its free-flight command stays frozen where the contact began, a metre behind the pushed cart; hitch re-anchors it at the release and requires under 0.2 m (6.9 cm measured)",
+                    "Mohammadi et al., Sec. 5.2.2, reports 0.75 m after a false contact detection and asks for better; its free-flight command stays frozen where the contact began, a metre behind the pushed cart; hitch re-anchors it at the release on the tip the force loop was commanding and requires under 0.2 m (6.3 cm measured)",
                 ),
                 Criterion::le(
                     "mean_abs_force_err_n",
                     1.1,
-                    "hitch requirement (0.91 N measured; the paper: 0.5 N, 20 % of its push): the operator holds 1.5 N while the cart accelerates away, and the force loop's integral lags the cart's travel",
+                    "hitch requirement, over the push (0.98 N measured; the paper: 0.5 N, 20 % of its push): the operator holds 1.5 N while the cart accelerates away, and the force loop's integral lags the cart's travel: an open gap (issue 30)",
                 ),
                 Criterion::le(
                     "cone_violations",

@@ -1,4 +1,14 @@
 //! The contact probe: its metrics, `/contact` and the scene; see the parent module.
+//!
+//! **Phases of a contact.** The force error is scored per phase of each contact (from the
+//! controller's contact function switching on, eq. 7, to it switching off): the *docking*
+//! transient (its first [`ContactProbe::settle`] seconds), the *press* (from then to the
+//! operator's release command, the first control update whose raw normal command is a pull,
+//! `f*_n < 0`) and the *release* tail (from the command to the contact function switching
+//! off). `mean_abs_force_err_n` and `max_abs_force_err_n` are the press's: the tracking of the
+//! operator's force while they press, which is what Mohammadi et al. 2021 (Sec. 5.2.1) report;
+//! the docking transient and the release are reported beside it (`docking_*`, `release_*`,
+//! `release_time_s`), and `contact_*` over the whole of every contact.
 
 use hitch_core::Plant;
 use hitch_core::contact::FrictionLimits;
@@ -19,7 +29,18 @@ pub struct ContactProbe {
     pub docking_window: f64,
     /// The undocking error is scored over this long after the release (s).
     pub undock_window: f64,
+    /// The docking transient scored apart from the press: this long after the contact
+    /// function switches on (s).
+    pub settle: f64,
     force_errs: Vec<(f64, f64)>,
+    /// The force errors by phase (docking, press, release) and the press's normal forces (N).
+    phase_errs: [Vec<f64>; 3],
+    press_fn: Vec<f64>,
+    /// The current contact's start and its release command's time.
+    episode: Option<(f64, Option<f64>)>,
+    release_time: f64,
+    releases: u64,
+    press_time: f64,
     observer_errs: Vec<f64>,
     free_err_max: f64,
     touchdowns: Vec<f64>,
@@ -46,7 +67,14 @@ impl ContactProbe {
             friction,
             docking_window: 2.0,
             undock_window: 3.0,
+            settle: 1.0,
             force_errs: Vec::new(),
+            phase_errs: [Vec::new(), Vec::new(), Vec::new()],
+            press_fn: Vec::new(),
+            episode: None,
+            release_time: 0.0,
+            releases: 0,
+            press_time: 0.0,
             observer_errs: Vec::new(),
             free_err_max: 0.0,
             touchdowns: Vec::new(),
@@ -76,6 +104,12 @@ impl ContactProbe {
     pub fn force_errors(&self) -> &[(f64, f64)] {
         &self.force_errs
     }
+}
+
+/// Mean and largest of `v` (NaN for none).
+fn mean_max(v: &[f64]) -> (f64, f64) {
+    let mean = if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    (mean, v.iter().copied().fold(f64::NAN, f64::max))
 }
 
 fn diag(d: &hitch_core::Diagnostics, name: &str) -> Option<f64> {
@@ -132,7 +166,10 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
         }
         let d = c.diagnostics;
         let u = diag(d, "contact_u").is_some_and(|v| v > 0.5);
-        if self.touching_prev && !touching && u {
+        // A loss: the tool leaves the surface while the controller holds the contact and the
+        // operator has not asked to release (after a release command, leaving is the point).
+        let releasing = self.episode.is_some_and(|(_, pull)| pull.is_some());
+        if self.touching_prev && !touching && u && !releasing {
             self.losses += 1;
         }
         self.touching_prev = touching;
@@ -166,6 +203,36 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
             );
             self.observer_errs.push((observed - w.frame * w.force_c).norm());
         }
+        // The contact's phases (module docs).
+        if u && !self.u_prev {
+            self.episode = Some((c.t, None));
+        }
+        if let Some((t0, pull)) = self.episode.as_mut() {
+            if !u {
+                if let Some(tp) = *pull {
+                    self.release_time += c.t - tp;
+                    self.releases += 1;
+                }
+                self.episode = None;
+            } else {
+                if pull.is_none() && fd_raw.z < 0.0 {
+                    *pull = Some(c.t);
+                }
+                if touching {
+                    let e = (w.force_c - fd).norm();
+                    let phase = if pull.is_some() {
+                        2
+                    } else if c.t - *t0 < self.settle {
+                        0
+                    } else {
+                        self.press_fn.push(w.force_c.z);
+                        self.press_time += since_tick;
+                        1
+                    };
+                    self.phase_errs[phase].push(e);
+                }
+            }
+        }
         if u {
             if touching {
                 self.force_errs.push((c.t, (w.force_c - fd).norm()));
@@ -177,7 +244,8 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
                 diag(d, "torque_t_Nm").unwrap_or(0.0),
                 diag(d, "torque_n_Nm").unwrap_or(0.0),
             );
-            if !self.friction.holds(&fd, &tau, 1e-9) {
+            // A release command asks for no force: the cone is the press's constraint.
+            if fd_raw.z >= 0.0 && !self.friction.holds(&fd, &tau, 1e-9) {
                 self.violations += 1;
             }
         } else if pos_err.is_finite() {
@@ -217,10 +285,24 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
     }
 
     fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
-        let n = self.force_errs.len() as f64;
-        let mean = if n > 0.0 { self.force_errs.iter().map(|e| e.1).sum::<f64>() / n } else { f64::NAN };
-        m.insert("mean_abs_force_err_n", mean);
-        m.insert("max_abs_force_err_n", self.force_errs.iter().map(|e| e.1).fold(f64::NAN, f64::max));
+        let all: Vec<f64> = self.force_errs.iter().map(|e| e.1).collect();
+        for (prefix, v) in [
+            ("contact_", &all),
+            ("docking_", &self.phase_errs[0]),
+            ("", &self.phase_errs[1]),
+            ("release_", &self.phase_errs[2]),
+        ] {
+            let (mean, max) = mean_max(v);
+            m.insert(&format!("{prefix}mean_abs_force_err_n"), mean);
+            m.insert(&format!("{prefix}max_abs_force_err_n"), max);
+        }
+        m.insert("press_time_s", self.press_time);
+        m.insert("mean_press_force_n", mean_max(&self.press_fn).0);
+        // From the release command to the contact function's release, averaged over releases.
+        m.insert(
+            "release_time_s",
+            if self.releases > 0 { self.release_time / self.releases as f64 } else { f64::NAN },
+        );
         m.insert("contact_time_s", self.contact_time);
         m.insert("max_free_flight_pos_err_m", self.free_err_max);
         let first = self.touchdowns.first().copied().unwrap_or(f64::NAN);

@@ -15,12 +15,16 @@
 //!   time-varying force once it feels the contact, pulls away, and flies home; the hand is a
 //!   spring-damper on the handle towards what the operator wants, with a slow integral (the
 //!   operator leaning into the feedback).
-//! - [`ContactProbe`]: force tracking in contact (`mean_abs_force_err_n`,
-//!   `max_abs_force_err_n`), the free-flight position error (`max_free_flight_pos_err_m`), the
+//! - [`ContactProbe`]: force tracking while the operator presses (`mean_abs_force_err_n`,
+//!   `max_abs_force_err_n`, with the press's duration `press_time_s` and mean normal force
+//!   `mean_press_force_n`), in the docking transient (`docking_*`), after the release command
+//!   (`release_*`, and `release_time_s` from the command to the release) and over every
+//!   contact (`contact_*`); the free-flight position error (`max_free_flight_pos_err_m`), the
 //!   bounces at docking (`contact_bounces`), commands outside eq. (3) after the projection
 //!   (`cone_violations`), the tip's sliding (`slip_distance_m`), the cart's travel
-//!   (`cart_displacement_m`), contacts lost while the controller thought it pressed
-//!   (`contact_losses`) and the position error after the release (`peak_undock_pos_err_m`);
+//!   (`cart_displacement_m`), contacts lost while the controller held the contact and the
+//!   operator had not asked to release (`contact_losses`) and the position error after the
+//!   release (`peak_undock_pos_err_m`);
 //!   with a wrench observer in the controller, its error against the true contact force in
 //!   contact (`rms_observer_err_n`).
 //!   It logs `/contact` and draws the tool, the surfaces, the cart, the contact force and the
