@@ -211,3 +211,35 @@ fn a_generic_controller_flies_the_tethered_plant_and_settles_where_the_link_pull
     assert!((xe - pe).norm() < 2e-3, "settled {xe:?}, predicted {pe:?}");
     assert!((xe - target).norm() > 0.3, "the pull must show: {:?}", xe - target);
 }
+
+#[test]
+fn integral_action_removes_the_static_error_a_model_error_leaves() {
+    // Holding the link with the controller's mass 30 % heavy: the paper's eq. 13 turns the
+    // model's bias on l̈ into a static length error (k₂/k₀ Δl̈, the module docs of
+    // hitch_control::tether_dfl); with the integral pole added (−0.25, ours) the error decays to
+    // nothing, at the same poles otherwise.
+    let text = |integral: &str| {
+        format!(
+            "name = \"hold\"\nduration = 80.0\n[rates]\nphysics_dt = 0.001\ncontrol_period = 0.001\n\
+             [plant]\nkind = \"tether\"\n[vehicle]\npreset = \"tognon_tether\"\nactuation = \"ideal\"\n\
+             [controller]\ntype = \"tether_dfl\"\n{integral}\n\
+             [tether]\nwinch_inertia = 0.15\nwinch_radius = 0.2\nsteady_link_force = 5.0\n\
+             [tether.reference]\ntype = \"hold\"\nq = [2.0, 60.0, 0.0]\n\
+             [tether.model_error]\nmass = 0.3\n[tether.score]\ntransient = 60.0\nfit_window = [3.0, 10.0]\n"
+        )
+    };
+    let late = |integral: &str| {
+        let s = hitch_scenario::Scenario::from_toml(&text(integral)).unwrap();
+        let out = s.run(hitch_scenario::RunOptions::default()).unwrap();
+        assert!(matches!(out.termination, hitch_sim::Termination::Completed), "{:?}", out.termination);
+        (out.metrics.get("max_l_err_m").unwrap(), out.metrics.get("max_phi_err_rad").unwrap())
+    };
+    let (without, phi_without) = late("");
+    let (with, phi_with) = late("integral_pole = -0.25");
+    println!(
+        "length error over 60-80 s: {without:.4} m without integral, {with:.2e} m with; elevation {phi_without:.2e} / {phi_with:.2e} rad"
+    );
+    assert!(without > 0.05, "{without}");
+    assert!(with < 0.02 * without, "{with} vs {without}");
+    assert!(phi_with <= phi_without.max(1e-3), "{phi_with} vs {phi_without}");
+}

@@ -74,14 +74,20 @@ use nalgebra::Vector3;
 
 /// The coefficients `[k₀, k₁, k₂, k₃]` of `s⁴ + k₃ s³ + k₂ s² + k₁ s + k₀ = Π (s − pᵢ)` (real poles).
 fn quartic(p: [f64; 4]) -> [f64; 4] {
-    // Expand (s − p₁)(s − p₂)(s − p₃)(s − p₄) coefficient by coefficient.
-    let mut c = [1.0, 0.0, 0.0, 0.0, 0.0]; // c[i] multiplies s^(4−i) as the product grows
+    monic(p)
+}
+
+/// The coefficients `[c₀, …, c_{n−1}]` of the monic `Π (s − pᵢ)` of degree `n` (real poles).
+fn monic<const N: usize>(p: [f64; N]) -> [f64; N] {
+    // c[i] multiplies s^(N−i) as the product grows.
+    let mut c = vec![0.0; N + 1];
+    c[0] = 1.0;
     for (n, pi) in p.iter().enumerate() {
         for i in (1..=n + 1).rev() {
             c[i] -= pi * c[i - 1];
         }
     }
-    [c[4], c[3], c[2], c[1]]
+    std::array::from_fn(|k| c[N - k])
 }
 
 /// Gains of the outer loop (paper eq. 13), set by the poles of the error dynamics.
@@ -91,8 +97,12 @@ pub struct TetherGains {
     pub k_q: [[f64; 4]; 3],
     /// `[k₀, k₁]` for the yaw.
     pub k_yaw: [f64; 2],
+    /// `k_I` of each of `l, φ, δ` on the integral of its error (0: none, the paper's law).
+    pub k_int: [f64; 3],
     /// The poles they place (for reports).
     pub poles_q: [f64; 4],
+    /// The pole the integral adds, if any.
+    pub integral_pole: Option<f64>,
     /// The yaw poles.
     pub poles_yaw: [f64; 2],
 }
@@ -122,7 +132,33 @@ impl TetherGains {
         }
         let k = quartic(poles_q);
         let k_yaw = [poles_yaw[0] * poles_yaw[1], -(poles_yaw[0] + poles_yaw[1])];
-        Ok(Self { k_q: [k; 3], k_yaw, poles_q, poles_yaw })
+        Ok(Self { k_q: [k; 3], k_yaw, k_int: [0.0; 3], poles_q, integral_pole: None, poles_yaw })
+    }
+
+    /// [`Self::from_poles`] with integral action on `l, φ, δ` (ours: the paper's eq. 13 has
+    /// none; its Fig. 4 caption suggests one): `v_i` gains `k_I ∫ξ_i`, and the error dynamics,
+    /// `s⁵ + k₃ s⁴ + k₂ s³ + k₁ s² + k₀ s + k_I` in `∫ξ`, have the poles `poles_q` and
+    /// `integral_pole`. A model error's bias on `q̈`, which eq. 13 turns into the static error
+    /// `Δq̈ k₂ / k₀` (the module docs), then leaves none.
+    pub fn from_poles_with_integral(
+        poles_q: [f64; 4],
+        integral_pole: f64,
+        poles_yaw: [f64; 2],
+    ) -> Result<Self, ParamError> {
+        let mut g = Self::from_poles(poles_q, poles_yaw)?;
+        if !(integral_pole.is_finite() && integral_pole < 0.0) {
+            return Err(ParamError::new(
+                "integral_pole",
+                integral_pole,
+                "a finite number < 0 (open left half-plane)",
+            ));
+        }
+        let [p0, p1, p2, p3] = poles_q;
+        let [c0, c1, c2, c3, c4] = monic([p0, p1, p2, p3, integral_pole]);
+        g.k_q = [[c1, c2, c3, c4]; 3];
+        g.k_int = [c0; 3];
+        g.integral_pole = Some(integral_pole);
+        Ok(g)
     }
 
     /// The paper's poles (Sec. 5): `(−0.5, −1, −1.5, −2)` for `l, φ, δ` and `(−0.5, −1)` for yaw.
@@ -143,6 +179,10 @@ pub struct TetherDfl {
     last_t: Option<f64>,
     last: Option<Step>,
     fault: Option<Fault>,
+    /// `∫ξ` of `l, φ, δ` (with integral action), and the period it advances by at the next
+    /// [`Self::finish`].
+    integral: Vector3<f64>,
+    step: f64,
 }
 
 /// What the last update computed (for diagnostics and tests).
@@ -175,7 +215,14 @@ impl TetherDfl {
             last_t: None,
             last: None,
             fault: None,
+            integral: Vector3::zeros(),
+            step: 0.0,
         })
+    }
+
+    /// `∫ξ` of `l, φ, δ` so far (zero without integral action).
+    pub fn integral(&self) -> Vector3<f64> {
+        self.integral
     }
 
     /// The model.
@@ -225,10 +272,12 @@ impl TetherDfl {
         }
         let m = &self.model;
         // The dynamic extension: advance (T, Ṫ) over the last period with its T̈.
+        self.step = 0.0;
         match self.last_t {
             Some(t0) if t > t0 => {
                 (self.thrust, self.thrust_rate) =
                     advance(self.thrust, self.thrust_rate, self.thrust_acc, t - t0);
+                self.step = t - t0;
             }
             Some(_) => {}
             None => {
@@ -252,6 +301,7 @@ impl TetherDfl {
             inertia: m.inertia.into(),
             k_q: self.gains.k_q,
             k_yaw: self.gains.k_yaw,
+            integral: self.gains.integral_pole.map(|_| (self.gains.k_int, self.integral.into())),
             thrust: tt,
             thrust_rate: self.thrust_rate,
             rot: rotation(&x.q_wb.coords.into()),
@@ -282,6 +332,10 @@ impl TetherDfl {
         }
         self.thrust_acc = out.thrust_acc;
         self.fault = None;
+        if self.gains.integral_pole.is_some() {
+            // Forward Euler: this step used the integral of the errors before it.
+            self.integral += Vector3::from(out.xi[0]) * self.step;
+        }
         self.last = Some(Step {
             xi: out.xi.map(Into::into),
             xi_yaw: out.xi_yaw,
@@ -366,6 +420,8 @@ impl Controller for TetherDfl {
         self.last_t = None;
         self.last = None;
         self.fault = None;
+        self.integral = Vector3::zeros();
+        self.step = 0.0;
     }
 
     fn diagnostics(&self, d: &mut Diagnostics) {
@@ -404,6 +460,26 @@ mod tests {
             "poles[1]"
         );
         assert_eq!(TetherGains::from_poles([-1.0; 4], [-1.0, 2.0]).unwrap_err().field, "yaw_poles[1]");
+    }
+
+    #[test]
+    fn integral_gains_place_five_poles() {
+        let poles = [-0.5, -1.0, -1.5, -2.0];
+        let g = TetherGains::from_poles_with_integral(poles, -0.25, [-0.5, -1.0]).unwrap();
+        let [k0, k1, k2, k3] = g.k_q[1];
+        let ki = g.k_int[1];
+        // s⁵ + k₃ s⁴ + k₂ s³ + k₁ s² + k₀ s + k_I vanishes at each of the five poles.
+        for p in [-0.5f64, -1.0, -1.5, -2.0, -0.25] {
+            let v = p.powi(5) + k3 * p.powi(4) + k2 * p.powi(3) + k1 * p * p + k0 * p + ki;
+            assert!(v.abs() < 1e-12, "{p}: {v}");
+        }
+        // The product of the poles' magnitudes is k_I; without integral, none.
+        assert!((ki - 0.5 * 1.0 * 1.5 * 2.0 * 0.25).abs() < 1e-12);
+        assert_eq!(TetherGains::paper().k_int, [0.0; 3]);
+        assert_eq!(
+            TetherGains::from_poles_with_integral(poles, 0.1, [-1.0, -1.0]).unwrap_err().field,
+            "integral_pole"
+        );
     }
 
     #[test]

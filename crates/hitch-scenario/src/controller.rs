@@ -95,6 +95,10 @@ pub struct ControllerSpec {
     pub poles: Option<[f64; 4]>,
     /// Tether DFL: the yaw poles (default −0.5, −1).
     pub yaw_poles: Option<[f64; 2]>,
+    /// Tether DFL: integral action on `l, φ, δ`, adding this pole to their error dynamics
+    /// ([`hitch_control::tether_dfl::TetherGains::from_poles_with_integral`]; ours, off by
+    /// default as in the paper).
+    pub integral_pole: Option<f64>,
 }
 
 /// `[controller.observer]`: Freyja's bias observer ([`BiasObserverParams`]) and the fade-in of
@@ -158,6 +162,7 @@ impl Default for ControllerSpec {
             observer: ObserverSpec::default(),
             poles: None,
             yaw_poles: None,
+            integral_pole: None,
         }
     }
 }
@@ -167,6 +172,19 @@ fn is_family_wiring(w: &str) -> bool {
 }
 
 impl ControllerSpec {
+    /// The tether DFL's gains: `poles` (default the paper's), `yaw_poles`, and integral action
+    /// with `integral_pole` when given; errors name the field.
+    pub fn tether_gains(&self) -> Result<hitch_control::tether_dfl::TetherGains, SimError> {
+        use hitch_control::tether_dfl::TetherGains;
+        let (poles, yaw) =
+            (self.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]), self.yaw_poles.unwrap_or([-0.5, -1.0]));
+        match self.integral_pole {
+            None => TetherGains::from_poles(poles, yaw),
+            Some(p) => TetherGains::from_poles_with_integral(poles, p, yaw),
+        }
+        .map_err(at("controller"))
+    }
+
     /// Check the fields.
     pub fn validate(&self) -> Result<(), SimError> {
         let c = self;
@@ -190,12 +208,8 @@ impl ControllerSpec {
                 .into());
             }
         }
-        if c.poles.is_some() || c.yaw_poles.is_some() {
-            hitch_control::tether_dfl::TetherGains::from_poles(
-                c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),
-                c.yaw_poles.unwrap_or([-0.5, -1.0]),
-            )
-            .map_err(at("controller"))?;
+        if c.poles.is_some() || c.yaw_poles.is_some() || c.integral_pole.is_some() {
+            c.tether_gains()?;
         }
         if c.lqr_design != "continuous" && c.lqr_design != "discrete" {
             return Err(ParamError::new(

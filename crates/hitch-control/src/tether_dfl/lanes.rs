@@ -50,6 +50,11 @@ impl TetherDfl {
         if (0..LANES).any(|l| !conditioned(l_[l], cd_[l]) || thrust_too_small(tt_[l], &ctrls[l].model)) {
             return None;
         }
+        // Integral action in all four or none (a mix flies lane by lane).
+        let with_integral = ctrls[0].gains.integral_pole.is_some();
+        if ctrls.iter().any(|c| c.gains.integral_pole.is_some() != with_integral) {
+            return None;
+        }
         let sm: [SeriesModel<f64>; LANES] = std::array::from_fn(|l| SeriesModel::of(&ctrls[l].model));
         let spf: [SeriesPlatform<f64>; LANES] = std::array::from_fn(|l| SeriesPlatform::of(&pfs[l]));
         let rot: [[[f64; 3]; 3]; LANES] = std::array::from_fn(|l| rotation(&x[l].q_wb.coords.into()));
@@ -63,6 +68,7 @@ impl TetherDfl {
             inertia: v3(|l| ctrls[l].model.inertia.into()),
             k_q: std::array::from_fn(|c| gather(|l| ctrls[l].gains.k_q[c])),
             k_yaw: gather(|l| ctrls[l].gains.k_yaw),
+            integral: with_integral.then(|| (v3(|l| ctrls[l].gains.k_int), v3(|l| ctrls[l].integral.into()))),
             thrust: tt,
             thrust_rate: td,
             rot: std::array::from_fn(|i| v3(|l| rot[l][i])),
@@ -88,7 +94,7 @@ impl TetherDfl {
         let mut it = ctrls.into_iter().enumerate();
         Some(std::array::from_fn(|_| {
             let (l, c) = it.next().expect("one controller per lane");
-            (c.thrust, c.thrust_rate, c.last_t) = (tt_[l], td_[l], Some(t[l]));
+            (c.thrust, c.thrust_rate, c.last_t, c.step) = (tt_[l], td_[l], Some(t[l]), h[l]);
             c.finish(LawOut {
                 thrust_acc: acc_[l],
                 torque: lane3(&out.torque, l),

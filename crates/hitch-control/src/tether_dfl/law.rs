@@ -22,6 +22,8 @@ pub(super) struct LawIn<S> {
     /// Outer-loop gains `[k₀, k₁, k₂, k₃]` of `l, φ, δ`, and of the yaw `[k₀, k₁]`.
     pub k_q: [[S; 4]; 3],
     pub k_yaw: [S; 2],
+    /// With integral action: `k_I` of `l, φ, δ` and `∫ξ` (`None`: the paper's law, no term).
+    pub integral: Option<(V3<S>, V3<S>)>,
     /// `T`, `Ṫ` of the dynamic extension at this step.
     pub thrust: S,
     pub thrust_rate: S,
@@ -132,6 +134,9 @@ pub(super) fn law<S: Real>(i: &LawIn<S>) -> LawOut<S> {
     for c in 0..3 {
         let k = &i.k_q[c];
         v[c] += k[0] * xi[0][c] + k[1] * xi[1][c] + k[2] * xi[2][c] + k[3] * xi[3][c];
+        if let Some((k_int, int)) = &i.integral {
+            v[c] += k_int[c] * int[c];
+        }
     }
     // The thrust vector's second derivative that gives q⁽⁴⁾ = v, in the body frame, less the
     // terms without ū: c_b = T̈ e₃ + T ω̇ × e₃.

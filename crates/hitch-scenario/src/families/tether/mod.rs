@@ -12,6 +12,7 @@
 //! type = "tether_dfl"
 //! poles = [-0.5, -1.0, -1.5, -2.0]   # of each of l, φ, δ (the paper's)
 //! yaw_poles = [-0.5, -1.0]
+//! integral_pole = -0.25          # optional (ours): integral action on l, φ, δ, this pole added
 //! [tether]
 //! winch_inertia = 0.15           # J_W (kg m²)
 //! winch_radius = 0.2             # r_W (m)
@@ -38,7 +39,7 @@
 //!
 //! | `reference.type` | fields |
 //! |---|---|
-//! | `patrol` | `t_circ` (12), `t_land` (38), `t_end` (50), `yaw_deg` (0): [`patrol_reference`] |
+//! | `patrol` | `t_circ` (12), `t_land` (38), `t_end` (50), `takeoff_length` (0.5 m), `yaw_deg` (0): [`patrol_reference_from`] |
 //! | `hold` | `q` ([l, φ_deg, δ_deg]), `yaw_deg` |
 //! | `plan` | `waypoints` ([[l, φ_deg, δ_deg], …]), `durations`, `f_min`, `f_max`, `yaw_deg`: [`TensionBoundedPlan`] |
 //!
@@ -56,7 +57,7 @@ use crate::fields::{at, v3};
 use crate::prepared::{PreparedRun, batched};
 use crate::registry::{ControllerInfo, Family, LoadContext, MatrixSpec, Section, Setup};
 use hitch_control::prelude::*;
-use hitch_control::tether_dfl::{TetherDfl, TetherGains};
+use hitch_control::tether_dfl::TetherDfl;
 use hitch_core::error::{check_non_negative, check_positive};
 use hitch_core::tether::{PlatformMotion, TetherModel, TetherReference, winch_torque_for};
 use hitch_core::{ParamError, RigidBodyState, Trajectory};
@@ -68,7 +69,7 @@ use hitch_sim::feedback::{Feedback, NoisyTruth, Truth};
 use hitch_sim::harness::Simulation;
 use hitch_sim::reference::{ReferenceContext, ReferenceSource};
 use hitch_sim::rng::SimRng;
-use hitch_trajectory::tether::{PatrolTimes, TensionBoundedPlan, TetherTrajectory, patrol_reference};
+use hitch_trajectory::tether::{PatrolTimes, TensionBoundedPlan, TetherTrajectory, patrol_reference_from};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -249,6 +250,8 @@ pub struct TetherReferenceSpec {
     pub q: [f64; 3],
     /// Patrol: end of the take-off (s).
     pub t_circ: f64,
+    /// Patrol: the link length the take-off starts from (m; the paper's figures: 0.5).
+    pub takeoff_length: f64,
     /// Patrol: start of the landing (s).
     pub t_land: f64,
     /// Patrol: end (s).
@@ -271,6 +274,7 @@ impl Default for TetherReferenceSpec {
             yaw_deg: 0.0,
             q: [2.0, 60.0, 0.0],
             t_circ: p.t_circ,
+            takeoff_length: hitch_trajectory::tether::PATROL_TAKEOFF_LENGTH,
             t_land: p.t_land,
             t_end: p.t_end,
             waypoints: Vec::new(),
@@ -480,8 +484,9 @@ impl TetherSpec {
             gravity,
         };
         let reference = match r.kind.as_str() {
-            "patrol" => patrol_reference(
+            "patrol" => patrol_reference_from(
                 PatrolTimes { t_circ: r.t_circ, t_land: r.t_land, t_end: r.t_end },
+                r.takeoff_length,
                 yaw,
                 Some(platform.clone()),
             )
@@ -595,11 +600,7 @@ impl TetherSetup {
         let true_model = plant.model(sc.gravity);
         let model = spec.model_error.apply(&true_model)?;
         let c = &sc.file.controller;
-        let gains = TetherGains::from_poles(
-            c.poles.unwrap_or([-0.5, -1.0, -1.5, -2.0]),
-            c.yaw_poles.unwrap_or([-0.5, -1.0]),
-        )
-        .map_err(at("controller"))?;
+        let gains = c.tether_gains()?;
         let dfl = TetherDfl::new(model, gains).map_err(at("controller"))?;
         let probe = TetherProbe::new(
             spec.score.transient,
