@@ -216,20 +216,24 @@ rate_std = 0.01
 fn tethered_runs_flown_side_by_side_are_each_the_run_alone() {
     // Four tethered vehicles with their own model errors and noise: the link's field in lanes
     // moves all four, each platform at its own plant's clock, and each run is exactly its lone
-    // run.
-    let c = Campaign::from_toml(TETHER, Path::new("."), shipped).unwrap();
-    let opts = || RunOptions { trace_period: Some(0.01), ..Default::default() };
-    let prep = |i: u64| c.scenario(i).unwrap().1.unwrap().prepare(opts()).unwrap();
-    let alone: Vec<_> = (0..4).map(|i| prep(i).run().unwrap()).collect();
-    let beside = prep(0).run_beside((1..4).map(prep).collect());
-    for (i, (a, b)) in alone.iter().zip(beside).enumerate() {
-        let b = b.unwrap();
-        assert_eq!(a.trace, b.trace, "run {i}: trace");
-        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "run {i}: metrics");
-        assert_eq!((a.steps, &a.termination), (b.steps, &b.termination), "run {i}");
-        assert_eq!((a.lane_steps, b.lane_steps, b.steps), (0, 2000, 2000), "run {i}: steps in lanes");
+    // run; with the controller's integral action too (its integrals in lanes).
+    let integral = TETHER.replace("type = \"tether_dfl\"", "type = \"tether_dfl\"\nintegral_pole = -0.25");
+    for text in [TETHER, integral.as_str()] {
+        let c = Campaign::from_toml(text, Path::new("."), shipped).unwrap();
+        let opts = || RunOptions { trace_period: Some(0.01), ..Default::default() };
+        let prep = |i: u64| c.scenario(i).unwrap().1.unwrap().prepare(opts()).unwrap();
+        let alone: Vec<_> = (0..4).map(|i| prep(i).run().unwrap()).collect();
+        let beside = prep(0).run_beside((1..4).map(prep).collect());
+        for (i, (a, b)) in alone.iter().zip(beside).enumerate() {
+            let b = b.unwrap();
+            assert_eq!(a.trace, b.trace, "run {i}: trace");
+            assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "run {i}: metrics");
+            assert_eq!((a.steps, &a.termination), (b.steps, &b.termination), "run {i}");
+            assert_eq!((a.lane_steps, b.lane_steps, b.steps), (0, 2000, 2000), "run {i}: steps in lanes");
+        }
+        assert_ne!(alone[0].trace, alone[1].trace, "the runs differ");
     }
-    assert_ne!(alone[0].trace, alone[1].trace, "the runs differ");
+    assert!(integral.contains("integral_pole"));
 }
 
 #[test]
