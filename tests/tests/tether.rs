@@ -243,3 +243,19 @@ fn integral_action_removes_the_static_error_a_model_error_leaves() {
     assert!(with < 0.02 * without, "{with} vs {without}");
     assert!(phi_with <= phi_without.max(1e-3), "{phi_with} vs {phi_without}");
 }
+
+#[test]
+fn the_vehicle_error_from_link_coordinates_is_the_recorders_position_error() {
+    // Two derivations of how far the vehicle is from its reference: the tether probe's, from
+    // the link coordinates (‖l d(φ, δ) − l_r d(φ_r, δ_r)‖, after the 10 s transient), and the
+    // harness recorder's, from the vehicle's state and the reference's vehicle position (after
+    // 2 s). In case b the largest error comes after 10 s, so the two maxima are one sample.
+    let s =
+        hitch_scenario::Scenario::from_toml(hitch_validation::scenarios::shipped("tether_case_b").unwrap())
+            .unwrap();
+    let m = s.run(hitch_scenario::RunOptions::default()).unwrap().metrics;
+    let (probe, recorder) = (m.get("max_vehicle_err_m").unwrap(), m.get("max_pos_err_after_2s_m").unwrap());
+    assert!(probe > 0.5, "{probe}");
+    assert!((probe - recorder).abs() < 1e-9 * recorder, "{probe} vs {recorder}");
+    assert!(m.get("rms_vehicle_err_m").unwrap() < probe);
+}

@@ -161,26 +161,32 @@ pub fn patrol_reference(
     yaw: f64,
     platform: Option<Arc<dyn PlatformMotion>>,
 ) -> Result<TetherTrajectory, ParamError> {
-    patrol_reference_from(times, PATROL_TAKEOFF_LENGTH, yaw, platform)
+    patrol_reference_from(times, PATROL_TAKEOFF_LENGTH, PATROL_LANDING_LENGTH, yaw, platform)
 }
 
 /// The take-off length of [`patrol_reference`] (m).
 pub const PATROL_TAKEOFF_LENGTH: f64 = 0.5;
+/// The landing length of [`patrol_reference`] (m).
+pub const PATROL_LANDING_LENGTH: f64 = 0.3;
 
-/// [`patrol_reference`] starting at `l = takeoff_length` (m, at most the circle's 1.80 m)
-/// instead of 0.5 m: farther from the singular `l = 0` of the link coordinates.
+/// [`patrol_reference`] starting at `l = takeoff_length` and ending at `l = landing_length`
+/// (m, each at most the circle's 1.80 m) instead of 0.5 m and 0.3 m: farther from the singular
+/// `l = 0` of the link coordinates.
 pub fn patrol_reference_from(
     times: PatrolTimes,
     takeoff_length: f64,
+    landing_length: f64,
     yaw: f64,
     platform: Option<Arc<dyn PlatformMotion>>,
 ) -> Result<TetherTrajectory, ParamError> {
-    if !(takeoff_length > 0.0 && takeoff_length <= 1.8) {
-        return Err(ParamError::new(
-            "takeoff_length",
-            takeoff_length,
-            "in (0, 1.8] (m: off the winch, at most the loiter circle's link length)",
-        ));
+    for (name, l) in [("takeoff_length", takeoff_length), ("landing_length", landing_length)] {
+        if !(l > 0.0 && l <= 1.8) {
+            return Err(ParamError::new(
+                name,
+                l,
+                "in (0, 1.8] (m: off the winch, at most the loiter circle's link length)",
+            ));
+        }
     }
     let PatrolTimes { t_circ, t_land, t_end } = times;
     // Each time named by its field (PatrolTimes'), with the one it must follow.
@@ -210,7 +216,7 @@ pub fn patrol_reference_from(
             durations.push((t_land - t_circ) / n_circle as f64);
         }
     }
-    waypoints.push(Vector3::new(0.3, 50f64.to_radians(), 0.0));
+    waypoints.push(Vector3::new(landing_length, 50f64.to_radians(), 0.0));
     durations.push(t_end - t_land);
     let pb = WaypointProblem {
         waypoints,
@@ -437,16 +443,19 @@ mod tests {
         assert!((s.z - 1.5).abs() < 1e-9 && ((s.x * s.x + s.y * s.y).sqrt() - 1.0).abs() < 1e-9);
         assert!(patrol_reference(PatrolTimes { t_circ: 10.0, t_land: 5.0, t_end: 50.0 }, 0.0, None).is_err());
         // From a longer take-off: the same circle from then on (its waypoints do not move).
-        let far = patrol_reference_from(PatrolTimes::paper(), 1.5, 0.0, None).unwrap();
+        let far = patrol_reference_from(PatrolTimes::paper(), 1.5, 1.4, 0.0, None).unwrap();
         assert!((far.eval(0.0).q[0] - Vector3::new(1.5, 40f64.to_radians(), 0.0)).norm() < 1e-12);
+        assert!((far.eval(50.0).q[0] - Vector3::new(1.4, 50f64.to_radians(), 0.0)).norm() < 1e-12);
         let on_circle = |tr: &TetherTrajectory| {
             let q = tr.eval(t).q[0];
             link_direction(q.y, q.z) * q.x
         };
         assert!((on_circle(&far) - on_circle(&tr)).norm() < 1e-9);
         for bad in [0.0, -1.0, 2.0, f64::NAN] {
-            let e = patrol_reference_from(PatrolTimes::paper(), bad, 0.0, None).unwrap_err();
+            let e = patrol_reference_from(PatrolTimes::paper(), bad, 0.3, 0.0, None).unwrap_err();
             assert_eq!(e.field, "takeoff_length");
+            let e = patrol_reference_from(PatrolTimes::paper(), 0.5, bad, 0.0, None).unwrap_err();
+            assert_eq!(e.field, "landing_length");
         }
     }
 

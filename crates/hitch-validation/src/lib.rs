@@ -35,6 +35,7 @@ pub mod scenarios;
 pub mod slung;
 pub mod suite;
 pub mod tether;
+pub mod tether_table;
 
 pub use case::{Case, CaseContext, CaseOutput, CaseResult, CaseRun, Criterion, Op, Tolerance};
 pub use driver::{family_cases, run_all, run_all_with, run_case, run_cases, select};

@@ -184,6 +184,10 @@ pub fn markdown(run: &SuiteRun) -> String {
         for (k, v) in &r.metrics.0 {
             let _ = writeln!(s, "- `{k}`: {v:.6}");
         }
+        // A case's own table (`details.table_md`), as Markdown.
+        if let Some(t) = r.details.get("table_md").and_then(|t| t.as_str()) {
+            let _ = writeln!(s, "\n{t}");
+        }
         let _ = writeln!(s, "\nDetails: `{}`\n", r.details);
     }
     s

@@ -7,9 +7,10 @@
 //! torque), for `e ≥ 0` and for `−e`: the shipped campaign `tether_robustness` flies the grid of
 //! 0.05 on all cores, and a second campaign refines it to 0.005 past the last error that holds.
 //! A run *holds* when it completes (no divergence: the harness's over-tilt, speed and position
-//! limits), the link never goes slack, the controller reports no fault, and the
-//! errors after the 10 s transient stay bounded (the largest length error over the second half
-//! of the scored time is at most twice that over the first half: no growth). `max_stable_param_err_pos` and
+//! limits), the link never goes slack, the controller reports no fault, and after the 10 s
+//! transient the vehicle stays within 1 m of its reference and the link length within 1 m of
+//! its own (the bounds of [`crate::tether_table`], which sweeps each parameter alone, from two
+//! take-offs, with and without integral action). `max_stable_param_err_pos` and
 //! `_neg` are the largest `e` below which every run holds in each direction;
 //! `max_stable_param_err` is the smaller.
 //!
@@ -23,7 +24,7 @@
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
 use crate::scenarios::{campaign, shipped};
-use hitch_campaign::{Campaign, CampaignFile, Exit, Row, Runner, SweepSpec};
+use hitch_campaign::{Campaign, CampaignFile, Row, Runner, SweepSpec};
 use hitch_scenario::{RunOptions, Scenario};
 use hitch_sim::metrics::Metrics;
 use serde_json::json;
@@ -74,15 +75,9 @@ fn error_of(r: &Row) -> f64 {
     hitch_campaign::path::as_number(&r.spec.inputs[0]).unwrap_or(f64::NAN)
 }
 
-/// Does a run hold (see the module docs)?
+/// Does a run hold ([`crate::tether_table`]'s bounds)?
 fn holds(r: &Row) -> bool {
-    let m = &r.metrics;
-    let completed = r.exit == Exit::Completed;
-    let taut = m.get("link_slack_steps") == Some(0.0);
-    let no_fault = r.faults == 0;
-    let bounded = m.get("max_l_err_m").is_some_and(|v| v.is_finite())
-        && m.get("late_to_early_err_ratio").is_some_and(|r| r <= 2.0);
-    completed && taut && no_fault && bounded
+    crate::tether_table::judge_row(r).holds
 }
 
 /// In direction `sign`: the largest grid error below which every grid run holds, and the
@@ -155,6 +150,7 @@ pub fn robustness_sweep(mcap: &Path) -> Result<CaseOutput, ValidationError> {
         .iter()
         .map(|r| {
             json!({"param_err": error_of(r), "holds": holds(r), "exit": r.exit.as_str(),
+                   "max_vehicle_err_m": r.metrics.get("max_vehicle_err_m").unwrap_or(f64::NAN),
                    "max_l_err_m": r.metrics.get("max_l_err_m").unwrap_or(f64::NAN)})
         })
         .collect();
@@ -210,10 +206,27 @@ pub fn cases() -> Vec<crate::Case> {
             "Tognon & Franchi Sec. 5 case b, extended: the patrol with every model parameter off by +e and by -e, e swept until the closed loop fails (a campaign on a grid of 0.05, refined to 0.005)",
             vec![
                 Criterion::ge("max_stable_param_err", 0.5, &format!("{paper}, Sec. 5: \"stable showing acceptable tracking errors up to a parametric variation of 50 %\""))
-                    .known_deviation("hitch holds +e up to the sweep's end but fails at about -0.07: a model lighter than the vehicle biases the controller's l'' estimate, which the paper's poles turn into a static length error of 5.8 s^2 x the bias, and from the take-off 0.5 m off the winch that pulls the vehicle onto the singular l = 0. The paper does not say which way its parameters varied, nor how it judged stability"),
-                Criterion::ge("max_stable_param_err_pos", 0.5, &format!("{paper}, Sec. 5: stable up to 50 % (the parameters scaled up)")),
+                    .known_deviation("with \"acceptable\" bounded (within 1 m of the reference and of the link length after 10 s; tether.robustness_table), hitch holds all five parameters off by +0.055 and by -0.03: the mass error biases the controller's l'' estimate, which the paper's poles turn into a static error of k2/k0 = 5.8 s^2 times the bias (2.3 m at -5 %). Counted by completion and no growth alone, +e held to 0.925 with the vehicle 7 m off at +50 %. The paper does not say which way its parameters varied, nor how it judged acceptable; tether.robustness_table shows the inertias hold to 50 % and the mass does not"),
+                Criterion::ge("max_stable_param_err_pos", 0.5, &format!("{paper}, Sec. 5: stable up to 50 % (the parameters scaled up)"))
+                    .known_deviation("0.055 within the bounds (above)"),
             ],
             |c| robustness_sweep(&c.mcap),
+        ),
+        Case::code(
+            "tether.robustness_table",
+            "Tognon & Franchi Sec. 5 case b, parameter by parameter: the patrol with one model parameter off (mass, inertia, winch inertia, radius, torque; all five; all five with the steady pull off too) by +e and by -e, from the paper's take-off 0.5 m off the winch and from 1.5 m, with the paper's law and with integral action, a run holding while the errors stay within 1 m and 15 deg",
+            vec![
+                Criterion::ge("lim_inertia_pos_t05", 0.5, &format!("{paper}, Sec. 5: stable with acceptable errors up to 50 %: holds for the vehicle's inertia (>= 0.9 measured, the sweep's end)")),
+                Criterion::ge("lim_inertia_neg_t05", 0.5, &format!("{paper}, Sec. 5: up to 50 %, the inertia 50 % light (0.7 measured)")),
+                Criterion::ge("lim_winch_inertia_pos_t05", 0.5, &format!("{paper}, Sec. 5: up to 50 %: holds for the winch's inertia (>= 0.9 measured)")),
+                Criterion::ge("lim_winch_inertia_neg_t05", 0.5, &format!("{paper}, Sec. 5: up to 50 %, the winch's inertia light (>= 0.9 measured)")),
+                Criterion::ge("lim_all_pos_t05", 0.5, &format!("{paper}, Sec. 5: up to 50 %, every parameter at once"))
+                    .known_deviation("0.05 measured: the mass alone fails at +0.10 (1.5 m off) and -0.05 (2.3 m off): its bias on the controller's l'' estimate times k2/k0 = 5.8 s^2; the inertias hold to 50 %"),
+                Criterion::ge("min_lim_t15_int", 0.05, "hitch requirement: with integral action on the patrol kept 1.5 m off the winch, every parameter alone and all together hold the paper's case b, 5 % either way (0.05 measured: the light mass fails at -0.10)"),
+                Criterion::ge("lim_mass_pos_t15_int", 0.3, "hitch requirement: integral action lifts the heavy-model mass from +0.05 to +0.30 (measured) on the far patrol"),
+                Criterion::ge("lim_winch_torque_pos_t15_int", 0.9, "hitch requirement: with integral action the winch torque holds to the sweep's end (0.9; +0.15 without)"),
+            ],
+            |c| crate::tether_table::robustness_table(&c.mcap),
         ),
         Case::scenario(
             "tether.case_c_noise",

@@ -7,8 +7,9 @@
 //!   higher derivatives), Gaussian noise on position, velocity, attitude and rate (measures
 //!   [`PlatformFeed`]);
 //! - [`TetherProbe`]: the tether metrics every tether case reports — `max_`/`rms_` of the
-//!   errors of `l`, `φ`, `δ` and the yaw after the transient (`max_l_err_m`, `rms_phi_err_rad`,
-//!   …), `min_link_force_n`, `max_link_force_n`, `link_force_at_rest_n` (the link force where
+//!   errors of `l`, `φ`, `δ`, the yaw and the vehicle's position (its distance from where the
+//!   reference's link coordinates put it) after the transient (`max_l_err_m`, `rms_phi_err_rad`,
+//!   `max_vehicle_err_m`, …), `min_link_force_n`, `max_link_force_n`, `link_force_at_rest_n` (the link force where
 //!   the link's acceleration crosses zero, the paper's "exactly `f_L*` whenever `l̈` is zero"),
 //!   `convergence_rate` (a fitted exponential rate of the errors' decay), `link_slack_steps`,
 //!   `late_to_early_err_ratio` (the largest length error over the second half of the scored
@@ -151,8 +152,9 @@ pub struct TetherProbe {
     pub fit_window: (f64, f64),
     /// The steady link force of the plant's winch, `−τ̄_W` (N).
     pub steady_force: f64,
-    /// The scored (`t ≥ transient`) errors of `l`, `φ`, `δ` and yaw, summed as they come.
-    scored: [RunningError; 4],
+    /// The scored (`t ≥ transient`) errors of `l`, `φ`, `δ`, yaw and the vehicle's position,
+    /// summed as they come.
+    scored: [RunningError; 5],
     /// The scored length errors, kept for the growth ratio (its midpoint is known at the end).
     l_err: ErrorSeries,
     fit: Vec<(f64, f64)>,
@@ -248,7 +250,11 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
                 e.z.abs().max(1e-12),
             ]);
             if c.t >= self.transient - 1e-12 {
-                for (s, v) in self.scored.iter_mut().zip([e.x, e.y, e.z, e_yaw]) {
+                // The vehicle's distance from where the reference puts it: the link vectors in
+                // the platform's frame (both rooted at the winch; the frame's turn keeps it).
+                let at = |q: &Vector3<f64>| hitch_core::tether::link_direction(q.y, q.z) * q.x;
+                let e_pos = (at(&x.q) - at(&r.q[0])).norm();
+                for (s, v) in self.scored.iter_mut().zip([e.x, e.y, e.z, e_yaw, e_pos]) {
                     s.add(v);
                 }
                 self.l_err.push(c.t, e.x);
@@ -304,7 +310,9 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
     fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
         let t0 = self.transient;
         for (i, (name, unit)) in
-            [("l", "m"), ("phi", "rad"), ("delta", "rad"), ("yaw", "rad")].iter().enumerate()
+            [("l", "m"), ("phi", "rad"), ("delta", "rad"), ("yaw", "rad"), ("vehicle", "m")]
+                .iter()
+                .enumerate()
         {
             // Both statistics are of |e| already (the RMS squares it, the max takes it).
             let s = &self.scored[i];

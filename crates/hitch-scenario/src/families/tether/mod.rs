@@ -39,7 +39,7 @@
 //!
 //! | `reference.type` | fields |
 //! |---|---|
-//! | `patrol` | `t_circ` (12), `t_land` (38), `t_end` (50), `takeoff_length` (0.5 m), `yaw_deg` (0): [`patrol_reference_from`] |
+//! | `patrol` | `t_circ` (12), `t_land` (38), `t_end` (50), `takeoff_length` (0.5 m), `landing_length` (0.3 m), `yaw_deg` (0): [`patrol_reference_from`] |
 //! | `hold` | `q` ([l, φ_deg, δ_deg]), `yaw_deg` |
 //! | `plan` | `waypoints` ([[l, φ_deg, δ_deg], …]), `durations`, `f_min`, `f_max`, `yaw_deg`: [`TensionBoundedPlan`] |
 //!
@@ -252,6 +252,8 @@ pub struct TetherReferenceSpec {
     pub t_circ: f64,
     /// Patrol: the link length the take-off starts from (m; the paper's figures: 0.5).
     pub takeoff_length: f64,
+    /// Patrol: the link length the landing ends at (m; the paper's figures: 0.3).
+    pub landing_length: f64,
     /// Patrol: start of the landing (s).
     pub t_land: f64,
     /// Patrol: end (s).
@@ -275,6 +277,7 @@ impl Default for TetherReferenceSpec {
             q: [2.0, 60.0, 0.0],
             t_circ: p.t_circ,
             takeoff_length: hitch_trajectory::tether::PATROL_TAKEOFF_LENGTH,
+            landing_length: hitch_trajectory::tether::PATROL_LANDING_LENGTH,
             t_land: p.t_land,
             t_end: p.t_end,
             waypoints: Vec::new(),
@@ -487,6 +490,7 @@ impl TetherSpec {
             "patrol" => patrol_reference_from(
                 PatrolTimes { t_circ: r.t_circ, t_land: r.t_land, t_end: r.t_end },
                 r.takeoff_length,
+                r.landing_length,
                 yaw,
                 Some(platform.clone()),
             )
