@@ -47,7 +47,7 @@ fn the_shipped_files_reproduce_the_validation_cases_exactly() {
     use hitch_validation::contact::{Setup, cart_operator, cart_scene, fly};
     let cart = Setup { scene: cart_scene(), ..Setup::plate() };
     let by_hand = [
-        ("contact_stationary", stationary_object(40.0, Operator::default(), None).unwrap().run),
+        ("contact_stationary", stationary_object(60.0, Operator::paced(), None).unwrap().run),
         ("contact_cart", fly(&cart, 40.0, cart_operator(), None).unwrap().run),
     ];
     for (name, case) in by_hand {

@@ -460,10 +460,10 @@ fn contact_files_name_the_bad_field_value_and_range() {
     assert_mentions(&m, &["contact.tool.mu_s", "-0.3", "> 0"]);
     // A press beyond what the controller may command.
     let m =
-        err(&good.replace("{ t = 3.0, force = [0.0, 0.0, 1.5] }", "{ t = 3.0, force = [0.0, 0.0, 30.0] }"));
+        err(&good.replace("{ t = 5.0, force = [0.0, 0.0, 1.0] }", "{ t = 5.0, force = [0.0, 0.0, 30.0] }"));
     assert_mentions(&m, &["contact.operator.press[1].force", "30.000 N", "at most 6.000 N"]);
     // A negative integral gain, a cart-mounted plate without a cart.
-    let m = err(&good.replace("kif = [0.15, 0.15, 0.15]", "kif = [0.15, -0.15, 0.15]"));
+    let m = err(&good.replace("kif = [0.15, 0.15, 0.3]", "kif = [0.15, -0.15, 0.3]"));
     assert_mentions(&m, &["contact.force.kif[1]", "-0.15"]);
     let m = err(&good.replace(
         "half_extents = [0.01, 0.075, 0.075]",

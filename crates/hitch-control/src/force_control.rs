@@ -19,6 +19,14 @@
 //! about the vertical, `ψ_f = u_t / (t · (e_z × R d))`, so the three PI axes share units and
 //! the sign follows from the geometry rather than from the paper's z-down frame.
 //!
+//! Where hitch departs from the text (each measured in `hitch_validation::contact`): eq. (6)'s
+//! arm is taken, in contact, at the yaw the contact began with, so that the yaw of eq. (14)
+//! swings the tip as its lever assumes; a pull (the operator releasing) asks for just past no
+//! force rather than for the torque's normal force, so the release takes 1.2–1.5 s, not the
+//! paper's sticky 7.6 s; at the release
+//! the free-flight command restarts from the tip (not from where the contact began: the
+//! paper's 75 cm undocking error) and keeps the heading the force loop left.
+//!
 //! [`ParallelForceControl::stability_checks`] evaluates the paper's Routh–Hurwitz conditions
 //! (34) for the `n` and `o` axes and (39) for `t`; [`master_stability`] the master side's (41).
 
@@ -307,6 +315,10 @@ pub struct ParallelForceControl {
     observer: Option<MomentumObserver>,
     p_p: Option<Vector3<f64>>,
     frame: Option<Matrix3<f64>>,
+    /// The yaw when the contact began (eq. 6's arm is taken at it in contact).
+    yaw0: Option<f64>,
+    /// The heading the force loop left at the releases, kept in free flight (rad).
+    yaw_hold: f64,
     integral: Vector3<f64>,
     last_t: Option<f64>,
     out: ForceLoopState,
@@ -349,6 +361,8 @@ impl ParallelForceControl {
             observer: None,
             p_p: None,
             frame: None,
+            yaw0: None,
+            yaw_hold: 0.0,
             integral: Vector3::zeros(),
             last_t: None,
             out: ForceLoopState::default(),
@@ -457,25 +471,48 @@ impl Controller for ParallelForceControl {
         let u = self.switch.update(c.force_c.z, f_star.z);
         // Eq. (8): the free-flight command integrates the master's position. Its integral is
         // frozen in contact, at where the contact began; after pushing a movable object that
-        // is far behind the tip, so at the release the command starts again from the tip the
-        // force loop was commanding, `p_p + p_f` (the paper's 75 cm undocking error, Sec.
-        // 5.2.2, came from the frozen command). Not from the tip itself: the release follows a
-        // pull the loop tracks by backing the command off the surface, and a command put back
-        // on the surface flew the tool into it again.
-        let p_p = if was_in_contact && !u { self.out.p_p + self.out.p_f } else { p_p };
+        // is far behind the tip, so at the release the command starts again from the tip (the
+        // paper's 75 cm undocking error, Sec. 5.2.2, came from the frozen command): from the
+        // tip along the surface, and along the normal from the tip the force loop was
+        // commanding if that is off the surface (the release follows a pull the loop tracks by
+        // backing the command off; a command put back on the surface flew the tool into it
+        // again; one left where the loop pushed along the surface, 12 cm up for 0.5 N, jumped).
+        let p_p = if was_in_contact && !u {
+            let n = frame.column(2).into_owned();
+            let back = (self.out.p_p + self.out.p_f - tip).dot(&n).min(0.0);
+            // Backing off faster than the loop's command: from where the PD brings the
+            // vehicle to rest without a jump in its command (`p + v k_d / k_p`), or it would
+            // turn back and touch the surface again.
+            let g = &self.cascade.gains;
+            let coast = x.v_w.component_mul(&g.kd.component_div(&g.kp)).dot(&n);
+            tip + n * back.min(coast)
+        } else {
+            p_p
+        };
+        // Likewise the heading: the yaw the force loop turned the vehicle by is kept at the
+        // release (eq. 6's `ψ_d = ψ_p + ψ_f` would snap it back as `ψ_f` drops to zero, and the
+        // 0.5 m arm would swing through the free flight's first second).
+        if was_in_contact && !u {
+            self.yaw_hold += self.out.yaw_f;
+        }
         let p_p = if u { p_p } else { p_p + p.k_position * r.x_m * dt };
         self.p_p = Some(p_p);
         let (mut p_f, mut yaw_f) = (Vector3::zeros(), 0.0);
         let mut out = ForceLoopState { in_contact: u, p_p, ..ForceLoopState::default() };
         if u {
             // Eqs. (10)–(11): the command made feasible for the torque the contact carries. A
-            // pull (the operator releasing, f*_n < 0) is left as it is (the paper's σ is not
-            // defined for it): the loop tracks the pull, so the tool backs off at a rate the
-            // pull keeps up until the measured force is zero and eq. (7) switches off. Projected
-            // to the cone's apex, the pull became the normal force that holds the disk against
-            // its torque, and the tool stayed pressed (the paper's "sticky" release, Sec. 5.3:
-            // 7.6 s in the stationary-object case; 4.9 s towards a target of zero force).
-            let f_d = if f_star.z < 0.0 { f_star } else { p.friction.project(&f_star, &c.torque_c) };
+            // pull (the operator releasing, f*_n < 0; the paper's σ is not defined for it) asks
+            // for just past no force, −ε along the normal: the loop backs the tool off until the
+            // measured force is zero and eq. (7) switches off (1.2–1.5 s in the stationary
+            // cases). Projected to the cone's apex, the pull became the normal force that holds
+            // the disk against its torque and the tool stayed pressed (the paper's "sticky"
+            // release, Sec. 5.3: 7.6 s); tracked as it is (−1 N), the release took 0.1–0.7 s
+            // but threw the vehicle, still pitched from pushing, back onto the plate.
+            let f_d = if f_star.z < 0.0 {
+                Vector3::new(0.0, 0.0, -p.epsilon)
+            } else {
+                p.friction.project(&f_star, &c.torque_c)
+            };
             // Eq. (12): PI on the force error with a bounded integral.
             let err = c.force_c - f_d;
             let lim = p.integral_limit;
@@ -499,8 +536,20 @@ impl Controller for ParallelForceControl {
             // push after the release (the paper's Sec. 5.3 "sticky effect").
             self.integral = Vector3::zeros();
         }
-        // Eq. (6).
-        let p_d = p_p + p_f - arm;
+        // Eq. (6), with the arm in contact taken at the yaw the contact began with (its tilt
+        // the current one): the yaw the force loop commands (eq. 14) then swings the tip along
+        // `t` by the lever, as `ψ_f = u_t / lever` assumes. With the current yaw, the position
+        // command moves with every turn so that the tip stays put, the turn reaches `f_t` only
+        // through the joint's torsion (`d_o k_rn / |d|²`, eq. 13, capped by the disk's torsional
+        // friction `μ_t f_n`: 0.03 N on the shipped tool), the integral winds up, and a 2 N
+        // press held with 0.3 N along `t` lost the contact after 8 s.
+        let yaw_now = x.q_wb.euler_angles().2;
+        let arm_d = match (u, self.yaw0) {
+            (true, Some(y0)) => nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), y0 - yaw_now) * arm,
+            _ => arm,
+        };
+        self.yaw0 = if u { Some(self.yaw0.unwrap_or(yaw_now)) } else { None };
+        let p_d = p_p + p_f - arm_d;
         out.p_f = p_f;
         out.yaw_f = yaw_f;
         out.p_d = p_d;
@@ -508,7 +557,8 @@ impl Controller for ParallelForceControl {
         // Eq. (5)'s PD acts on the error's derivative: in free flight p_d moves at eq. (8)'s
         // rate K_p^f x_m (the arm's turn and p_f's drift are left out).
         let v_d = if u { Vector3::zeros() } else { p.k_position * r.x_m };
-        let reference = FlatReference { p: p_d, v: v_d, yaw: r.yaw + yaw_f, ..FlatReference::default() };
+        let reference =
+            FlatReference { p: p_d, v: v_d, yaw: r.yaw + self.yaw_hold + yaw_f, ..FlatReference::default() };
         let out = self.cascade.update(t, x, &(), &reference);
         if let Some(obs) = self.observer.as_mut() {
             obs.commanded(t, x, &out);
@@ -525,6 +575,8 @@ impl Controller for ParallelForceControl {
         self.switch.prev_fn = 0.0;
         self.p_p = None;
         self.frame = None;
+        self.yaw0 = None;
+        self.yaw_hold = 0.0;
         self.integral = Vector3::zeros();
         self.last_t = None;
         self.out = ForceLoopState::default();

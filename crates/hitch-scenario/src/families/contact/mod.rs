@@ -30,7 +30,7 @@
 //! ```
 //!
 //! The force loop's defaults are `hitch-validation`'s stationary-object case's (PI 0.1 m/N and
-//! 0.15 m/(N·s), 20 N·s of integral, `ε` 0.2 N over a 0.06 N floor, `K_p^f` 3 1/s, `K_f^f` 40 N/m,
+//! 0.15, 0.15, 0.3 m/(N·s) on `o, t, n`, 20 N·s of integral, `ε` 0.2 N over a 0.06 N floor, `K_p^f` 3 1/s, `K_f^f` 40 N/m,
 //! at most 6 N); the cascade's gains are [`CascadeGains::for_inertia`] of the vehicle. Every run
 //! adds the contact probe's metrics ([`crate::families::contact::ContactProbe`]).
 
@@ -198,7 +198,7 @@ impl Default for ForceSpec {
     fn default() -> Self {
         Self {
             kpf: [0.1; 3],
-            kif: [0.15; 3],
+            kif: [0.15, 0.15, 0.3],
             integral_limit: 20.0,
             epsilon: 0.2,
             zero_band: 0.06,

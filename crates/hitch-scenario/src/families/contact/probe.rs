@@ -3,9 +3,9 @@
 //! **Phases of a contact.** The force error is scored per phase of each contact (from the
 //! controller's contact function switching on, eq. 7, to it switching off): the *docking*
 //! transient (its first [`ContactProbe::settle`] seconds), the *press* (from then to the
-//! operator's release command, the first control update whose raw normal command is a pull,
-//! `f*_n < 0`) and the *release* tail (from the command to the contact function switching
-//! off). `mean_abs_force_err_n` and `max_abs_force_err_n` are the press's: the tracking of the
+//! operator's release command: [`ContactProbe::release_lead`] before the first control update
+//! whose raw normal command is a pull, `f*_n < 0`, the handle's travel to the pull) and the
+//! *release* tail (from the command to the contact function switching off). `mean_abs_force_err_n` and `max_abs_force_err_n` are the press's: the tracking of the
 //! operator's force while they press, which is what Mohammadi et al. 2021 (Sec. 5.2.1) report;
 //! the docking transient and the release are reported beside it (`docking_*`, `release_*`,
 //! `release_time_s`), and `contact_*` over the whole of every contact.
@@ -32,15 +32,19 @@ pub struct ContactProbe {
     /// The docking transient scored apart from the press: this long after the contact
     /// function switches on (s).
     pub settle: f64,
+    /// The release command begins this long before the raw normal command turns negative: the
+    /// handle's travel from the press to the pull (60 ms with the default device and hand).
+    pub release_lead: f64,
     force_errs: Vec<(f64, f64)>,
     /// The force errors by phase (docking, press, release) and the press's normal forces (N).
     phase_errs: [Vec<f64>; 3],
-    press_fn: Vec<f64>,
+    /// The press's samples `(t, |f − f_d|, f_n, Δt)`: its last are moved to the release when
+    /// the pull shows that the handle was already on its way.
+    press: Vec<(f64, f64, f64, f64)>,
     /// The current contact's start and its release command's time.
     episode: Option<(f64, Option<f64>)>,
     release_time: f64,
     releases: u64,
-    press_time: f64,
     observer_errs: Vec<f64>,
     free_err_max: f64,
     touchdowns: Vec<f64>,
@@ -68,13 +72,13 @@ impl ContactProbe {
             docking_window: 2.0,
             undock_window: 3.0,
             settle: 1.0,
+            release_lead: 0.2,
             force_errs: Vec::new(),
             phase_errs: [Vec::new(), Vec::new(), Vec::new()],
-            press_fn: Vec::new(),
+            press: Vec::new(),
             episode: None,
             release_time: 0.0,
             releases: 0,
-            press_time: 0.0,
             observer_errs: Vec::new(),
             free_err_max: 0.0,
             touchdowns: Vec::new(),
@@ -217,19 +221,21 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
             } else {
                 if pull.is_none() && fd_raw.z < 0.0 {
                     *pull = Some(c.t);
+                    // The handle's travel towards the pull was the release already.
+                    while self.press.last().is_some_and(|s| s.0 > c.t - self.release_lead) {
+                        let (_, e, _, _) = self.press.pop().expect("checked");
+                        self.phase_errs[2].push(e);
+                    }
                 }
                 if touching {
                     let e = (w.force_c - fd).norm();
-                    let phase = if pull.is_some() {
-                        2
+                    if pull.is_some() {
+                        self.phase_errs[2].push(e);
                     } else if c.t - *t0 < self.settle {
-                        0
+                        self.phase_errs[0].push(e);
                     } else {
-                        self.press_fn.push(w.force_c.z);
-                        self.press_time += since_tick;
-                        1
-                    };
-                    self.phase_errs[phase].push(e);
+                        self.press.push((c.t, e, w.force_c.z, since_tick));
+                    }
                 }
             }
         }
@@ -286,6 +292,7 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
 
     fn finish(&mut self, _t_end: f64, m: &mut Metrics) {
         let all: Vec<f64> = self.force_errs.iter().map(|e| e.1).collect();
+        self.phase_errs[1] = self.press.iter().map(|s| s.1).collect();
         for (prefix, v) in [
             ("contact_", &all),
             ("docking_", &self.phase_errs[0]),
@@ -296,8 +303,8 @@ impl<R, D> Probe<ContactTool, R, D> for ContactProbe {
             m.insert(&format!("{prefix}mean_abs_force_err_n"), mean);
             m.insert(&format!("{prefix}max_abs_force_err_n"), max);
         }
-        m.insert("press_time_s", self.press_time);
-        m.insert("mean_press_force_n", mean_max(&self.press_fn).0);
+        m.insert("press_time_s", self.press.iter().map(|s| s.3).sum());
+        m.insert("mean_press_force_n", mean_max(&self.press.iter().map(|s| s.2).collect::<Vec<_>>()).0);
         // From the release command to the contact function's release, averaged over releases.
         m.insert(
             "release_time_s",

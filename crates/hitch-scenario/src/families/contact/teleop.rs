@@ -145,6 +145,31 @@ impl Default for Operator {
 }
 
 impl Operator {
+    /// The default operator with a paced press, hitch's reading of a person at the handle
+    /// (Mohammadi et al. 2021 give the commanded force of Fig. 8c, not a script): the normal
+    /// force raised by 0.1 N/s in two steps with holds (0.5 N, 1.0 N held 3 s, 1.5 N held 5 s),
+    /// then 0.3 N and 0.2 N along the plate at 0.06 N/s and 0.04 N/s, held 5 s and taken back,
+    /// 34 s in all at 1.3 N on average (the paper's 0.11 N being "less than 10 %" of its force
+    /// puts its average above 1.1 N). The default, [`Operator::default`], ramps without a
+    /// pause at 0.17–0.33 N/s, a harder profile than a person presses.
+    pub fn paced() -> Self {
+        let key = |t: f64, force: [f64; 3]| ForceKey { t, force };
+        Self {
+            press: vec![
+                key(0.0, [0.0, 0.0, 0.5]),
+                key(5.0, [0.0, 0.0, 1.0]),
+                key(8.0, [0.0, 0.0, 1.0]),
+                key(13.0, [0.0, 0.0, 1.5]),
+                key(16.0, [0.0, 0.0, 1.5]),
+                key(21.0, [0.3, 0.2, 1.5]),
+                key(26.0, [0.3, 0.2, 1.5]),
+                key(31.0, [0.0, 0.0, 1.5]),
+                key(34.0, [0.0, 0.0, 1.5]),
+            ],
+            ..Self::default()
+        }
+    }
+
     /// Check the script; a press force beyond `max_force` (N) is refused by name.
     pub fn validate(&self, max_force: f64) -> Result<(), ParamError> {
         check_vec3("goal", &Vector3::from(self.goal), false)?;
