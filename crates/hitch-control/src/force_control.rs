@@ -254,6 +254,21 @@ pub struct ForceControlParams {
     pub d: Vector3<f64>,
     /// Largest force command (N): commands beyond are scaled down to it.
     pub max_force: f64,
+    /// Where the free-flight command restarts at a release.
+    pub release_anchor: ReleaseAnchor,
+}
+
+/// Where the free-flight command `p_p` restarts when a contact ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReleaseAnchor {
+    /// At the tip (hitch's; see [`ParallelForceControl`]'s update): after pushing a movable
+    /// object the vehicle stays where the object left it.
+    #[default]
+    Tip,
+    /// Where the contact began, as eq. (8)'s integral has it frozen in contact (the paper's):
+    /// after pushing a cart 1 m the command jumps back by the push (the paper's undocking error
+    /// of about 75 cm, Sec. 5.2.2).
+    ContactStart,
 }
 
 impl ForceControlParams {
@@ -477,7 +492,7 @@ impl Controller for ParallelForceControl {
         // commanding if that is off the surface (the release follows a pull the loop tracks by
         // backing the command off; a command put back on the surface flew the tool into it
         // again; one left where the loop pushed along the surface, 12 cm up for 0.5 N, jumped).
-        let p_p = if was_in_contact && !u {
+        let p_p = if was_in_contact && !u && p.release_anchor == ReleaseAnchor::Tip {
             let n = frame.column(2).into_owned();
             let back = (self.out.p_p + self.out.p_f - tip).dot(&n).min(0.0);
             // Backing off faster than the loop's command: from where the PD brings the

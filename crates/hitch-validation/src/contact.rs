@@ -42,7 +42,8 @@
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
 use hitch_control::force_control::{
-    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ToolModel, master_stability,
+    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ReleaseAnchor, ToolModel,
+    master_stability,
 };
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
@@ -107,6 +108,7 @@ pub fn force_params(tool: &ToolParams) -> ForceControlParams {
         friction: tool.friction,
         d: tool.d,
         max_force: 6.0,
+        release_anchor: ReleaseAnchor::Tip,
     }
 }
 
@@ -327,10 +329,12 @@ fn pressed_case(op: Operator, duration: f64, mcap: &Path) -> Result<CaseOutput, 
     })
 }
 
-/// The cart of `contact.movable_cart` (ours: the paper gives none): 1 kg on wheels rolling
-/// along x with a static friction of 0.1 (it breaks away above 0.98 N) and a rolling friction
-/// of 0.03, its push plate (0.15 m × 0.15 m) facing the vehicle 0.5 m ahead of the tip and
-/// 0.9 m up (the paper's cart at 0.5 m and 0.9 m in its z-down frame).
+/// The cart of `contact.movable_cart` (ours: the paper gives none): 2 kg on wheels rolling
+/// along x with a static friction of 0.14 and a rolling friction of 0.12, so that the paper's
+/// push of about 2.5 N (Sec. 5.2.2: a 0.5 N error, "a 20 % relative error") is what moves it:
+/// it breaks away above 2.75 N and rolls against 2.35 N. Its push plate (0.15 m × 0.15 m)
+/// faces the vehicle 0.5 m ahead of the tip and 0.9 m up (the paper's cart at 0.5 m and 0.9 m
+/// in its z-down frame).
 pub fn cart_scene() -> Scene {
     let face = Vector3::new(1.0, 0.0, 0.9);
     Scene {
@@ -342,15 +346,16 @@ pub fn cart_scene() -> Scene {
             ),
             on_cart: true,
         }],
-        cart: Some(Cart { mass: 1.0, axis: Vector3::x(), static_friction: 0.1, rolling_friction: 0.03 }),
+        cart: Some(Cart { mass: 2.0, axis: Vector3::x(), static_friction: 0.14, rolling_friction: 0.12 }),
         tip_start: face - Vector3::new(0.5, 0.0, 0.0),
     }
 }
 
 /// The operator of `contact.movable_cart`: in at 0.15 m/s to the cart's plate, a push rising
-/// from 0.5 N to 1.5 N over 3 s and held, the release once the plate has travelled 1 m, home
-/// to the start.
-pub fn cart_operator() -> Operator {
+/// from 0.5 N to 3.0 N over 8 s (0.31 N/s) until the cart rolls, easing off to 2.5 N once it
+/// has moved 5 cm (as a person lets up on a rolling cart), the release once the plate has
+/// travelled `travel` metres, home to the start.
+pub fn cart_operator_for(travel: f64) -> Operator {
     let s = cart_scene();
     let face = s.tip_start + Vector3::new(0.5, 0.0, 0.0);
     Operator {
@@ -358,23 +363,54 @@ pub fn cart_operator() -> Operator {
         home: s.tip_start.into(),
         press: vec![
             hitch_scenario::families::contact::ForceKey { t: 0.0, force: [0.0, 0.0, 0.5] },
-            hitch_scenario::families::contact::ForceKey { t: 3.0, force: [0.0, 0.0, 1.5] },
+            hitch_scenario::families::contact::ForceKey { t: 8.0, force: [0.0, 0.0, 3.0] },
         ],
-        release_travel: Some(1.0),
+        ease_after: Some(0.05),
+        ease_force: [0.0, 0.0, 2.5],
+        release_travel: Some(travel),
         ..Operator::default()
     }
 }
 
-/// `contact.movable_cart`: the paper's Sec. 5.2.2, 40 s.
+/// [`cart_operator_for`] 1 m: the push of the paper's Fig. 8 caption ("push it 1 m away").
+pub fn cart_operator() -> Operator {
+    cart_operator_for(1.0)
+}
+
+/// `contact.movable_cart`: the paper's Sec. 5.2.2, 60 s, with hitch's release anchor (the tip)
+/// and, beside it, the paper's (eq. 8: where the contact began) after the 1 m push and after
+/// 0.5 m (the text's other reading: the cart at 0.5 m pushed "until it passed 1.0 m").
 pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let setup = Setup { scene: cart_scene(), ..Setup::plate() };
-    let out = fly(&setup, 40.0, cart_operator(), Some(mcap))?;
+    let out = fly(&setup, 60.0, cart_operator(), Some(mcap))?;
+    let paper = Setup {
+        force: ForceControlParams { release_anchor: ReleaseAnchor::ContactStart, ..setup.force },
+        ..setup.clone()
+    };
+    let frozen = fly(&paper, 60.0, cart_operator(), None)?;
+    let frozen_half = fly(&paper, 60.0, cart_operator_for(0.5), None)?;
+    let mut m = out.run.metrics.clone();
+    let get = |r: &hitch_sim::RunResult, k: &str| r.metrics.get(k).unwrap_or(f64::NAN);
+    m.insert(
+        "force_err_share_of_push",
+        get(&out.run, "mean_abs_force_err_n") / get(&out.run, "mean_press_force_n"),
+    );
+    m.insert("paper_anchor_undock_err_m", get(&frozen.run, "peak_undock_pos_err_m"));
+    m.insert("paper_anchor_undock_err_half_push_m", get(&frozen_half.run, "peak_undock_pos_err_m"));
+    m.insert("paper_anchor_cart_displacement_half_push_m", get(&frozen_half.run, "cart_displacement_m"));
+    let c = setup.scene.cart.expect("a cart");
     Ok(CaseOutput {
-        metrics: out.run.metrics.clone(),
-        runs: vec![CaseRun { label: "teleoperated push".into(), result: out.run }],
+        metrics: m,
+        runs: vec![
+            CaseRun { label: "teleoperated push".into(), result: out.run },
+            CaseRun { label: "the paper's release anchor, 1 m push".into(), result: frozen.run },
+            CaseRun { label: "the paper's release anchor, 0.5 m push".into(), result: frozen_half.run },
+        ],
         details: json!({
-            "cart": {"mass_kg": 1.0, "static_friction": 0.1, "rolling_friction": 0.03, "plate_face_m": [1.0, 0.0, 0.9]},
-            "operator": {"push_N": [0.5, 1.5], "ramp_s": 3.0, "release_after_m": 1.0},
+            "cart": {"mass_kg": c.mass, "static_friction": c.static_friction, "rolling_friction": c.rolling_friction,
+                     "breakaway_N": c.static_friction * c.mass * 9.81, "rolling_N": c.rolling_friction * c.mass * 9.81, "plate_face_m": [1.0, 0.0, 0.9]},
+            "operator": {"push_N": [0.5, 3.0], "ramp_s": 8.0, "ease_after_m": 0.05, "ease_to_N": 2.5, "release_after_m": 1.0},
+            "release_anchor": "tip (hitch's); the paper's (contact start, eq. 8) in the second and third runs",
             "otherwise": "as contact.stationary_object",
         }),
     })
@@ -525,7 +561,7 @@ pub fn cases() -> Vec<crate::Case> {
         ),
         Case::code(
             "contact.movable_cart",
-            "Mohammadi et al. 2021 Sec. 5.2.2 / Figs. 8-10 (right): teleoperated docking on a wheeled cart's plate, a push until the cart has moved 1 m, release and return",
+            "Mohammadi et al. 2021 Sec. 5.2.2 / Figs. 8-10 (right): teleoperated docking on a wheeled cart's plate (2 kg, breaking away at 2.75 N, rolling against 2.35 N: the paper's 2.5 N push moves it), a push rising until the cart rolls and eased off then, the release once it has moved 1 m, and the return; beside it the paper's release anchor (eq. 8) after a 1 m and a 0.5 m push",
             vec![
                 Criterion::ge(
                     "cart_displacement_m",
@@ -538,15 +574,26 @@ pub fn cases() -> Vec<crate::Case> {
                     "Mohammadi et al., Fig. 8c': the contact is kept during the push",
                 ),
                 Criterion::le(
-                    "peak_undock_pos_err_m",
-                    0.2,
-                    "Mohammadi et al., Sec. 5.2.2, reports 0.75 m after a false contact detection and asks for better; its free-flight command stays frozen where the contact began, a metre behind the pushed cart; hitch re-anchors it at the release on the tip (off the surface by what the loop was backing off) and requires under 0.2 m (11.9 cm measured)",
+                    "force_err_share_of_push",
+                    0.25,
+                    "Mohammadi et al., Sec. 5.2.2: \"the average of the absolute force error norm is 0.5 N, that is a 20 % relative error\"; the force error over the push against its mean normal force (0.227 N / 2.16 N = 0.105 measured)",
                 ),
                 Criterion::le(
-                    "mean_abs_force_err_n",
-                    1.1,
-                    "hitch requirement, over the push (0.84 N measured; the paper: 0.5 N, 20 % of its push): the operator holds 1.5 N while the cart accelerates away, and the force loop's integral lags the cart's travel: an open gap (issue 30)",
+                    "peak_undock_pos_err_m",
+                    0.1,
+                    "hitch requirement: hitch re-anchors the free-flight command at the release on the tip (off the surface by what the loop was backing off) and requires under 10 cm (5.3 cm measured); the paper's anchor, below, leaves it a push behind",
                 ),
+                Criterion::ge(
+                    "paper_anchor_undock_err_m",
+                    0.525,
+                    "Mohammadi et al., Sec. 5.2.2: a peak of about 75 cm at the undocking, -30 %, with eq. (8)'s anchor frozen where the contact began (1.03 m measured after the 1 m push: the anchor is a push behind)",
+                ),
+                Criterion::le(
+                    "paper_anchor_undock_err_m",
+                    0.975,
+                    "Mohammadi et al., Sec. 5.2.2: about 75 cm, +30 %",
+                )
+                .known_deviation("1.03 m measured: with the anchor frozen the undocking error is the push's length (0.535 m after a 0.5 m push, paper_anchor_undock_err_half_push_m, within the bounds); the paper's 75 cm lies between its caption's 1 m push and its text's reading, a cart at 0.5 m pushed until it passed 1.0 m, and it credits part of it to a false contact detection"),
                 Criterion::le(
                     "cone_violations",
                     0.0,

@@ -22,6 +22,7 @@ fn params() -> ForceControlParams {
         friction: FrictionLimits::uniform_disk(0.8, 0.02),
         d: Vector3::new(0.5, 0.0, 0.2),
         max_force: 8.0,
+        release_anchor: ReleaseAnchor::Tip,
     }
 }
 

@@ -45,7 +45,9 @@ use crate::Scenario;
 use crate::fields::{at, v3};
 use crate::prepared::PreparedRun;
 use crate::registry::{ControllerInfo, Family, LoadContext, MatrixSpec, Section, Setup};
-use hitch_control::force_control::{CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade};
+use hitch_control::force_control::{
+    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ReleaseAnchor,
+};
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
 use hitch_core::contact::FrictionLimits;
@@ -192,6 +194,19 @@ pub struct ForceSpec {
     pub max_force: f64,
     /// Close the loop on a wrench observer of this gain (1/s) instead of the sensor.
     pub observer_gain: Option<f64>,
+    /// Where the free-flight command restarts at a release: `"tip"` (hitch's) or
+    /// `"contact_start"` (the paper's eq. 8; [`hitch_control::force_control::ReleaseAnchor`]).
+    pub release_anchor: AnchorSpec,
+}
+
+/// `contact.force.release_anchor`; see [`hitch_control::force_control::ReleaseAnchor`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AnchorSpec {
+    /// At the tip (hitch's).
+    Tip,
+    /// Where the contact began (the paper's eq. 8).
+    ContactStart,
 }
 
 impl Default for ForceSpec {
@@ -206,6 +221,7 @@ impl Default for ForceSpec {
             k_force: 40.0,
             max_force: 6.0,
             observer_gain: None,
+            release_anchor: AnchorSpec::Tip,
         }
     }
 }
@@ -295,6 +311,10 @@ impl ContactSpec {
             friction: tool.friction,
             d: tool.d,
             max_force: f.max_force,
+            release_anchor: match f.release_anchor {
+                AnchorSpec::Tip => ReleaseAnchor::Tip,
+                AnchorSpec::ContactStart => ReleaseAnchor::ContactStart,
+            },
         };
         force.validate().map_err(at("contact.force"))?;
         if let Some(k) = f.observer_gain {

@@ -107,6 +107,12 @@ pub struct Operator {
     /// operator pushing a movable object past a line. The press profile's last force is held
     /// until then.
     pub release_travel: Option<f64>,
+    /// Ease off once the object moves: when the contact point has travelled `ease_after`
+    /// metres from where it touched, the operator holds `ease_force` (in `C`, N) instead of the
+    /// profile, as a person pushing a cart lets up once it rolls.
+    pub ease_after: Option<f64>,
+    /// The force held after easing off (N, in `C`).
+    pub ease_force: [f64; 3],
     /// After the release the operator waits this long out of contact before flying home (s).
     pub release_wait: f64,
     /// The hand's stiffness on the handle (N/m).
@@ -136,6 +142,8 @@ impl Default for Operator {
             ],
             release_force: -1.0,
             release_travel: None,
+            ease_after: None,
+            ease_force: [0.0; 3],
             release_wait: 0.5,
             hand_stiffness: 200.0,
             hand_damping: 8.0,
@@ -197,6 +205,14 @@ impl Operator {
         if let Some(d) = self.release_travel {
             check_positive("release_travel", d)?;
         }
+        if let Some(d) = self.ease_after {
+            check_positive("ease_after", d)?;
+            hitch_core::contact::check_force_command(
+                "ease_force",
+                &Vector3::from(self.ease_force),
+                max_force,
+            )?;
+        }
         if !(self.release_force.is_finite() && self.release_force < 0.0) {
             return Err(ParamError::new("release_force", self.release_force, "a pull: < 0 (N)"));
         }
@@ -257,6 +273,7 @@ pub struct Teleoperator {
     frame: Matrix3<f64>,
     approach: Option<Vector3<f64>>,
     touched_at: Vector3<f64>,
+    eased: bool,
     last_t: Option<f64>,
 }
 
@@ -287,6 +304,7 @@ impl Teleoperator {
             frame: Matrix3::identity(),
             approach: None,
             touched_at: Vector3::zeros(),
+            eased: false,
             last_t: None,
         })
     }
@@ -343,8 +361,14 @@ impl Teleoperator {
         match self.phase {
             Phase::Approach => fly_to(aim_in),
             Phase::Press => {
-                let last = op.press.last().map_or(Vector3::zeros(), |k| Vector3::from(k.force));
-                force(op.press_force(t - self.since).unwrap_or(last))
+                let eased = op.ease_after.is_some_and(|d| (y.point_w - self.touched_at).norm() >= d);
+                self.eased |= eased;
+                if self.eased {
+                    force(Vector3::from(op.ease_force))
+                } else {
+                    let last = op.press.last().map_or(Vector3::zeros(), |k| Vector3::from(k.force));
+                    force(op.press_force(t - self.since).unwrap_or(last))
+                }
             }
             Phase::Release => force(Vector3::new(0.0, 0.0, op.release_force)),
             Phase::Return => fly_to(Vector3::from(op.home)),
@@ -405,6 +429,7 @@ impl ReferenceSource<ContactTool> for Teleoperator {
         self.frame = Matrix3::identity();
         self.approach = None;
         self.touched_at = Vector3::zeros();
+        self.eased = false;
         self.last_t = None;
     }
 }
