@@ -23,9 +23,9 @@
 //! arm is taken, in contact, at the yaw the contact began with, so that the yaw of eq. (14)
 //! swings the tip as its lever assumes; a pull (the operator releasing) asks for just past no
 //! force rather than for the torque's normal force, so the release takes 1.2–1.5 s, not the
-//! paper's sticky 7.6 s; at the release
-//! the free-flight command restarts from the tip (not from where the contact began: the
-//! paper's 75 cm undocking error) and keeps the heading the force loop left.
+//! paper's sticky 7.6 s; and at the release the free-flight command restarts from the tip
+//! ([`ReleaseAnchor::Tip`]; the paper's, [`ReleaseAnchor::ContactStart`], leaves it where the
+//! contact began: its 75 cm undocking error).
 //!
 //! [`ParallelForceControl::stability_checks`] evaluates the paper's Routh–Hurwitz conditions
 //! (34) for the `n` and `o` axes and (39) for `t`; [`master_stability`] the master side's (41).
@@ -332,8 +332,6 @@ pub struct ParallelForceControl {
     frame: Option<Matrix3<f64>>,
     /// The yaw when the contact began (eq. 6's arm is taken at it in contact).
     yaw0: Option<f64>,
-    /// The heading the force loop left at the releases, kept in free flight (rad).
-    yaw_hold: f64,
     integral: Vector3<f64>,
     last_t: Option<f64>,
     out: ForceLoopState,
@@ -377,7 +375,6 @@ impl ParallelForceControl {
             p_p: None,
             frame: None,
             yaw0: None,
-            yaw_hold: 0.0,
             integral: Vector3::zeros(),
             last_t: None,
             out: ForceLoopState::default(),
@@ -495,21 +492,10 @@ impl Controller for ParallelForceControl {
         let p_p = if was_in_contact && !u && p.release_anchor == ReleaseAnchor::Tip {
             let n = frame.column(2).into_owned();
             let back = (self.out.p_p + self.out.p_f - tip).dot(&n).min(0.0);
-            // Backing off faster than the loop's command: from where the PD brings the
-            // vehicle to rest without a jump in its command (`p + v k_d / k_p`), or it would
-            // turn back and touch the surface again.
-            let g = &self.cascade.gains;
-            let coast = x.v_w.component_mul(&g.kd.component_div(&g.kp)).dot(&n);
-            tip + n * back.min(coast)
+            tip + n * back
         } else {
             p_p
         };
-        // Likewise the heading: the yaw the force loop turned the vehicle by is kept at the
-        // release (eq. 6's `ψ_d = ψ_p + ψ_f` would snap it back as `ψ_f` drops to zero, and the
-        // 0.5 m arm would swing through the free flight's first second).
-        if was_in_contact && !u {
-            self.yaw_hold += self.out.yaw_f;
-        }
         let p_p = if u { p_p } else { p_p + p.k_position * r.x_m * dt };
         self.p_p = Some(p_p);
         let (mut p_f, mut yaw_f) = (Vector3::zeros(), 0.0);
@@ -572,8 +558,7 @@ impl Controller for ParallelForceControl {
         // Eq. (5)'s PD acts on the error's derivative: in free flight p_d moves at eq. (8)'s
         // rate K_p^f x_m (the arm's turn and p_f's drift are left out).
         let v_d = if u { Vector3::zeros() } else { p.k_position * r.x_m };
-        let reference =
-            FlatReference { p: p_d, v: v_d, yaw: r.yaw + self.yaw_hold + yaw_f, ..FlatReference::default() };
+        let reference = FlatReference { p: p_d, v: v_d, yaw: r.yaw + yaw_f, ..FlatReference::default() };
         let out = self.cascade.update(t, x, &(), &reference);
         if let Some(obs) = self.observer.as_mut() {
             obs.commanded(t, x, &out);
@@ -591,7 +576,6 @@ impl Controller for ParallelForceControl {
         self.p_p = None;
         self.frame = None;
         self.yaw0 = None;
-        self.yaw_hold = 0.0;
         self.integral = Vector3::zeros();
         self.last_t = None;
         self.out = ForceLoopState::default();

@@ -581,7 +581,7 @@ pub fn cases() -> Vec<crate::Case> {
                 Criterion::le(
                     "peak_undock_pos_err_m",
                     0.1,
-                    "hitch requirement: hitch re-anchors the free-flight command at the release on the tip (off the surface by what the loop was backing off) and requires under 10 cm (5.3 cm measured); the paper's anchor, below, leaves it a push behind",
+                    "hitch requirement: hitch re-anchors the free-flight command at the release on the tip (off the surface by what the loop was backing off) and requires under 10 cm (4.8 cm measured); the paper's anchor, below, leaves it a push behind",
                 ),
                 Criterion::ge(
                     "paper_anchor_undock_err_m",
