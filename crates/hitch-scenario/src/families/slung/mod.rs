@@ -51,9 +51,9 @@
 //! | `reference.type` | required | optional |
 //! |---|---|---|
 //! | `hover` | `position` | `yaw_deg` |
-//! | `step` | `from`, `to`, `duration` | `t0`, `yaw_deg`: [`LoadStep`] (degree-13, at rest to the 6th derivative) |
-//! | `circle` | `center`, `radius`, `speed` | `ramp`, `yaw_deg`: [`LoadCircle`] |
-//! | `figure_eight` | `center`, `a`, `b`, `period` | `h`, `ramp`, `yaw_deg`: [`LoadFigureEight`] |
+//! | `step` | `from`, `to`, `duration` | `t0`, `yaw_deg`: [`LoadStep`](hitch_trajectory::load::LoadStep) (degree-13, at rest to the 6th derivative) |
+//! | `circle` | `center`, `radius`, `speed` | `ramp`, `yaw_deg`: [`LoadCircle`](hitch_trajectory::load::LoadCircle) |
+//! | `figure_eight` | `center`, `a`, `b`, `period` | `h`, `ramp`, `yaw_deg`: [`LoadFigureEight`](hitch_trajectory::load::LoadFigureEight) |
 //!
 //! The vehicle starts at the reference's start raised by the cable, hovering with the load
 //! hanging still, unless `initial_swing_deg` tilts the cable (the vehicle where it was, the load

@@ -34,8 +34,8 @@
 //! | `platform.type` | fields (defaults) |
 //! |---|---|
 //! | `at_rest` | `position` (0), `yaw_deg` (0) |
-//! | `patrol` | `corner` ([−2, −1, 0]), `size` ([4, 2]), `speed` (0.25), `corner_time` (6): [`RectanglePatrol`] |
-//! | `ship_deck` | `position`, `yaw_deg`, `speed` (0), `heave` ([0.3, 8, 0]: m, s, rad), `roll_deg` ([5, 10, 0.5]), `pitch_deg` ([2, 6, 1]): [`ShipDeck`] |
+//! | `patrol` | `corner` ([−2, −1, 0]), `size` ([4, 2]), `speed` (0.25), `corner_time` (6): [`RectanglePatrol`](hitch_dynamics::platform::RectanglePatrol) |
+//! | `ship_deck` | `position`, `yaw_deg`, `speed` (0), `heave` ([0.3, 8, 0]: m, s, rad), `roll_deg` ([5, 10, 0.5]), `pitch_deg` ([2, 6, 1]): [`ShipDeck`](hitch_dynamics::platform::ShipDeck) |
 //!
 //! | `reference.type` | fields |
 //! |---|---|
