@@ -33,10 +33,12 @@
 //!   command's fed back (push, tilt, joint torque, more push: 2 N became 3.7 N); the projection
 //!   now takes eq. (3)'s bounds apart (`hitch_core::contact::FrictionLimits::project`).
 //! - **The loop's speed.** The normal axis's velocity constant `m k_p k_if / (1 + m k_p
-//!   k_pf)` is 0.44 1/s at `k_if = 0.15`; 0.3 on `n` (0.89 1/s) gives 0.065 / 0.32 N on the
-//!   paced press, 0.45 gives 0.060 / 0.26 N but a release brisk enough to throw the vehicle
-//!   13 cm back; the 2.5 1/s is out of reach: 0.75 and above rocks the docked vehicle,
-//!   and so does a faster cascade (3 rad/s) with any force gain raised.
+//!   k_pf)` is 0.44 1/s at `k_if = 0.15`; on the paced press `k_if,n` 0.3 (0.89 1/s) gives
+//!   0.065 / 0.32 N, 0.45 gives 0.060 / 0.26 N, 0.6 gives 0.086 / 0.24 N (less damped) and
+//!   0.75 (2.2 1/s) rocks the docked vehicle off the plate: the shipped 0.3 keeps a factor 2.5
+//!   to the loss. The 2.5 1/s is beyond it, and a faster cascade (3 rad/s) lost the
+//!   contact with any force gain raised. The tangential axes gain nothing from more (0.3:
+//!   0.058 / 0.34 N, 0.45: 0.10 / 0.36 N).
 //! - **The operator.** The same gains on the unbroken ramps: 0.22 / 0.45 N, the loop's lag.
 
 use crate::ValidationError;
@@ -88,10 +90,9 @@ pub const K_FORCE: f64 = 40.0;
 
 /// The force controller's parameters: the PI on the force error, 0.1 m/N on every axis and
 /// 0.15, 0.15, 0.3 m/(N·s) on `o, t, n` (the normal axis's velocity constant `m k_p k_if /
-/// (1 + m k_p k_pf)` is 0.89 1/s; 0.45 and above on `n` makes the release brisk enough to
-/// throw the vehicle 13 cm back, 0.75 rocks the docked vehicle, as pitching to push swings the
-/// tip, 0.5 m ahead of the centre of mass, against the plate, which the paper's decoupled
-/// analysis, eqs. 30–34, leaves out; the tangential axes lose the contact above 0.3), 20 N·s of
+/// (1 + m k_p k_pf)` is 0.89 1/s; 0.75 on `n` rocks the docked vehicle off the plate, as
+/// pitching to push swings the tip, 0.5 m ahead of the centre of mass, against it, which the
+/// paper's decoupled analysis, eqs. 30–34, leaves out: the module docs have the figures), 20 N·s of
 /// integral (3 m of position command, for the 6 N the commands may reach through the position
 /// loop's 4.2 N/m and for following a pushed cart; the integral is emptied at the release),
 /// `ε = 0.2 N` with a 0.06 N noise floor (3 σ of the sensor), the tool's own friction model, at

@@ -29,18 +29,18 @@
 //! How far the paper's "acceptable up to 50 %" holds, by these bounds:
 //!
 //! - **The inertias hold it.** The vehicle's inertia holds to the sweep's end (0.9) heavy and
-//!   to 0.7 light; the winch's to 0.9 both ways; with or without integral action, from either
-//!   patrol.
+//!   to 0.7 light (0.8 with the integral); the winch's to 0.9 both ways (0.7 light with the
+//!   integral on the paper's patrol).
 //! - **The mass does not.** On the paper's patrol it holds +0.05 and fails at +0.10 (1.48 m off)
 //!   and at −0.05 (2.28 m off): a mass error biases the controller's `l̈` estimate by about
 //!   `Δm g / m`, and eq. 13's poles turn a bias into a static error of `k₂/k₀ = 5.8 s²` times
 //!   it. Every "all" line follows the mass. Keeping the patrol 1.5 m off the winch changes
 //!   little for the mass (the light model's runs are 2 m off, not diverged), but turns the
-//!   winch radius's and torque's light-model divergences at the 0.3 m landing into bounded
-//!   errors (radius holds −0.15, torque −0.10).
+//!   divergences at the paper's 0.3 m landing (the radius 5 % heavy, the torque 5 % light)
+//!   into bounded errors (the radius holds +0.10, the torque −0.10).
 //! - **Integral action** (`INTEGRAL_POLE`) lifts the heavy mass to +0.25 (paper's patrol) and
 //!   +0.30 (far patrol), the winch torque to 0.9 heavy and 0.5 light (far), the radius to 0.40
-//!   heavy (far); the light mass still fails at −0.10 (on the far patrol it diverges at 15.6 s,
+//!   heavy (far); the light mass still fails at −0.10 (on the far patrol it diverges at 15.7 s,
 //!   where the take-off's climb meets the bias before the integral has caught it).
 //! - Hence: the paper's claim holds for the inertias, not for the mass or the winch's radius
 //!   and torque, in either direction; the closest hitch comes is every parameter within ±5 %
