@@ -80,7 +80,7 @@
 //!
 //! The pieces: [`runner`] (the parallel, ordered, interruptible runner, usable for any batch
 //! of independent jobs), [`runs`] (sets of runs held as progressions: memory flat in the run
-//! count), [`rows`] (the CSV rows, their reader and the shard merge), [`stats`]
+//! count), [`slurm`] (the shard of a Slurm array task), [`rows`] (the CSV rows, their reader and the shard merge), [`stats`]
 //! (statistics over rows) and [`plot`] (histograms and metric-versus-parameter figures).
 
 pub mod file;
@@ -91,6 +91,7 @@ pub mod plot;
 pub mod rows;
 pub mod runner;
 pub mod runs;
+pub mod slurm;
 pub mod stats;
 
 pub use file::{CampaignFile, Distribution, PerturbSpec, ScenarioRef, SweepSpec};

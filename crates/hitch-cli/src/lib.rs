@@ -13,7 +13,7 @@
 //! ```text
 //! hitch run <scenario.toml | shipped-name> [--out FILE.mcap] [--seed N] [--no-log]
 //! hitch list
-//! hitch campaign <campaign.toml | shipped-name> [--out DIR] [--threads N] [--shard i/N] [--logs] [--replay I]
+//! hitch campaign <campaign.toml | shipped-name> [--out DIR] [--threads N] [--shard i/N | --shard slurm] [--logs] [--replay I]
 //! hitch campaign merge <DIR> [--out DIR] [--partial]
 //! hitch campaign summarize <DIR>
 //! hitch validate [--case ID] [--json] [--out DIR] [--baseline FILE [--accept]]
@@ -26,7 +26,7 @@
 //! | 0 | the run completed | every case passes and no metric regressed | every run has its row (whatever its exit) |
 //! | 1 | the run diverged | a criterion failed, or a metric worsened against the baseline | merge: runs are missing |
 //! | 2 | bad input (the message names the field) or an i/o error | likewise | likewise |
-//! | 130 | interrupted (Ctrl-C); the log is still complete | — | interrupted; the finished rows are kept |
+//! | 130 | interrupted (Ctrl-C, or SIGTERM as `scancel` and `kill` send); the log is still complete | — | interrupted; the finished rows are kept |
 
 use clap::{Parser, Subcommand};
 use hitch_scenario::{Registry, RunOptions};
@@ -89,6 +89,9 @@ enum Cmd {
         #[arg(long, default_value_t = 0)]
         threads: usize,
         /// Run only shard i of N (`--shard 3/16`; runs i, i+N, i+2N, …); join with `merge`.
+        /// `--shard slurm`: the shard of this Slurm array task (its SLURM_ARRAY_* variables),
+        /// with SLURM_CPUS_PER_TASK threads unless --threads is given; `--shard slurm/N`: the
+        /// task's ID of N (re-submitted tasks of an array 0-(N-1)).
         #[arg(long)]
         shard: Option<String>,
         /// Write every run's MCAP log to `<out>/logs/`.
@@ -455,7 +458,24 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
         println!("  log: {}", log.display());
         return Ok(Outcome::Ok);
     }
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    let mut threads = args.threads;
+    let shard = match args.shard.as_deref() {
+        Some(a) if a == "slurm" || a.starts_with("slurm/") => {
+            let shards = match a.strip_prefix("slurm/") {
+                None => None,
+                Some(n) => Some(n.trim().parse::<u64>().ok().filter(|n| *n > 0).ok_or_else(|| {
+                    format!("--shard {a:?}: expected slurm/N with N >= 1, the array's tasks")
+                })?),
+            };
+            let s = hitch_campaign::slurm::slurm_shard_of(|k| std::env::var(k).ok(), shards)?;
+            if threads == 0 {
+                threads = s.cpus.unwrap_or(0);
+            }
+            eprintln!("Slurm array task: shard {}/{} on {} threads", s.shard, s.of, threads);
+            Some((s.shard, s.of))
+        }
+        other => other.map(parse_shard).transpose()?,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     {
         let s = stop.clone();
@@ -480,7 +500,7 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
         &c,
         CampaignOptions {
             out: out.clone(),
-            threads: args.threads,
+            threads,
             shard,
             logs: args.logs,
             interrupt: Some(stop.clone()),
