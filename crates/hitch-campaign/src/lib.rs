@@ -78,10 +78,11 @@
 //! rows of 30 columns are about 30 MB; numbers are written in Rust's shortest round-trip form,
 //! so nothing is lost to formatting.
 //!
-//! The pieces: [`runner`] (the parallel, ordered, interruptible runner, usable for any batch
-//! of independent jobs), [`runs`] (sets of runs held as progressions: memory flat in the run
-//! count), [`slurm`] (the shard of a Slurm array task), [`rows`] (the CSV rows, their reader and the shard merge), [`stats`]
-//! (statistics over rows) and [`plot`] (histograms and metric-versus-parameter figures).
+//! The pieces: [`runner`] (the parallel, ordered, interruptible runner, usable for any batch of
+//! independent jobs), [`runs`] (sets of runs held as progressions: memory flat in the run count),
+//! [`slurm`] (the shard of a Slurm array task), [`rows`] (the CSV rows, their reader and the shard
+//! merge), [`stats`] (statistics over rows) and [`plot`] (histograms and metric-versus-parameter
+//! figures).
 
 pub mod file;
 pub mod merge;
