@@ -10,6 +10,11 @@ up)
   if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
     DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null
   fi
+  # Never over another Slurm's configuration.
+  if [ -e "$conf" ] && ! grep -q "Written by hitch's scripts/slurm-local.sh" "$conf"; then
+    echo "$conf exists and is not this script's: not touching it (move it away to use this script)" >&2
+    exit 1
+  fi
   host=$(hostname -s)
   # The node as slurmd sees it (overstated memory would drain it).
   node=$(slurmd -C | head -n 1)
