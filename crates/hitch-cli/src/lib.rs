@@ -471,7 +471,9 @@ fn campaign(registry: &Registry, name: &str, args: CampaignArgs) -> Result<Outco
             if threads == 0 {
                 threads = s.cpus.unwrap_or(0);
             }
-            eprintln!("Slurm array task: shard {}/{} on {} threads", s.shard, s.of, threads);
+            let on =
+                if threads == 0 { "one thread per core".to_string() } else { format!("{threads} threads") };
+            eprintln!("Slurm array task: shard {}/{} on {on}", s.shard, s.of);
             Some((s.shard, s.of))
         }
         other => other.map(parse_shard).transpose()?,
