@@ -544,12 +544,15 @@ impl Controller for ParallelForceControl {
         // through the joint's torsion (`d_o k_rn / |d|²`, eq. 13, capped by the disk's torsional
         // friction `μ_t f_n`: 0.03 N on the shipped tool), the integral winds up, and a 2 N
         // press held with 0.3 N along `t` lost the contact after 8 s.
-        let yaw_now = x.q_wb.euler_angles().2;
-        let arm_d = match (u, self.yaw0) {
-            (true, Some(y0)) => nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), y0 - yaw_now) * arm,
-            _ => arm,
+        // (The yaw is read in contact only: free flight keeps its cost.)
+        let arm_d = if u {
+            let yaw_now = x.q_wb.euler_angles().2;
+            let y0 = *self.yaw0.get_or_insert(yaw_now);
+            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), y0 - yaw_now) * arm
+        } else {
+            self.yaw0 = None;
+            arm
         };
-        self.yaw0 = if u { Some(self.yaw0.unwrap_or(yaw_now)) } else { None };
         let p_d = p_p + p_f - arm_d;
         out.p_f = p_f;
         out.yaw_f = yaw_f;
