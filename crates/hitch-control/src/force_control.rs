@@ -25,7 +25,14 @@
 //! force rather than for the torque's normal force, so the release takes 1.2–1.5 s, not the
 //! paper's sticky 7.6 s; and at the release the free-flight command restarts from the tip
 //! ([`ReleaseAnchor::Tip`]; the paper's, [`ReleaseAnchor::ContactStart`], leaves it where the
-//! contact began: its 75 cm undocking error).
+//! contact began) with the force loop's integral drained ([`ReleaseIntegral::Drain`]; the
+//! paper's eq. (12) integrates from 0 to t and is never reset, [`ReleaseIntegral::Keep`], so
+//! its output goes on moving the command after the release, where the integral holds the push).
+//! Measured on the 1 m cart push (`contact.movable_cart`): the tip anchor undocks with a 4.8 cm
+//! error, the frozen anchor with a drained integral jumps back by the push (1.03 m), and the
+//! paper's literal pair (frozen anchor, kept integral) by 4.2 cm: the kept integral carries the
+//! push the frozen anchor lacks. The paper's 75 cm peak is credited in its text to a false
+//! contact detection, which the equations alone do not produce.
 //!
 //! [`ParallelForceControl::stability_checks`] evaluates the paper's Routh–Hurwitz conditions
 //! (34) for the `n` and `o` axes and (39) for `t`; [`master_stability`] the master side's (41).
@@ -256,6 +263,22 @@ pub struct ForceControlParams {
     pub max_force: f64,
     /// Where the free-flight command restarts at a release.
     pub release_anchor: ReleaseAnchor,
+    /// What the force loop's integral does at a release.
+    pub release_integral: ReleaseIntegral,
+}
+
+/// What eq. (12)'s integral does when a contact ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReleaseIntegral {
+    /// Emptied (hitch's): out of contact the force loop is idle and adds nothing to the
+    /// command, so no push outlives the contact (the paper's Sec. 5.3 "sticky effect").
+    #[default]
+    Drain,
+    /// Kept, as eq. (12)'s `∫_0^t` has it (the paper's): in free flight `f = f_d = 0`, the
+    /// integral stands still and its output `−K_if ∫f̃` keeps moving the position command
+    /// (eqs. 6, 14); the detachment then depends on "the time it takes to deplete the integral
+    /// term" (Sec. 5.3).
+    Keep,
 }
 
 /// Where the free-flight command `p_p` restarts when a contact ends.
@@ -266,8 +289,9 @@ pub enum ReleaseAnchor {
     #[default]
     Tip,
     /// Where the contact began, as eq. (8)'s integral has it frozen in contact (the paper's):
-    /// after pushing a cart 1 m the command jumps back by the push (the paper's undocking error
-    /// of about 75 cm, Sec. 5.2.2).
+    /// after pushing a cart 1 m, with the force loop's integral drained
+    /// ([`ReleaseIntegral::Drain`]), the command jumps back by the push; with it kept
+    /// ([`ReleaseIntegral::Keep`], the paper's) the integral carries the push instead.
     ContactStart,
 }
 
@@ -532,6 +556,16 @@ impl Controller for ParallelForceControl {
             out.projected = f_d != f_star;
             out.torque = c.torque_c;
             out.force_err = err;
+        } else if p.release_integral == ReleaseIntegral::Keep {
+            // Eq. (12) read literally: out of contact `f = 0` and `f_d = 0` (eq. 9 with
+            // `u = 0`), the integral stands and its output still moves the command.
+            let u_f = -p.kif.component_mul(&self.integral);
+            p_f = frame * Vector3::new(u_f.x, 0.0, u_f.z);
+            let t_axis = frame.column(1).into_owned();
+            let lever = t_axis.dot(&Vector3::z().cross(&arm));
+            if lever.abs() > 1e-3 {
+                yaw_f = u_f.y / lever;
+            }
         } else {
             // Out of contact the force loop is idle and its integral drains at once: no sticky
             // push after the release (the paper's Sec. 5.3 "sticky effect").

@@ -44,8 +44,8 @@
 use crate::ValidationError;
 use crate::case::{CaseOutput, CaseRun};
 use hitch_control::force_control::{
-    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ReleaseAnchor, ToolModel,
-    master_stability,
+    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ReleaseAnchor, ReleaseIntegral,
+    ToolModel, master_stability,
 };
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
@@ -110,6 +110,7 @@ pub fn force_params(tool: &ToolParams) -> ForceControlParams {
         d: tool.d,
         max_force: 6.0,
         release_anchor: ReleaseAnchor::Tip,
+        release_integral: ReleaseIntegral::Drain,
     }
 }
 
@@ -380,7 +381,9 @@ pub fn cart_operator() -> Operator {
 
 /// `contact.movable_cart`: the paper's Sec. 5.2.2, 60 s, with hitch's release anchor (the tip)
 /// and, beside it, the paper's (eq. 8: where the contact began) after the 1 m push and after
-/// 0.5 m (the text's other reading: the cart at 0.5 m pushed "until it passed 1.0 m").
+/// 0.5 m (the text's other reading: the cart at 0.5 m pushed "until it passed 1.0 m"), both
+/// with the force loop's integral drained at the release as hitch does; and the paper's
+/// literal pair, the anchor frozen and eq. (12)'s integral kept, after the 1 m push.
 pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     let setup = Setup { scene: cart_scene(), ..Setup::plate() };
     let out = fly(&setup, 60.0, cart_operator(), Some(mcap))?;
@@ -390,6 +393,11 @@ pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     };
     let frozen = fly(&paper, 60.0, cart_operator(), None)?;
     let frozen_half = fly(&paper, 60.0, cart_operator_for(0.5), None)?;
+    let literal = Setup {
+        force: ForceControlParams { release_integral: ReleaseIntegral::Keep, ..paper.force },
+        ..setup.clone()
+    };
+    let literal = fly(&literal, 60.0, cart_operator(), None)?;
     let mut m = out.run.metrics.clone();
     let get = |r: &hitch_sim::RunResult, k: &str| r.metrics.get(k).unwrap_or(f64::NAN);
     m.insert(
@@ -399,6 +407,7 @@ pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
     m.insert("paper_anchor_undock_err_m", get(&frozen.run, "peak_undock_pos_err_m"));
     m.insert("paper_anchor_undock_err_half_push_m", get(&frozen_half.run, "peak_undock_pos_err_m"));
     m.insert("paper_anchor_cart_displacement_half_push_m", get(&frozen_half.run, "cart_displacement_m"));
+    m.insert("paper_literal_undock_err_m", get(&literal.run, "peak_undock_pos_err_m"));
     let c = setup.scene.cart.expect("a cart");
     Ok(CaseOutput {
         metrics: m,
@@ -406,12 +415,14 @@ pub fn cart_case(mcap: &Path) -> Result<CaseOutput, ValidationError> {
             CaseRun { label: "teleoperated push".into(), result: out.run },
             CaseRun { label: "the paper's release anchor, 1 m push".into(), result: frozen.run },
             CaseRun { label: "the paper's release anchor, 0.5 m push".into(), result: frozen_half.run },
+            CaseRun { label: "the paper's anchor and kept integral, 1 m push".into(), result: literal.run },
         ],
         details: json!({
             "cart": {"mass_kg": c.mass, "static_friction": c.static_friction, "rolling_friction": c.rolling_friction,
                      "breakaway_N": c.static_friction * c.mass * 9.81, "rolling_N": c.rolling_friction * c.mass * 9.81, "plate_face_m": [1.0, 0.0, 0.9]},
             "operator": {"push_N": [0.5, 3.0], "ramp_s": 8.0, "ease_after_m": 0.05, "ease_to_N": 2.5, "release_after_m": 1.0},
-            "release_anchor": "tip (hitch's); the paper's (contact start, eq. 8) in the second and third runs",
+            "release_anchor": "tip (hitch's); the paper's (contact start, eq. 8) in the second, third and fourth runs",
+            "release_integral": "drained (hitch's); kept (the paper's eq. 12) in the fourth run",
             "otherwise": "as contact.stationary_object",
         }),
     })
@@ -594,7 +605,7 @@ pub fn cases() -> Vec<crate::Case> {
                     0.975,
                     "Mohammadi et al., Sec. 5.2.2: about 75 cm, +30 %",
                 )
-                .known_deviation("1.03 m measured: with the anchor frozen the undocking error is the push's length (0.535 m after a 0.5 m push, paper_anchor_undock_err_half_push_m, within the bounds); the paper's 75 cm lies between its caption's 1 m push and its text's reading, a cart at 0.5 m pushed until it passed 1.0 m, and it credits part of it to a false contact detection"),
+                .known_deviation("1.03 m measured: with the anchor frozen the undocking error is the push's length (0.535 m after a 0.5 m push, paper_anchor_undock_err_half_push_m, within the bounds); the paper's 75 cm lies between its caption's 1 m push and its text's reading, a cart at 0.5 m pushed until it passed 1.0 m, and it credits part of it to a false contact detection. The paper's literal pair, the anchor frozen and eq. (12)'s integral kept (never reset), undocks with paper_literal_undock_err_m (4 cm): the kept integral carries the push, so the equations give either the push or nearly nothing, and the 75 cm needs the false detection the text names, which hitch does not invent"),
                 Criterion::le(
                     "cone_violations",
                     0.0,

@@ -23,6 +23,7 @@ fn params() -> ForceControlParams {
         d: Vector3::new(0.5, 0.0, 0.2),
         max_force: 8.0,
         release_anchor: ReleaseAnchor::Tip,
+        release_integral: ReleaseIntegral::Drain,
     }
 }
 
@@ -151,6 +152,42 @@ fn free_flight_integrates_the_master_and_contact_moves_the_command_the_right_way
     assert!(tip_shift.dot(&frame.column(1)) > 0.0, "yaw_f {} moves the tip against t", s.yaw_f);
     // Eq. (6): p_d = p_p + p_f − R d.
     assert_relative_eq!(s.p_d, s.p_p + s.p_f - Vector3::new(0.5, 0.0, 0.2), epsilon = 1e-12);
+}
+
+#[test]
+fn at_a_release_the_integral_drains_or_keeps_moving_the_command_as_eq_12_reads() {
+    let x = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0));
+    let press = MasterCommand { x_m: Vector3::new(0.1, 0.0, 0.0), yaw: 0.0, goal_w: None };
+    let pull = MasterCommand { x_m: Vector3::new(-0.1, 0.0, 0.0), yaw: 0.0, goal_w: None };
+    let weak = in_contact(Vector3::new(0.0, 0.0, 0.5));
+    let free = ContactMeasurement { frame: weak.frame, ..ContactMeasurement::default() };
+    for keep in [false, true] {
+        let release_integral = if keep { ReleaseIntegral::Keep } else { ReleaseIntegral::Drain };
+        let mut c = ParallelForceControl::new(cascade(), ForceControlParams { release_integral, ..params() })
+            .unwrap();
+        // One second pressing 2 N against a plate that measures 0.5 N: the integral builds.
+        for k in 0..=100 {
+            c.update(k as f64 * 0.01, &x, &sampled(weak), &press);
+        }
+        let pressed = *c.state();
+        assert!(pressed.in_contact);
+        // The operator pulls and the force is gone: eq. (7) opens the switch.
+        c.update(1.01, &x, &sampled(free), &pull);
+        assert!(!c.state().in_contact);
+        let kpf = params().kpf;
+        let e = pressed.force_err;
+        // Without the proportional term, what the integral alone was adding (o and n move the
+        // position, eq. 14).
+        let integral_part = pressed.p_f - weak.frame * Vector3::new(-kpf.x * e.x, 0.0, -kpf.z * e.z);
+        assert!(integral_part.norm() > 0.05, "the integral holds {integral_part:?}");
+        for k in 2..=50 {
+            c.update(1.0 + k as f64 * 0.01, &x, &sampled(free), &pull);
+            let s = *c.state();
+            let expected = if keep { integral_part } else { Vector3::zeros() };
+            assert_relative_eq!(s.p_f, expected, epsilon = 1e-12);
+            assert_relative_eq!(s.p_d, s.p_p + s.p_f - Vector3::new(0.5, 0.0, 0.2), epsilon = 1e-12);
+        }
+    }
 }
 
 #[test]

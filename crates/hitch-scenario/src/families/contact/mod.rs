@@ -46,7 +46,7 @@ use crate::fields::{at, v3};
 use crate::prepared::PreparedRun;
 use crate::registry::{ControllerInfo, Family, LoadContext, MatrixSpec, Section, Setup};
 use hitch_control::force_control::{
-    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ReleaseAnchor,
+    CascadeGains, ForceControlParams, ParallelForceControl, PositionCascade, ReleaseAnchor, ReleaseIntegral,
 };
 use hitch_control::prelude::*;
 use hitch_control::wrench_observer::MomentumObserver;
@@ -197,6 +197,19 @@ pub struct ForceSpec {
     /// Where the free-flight command restarts at a release: `"tip"` (hitch's) or
     /// `"contact_start"` (the paper's eq. 8; [`hitch_control::force_control::ReleaseAnchor`]).
     pub release_anchor: AnchorSpec,
+    /// What the force loop's integral does at a release: `"drain"` (hitch's) or `"keep"` (the
+    /// paper's eq. 12; [`hitch_control::force_control::ReleaseIntegral`]).
+    pub release_integral: IntegralSpec,
+}
+
+/// `contact.force.release_integral`; see [`hitch_control::force_control::ReleaseIntegral`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegralSpec {
+    /// Emptied at the release (hitch's).
+    Drain,
+    /// Kept (the paper's eq. 12).
+    Keep,
 }
 
 /// `contact.force.release_anchor`; see [`hitch_control::force_control::ReleaseAnchor`].
@@ -222,6 +235,7 @@ impl Default for ForceSpec {
             max_force: 6.0,
             observer_gain: None,
             release_anchor: AnchorSpec::Tip,
+            release_integral: IntegralSpec::Drain,
         }
     }
 }
@@ -314,6 +328,10 @@ impl ContactSpec {
             release_anchor: match f.release_anchor {
                 AnchorSpec::Tip => ReleaseAnchor::Tip,
                 AnchorSpec::ContactStart => ReleaseAnchor::ContactStart,
+            },
+            release_integral: match f.release_integral {
+                IntegralSpec::Drain => ReleaseIntegral::Drain,
+                IntegralSpec::Keep => ReleaseIntegral::Keep,
             },
         };
         force.validate().map_err(at("contact.force"))?;
