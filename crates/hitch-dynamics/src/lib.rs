@@ -13,6 +13,8 @@
 //!   platforms it rides on (at rest, a patrolling ground vehicle, a ship deck).
 //! - [`slung_load`]: the multirotor carrying a point-mass load on a cable (Santos), taut-only or
 //!   as a slack/taut hybrid with the inelastic taut impulse.
+//! - [`cooperative`]: `N` multirotors carrying one rigid (or point-mass) payload on `N` cables,
+//!   each slack or taut, with the inelastic impulse when cables tighten (RotorTM's system).
 //! - `contact_tool` (feature `contact`, on by default; it brings parry3d-f64): the multirotor
 //!   with a passive compliant tool pushing on box-shaped surfaces, soft-finger friction with
 //!   sliding, twisting and edge lift, detachment, and a cart on wheels (Mohammadi et al. 2021).
@@ -35,6 +37,7 @@
 
 #[cfg(feature = "contact")]
 pub mod contact_tool;
+pub mod cooperative;
 pub mod multirotor;
 pub mod params;
 pub mod platform;

@@ -234,19 +234,46 @@ pub fn f450() -> MultirotorParams {
     }
 }
 
-/// A parameter set by name: `crazyflie`, `generic_1kg`, `f450`, `tognon_tether`.
+/// The Snapdragon-Flight-based "dragonfly" quadrotor of RotorTM's cooperative cases (Li, Liu,
+/// Loianno, *RotorTM*, T-RO 2023; `rotor_tm_config/config/uav_params/snapdragonfly.yaml`): mass
+/// 0.25 kg, inertia diag(0.000601, 0.000589, 0.001076) kg·m², arm 0.1075 m, motor coefficient
+/// 3.9408732e-9 N/rpm² (3.594e-7 N/(rad/s)²), 5500–16400 rpm (0.12–1.06 N per rotor,
+/// thrust-to-weight 1.73). RotorTM's vehicles take force and moment commands, so it gives no
+/// torque coefficient and no motor lag: `κ = k_m/k_f` = 0.016 m as for [`generic_1kg`] (ours),
+/// ideal motors, no drag (RotorTM models none).
+pub fn snapdragonfly() -> MultirotorParams {
+    let rpm = std::f64::consts::PI / 30.0; // rad/s per rpm
+    let k_thrust = 3.9408732e-9 / (rpm * rpm);
+    MultirotorParams {
+        mass: 0.25,
+        inertia: Matrix3::from_diagonal(&Vector3::new(0.000601, 0.000589, 0.001076)),
+        arm_length: 0.1075,
+        rotors: 4,
+        k_thrust,
+        k_torque: k_thrust * 0.016,
+        motor_tau: 0.0,
+        rotor_speed_min: 5500.0 * rpm,
+        rotor_speed_max: 16400.0 * rpm,
+        drag_linear: Vector3::zeros(),
+        drag_quadratic: Vector3::zeros(),
+        rotor_drag: Vector3::zeros(),
+    }
+}
+
+/// A parameter set by name: `crazyflie`, `generic_1kg`, `f450`, `tognon_tether`, `snapdragonfly`.
 pub fn by_name(name: &str) -> Option<MultirotorParams> {
     match name {
         "crazyflie" => Some(crazyflie()),
         "generic_1kg" => Some(generic_1kg()),
         "f450" => Some(f450()),
         "tognon_tether" => Some(tognon_tether()),
+        "snapdragonfly" => Some(snapdragonfly()),
         _ => None,
     }
 }
 
 /// Names accepted by [`by_name`].
-pub const PRESETS: &[&str] = &["crazyflie", "generic_1kg", "f450", "tognon_tether"];
+pub const PRESETS: &[&str] = &["crazyflie", "generic_1kg", "f450", "tognon_tether", "snapdragonfly"];
 
 #[cfg(test)]
 mod tests {
