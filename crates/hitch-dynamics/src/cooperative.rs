@@ -63,8 +63,10 @@
 //!   out negative is left slack and the impulse solved again. The overshoot within the step is
 //!   removed by moving the vehicle back onto the sphere `|a_i − x_i| = l_i` along `ξ_i`. RotorTM
 //!   (`rigidbody_quad_inelastic_cable_collision`) solves the impulse with the payload and the
-//!   colliding vehicles only, leaving out the inertia the already-taut vehicles add to the
-//!   payload; the two agree when no other cable is taut.
+//!   colliding vehicles only, leaving out the cables already taut, which it leaves stretching
+//!   (its simulation loop then solves again with them); the two agree when no other cable is
+//!   taut. `hitch-tests`' `rotortm_crosscheck` holds the plant to RotorTM's own equations of
+//!   motion (2e-14) and impulse (1e-12), and shows where RotorTM departs from its model.
 
 use crate::multirotor::{Multirotor, MultirotorState};
 use hitch_core::command::MAX_ROTORS;
@@ -346,6 +348,19 @@ pub struct CooperativeDynamics {
     pub bodies: Vec<RigidBodyState>,
 }
 
+/// What [`Cooperative::tighten`] did: `(cable, impulse N·s)` pairs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Tightening {
+    /// The cables made taut, with their impulses.
+    pub tightened: Vec<(usize, f64)>,
+    /// The cables already taut, with the impulses they carried.
+    pub carried: Vec<(usize, f64)>,
+    /// Taut cables that went slack (their impulse would have pushed).
+    pub slackened: Vec<(usize, f64)>,
+    /// Cables asked for that stay slack (closing: their impulse would have pulled them in).
+    pub left_slack: Vec<usize>,
+}
+
 /// `N` multirotors carrying a payload on `N` cables; see the module docs.
 #[derive(Debug, Clone)]
 pub struct Cooperative {
@@ -608,9 +623,9 @@ impl Cooperative {
         Some(x)
     }
 
-    /// The separating rate of each cable, `ξ_i·(ȧ_i − ẋ_i)` (m/s; positive: stretching), with
-    /// `ξ_i` from the vehicle to the attachment point.
-    fn separation(&self, x: &CooperativeState, i: usize) -> (Vector3<f64>, f64, f64) {
+    /// Cable `i`'s direction `ξ_i` (vehicle to attachment point), the distance it spans (m) and
+    /// its separating rate `ξ_i·(ȧ_i − ẋ_i)` (m/s; positive: stretching).
+    pub fn separation(&self, x: &CooperativeState, i: usize) -> (Vector3<f64>, f64, f64) {
         let (a, a_dot) = self.attachment(x, i);
         let (p, v) = self.vehicle_pv(x, i);
         let r = a - p;
@@ -707,7 +722,7 @@ impl Cooperative {
         }
         // Slack to taut: at its length and stretching (one that just went slack sits at its
         // length, moving in).
-        let mut reached: Vec<usize> = (0..n)
+        let reached: Vec<usize> = (0..n)
             .filter(|&i| {
                 let (_, d, rate) = self.separation(x, i);
                 !x.vehicles[i].taut && d >= self.params.cables[i].length && rate > 0.0
@@ -716,7 +731,38 @@ impl Cooperative {
         if reached.is_empty() {
             return;
         }
-        // Every taut cable's vehicle, and the reached ones, in maximal coordinates.
+        let out = self.tighten(x, &reached);
+        for (i, lambda) in out.slackened {
+            events.push(event(
+                "cable_slack",
+                format!("cable {i} went slack at t = {t:.3} s (in another cable's impulse)"),
+                i,
+                "impulse_Ns",
+                lambda,
+            ));
+        }
+        for (i, lambda) in out.tightened {
+            events.push(event(
+                "cable_taut",
+                format!("cable {i} became taut at t = {t:.3} s: impulse {lambda:.4} N s"),
+                i,
+                "impulse_Ns",
+                lambda,
+            ));
+        }
+    }
+
+    /// Make the slack cables `reached` taut (each at its length, or just past it): the
+    /// perfectly inelastic impulse over every cable taut after it (module docs), the vehicles of
+    /// `reached` moved back onto their spheres, the state back in reduced coordinates. A cable
+    /// of `reached` whose impulse would pull it in is left slack (it is closing); a taut cable
+    /// whose impulse would have to push goes slack.
+    pub fn tighten(&self, x: &mut CooperativeState, reached: &[usize]) -> Tightening {
+        let n = self.vehicles.len();
+        let mut reached: Vec<usize> =
+            reached.iter().copied().filter(|&i| i < n && !x.vehicles[i].taut).collect();
+        let mut out = Tightening::default();
+        // Every vehicle in maximal coordinates.
         for i in 0..n {
             let (p, v) = self.vehicle_pv(x, i);
             x.vehicles[i].x = p;
@@ -733,36 +779,29 @@ impl Cooperative {
             {
                 None => {
                     *x = trial;
-                    for (k, &i) in set.iter().enumerate() {
-                        if reached.contains(&i) {
-                            events.push(event(
-                                "cable_taut",
-                                format!(
-                                    "cable {i} became taut at t = {t:.3} s: impulse {:.4} N s",
-                                    lambda[k]
-                                ),
-                                i,
-                                "impulse_Ns",
-                                lambda[k],
-                            ));
-                        }
-                    }
+                    out.tightened = set
+                        .iter()
+                        .zip(&lambda)
+                        .filter(|(i, _)| reached.contains(i))
+                        .map(|(i, l)| (*i, *l))
+                        .collect();
+                    out.carried = set
+                        .iter()
+                        .zip(&lambda)
+                        .filter(|(i, _)| !reached.contains(i))
+                        .map(|(i, l)| (*i, *l))
+                        .collect();
                     break;
                 }
                 Some(k) => {
                     let i = set[k];
                     if let Some(pos) = reached.iter().position(|&r| r == i) {
                         reached.remove(pos);
+                        out.left_slack.push(i);
                     } else {
                         x.vehicles[i].taut = false;
                         x.vehicles[i].w = Vector3::zeros();
-                        events.push(event(
-                            "cable_slack",
-                            format!("cable {i} went slack at t = {t:.3} s (in another cable's impulse)"),
-                            i,
-                            "impulse_Ns",
-                            lambda[k],
-                        ));
+                        out.slackened.push((i, lambda[k]));
                     }
                 }
             }
@@ -770,8 +809,7 @@ impl Cooperative {
         // Back to the reduced coordinates: taut cables by their direction and rate, the reached
         // vehicles moved back onto their spheres.
         for i in 0..n {
-            let becomes = reached.contains(&i);
-            if !(x.vehicles[i].taut || becomes) {
+            if !(x.vehicles[i].taut || reached.contains(&i)) {
                 continue;
             }
             let l = self.params.cables[i].length;
@@ -784,6 +822,7 @@ impl Cooperative {
             s.taut = true;
             s.x = a - xi * l;
         }
+        out
     }
 
     /// Check a state before a run: finite, slack vehicles within their cables' reach, taut
