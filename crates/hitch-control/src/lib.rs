@@ -34,7 +34,10 @@
 //!   tool (eqs. 6–14: the contact switch, the friction-cone projection, the PI force loop), with
 //!   the paper's stability conditions; it needs the plant's contact-wrench signal;
 //! - [`wrench_observer::MomentumObserver`]: the external wrench from the state and the commanded
-//!   thrust and torque (a generalised-momentum observer), in place of a force sensor.
+//!   thrust and torque (a generalised-momentum observer), in place of a force sensor;
+//! - [`cooperative::CooperativeController`]: several vehicles carrying one payload on cables
+//!   (RotorTM's controller: payload wrench → cable forces → each vehicle's cable and attitude),
+//!   with hitch's tension-bounded distribution (a cone program; feature `cooperative`).
 //!
 //! ```
 //! use hitch_control::prelude::*;
@@ -53,6 +56,7 @@
 pub mod allocation;
 pub mod backstepping;
 pub mod bias_observer;
+pub mod cooperative;
 pub mod force_control;
 #[cfg(feature = "lqr")]
 pub mod freyja;
