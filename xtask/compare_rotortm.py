@@ -28,6 +28,15 @@ rates, the cable direction xi from the vehicle to the attachment point, as hitch
 - impulse: `rigidbody_quad_inelastic_cable_collision(x, collision_idx)` on states where some
   cables tighten: with every other cable slack, and with one other cable already taut (which
   RotorTM's impulse leaves out).
+- controller: `controller.cooperative_suspended_payload_controller(ql, qd, pl_params,
+  qd_params, uav_id)` for each vehicle, with the triangular payload's and the snapdragonfly's
+  gains, on payload and cable states near hover and references off it: the payload's force and
+  moment, every cable's force, each vehicle's thrust and moment. `controller.py` at 069bddf holds
+  an unresolved merge conflict in that method's return (two `return` lines between conflict
+  markers, so the file does not import); the script keeps the second branch, which returns the
+  payload's force and moment as well. Its inputs are built as `controller_node.py` builds them,
+  with `xidot` the relative velocity divided by the cable length (the node's per-vehicle
+  callback leaves the division commented out, which changes nothing on these 1 m cables).
 """
 
 import json
@@ -230,6 +239,116 @@ def impulse_cases(sb, utilslib, rng):
     return out
 
 
+def load_controller(root, utilslib):
+    text = (root / "rotor_tm_control" / "src" / "rotor_tm_control" / "controller.py").read_text()
+    lines, keep, out = text.splitlines(), True, []
+    for line in lines:
+        if line.startswith("<<<<<<<"):
+            keep = False
+            continue
+        if line.startswith("======="):
+            keep = True
+            continue
+        if line.startswith(">>>>>>>"):
+            continue
+        if keep:
+            out.append(line)
+    sys.path.insert(0, str(root / "rotor_tm_control" / "src"))
+    mod = types.ModuleType("rotor_tm_controller_resolved")
+    exec(compile("\n".join(out), "controller.py", "exec"), mod.__dict__)
+    return mod.controller
+
+
+def controller_cases(root, utilslib, rng):
+    ctrl_cls = load_controller(root, utilslib)
+    pl, uavs = triangle(utilslib)
+    pl.sim_start = False
+    pl.Kp = np.diag([3.08, 3.08, 6.25])
+    pl.Kd = np.diag([2.15, 2.15, 3.42])
+    pl.Kpe = np.diag([0.55, 0.50, 0.16])
+    pl.Kde = np.diag([0.162, 0.162, 0.068])
+    for u in uavs:
+        u.l = 1.0
+        u.Kxi = np.diag([16.0, 16.0, 16.0])
+        u.Kw = np.diag([6.7, 6.7, 3.1])
+        u.Kpe = np.diag([0.25, 0.25, 0.08])
+        u.Kde = np.diag([0.025, 0.025, 0.005])
+    col = lambda v: np.asarray(v, dtype=float).reshape((3, 1))
+    out = []
+    for k in range(6):
+        x = random_state(rng, utilslib, pl, [0, 0, 0])
+        if k == 0:
+            # Hanging still under vertical cables at the reference.
+            x[3:] = 0.0
+            x[6:10] = [1.0, 0.0, 0.0, 0.0]
+            for i in range(3):
+                b = 13 * (i + 1)
+                x[b : b + 3] = x[0:3] + pl.rho_vec_list[:, i] + np.array([0.0, 0.0, 1.0])
+                x[b + 6 : b + 10] = [1.0, 0.0, 0.0, 0.0]
+        ref = {
+            "pos_des": x[0:3] + (0.0 if k == 0 else 1.0) * rng.uniform(-0.3, 0.3, 3),
+            "vel_des": (0.0 if k == 0 else 1.0) * rng.uniform(-0.5, 0.5, 3),
+            "acc_des": (0.0 if k == 0 else 1.0) * rng.uniform(-0.5, 0.5, 3),
+        }
+        rot = utilslib.QuatToRot(x[6:10])
+        ql = {
+            "pos": col(x[0:3]),
+            "vel": col(x[3:6]),
+            "quat": x[6:10].reshape((4, 1)),
+            "omega": col(x[10:13]),
+            "rot": rot,
+            "pos_des": col(ref["pos_des"]),
+            "vel_des": col(ref["vel_des"]),
+            "acc_des": col(ref["acc_des"]),
+            "jrk_des": col(np.zeros(3)),
+            "quat_des": np.array([[1.0], [0.0], [0.0], [0.0]]),
+            "omega_des": col(np.zeros(3)),
+            "yaw_des": 0.0,
+            "yawdot_des": 0.0,
+        }
+        qd = []
+        for i in range(3):
+            b = 13 * (i + 1)
+            rho = pl.rho_vec_list[:, i]
+            a = x[0:3] + rot @ rho
+            a_dot = x[3:6] + rot @ np.cross(x[10:13], rho)
+            xi = (a - x[b : b + 3]) / np.linalg.norm(a - x[b : b + 3])
+            xidot = (a_dot - x[b + 3 : b + 6]) / pl.cable_length[i]
+            qd.append(
+                {
+                    "pos": col(x[b : b + 3]),
+                    "vel": col(x[b + 3 : b + 6]),
+                    "quat": x[b + 6 : b + 10].reshape((4, 1)),
+                    "omega": col(x[b + 10 : b + 13]),
+                    "rot": utilslib.QuatToRot(x[b + 6 : b + 10]),
+                    "xi": col(xi),
+                    "xixiT": col(xi) @ col(xi).T,
+                    "xidot": col(xidot),
+                    "yaw_des": 0.0,
+                    "yawdot_des": 0.0,
+                }
+            )
+        thrust, moment, mu, pl_f, pl_m = [], [], None, None, None
+        for i in range(3):
+            c = ctrl_cls()
+            res = c.cooperative_suspended_payload_controller(ql, qd, pl, uavs, i)
+            mu, _, qd_F, qd_M, _, _, pl_f, pl_m = res
+            thrust.append(float(np.asarray(qd_F[i]).reshape(-1)[0]))
+            moment.append(np.asarray(qd_M[i]).reshape(-1).tolist())
+        out.append(
+            {
+                "state": x.tolist(),
+                "reference": {k2: np.asarray(v).tolist() for k2, v in ref.items()},
+                "payload_force": np.asarray(pl_f).reshape(-1).tolist(),
+                "payload_moment": np.asarray(pl_m).reshape(-1).tolist(),
+                "mu": np.asarray(mu).reshape(-1).tolist(),
+                "thrust": thrust,
+                "moment": moment,
+            }
+        )
+    return out
+
+
 def main():
     root, dest = Path(sys.argv[1]), sys.argv[2]
     sb, utilslib = load(root)
@@ -246,9 +365,11 @@ def main():
         "gravity": G,
         "dynamics": dynamics_cases(sb, utilslib, rng),
         "impulse": impulse_cases(sb, utilslib, rng),
+        "controller": controller_cases(root, utilslib, rng),
     }
     Path(dest).write_text(json.dumps(data, indent=1) + "\n")
-    print(f"wrote {dest}: {len(data['dynamics'])} dynamics cases, {len(data['impulse'])} impulse cases")
+    n = {k: len(data[k]) for k in ("dynamics", "impulse", "controller")}
+    print(f"wrote {dest}: {n}")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,9 @@
 //!
 //! Agreement measured (worst over the samples): the payload's and the vehicles' accelerations
 //! and angular accelerations to 2e-14 (cables all taut, some slack, all slack); the impulse when
-//! the other cables are slack, the payload's and the vehicles' velocities after it to 1e-12.
+//! the other cables are slack, the payload's and the vehicles' velocities after it to 1e-12; the
+//! controller (`hitch_control::cooperative`, RotorTM's split) to 2e-15: the payload's force and
+//! moment, every cable's force, each vehicle's thrust and moment.
 //!
 //! Where they differ, RotorTM is wrong, and the tests show it:
 //! - its vehicles' accelerations on taut cables use the payload's acceleration of the *previous*
@@ -17,7 +19,11 @@
 //!   already taut: the payload's velocity changes under them and they are left stretching at
 //!   0.11 m/s, their constraints broken (its simulation loop then finds them stretching and
 //!   solves again with them). hitch's one solve over every taut cable keeps each taut cable's
-//!   rate at zero, the impulse they carry included; both keep the linear momentum.
+//!   rate at zero, the impulse they carry included; both keep the linear momentum;
+//! - (not a number this check reads, noted from its code) `controller.py` at 069bddf does not
+//!   import: an unresolved merge conflict in the controller's return; and the controller node's
+//!   per-vehicle callback computes the cable rate with the division by the cable's length
+//!   commented out, so on cables other than 1 m its cable-rate feedback is scaled by `l`.
 
 use hitch_core::command::ThrustTorqueCmd;
 use hitch_core::{Actuation, Environment, S2};
@@ -181,4 +187,55 @@ fn the_impulse_agrees_with_rotortm_when_the_other_cables_are_slack_and_keeps_the
             );
         }
     }
+}
+
+#[test]
+fn the_controller_agrees_with_rotortm() {
+    use hitch_control::cooperative::{
+        CableGains, CableObservation, CooperativeController, CooperativeModel, Distribution, PayloadGains,
+    };
+    use hitch_core::FlatReference;
+    let d = fixture();
+    let plant = triangle();
+    let mut worst = 0.0f64;
+    for case in d["controller"].as_array().unwrap() {
+        let s = floats(&case["state"]);
+        let x = state(&plant, &s, &[false; 3]);
+        let mut c = CooperativeController::new(
+            CooperativeModel::rotortm_triangle(),
+            PayloadGains::rotortm_triangle(),
+            CableGains::rotortm_snapdragonfly(),
+            Distribution::PseudoInverse,
+        )
+        .unwrap();
+        let r = &case["reference"];
+        let reference = FlatReference {
+            p: v3(&floats(&r["pos_des"]), 0),
+            v: v3(&floats(&r["vel_des"]), 0),
+            a: v3(&floats(&r["acc_des"]), 0),
+            ..FlatReference::hover(Vector3::zeros(), 0.0)
+        };
+        let cables: Vec<CableObservation> = (0..3)
+            .map(|i| CableObservation {
+                vehicle: plant.vehicle(&x, i),
+                xi: x.vehicles[i].xi.vec(),
+                w: x.vehicles[i].w,
+            })
+            .collect();
+        let u = c.update(0.0, &plant.payload(&x), &cables, &reference);
+        let diag = c.diagnostics();
+        let mu = floats(&case["mu"]);
+        let thrust = floats(&case["thrust"]);
+        let moment: Vec<Vec<f64>> = case["moment"].as_array().unwrap().iter().map(floats).collect();
+        let mut err = (diag.force - v3(&floats(&case["payload_force"]), 0)).norm();
+        err = err.max((diag.moment - v3(&floats(&case["payload_moment"]), 0)).norm());
+        for i in 0..3 {
+            err = err.max((diag.mu[i] - v3(&mu, 3 * i)).norm());
+            err = err.max((u[i].thrust - thrust[i]).abs());
+            err = err.max((u[i].torque_b - v3(&moment[i], 0)).norm());
+        }
+        assert!(err < 1e-12, "hitch's controller and RotorTM's differ by {err:e}");
+        worst = worst.max(err);
+    }
+    eprintln!("controller: worst difference {worst:e}");
 }

@@ -41,8 +41,10 @@
 //!    geometric attitude controller toward the body `z` along `u` and yaw zero:
 //!    `τ = ω × Jω − K_R e_R − K_Ω e_Ω`.
 //!
-//! (RotorTM's `cooperative_attitude_controller` projects `μ_i` on the cable as here: the
-//! cross-check in `hitch-tests` holds the two to the same numbers.)
+//! (RotorTM's `cooperative_attitude_controller` projects `μ_i` on the cable as here.)
+//! `hitch-tests`' `rotortm_crosscheck` calls RotorTM's own controller on the same states and
+//! references and finds the payload's wrench, the cables' forces and every vehicle's thrust and
+//! moment equal to 2e-15.
 //!
 //! ```
 //! use hitch_control::cooperative::*;
