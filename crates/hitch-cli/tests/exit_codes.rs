@@ -111,12 +111,12 @@ fn list_shows_every_family_with_the_generic_controllers_that_fit_it() {
     let (code, text) = hitch(&["list"]);
     assert_eq!(code, 0, "{text}");
     let families = text.split("shipped scenarios").next().unwrap();
-    for kind in ["multirotor", "tether", "slung", "contact"] {
+    for kind in ["multirotor", "tether", "slung", "contact", "cooperative"] {
         assert!(families.contains(&format!("  {kind} ")), "{kind} missing: {families}");
     }
-    // Six generic stacks on the multirotor, tether and contact plants; the slung plant wires
-    // three of them its own way (on the load's raised reference).
-    assert_eq!(families.matches("(generic").count(), 6 + 6 + 3 + 6, "{families}");
+    // Six generic stacks on the multirotor, tether, contact and cooperative plants; the slung
+    // plant wires three of them its own way (on the load's raised reference).
+    assert_eq!(families.matches("(generic").count(), 6 + 6 + 3 + 6 + 6, "{families}");
     assert!(families.contains("tether_dfl") && families.contains("parallel_force"), "{families}");
 }
 

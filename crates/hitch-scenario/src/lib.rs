@@ -3,9 +3,9 @@
 //! Scenario files and the registry of plant families. One TOML file describes a run (plant,
 //! vehicle, controller stack, estimator and sensors, disturbances, reference, initial state,
 //! rates, duration, seed, limits); a [`Registry`] of families turns it into a run of the
-//! harness (`hitch-sim`). hitch's four families (the multirotor, the tethered vehicle, the
-//! slung load, the contact tool) live in [`families`], one folder each, with their sensors and
-//! probes, and register exactly as a user's family does.
+//! harness (`hitch-sim`). hitch's five families (the multirotor, the tethered vehicle, the
+//! slung load, the contact tool, cooperative transport) live in [`families`], one folder each,
+//! with their sensors and probes, and register exactly as a user's family does.
 //!
 //! ```
 //! use hitch_scenario::{Registry, RunOptions};

@@ -49,7 +49,7 @@ use toml::de::{DeTable, DeValue};
 /// use hitch_scenario::registry::Registry;
 /// let r = Registry::standard();
 /// let kinds: Vec<&str> = r.families().map(|f| f.kind()).collect();
-/// assert_eq!(kinds, ["multirotor", "tether", "slung", "contact"]);
+/// assert_eq!(kinds, ["multirotor", "tether", "slung", "contact", "cooperative"]);
 /// // Every generic controller fits the tether plant: it needs nothing but the vehicle's state.
 /// assert!(r.fitting("tether").unwrap().iter().any(|c| c.name == "cascade"));
 /// ```

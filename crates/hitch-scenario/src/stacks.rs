@@ -123,6 +123,13 @@ impl Scenario {
         I: Integrator<P::State> + 'static,
     {
         let run = Run::<P, R, Q, I> { plant, x0, reference, probe, opts, _i: std::marker::PhantomData };
+        self.with_feedback(run, self.generic_stack()?)
+    }
+
+    /// The generic stack of `[controller]` for the vehicle of `[vehicle]`, boxed: what
+    /// [`Scenario::generic_run`] flies, for a family that runs its own loop (several vehicles,
+    /// each with a stack of its own). Its input is the vehicle's state as it is (no estimator).
+    pub fn generic_stack(&self) -> Result<GenericStack, SimError> {
         let model = self.model()?;
         let c = &self.file.controller;
         let p = &self.params;
@@ -141,11 +148,7 @@ impl Scenario {
         macro_rules! fly {
             ($stack:expr) => {{
                 let stack = $stack;
-                if ideal {
-                    self.with_feedback(run, Boxed::new(stack))
-                } else {
-                    self.with_feedback(run, Boxed::new(stack.then(alloc)))
-                }
+                if ideal { Ok(Boxed::new(stack)) } else { Ok(Boxed::new(stack.then(alloc))) }
             }};
         }
         match c.kind.as_str() {
@@ -172,7 +175,7 @@ impl Scenario {
             "euler_pid" => {
                 let law = PositionCascade::new(model, CascadeGains::for_inertia(&p.inertia.diagonal()))
                     .map_err(at("controller"))?;
-                self.with_feedback(run, Boxed::new(law.then(self.actuate(&layout)?)))
+                Ok(Boxed::new(law.then(self.actuate(&layout)?)))
             }
             other => Err(hitch_core::ParamError::new(
                 "controller.type",
@@ -277,7 +280,9 @@ impl Scenario {
 /// stacks' types (eleven with and without the allocation) and each estimator's wiring (four),
 /// for one indirect call per control tick ([`Boxed`]). Before the boxes, `hitch-scenario`'s
 /// library took 206 s to build alone on 2 cores (48 s with the stacks boxed).
-type Stack = Boxed<FlatReference>;
+/// A generic stack, boxed: flat reference in, actuation out ([`Scenario::generic_stack`]).
+pub type GenericStack = Boxed<FlatReference>;
+type Stack = GenericStack;
 
 /// An estimator's feedback, boxed: the truth flies monomorphized (the campaigns' usual case, at
 /// a few thousand instructions a step), every estimator under one simulation type (its IMU

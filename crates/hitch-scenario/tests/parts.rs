@@ -103,7 +103,7 @@ mod families {
             }
         }
         assert!(matches!(r.register(Squatter), Err(RegistryError::DuplicateSection { .. })));
-        assert_eq!(r.families().count(), 4);
+        assert_eq!(r.families().count(), 5);
     }
 }
 

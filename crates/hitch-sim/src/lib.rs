@@ -23,7 +23,7 @@
 //!
 //! The harness knows no plant family: plants, controllers and estimators come in through
 //! `hitch-core`'s traits. The layers above it are their own crates: `hitch-scenario` (scenario
-//! files, the registry of plant families, hitch's four families with their sensors and probes)
+//! files, the registry of plant families, hitch's five families with their sensors and probes)
 //! and `hitch-campaign` (a scenario flown many times on all cores).
 //!
 //! ```

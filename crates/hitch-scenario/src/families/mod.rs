@@ -6,7 +6,9 @@
 //!   encoders, platform feed and probe;
 //! - [`slung`]: the vehicle carrying a cable-slung load, with its load markers and probe;
 //! - [`contact`]: the vehicle with a passive compliant contact tool, with its force/torque
-//!   sensor, the haptic master and its scripted operator, and its probe.
+//!   sensor, the haptic master and its scripted operator, and its probe;
+//! - [`cooperative`]: several vehicles carrying one payload on cables, with a run loop of its
+//!   own for the team.
 //!
 //! Nothing outside this folder names a family: the loader, the CLI and campaigns read the
 //! [`Registry`].
@@ -20,11 +22,13 @@
 //! and [`Registry::standard`] is defined here, with the families, not in the registry.
 
 pub mod contact;
+pub mod cooperative;
 pub mod multirotor;
 pub mod slung;
 pub mod tether;
 
 pub use contact::ContactFamily;
+pub use cooperative::CooperativeFamily;
 pub use multirotor::{MultirotorFamily, MultirotorSetup};
 pub use slung::SlungFamily;
 pub use tether::TetherFamily;
@@ -32,9 +36,14 @@ pub use tether::TetherFamily;
 use crate::Registry;
 
 impl Registry {
-    /// hitch's four families, registered as a user's would be: the multirotor, the tethered
-    /// vehicle, the slung load and the contact tool.
+    /// hitch's five families, registered as a user's would be: the multirotor, the tethered
+    /// vehicle, the slung load, the contact tool and cooperative transport.
     pub fn standard() -> Self {
-        Self::empty().with(MultirotorFamily).with(TetherFamily).with(SlungFamily).with(ContactFamily)
+        Self::empty()
+            .with(MultirotorFamily)
+            .with(TetherFamily)
+            .with(SlungFamily)
+            .with(ContactFamily)
+            .with(CooperativeFamily)
     }
 }

@@ -113,6 +113,8 @@ pub struct McapLog {
     next_scene: f64,
     /// `/attachment`, registered with its first message (plants with nothing attached have none).
     attachment: Option<u16>,
+    /// Whether `/scene` draws the vehicle at `base_link` ([`McapLog::without_vehicle`]).
+    draw_vehicle: bool,
 }
 
 impl std::fmt::Debug for McapLog {
@@ -256,6 +258,7 @@ impl McapLog {
             pending: Vec::new(),
             next_scene: 0.0,
             attachment: None,
+            draw_vehicle: true,
         })
     }
 
@@ -277,6 +280,33 @@ impl McapLog {
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, msg).map_err(|e| SimError::Log(e.to_string()))?;
         self.write_buf(channel, t)
+    }
+
+    /// Leave the vehicle out of `/scene`: for a log whose `base_link` is not one multirotor (a
+    /// payload carried by several, each drawn by the family as scene entities and given its own
+    /// frame with [`McapLog::transform`]).
+    #[must_use]
+    pub fn without_vehicle(mut self) -> Self {
+        self.draw_vehicle = false;
+        self
+    }
+
+    /// Write a `world` → `child` transform on `/tf` (another body's frame beside `base_link`).
+    pub fn transform(
+        &mut self,
+        t: f64,
+        child: &str,
+        p: &Vector3<f64>,
+        q: &UnitQuaternion<f64>,
+    ) -> Result<(), SimError> {
+        let tf = fg::FrameTransform {
+            timestamp: Some(stamp(LOG_EPOCH_NS, t)),
+            parent_frame_id: "world".into(),
+            child_frame_id: child.into(),
+            translation: Some(vec3(p)),
+            rotation: Some(quat(q)),
+        };
+        self.write_proto(self.ch.tf, t, &tf)
     }
 
     /// Register a JSON channel on `topic` whose schema is an object titled `title` with the
@@ -388,7 +418,9 @@ impl McapLog {
         if t >= self.next_scene - 1e-9 {
             self.next_scene = t + SCENE_PERIOD;
             let mut entities = Vec::with_capacity(2 + self.pending.len());
-            entities.push(self.vehicle_entity(t, thrust_acc));
+            if self.draw_vehicle {
+                entities.push(self.vehicle_entity(t, thrust_acc));
+            }
             entities.extend(self.path.iter().cloned());
             entities.extend(self.pending.iter().cloned());
             self.write_proto(self.ch.scene, t, &fg::SceneUpdate { deletions: vec![], entities })?;

@@ -1,0 +1,229 @@
+//! `[cooperative]`: several multirotors carrying one payload, each on its own cable
+//! (`plant.kind = "cooperative"`, [`hitch_dynamics::cooperative`]), flown by the cooperative
+//! controller ([`hitch_control::cooperative`], RotorTM's, with RotorTM's or hitch's
+//! tension-bounded split) or by any generic stack on each vehicle with the payload as a
+//! disturbance. The family runs its own loop (`run.rs`): a team of vehicles is more than the
+//! single-vehicle harness flies, and the registry lets a family bring that without a change to
+//! the loader, the CLI, the campaign runner or the validation driver.
+//!
+//! ```toml
+//! [plant]
+//! kind = "cooperative"
+//! [vehicle]
+//! preset = "snapdragonfly"       # every vehicle (or cooperative.vehicles, one preset each)
+//! actuation = "ideal"            # RotorTM's vehicles take thrust and moment
+//! [controller]
+//! type = "cooperative"           # or a generic stack: se3, cascade, … on each vehicle
+//! [reference]                    # the payload's trajectory
+//! type = "circle"
+//! center = [0.0, 0.0, 1.0]
+//! radius = 0.5
+//! speed = 0.3
+//! [cooperative]
+//! payload_mass = 0.278                                    # kg
+//! payload_inertia = [0.00625019392, 0.00625019392, 0.01245978846]   # diagonal (absent: a point mass)
+//! payload_extent = [0.31, 0.27, 0.02]                     # half extents: attachments lie within
+//! # model_payload_mass = 0.36                             # the controller's (a model error)
+//! # payload_start = [0.0, 0.0, 0.2]                       # below the hanging position: slack cables
+//! [[cooperative.cables]]
+//! attach = [-0.1540, -0.267, 0.01125]                     # payload frame (m)
+//! length = 1.0
+//! [[cooperative.cables]]
+//! attach = [0.3083, 0.0, 0.01125]
+//! length = 1.0
+//! [[cooperative.cables]]
+//! attach = [-0.1540, 0.267, 0.01125]
+//! length = 1.0
+//! [cooperative.distribution]
+//! type = "bounded"               # or "pseudo_inverse" (RotorTM's, the default)
+//! t_min = 0.3                    # N: least upward pull per cable
+//! t_max = 2.0                    # N: largest tension
+//! max_angle_deg = 45.0           # largest cable angle from the vertical
+//! [cooperative.gains]            # RotorTM's by default (triangular payload, snapdragonfly)
+//! payload_kp = [3.08, 3.08, 6.25]
+//! [cooperative.score]
+//! from = 2.0                     # payload error and tensions scored from this time (s)
+//! ```
+//!
+//! The payload starts hanging still and level at the reference's start under vertical cables,
+//! each vehicle over its attachment at its cable's length, its rotors carrying its weight and
+//! its cable's static tension; `payload_start` puts the payload elsewhere within the cables'
+//! reach (nearer than a cable's length: that cable starts slack). The checks name the field: an
+//! attachment outside `payload_extent`, a cable shorter than its vehicle's rotor span (the
+//! vehicle would not clear the payload), two vehicles hanging closer than their arm lengths,
+//! `vehicles` not one per cable, a point-mass payload held off its centre.
+//!
+//! A generic stack on each vehicle follows the payload's reference raised to where that vehicle
+//! hangs (its attachment plus its cable's length straight up); its model is `[vehicle]`'s, so
+//! the cable's pull is a disturbance it does not model. Every controller reads the true states
+//! (`[estimator]` must be the truth). Disturbances of `[[forces]]` and `[wind]` act on the
+//! payload.
+//!
+//! Metrics: the payload's tracking (the standard set, and `rms_payload_err_m`,
+//! `max_payload_err_m` from `score.from`), `min_tension_n` and `max_tension_n` over the cables
+//! (at the control rate from `score.from`; a slack cable counts as 0), `max_payload_tilt_deg`,
+//! `slack_events`, `taut_events`, `max_taut_impulse_ns`; under the cooperative controller
+//! `max_wrench_residual` (the split's wrench against the one asked) and, with the bounded split,
+//! `samples_outside_tension_bounds`.
+
+mod run;
+mod section;
+
+pub use section::{CableSpec, CooperativeSetup, CooperativeSpec, DistributionSpec, GainsSpec, ScoreSpec};
+
+use crate::Scenario;
+use crate::prepared::PreparedRun;
+use crate::registry::{Bound, CaseSpec, ControllerInfo, Family, LoadContext, Section, Setup};
+use hitch_core::{ParamError, RigidBodyState};
+use hitch_sim::SimError;
+
+/// The cooperative-transport family: `plant.kind = "cooperative"`, `[cooperative]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CooperativeFamily;
+
+impl Family for CooperativeFamily {
+    fn kind(&self) -> &'static str {
+        "cooperative"
+    }
+    fn summary(&self) -> &'static str {
+        "several multirotors carrying one payload on cables, slack or taut (RotorTM's system)"
+    }
+    fn signals(&self) -> &'static [&'static str] {
+        &["cooperative"]
+    }
+    fn controllers(&self) -> Vec<ControllerInfo> {
+        vec![ControllerInfo {
+            name: "cooperative",
+            needs: &["cooperative"],
+            summary: "RotorTM's cooperative payload controller: payload wrench, cable forces, each vehicle's cable and attitude",
+        }]
+    }
+    fn default_controller(&self) -> &'static str {
+        "cooperative"
+    }
+    fn scenarios(&self) -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("cooperative_hover", include_str!("scenarios/cooperative_hover.toml")),
+            ("cooperative_circle", include_str!("scenarios/cooperative_circle.toml")),
+            ("cooperative_circle_bounded", include_str!("scenarios/cooperative_circle_bounded.toml")),
+            ("cooperative_mass_error", include_str!("scenarios/cooperative_mass_error.toml")),
+            ("cooperative_snap", include_str!("scenarios/cooperative_snap.toml")),
+        ]
+    }
+    fn cases(&self) -> Vec<CaseSpec> {
+        let c = |m: &str, b: Bound, src: &str| (m.to_string(), b, src.to_string());
+        // RotorTM's triangle under vertical cables, g = 9.81: Σ T = m_L g, no moment; with
+        // attachment 1 on the x axis and 0, 2 mirrored, T₁ = m_L g · 0.154/(0.3083 + 0.154).
+        let w = 0.278 * 9.81;
+        let t1 = w * 0.1540 / (0.3083 + 0.1540);
+        let t0 = (w - t1) / 2.0;
+        let hang = "closed form: the payload's static tensions under vertical cables (Σ T = m_L g, no moment), 1e-6 N";
+        // +30 %: the payload's PD and every vehicle's share of its acceleration command add
+        // (m_model + Σ m_i) k_p,z e = Δm g at rest.
+        let sag = (0.3614 - 0.278) * 9.81 / ((0.278 + 3.0 * 0.25) * 6.25);
+        // The snap: 0.3 m of free fall, then the plastic impulse μ v with μ = m_Q m_L/(m_Q + m_L).
+        let j = 0.25 * 0.1 / 0.35 * (2.0 * 9.81 * 0.3f64).sqrt();
+        vec![
+            CaseSpec {
+                id: "cooperative.hover".into(),
+                title: "three vehicles hold RotorTM's triangular payload still: the hanging state is the controller's equilibrium, the tensions the closed form's".into(),
+                scenario: "cooperative_hover",
+                criteria: vec![
+                    c("max_payload_err_m", Bound::AtMost(1e-9), "closed form: the payload hanging still at the reference is an equilibrium of the plant under the controller"),
+                    c("min_tension_n", Bound::AtLeast(t1 - 1e-6), hang),
+                    c("min_tension_n", Bound::AtMost(t1 + 1e-6), hang),
+                    c("max_tension_n", Bound::AtLeast(t0 - 1e-6), hang),
+                    c("max_tension_n", Bound::AtMost(t0 + 1e-6), hang),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.circle".into(),
+                title: "the triangular payload around a 0.5 m circle every 8 s under RotorTM's controller and split".into(),
+                scenario: "cooperative_circle",
+                criteria: vec![
+                    c("rms_payload_err_m", Bound::AtMost(0.03), "hitch requirement: the payload within 3 cm RMS once on the circle (2.58 cm measured; RotorTM's controller has no feedforward of the cables' own dynamics)"),
+                    c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.circle_bounded".into(),
+                title: "the same circle with hitch's tension-bounded split: every cable within [0.3, 1.5] N at every control step".into(),
+                scenario: "cooperative_circle_bounded",
+                criteria: vec![
+                    c("samples_outside_tension_bounds", Bound::AtMost(0.0), "hitch requirement: the bounded split's bounds hold on the plant's tensions at every control step (RotorTM's split stays within them on this circle too: 0.907-0.912 N in cooperative.circle)"),
+                    c("rms_payload_err_m", Bound::AtMost(0.03), "hitch requirement: as cooperative.circle"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.mass_error".into(),
+                title: "the payload 30 % heavier than the controller believes: the sag RotorTM's PD predicts".into(),
+                scenario: "cooperative_mass_error",
+                criteria: vec![
+                    c("rms_payload_err_m", Bound::AtLeast(sag * 0.99), "closed form: Δm g / ((m_model + Σ m_i) k_p,z) = 0.1273 m at rest (the payload's PD and each vehicle's share of the acceleration command), within 1 %"),
+                    c("rms_payload_err_m", Bound::AtMost(sag * 1.01), "closed form, as above"),
+                    c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.snap".into(),
+                title: "a point mass falls 0.3 m on its slack cable and is caught: the plastic impulse of the closed form".into(),
+                scenario: "cooperative_snap",
+                criteria: vec![
+                    c("taut_events", Bound::AtLeast(1.0), "the cable tightens once the payload has fallen its slack"),
+                    c("max_taut_impulse_ns", Bound::AtLeast(j), "closed form: μ √(2 g h), μ = m_Q m_L/(m_Q + m_L), h = 0.3 m (0.1733 N s), the vehicle held still by SE(3)"),
+                    c("max_taut_impulse_ns", Bound::AtMost(j * 1.005), "closed form, plus at most one physics step's fall past the cable's length (0.4 %)"),
+                ],
+            },
+        ]
+    }
+    fn load(&self, cx: &LoadContext<'_>, section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
+        let spec: CooperativeSpec = section.require(self.kind())?;
+        if cx.file.estimator.kind != "truth" {
+            return Err(ParamError::new(
+                "estimator.type",
+                format!("{:?}", cx.file.estimator.kind),
+                "\"truth\" for the cooperative plant (its controllers read the true states)",
+            )
+            .into());
+        }
+        let i = &cx.file.initial;
+        if i.start_on_reference || i.position.is_some() || i.velocity != [0.0; 3] || i.yaw_deg != 0.0 {
+            return Err(ParamError::new(
+                "initial",
+                "given",
+                "absent for the cooperative plant: the payload starts hanging at the reference's start (or at cooperative.payload_start)",
+            )
+            .into());
+        }
+        let mut setup = spec.build(cx.params, cx.gravity)?;
+        for (k, v) in setup.plant.vehicle_models().iter().enumerate() {
+            let share = setup.plant.static_tensions(cx.gravity).map(|t| t[k]).unwrap_or(0.0);
+            crate::check_lift(
+                &format!("cooperative.cables[{k}]"),
+                format!("{share:.3} N of the payload's weight"),
+                "hovering with its share of the payload",
+                v.params().mass * cx.gravity + share,
+                v.params(),
+            )?;
+        }
+        setup.own = cx.own_controller;
+        Ok(Box::new(setup))
+    }
+}
+
+impl Setup for CooperativeSetup {
+    fn section(&self) -> Option<toml::Value> {
+        toml::Value::try_from(&self.spec).ok()
+    }
+    fn start(&self) -> Option<RigidBodyState> {
+        let p = self.spec.payload_start?;
+        Some(RigidBodyState::at_rest(nalgebra::Vector3::new(p[0], p[1], p[2])))
+    }
+    fn prepare(&self, sc: &Scenario, opts: crate::RunOptions) -> Result<Box<dyn PreparedRun>, SimError> {
+        // Fail on a bad start now, not inside the run.
+        use hitch_core::Trajectory;
+        self.initial_state(&sc.reference.eval(0.0).p)?;
+        let (me, sc) = (self.clone(), sc.clone());
+        Ok(crate::prepared::lazy(move || run::run(&me, &sc, opts)))
+    }
+}
