@@ -26,7 +26,10 @@ for path in sys.argv[1:]:
                 decoder(message.data)
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
         summary = reader.get_summary()
-    missing = [t for t in DOCUMENTED if t not in counts]
+    # A team's log (the cooperative family) has no single vehicle's /command: every vehicle's
+    # command is in /cooperative.
+    expected = [t for t in DOCUMENTED if not (t == "/command" and "/cooperative" in counts)]
+    missing = [t for t in expected if t not in counts]
     print(f"{path}: {sum(counts.values())} messages on {len(counts)} topics"
           f"{', missing ' + ', '.join(missing) if missing else ''}"
           f"{'' if summary is not None else ', NO SUMMARY'}")

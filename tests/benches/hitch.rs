@@ -4,7 +4,10 @@
 //! quadrotor and load backstepping updates, the contact tool's step (free, with its parry
 //! query, and pressing) and its force controller's update, and the closed-loop `circle_crazyflie`
 //! (log off and on, and four runs side by side in lanes), `freyja_hover_wind` and tether patrol
-//! (`tether_case_a`) runs; the multirotor's RK4 step alone and four in lanes.
+//! (`tether_case_a`) runs; the multirotor's RK4 step alone and four in lanes; cooperative
+//! transport: the plant's step (three vehicles and RotorTM's triangular payload), the
+//! cooperative controller's update with RotorTM's and hitch's bounded split, and the 25 s
+//! `cooperative_circle` run.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hitch_control::prelude::*;
@@ -461,6 +464,65 @@ fn tether(c: &mut Criterion) {
     g.finish();
 }
 
+fn cooperative(c: &mut Criterion) {
+    use hitch_control::cooperative::{
+        CableGains, CableObservation, CooperativeController, CooperativeModel, Distribution, PayloadGains,
+        TensionBounds,
+    };
+    use hitch_dynamics::cooperative::{Cooperative, CooperativeParams};
+    let v = Multirotor::new(params::snapdragonfly()).unwrap();
+    let plant = Cooperative::new(vec![v; 3], CooperativeParams::rotortm_triangle()).unwrap();
+    let mut x = plant.hanging_state(Vector3::new(0.0, 0.0, 1.0)).unwrap();
+    x.v_l = Vector3::new(0.2, -0.1, 0.05);
+    x.w_l = Vector3::new(0.1, 0.2, -0.1);
+    let t = plant.static_tensions(9.81).unwrap();
+    let u: Vec<Actuation> = t
+        .iter()
+        .map(|ti| {
+            Actuation::ThrustTorque(ThrustTorqueCmd { thrust: 0.25 * 9.81 + ti, torque_b: Vector3::zeros() })
+        })
+        .collect();
+    let env = Environment { gravity: 9.81, ..Environment::default() };
+    let mut g = c.benchmark_group("cooperative");
+    g.bench_function("plant_rk4_step_3_vehicles", |b| {
+        b.iter(|| rk4_step(0.0, black_box(&x), 1e-3, |t, s| plant.derivative(t, s, &u, &env)))
+    });
+    let cables: Vec<CableObservation> = (0..3)
+        .map(|i| {
+            let (xi, _, _) = plant.separation(&x, i);
+            let (_, a_dot) = plant.attachment(&x, i);
+            let (_, vi) = plant.vehicle_pv(&x, i);
+            CableObservation { vehicle: plant.vehicle(&x, i), xi, w: xi.cross(&(a_dot - vi)) }
+        })
+        .collect();
+    let payload = plant.payload(&x);
+    let r = FlatReference::hover(Vector3::new(0.1, 0.0, 1.0), 0.0);
+    for (name, d) in [
+        ("controller_update_pseudo_inverse", Distribution::PseudoInverse),
+        (
+            "controller_update_bounded",
+            Distribution::Bounded(TensionBounds { t_min: 0.3, t_max: 1.5, max_angle: 0.5 }),
+        ),
+    ] {
+        let mut ctrl = CooperativeController::new(
+            CooperativeModel::rotortm_triangle(),
+            PayloadGains::rotortm_triangle(),
+            CableGains::rotortm_snapdragonfly(),
+            d,
+        )
+        .unwrap();
+        g.bench_function(name, |b| {
+            b.iter(|| ctrl.update(0.0, black_box(&payload), black_box(&cables), black_box(&r)))
+        });
+    }
+    let sc =
+        Scenario::from_toml(hitch_scenario::Registry::standard().scenario("cooperative_circle").unwrap())
+            .unwrap();
+    g.sample_size(10);
+    g.bench_function("cooperative_circle_25s_log_off", |b| b.iter(|| sc.run(RunOptions::default()).unwrap()));
+    g.finish();
+}
+
 #[allow(missing_docs)]
 mod groups {
     use super::*;
@@ -472,6 +534,7 @@ mod groups {
         tether,
         slung,
         contact,
+        cooperative,
         closed_loop,
         trajectory
     );

@@ -661,3 +661,78 @@ fn a_load_or_a_pull_the_vehicle_cannot_hold_with_room_to_steer_is_refused_with_i
         &["`tether.steady_link_force` = 500 N", "holding the start against the link's pull", "at most 90 %"],
     );
 }
+
+/// The cooperative family's checks, each naming its field.
+mod cooperative {
+    use super::{assert_mentions, err};
+
+    fn circle() -> String {
+        hitch_scenario::Registry::standard().scenario("cooperative_circle").unwrap().to_string()
+    }
+
+    #[test]
+    fn an_attachment_off_the_payload_names_the_cable() {
+        let m = err(&circle().replace("attach = [0.3083, 0.0, 0.01125]", "attach = [0.5, 0.0, 0.01125]"));
+        assert_mentions(&m, &["cooperative.cables[1].attach", "0.5", "payload_extent"]);
+    }
+
+    #[test]
+    fn a_cable_shorter_than_its_vehicle_names_its_length() {
+        let text = circle();
+        let i = text.find("length = 1.0").unwrap();
+        let short = format!("{}length = 0.1{}", &text[..i], &text[i + "length = 1.0".len()..]);
+        let m = err(&short);
+        assert_mentions(&m, &["cooperative.cables[0].length", "0.1", "rotor span"]);
+    }
+
+    #[test]
+    fn vehicles_hanging_too_close_name_the_cable() {
+        // Attachment 2 moved next to attachment 0: their vehicles would touch.
+        let m =
+            err(&circle().replace("attach = [-0.1540, 0.267, 0.01125]", "attach = [-0.1540, -0.2, 0.01125]"));
+        assert_mentions(&m, &["cooperative.cables[2]", "vehicle 0", "arm lengths"]);
+    }
+
+    #[test]
+    fn a_vehicle_list_not_one_per_cable_names_it() {
+        let m = err(&circle().replace(
+            "[cooperative]\n",
+            "[cooperative]\nvehicles = [\"snapdragonfly\", \"snapdragonfly\"]\n",
+        ));
+        assert_mentions(&m, &["cooperative.vehicles", "2 presets", "one per cable: 3"]);
+    }
+
+    #[test]
+    fn a_point_mass_held_off_its_centre_names_the_attachment() {
+        let text = circle();
+        let i = text.find("payload_inertia").unwrap();
+        let j = i + text[i..].find('\n').unwrap() + 1;
+        let m = err(&format!("{}{}", &text[..i], &text[j..]));
+        assert_mentions(&m, &["cooperative.cables[0].attach", "point-mass"]);
+    }
+
+    #[test]
+    fn a_payload_out_of_reach_names_the_start() {
+        let m =
+            err(&circle().replace("[cooperative]\n", "[cooperative]\npayload_start = [0.5, 0.0, -1.0]\n"));
+        assert_mentions(&m, &["cooperative.payload_start", "within every cable's reach"]);
+    }
+
+    #[test]
+    fn an_unknown_split_and_bad_bounds_name_their_fields() {
+        let m = err(&format!("{}\n[cooperative.distribution]\ntype = \"even\"\n", circle()));
+        assert_mentions(&m, &["cooperative.distribution.type", "even", "bounded"]);
+        let m = err(&format!(
+            "{}\n[cooperative.distribution]\ntype = \"bounded\"\nt_min = 2.0\nt_max = 1.0\n",
+            circle()
+        ));
+        assert_mentions(&m, &["cooperative.distribution.t_max", "t_min"]);
+    }
+
+    #[test]
+    fn an_estimator_other_than_the_truth_is_refused() {
+        let m =
+            err(&circle().replace("[controller]\n", "[estimator]\ntype = \"mocap_imu\"\n\n[controller]\n"));
+        assert_mentions(&m, &["estimator.type", "truth"]);
+    }
+}

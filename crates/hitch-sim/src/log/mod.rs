@@ -20,7 +20,12 @@
 //! | `/controller` | `hitch.ControllerDiagnostics` | the controller's named signals, faults and the command of every upper layer |
 //! | `/events` | `hitch.Event` | start, plant events (with payload), controller faults, estimator health, divergence, interruption, end |
 //!
-//! Probes ([`crate::probe`]) add channels of their own and entities to `/scene`.
+//! Probes ([`crate::probe`]) add channels of their own and entities to `/scene`. A family that
+//! runs its own loop writes what fits it: the cooperative family's log has the payload as
+//! `base_link` (`/state`, `/reference`), a frame per vehicle (`vehicle_0`, …; written with
+//! [`McapLog::transform`]), the payload, cables and vehicles in `/scene` (no vehicle drawn at
+//! `base_link`: [`McapLog::without_vehicle`]), and every vehicle's state, command and cable in
+//! its `/cooperative` channel instead of one `/command`.
 //!
 //! Every `/scene` message is complete (vehicle, path and the latest entity of every id): a viewer
 //! that seeks shows only the latest message of a topic, and still sees the whole scene.

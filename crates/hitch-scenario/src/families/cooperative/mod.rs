@@ -176,6 +176,9 @@ impl Family for CooperativeFamily {
             },
         ]
     }
+    fn campaigns(&self) -> Vec<(&'static str, &'static str)> {
+        vec![("cooperative_circle_mc", include_str!("campaigns/cooperative_circle_mc.toml"))]
+    }
     fn load(&self, cx: &LoadContext<'_>, section: Section<'_>) -> Result<Box<dyn Setup>, SimError> {
         let spec: CooperativeSpec = section.require(self.kind())?;
         if cx.file.estimator.kind != "truth" {
@@ -205,6 +208,17 @@ impl Family for CooperativeFamily {
                 v.params().mass * cx.gravity + share,
                 v.params(),
             )?;
+        }
+        // The start, checked now (the payload within every cable's reach): at the reference's
+        // start, or over cooperative.payload_start when there is no [reference].
+        let p0 = if cx.file.reference.kind.is_empty() {
+            spec.payload_start.map(nalgebra::Vector3::from)
+        } else {
+            use hitch_core::Trajectory;
+            Some(cx.file.reference.build()?.eval(0.0).p)
+        };
+        if let Some(p0) = p0 {
+            setup.initial_state(&p0)?;
         }
         setup.own = cx.own_controller;
         Ok(Box::new(setup))

@@ -44,6 +44,10 @@ struct VehicleMsg {
     q_wb: [f64; 4],
     w_b: [f64; 3],
     thrust: f64,
+    /// The body torque commanded (ideal actuation), else empty.
+    torque_b: Vec<f64>,
+    /// The rotor thrusts commanded (rotor actuation), else empty.
+    rotor_thrusts: Vec<f64>,
     tension: f64,
     taut: bool,
 }
@@ -147,9 +151,9 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
     };
     let team_ch = match log.as_mut() {
         Some(l) => {
-            use hitch_sim::log::schema::{ARR3, ARR4, NUM};
+            use hitch_sim::log::schema::{ARR3, ARR4, NUM, NUM_ARRAY};
             let vehicle = format!(
-                r#"{{"type":"object","properties":{{"p_w":{ARR3},"v_w":{ARR3},"q_wb":{ARR4},"w_b":{ARR3},"thrust":{NUM},"tension":{NUM},"taut":{{"type":"boolean"}}}}}}"#
+                r#"{{"type":"object","properties":{{"p_w":{ARR3},"v_w":{ARR3},"q_wb":{ARR4},"w_b":{ARR3},"thrust":{NUM},"torque_b":{NUM_ARRAY},"rotor_thrusts":{NUM_ARRAY},"tension":{NUM},"taut":{{"type":"boolean"}}}}}}"#
             );
             let vehicles = format!(r#"{{"type":"array","items":{vehicle}}}"#);
             Some(l.add_json_channel(
@@ -243,6 +247,14 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
                     q_wb: [q.i, q.j, q.k, q.w],
                     w_b: a3(&b.w_b),
                     thrust: thrust_of(ui),
+                    torque_b: match ui {
+                        Actuation::ThrustTorque(c) => a3(&c.torque_b).to_vec(),
+                        Actuation::Rotors(_) => Vec::new(),
+                    },
+                    rotor_thrusts: match ui {
+                        Actuation::Rotors(r) => r.as_slice().to_vec(),
+                        Actuation::ThrustTorque(_) => Vec::new(),
+                    },
                     tension: d.tensions[i],
                     taut: x.vehicles[i].taut,
                 });
