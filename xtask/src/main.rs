@@ -107,6 +107,13 @@ fn bench(args: &[String]) -> Result<bool, String> {
         ("loop/circle_crazyflie_10s_log_off", "circle_crazyflie 10 s loop, log off"),
         ("loop/circle_crazyflie_10s_4_runs_in_lanes", "four circle_crazyflie 10 s loops in lanes, log off"),
         ("loop/circle_crazyflie_10s_log_on", "circle_crazyflie 10 s loop, log on"),
+        (
+            "cooperative/plant_rk4_step_3_vehicles",
+            "cooperative plant's RK4 step (3 vehicles + payload, 1 ms)",
+        ),
+        ("cooperative/controller_update_pseudo_inverse", "cooperative controller update (RotorTM's split)"),
+        ("cooperative/controller_update_bounded", "cooperative controller update (bounded split, clarabel)"),
+        ("cooperative/cooperative_circle_25s_log_off", "cooperative_circle 25 s loop, log off"),
     ];
     println!("\n| benchmark | median |\n|---|---|");
     for (id, name) in rows {
