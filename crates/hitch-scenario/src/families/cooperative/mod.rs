@@ -106,6 +106,7 @@ impl Family for CooperativeFamily {
             ("cooperative_hover", include_str!("scenarios/cooperative_hover.toml")),
             ("cooperative_circle", include_str!("scenarios/cooperative_circle.toml")),
             ("cooperative_circle_bounded", include_str!("scenarios/cooperative_circle_bounded.toml")),
+            ("cooperative_figure_eight", include_str!("scenarios/cooperative_figure_eight.toml")),
             ("cooperative_mass_error", include_str!("scenarios/cooperative_mass_error.toml")),
             ("cooperative_snap", include_str!("scenarios/cooperative_snap.toml")),
         ]
@@ -152,6 +153,15 @@ impl Family for CooperativeFamily {
                 criteria: vec![
                     c("samples_outside_tension_bounds", Bound::AtMost(0.0), "hitch requirement: the bounded split's bounds hold on the plant's tensions at every control step (RotorTM's split stays within them on this circle too: 0.907-0.912 N in cooperative.circle)"),
                     c("rms_payload_err_m", Bound::AtMost(0.03), "hitch requirement: as cooperative.circle"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.figure_eight".into(),
+                title: "the triangular payload along a 2 m × 1 m figure-eight rising and falling 0.2 m every 12 s".into(),
+                scenario: "cooperative_figure_eight",
+                criteria: vec![
+                    c("rms_payload_err_m", Bound::AtMost(0.06), "hitch requirement: the payload within 6 cm RMS once on the eight (4.71 cm measured, 0.83 m/s at most; RotorTM's controller feeds forward the reference's acceleration only)"),
+                    c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
                 ],
             },
             CaseSpec {
