@@ -243,6 +243,9 @@ pub struct CooperativeDiagnostics {
     pub mu: Vec<Vector3<f64>>,
     /// The wrench the commanded forces make, minus the one asked for (norm, N and N·m).
     pub wrench_residual: f64,
+    /// The bounded split's solver gave no solution at this update, and the least-norm split
+    /// (unbounded) was flown instead.
+    pub split_failed: bool,
 }
 
 /// Why a distribution failed.
@@ -385,7 +388,9 @@ impl CooperativeController {
     ) -> Vec<ThrustTorqueCmd> {
         let (force, moment, a_d) = self.payload_wrench(payload, r);
         let rot = payload.q_wb.to_rotation_matrix().into_inner();
-        let mu = self.distribute(&rot, &force, &moment).unwrap_or_else(|_| {
+        let split = self.distribute(&rot, &force, &moment);
+        let split_failed = split.is_err();
+        let mu = split.unwrap_or_else(|_| {
             // No solution from the solver: the least-norm split, unbounded.
             let nu = &self.p_pinv * {
                 let mut w = DVector::zeros(6);
@@ -442,7 +447,7 @@ impl CooperativeController {
                 ThrustTorqueCmd { thrust, torque_b: torque }
             })
             .collect();
-        self.last = CooperativeDiagnostics { force, moment, mu, wrench_residual: residual };
+        self.last = CooperativeDiagnostics { force, moment, mu, wrench_residual: residual, split_failed };
         out
     }
 

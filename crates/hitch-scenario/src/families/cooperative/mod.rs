@@ -51,7 +51,9 @@
 //! reach (nearer than a cable's length: that cable starts slack). The checks name the field: an
 //! attachment outside `payload_extent`, a cable shorter than its vehicle's rotor span (the
 //! vehicle would not clear the payload), two vehicles hanging closer than their arm lengths,
-//! `vehicles` not one per cable, a point-mass payload held off its centre.
+//! `vehicles` not one per cable, a point-mass payload held off its centre. (A point mass hangs
+//! under one vehicle: several over vertical cables would share one spot, and are refused as too
+//! close; the plant itself takes any number, `hitch_dynamics::cooperative`.)
 //!
 //! A generic stack on each vehicle follows the payload's reference raised to where that vehicle
 //! hangs (its attachment plus its cable's length straight up); its model is `[vehicle]`'s, so
@@ -64,7 +66,8 @@
 //! (at the control rate from `score.from`; a slack cable counts as 0), `max_payload_tilt_deg`,
 //! `slack_events`, `taut_events`, `max_taut_impulse_ns`; under the cooperative controller
 //! `max_wrench_residual` (the split's wrench against the one asked) and, with the bounded split,
-//! `samples_outside_tension_bounds`.
+//! `samples_outside_tension_bounds` and `split_failures` (control steps at which the cone
+//! program gave no solution and the unbounded least-norm split was flown instead).
 
 mod run;
 mod section;

@@ -145,6 +145,11 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
             let pts: Vec<Vector3<f64>> =
                 (0..=200).map(|k| reference.eval(cfg.duration * k as f64 / 200.0).p).collect();
             l.log_path(0.0, &pts)?;
+            l.event(
+                0.0,
+                "start",
+                &format!("{} vehicles carrying the payload", plant.vehicle_models().len()),
+            )?;
             Some(l)
         }
         None => None,
@@ -173,12 +178,12 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
     let mut trace = Vec::new();
     let (mut t_lo, mut t_hi, mut residual) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
     let mut outside = 0u64;
+    let mut split_failures = 0u64;
     let mut max_tilt = 0.0f64;
     let mut termination = Termination::Completed;
     let started = Instant::now();
     let mut progress = opts.progress;
     let mut k = 0u64;
-    let mut env = disturbances.environment(0.0, dt, &plant.payload(&x), &mut rng);
     while k < steps {
         let t = k as f64 * dt;
         if opts.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
@@ -187,6 +192,9 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
         }
         let r = reference.eval(t);
         let payload = plant.payload(&x);
+        // This step's environment (gusts advanced once a step), for the controllers' tensions,
+        // the log and the physics alike.
+        let env = disturbances.environment(t, dt, &payload, &mut rng);
         if k.is_multiple_of(ctrl_every) {
             match &mut pilots {
                 Pilots::Cooperative(c, act) => {
@@ -195,6 +203,7 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
                         u[i] = act[i].update(t, &plant.vehicle(&x, i), &(), &cmds[i]);
                     }
                     residual = residual.max(c.diagnostics().wrench_residual);
+                    split_failures += u64::from(c.diagnostics().split_failed);
                 }
                 Pilots::Generic(stacks, offsets) => {
                     for i in 0..n {
@@ -265,7 +274,6 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
             l.scene_entities(t, scene(setup, &x, t))?;
         }
         // The physics step and its events.
-        env = disturbances.environment(t, dt, &payload, &mut rng);
         x = rk4_step(t, &x, dt, |tt, s| plant.derivative(tt, s, &u, &env));
         let mut ev = Vec::new();
         plant.handle_events(t + dt, &mut x, &u, &env, &mut ev);
@@ -301,8 +309,10 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
     let from = setup.spec.score.from;
     metrics.insert("rms_payload_err_m", recorder.rms_after(from));
     metrics.insert("max_payload_err_m", recorder.max_after(from));
-    metrics.insert("min_tension_n", t_lo);
-    metrics.insert("max_tension_n", t_hi);
+    // No sample scored (score.from past the end): NaN, not ±∞.
+    let scored = |v: f64| if v.is_finite() { v } else { f64::NAN };
+    metrics.insert("min_tension_n", scored(t_lo));
+    metrics.insert("max_tension_n", scored(t_hi));
     metrics.insert("max_payload_tilt_deg", max_tilt.to_degrees());
     let count = |kind: &str| events.iter().filter(|(_, e)| e.kind == kind).count() as f64;
     metrics.insert("slack_events", count("cable_slack"));
@@ -315,6 +325,9 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
     metrics.insert("max_taut_impulse_ns", impulse);
     if let Pilots::Cooperative(..) = pilots {
         metrics.insert("max_wrench_residual", residual);
+    }
+    if let (Pilots::Cooperative(..), Distribution::Bounded(_)) = (&pilots, setup.distribution) {
+        metrics.insert("split_failures", split_failures as f64);
     }
     if let Distribution::Bounded(_) = setup.distribution
         && setup.own
