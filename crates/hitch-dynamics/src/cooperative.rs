@@ -47,7 +47,8 @@
 //! A slack cable's vehicle flies free (`m_i ẍ_i = F_i − m_i g e₃`) and adds nothing to the payload.
 //! The test `the_reduced_model_agrees_with_newton_euler_in_maximal_coordinates` solves the same
 //! system in maximal coordinates (all bodies free, the tensions from the constraints'
-//! accelerations, `(A M⁻¹ Aᵀ) λ = …`) and finds the same accelerations and tensions to 1e-10 (the test's tolerance).
+//! accelerations, `(A M⁻¹ Aᵀ) λ = …`) and finds the same accelerations and tensions to 1e-10
+//! (the test's tolerance).
 //!
 //! ## The hybrid (after each physics step, [`Cooperative::handle_events`])
 //!
