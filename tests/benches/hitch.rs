@@ -489,10 +489,8 @@ fn cooperative(c: &mut Criterion) {
     });
     let cables: Vec<CableObservation> = (0..3)
         .map(|i| {
-            let (xi, _, _) = plant.separation(&x, i);
-            let (_, a_dot) = plant.attachment(&x, i);
-            let (_, vi) = plant.vehicle_pv(&x, i);
-            CableObservation { vehicle: plant.vehicle(&x, i), xi, w: xi.cross(&(a_dot - vi)) }
+            let (xi, w) = plant.cable_rate(&x, i);
+            CableObservation { vehicle: plant.vehicle(&x, i), xi, w }
         })
         .collect();
     let payload = plant.payload(&x);

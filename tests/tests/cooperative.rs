@@ -28,16 +28,12 @@ fn controller(d: Distribution) -> CooperativeController {
     .unwrap()
 }
 
-/// Each cable as the controller reads it: direction from the vehicle to its attachment point,
-/// rate `ω = ξ × (ȧ − ẋ)/l` (taut or slack alike).
+/// Each cable as the controller reads it (`Cooperative::cable_rate`).
 fn observe(plant: &Cooperative, x: &CooperativeState) -> Vec<CableObservation> {
     (0..x.vehicles.len())
         .map(|i| {
-            let (xi, _, _) = plant.separation(x, i);
-            let (_, a_dot) = plant.attachment(x, i);
-            let (_, v) = plant.vehicle_pv(x, i);
-            let l = plant.params().cables[i].length;
-            CableObservation { vehicle: plant.vehicle(x, i), xi, w: xi.cross(&(a_dot - v)) / l }
+            let (xi, w) = plant.cable_rate(x, i);
+            CableObservation { vehicle: plant.vehicle(x, i), xi, w }
         })
         .collect()
 }

@@ -69,7 +69,7 @@
 //! ```
 
 use hitch_core::{FlatReference, ParamError, RigidBodyState, ThrustTorqueCmd, so3};
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
 /// Gravity the RotorTM presets are tuned with (m/s²); the controller takes `g` from its model.
 pub const ROTORTM_GRAVITY: f64 = 9.81;
@@ -262,6 +262,8 @@ pub struct CooperativeController {
     payload_gains: PayloadGains,
     cable_gains: CableGains,
     distribution: Distribution,
+    /// The grasp map `P` and its pseudo-inverse (fixed by the model).
+    grasp: DMatrix<f64>,
     p_pinv: DMatrix<f64>,
     last: CooperativeDiagnostics,
 }
@@ -294,8 +296,8 @@ impl CooperativeController {
                 ));
             }
         }
-        let p = Self::grasp(&model);
-        let p_pinv = p
+        let grasp = Self::grasp(&model);
+        let p_pinv = grasp
             .clone()
             .pseudo_inverse(1e-12)
             .map_err(|e| ParamError::new("cables", e, "attachments that span the wrench"))?;
@@ -304,6 +306,7 @@ impl CooperativeController {
             payload_gains,
             cable_gains,
             distribution,
+            grasp,
             p_pinv,
             last: CooperativeDiagnostics::default(),
         })
@@ -356,25 +359,26 @@ impl CooperativeController {
         force: &Vector3<f64>,
         moment: &Vector3<f64>,
     ) -> Result<Vec<Vector3<f64>>, DistributionError> {
-        let n = self.model.cables.len();
-        let mut w = DVector::zeros(6);
-        w.fixed_rows_mut::<3>(0).copy_from(&(rot.transpose() * force));
-        w.fixed_rows_mut::<3>(3).copy_from(moment);
+        let w = wrench(rot, force, moment);
         match self.distribution {
-            Distribution::PseudoInverse => {
-                let nu = &self.p_pinv * w;
-                Ok((0..n)
-                    .map(|i| {
-                        let mut mu = rot * nu.fixed_rows::<3>(3 * i).into_owned();
-                        if mu.z < 0.0 {
-                            mu.z = 0.0;
-                        }
-                        mu
-                    })
-                    .collect())
-            }
-            Distribution::Bounded(b) => bounded(&Self::grasp(&self.model), rot, &w, &b),
+            Distribution::PseudoInverse => Ok(self
+                .least_norm(rot, &w)
+                .into_iter()
+                .map(|mut mu| {
+                    if mu.z < 0.0 {
+                        mu.z = 0.0;
+                    }
+                    mu
+                })
+                .collect()),
+            Distribution::Bounded(b) => bounded(&self.grasp, rot, &w, &b),
         }
+    }
+
+    /// The least-norm split of the wrench `w = [RᵀF; M]`, unclipped (world frame).
+    fn least_norm(&self, rot: &Matrix3<f64>, w: &DVector<f64>) -> Vec<Vector3<f64>> {
+        let nu = &self.p_pinv * w;
+        (0..self.model.cables.len()).map(|i| rot * nu.fixed_rows::<3>(3 * i).into_owned()).collect()
     }
 
     /// One control step: thrust and torque for every vehicle, in the order of the model's
@@ -390,28 +394,14 @@ impl CooperativeController {
         let rot = payload.q_wb.to_rotation_matrix().into_inner();
         let split = self.distribute(&rot, &force, &moment);
         let split_failed = split.is_err();
-        let mu = split.unwrap_or_else(|_| {
-            // No solution from the solver: the least-norm split, unbounded.
-            let nu = &self.p_pinv * {
-                let mut w = DVector::zeros(6);
-                w.fixed_rows_mut::<3>(0).copy_from(&(rot.transpose() * force));
-                w.fixed_rows_mut::<3>(3).copy_from(&moment);
-                w
-            };
-            (0..self.model.cables.len()).map(|i| rot * nu.fixed_rows::<3>(3 * i).into_owned()).collect()
-        });
-        // The wrench the forces make.
-        let mut made = DVector::zeros(6);
-        let p = Self::grasp(&self.model);
+        // No solution from the solver: the least-norm split, unbounded.
+        let mu = split.unwrap_or_else(|_| self.least_norm(&rot, &wrench(&rot, &force, &moment)));
+        // The wrench the forces make, against the one asked for.
         let mut nu = DVector::zeros(3 * mu.len());
         for (i, m) in mu.iter().enumerate() {
             nu.fixed_rows_mut::<3>(3 * i).copy_from(&(rot.transpose() * m));
         }
-        made += &p * nu;
-        let mut asked = DVector::zeros(6);
-        asked.fixed_rows_mut::<3>(0).copy_from(&(rot.transpose() * force));
-        asked.fixed_rows_mut::<3>(3).copy_from(&moment);
-        let residual = (made - asked).norm();
+        let residual = (&self.grasp * nu - wrench(&rot, &force, &moment)).norm();
         let w = payload.w_b;
         let g = &self.cable_gains;
         let e3 = Vector3::z();
@@ -457,9 +447,12 @@ impl CooperativeController {
     }
 }
 
-/// The payload's attitude as a rotation matrix (a helper for callers holding quaternions).
-pub fn rotation(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
-    q.to_rotation_matrix().into_inner()
+/// The wrench `[RᵀF; M]` in the payload frame, as the grasp map takes it.
+fn wrench(rot: &Matrix3<f64>, force: &Vector3<f64>, moment: &Vector3<f64>) -> DVector<f64> {
+    let mut w = DVector::zeros(6);
+    w.fixed_rows_mut::<3>(0).copy_from(&(rot.transpose() * force));
+    w.fixed_rows_mut::<3>(3).copy_from(moment);
+    w
 }
 
 #[cfg(feature = "cooperative")]

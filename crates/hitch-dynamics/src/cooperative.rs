@@ -72,9 +72,9 @@
 use crate::multirotor::{Multirotor, MultirotorState};
 use hitch_core::command::MAX_ROTORS;
 use hitch_core::error::{check_positive, check_vec3};
-use hitch_core::manifold::{Manifold, TangentVector};
-use hitch_core::{Actuation, Environment, ParamError, PlantEvent, RigidBodyState, S2, so3};
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, SVector, UnitQuaternion, Vector3, Vector6};
+use hitch_core::manifold::Manifold;
+use hitch_core::{Actuation, Environment, ParamError, RigidBodyState, S2};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 /// The payload: a rigid body, or a point mass.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -180,153 +180,6 @@ impl CooperativeParams {
     }
 }
 
-/// One vehicle of a [`CooperativeState`] and its cable.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CableVehicle {
-    /// Cable direction, vehicle to attachment point (taut; while slack, the last taut one).
-    pub xi: S2,
-    /// Its angular velocity (rad/s, world, ⊥ `xi`; zero while slack).
-    pub w: Vector3<f64>,
-    /// Vehicle position while slack (m, world; stale while taut).
-    pub x: Vector3<f64>,
-    /// Vehicle velocity while slack (m/s, world; stale while taut).
-    pub v: Vector3<f64>,
-    /// Vehicle attitude, body to world.
-    pub q_wb: UnitQuaternion<f64>,
-    /// Vehicle body rate (rad/s).
-    pub w_b: Vector3<f64>,
-    /// Rotor speeds (rad/s).
-    pub rotor_speeds: [f64; MAX_ROTORS],
-    /// Whether the cable is taut.
-    pub taut: bool,
-}
-
-/// State of a [`Cooperative`] system.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CooperativeState {
-    /// Payload position (m, world).
-    pub x_l: Vector3<f64>,
-    /// Payload velocity (m/s, world).
-    pub v_l: Vector3<f64>,
-    /// Payload attitude, payload to world.
-    pub q_l: UnitQuaternion<f64>,
-    /// Payload body rate (rad/s, payload frame).
-    pub w_l: Vector3<f64>,
-    /// The vehicles, one per cable.
-    pub vehicles: Vec<CableVehicle>,
-}
-
-/// Size of one vehicle's tangent: cable (6), free vehicle (6), attitude and rate (6), rotors.
-pub const VEHICLE_TANGENT: usize = 18 + MAX_ROTORS;
-
-const I_XI: usize = 0;
-const I_W: usize = 3;
-const I_X: usize = 6;
-const I_V: usize = 9;
-const I_TH: usize = 12;
-const I_WB: usize = 15;
-const I_ROT: usize = 18;
-
-/// Tangent of [`CooperativeState`]: the payload's `[ẋ_L, v̇_L, Ω, Ω̇]` and per vehicle
-/// `[ω (ξ's rate), ω̇, ẋ, v̇, ω_b, ω̇_b, rotor-speed rates]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CooperativeTangent {
-    /// The payload's part.
-    pub payload: SVector<f64, 12>,
-    /// Each vehicle's part.
-    pub vehicles: Vec<SVector<f64, VEHICLE_TANGENT>>,
-}
-
-impl CooperativeTangent {
-    /// Zero for `n` vehicles.
-    pub fn zeros(n: usize) -> Self {
-        Self { payload: SVector::zeros(), vehicles: vec![SVector::zeros(); n] }
-    }
-}
-
-impl TangentVector for CooperativeTangent {
-    #[inline]
-    fn axpy(&mut self, a: f64, other: &Self) {
-        self.payload += other.payload * a;
-        for (s, o) in self.vehicles.iter_mut().zip(&other.vehicles) {
-            *s += o * a;
-        }
-    }
-    #[inline]
-    fn scaled(&self, a: f64) -> Self {
-        Self { payload: self.payload * a, vehicles: self.vehicles.iter().map(|v| v * a).collect() }
-    }
-    fn is_finite(&self) -> bool {
-        self.payload.iter().all(|v| v.is_finite())
-            && self.vehicles.iter().all(|v| v.iter().all(|c| c.is_finite()))
-    }
-}
-
-fn v3<const N: usize>(d: &SVector<f64, N>, i: usize) -> Vector3<f64> {
-    Vector3::new(d[i], d[i + 1], d[i + 2])
-}
-
-impl Manifold for CooperativeState {
-    type Tangent = CooperativeTangent;
-
-    fn retract(&self, d: &CooperativeTangent) -> Self {
-        let p = &d.payload;
-        let vehicles = self
-            .vehicles
-            .iter()
-            .zip(&d.vehicles)
-            .map(|(s, d)| {
-                let mut rotor_speeds = s.rotor_speeds;
-                for (i, w) in rotor_speeds.iter_mut().enumerate() {
-                    *w += d[I_ROT + i];
-                }
-                CableVehicle {
-                    xi: s.xi.retract(&v3(d, I_XI)),
-                    w: s.w + v3(d, I_W),
-                    x: s.x + v3(d, I_X),
-                    v: s.v + v3(d, I_V),
-                    q_wb: so3::compose(&s.q_wb, &v3(d, I_TH)),
-                    w_b: s.w_b + v3(d, I_WB),
-                    rotor_speeds,
-                    taut: s.taut,
-                }
-            })
-            .collect();
-        Self {
-            x_l: self.x_l + v3(p, 0),
-            v_l: self.v_l + v3(p, 3),
-            q_l: so3::compose(&self.q_l, &v3(p, 6)),
-            w_l: self.w_l + v3(p, 9),
-            vehicles,
-        }
-    }
-
-    fn dexp_inv(&self, delta: &CooperativeTangent, v: &CooperativeTangent) -> CooperativeTangent {
-        let mut out = v.clone();
-        out.payload
-            .fixed_rows_mut::<3>(6)
-            .copy_from(&so3::right_jacobian_inv_mul(&v3(&delta.payload, 6), &v3(&v.payload, 6)));
-        for ((o, s), (dl, vv)) in
-            out.vehicles.iter_mut().zip(&self.vehicles).zip(delta.vehicles.iter().zip(&v.vehicles))
-        {
-            o.fixed_rows_mut::<3>(I_XI).copy_from(&s.xi.dexp_inv(&v3(dl, I_XI), &v3(vv, I_XI)));
-            o.fixed_rows_mut::<3>(I_TH).copy_from(&so3::right_jacobian_inv_mul(&v3(dl, I_TH), &v3(vv, I_TH)));
-        }
-        out
-    }
-
-    fn is_finite(&self) -> bool {
-        [self.x_l, self.v_l, self.w_l].iter().all(|v| v.iter().all(|c| c.is_finite()))
-            && self.q_l.coords.iter().all(|c| c.is_finite())
-            && self.vehicles.iter().all(|s| {
-                [s.w, s.x, s.v, s.w_b].iter().all(|v| v.iter().all(|c| c.is_finite()))
-                    && s.xi.is_finite()
-                    && s.q_wb.coords.iter().all(|c| c.is_finite())
-                    && s.rotor_speeds.iter().all(|c| c.is_finite())
-            })
-    }
-}
-
 /// What [`Cooperative::dynamics`] returns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CooperativeDynamics {
@@ -341,25 +194,12 @@ pub struct CooperativeDynamics {
     pub a: Vec<Vector3<f64>>,
     /// Per vehicle: `ω̇` of its cable (rad/s², zero while slack).
     pub w_dot: Vec<Vector3<f64>>,
-    /// Per vehicle: the torque on it (N·m, body) and its rotor-speed rates.
+    /// Per vehicle: the torque on it (N·m, body).
     pub torque_b: Vec<Vector3<f64>>,
     /// Per vehicle: rotor-speed rates (rad/s²).
     pub rotor_rates: Vec<[f64; MAX_ROTORS]>,
     /// Per vehicle: its rigid-body state.
     pub bodies: Vec<RigidBodyState>,
-}
-
-/// What [`Cooperative::tighten`] did: `(cable, impulse N·s)` pairs.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Tightening {
-    /// The cables made taut, with their impulses.
-    pub tightened: Vec<(usize, f64)>,
-    /// The cables already taut, with the impulses they carried.
-    pub carried: Vec<(usize, f64)>,
-    /// Taut cables that went slack (their impulse would have pushed).
-    pub slackened: Vec<(usize, f64)>,
-    /// Cables asked for that stay slack (closing: their impulse would have pulled them in).
-    pub left_slack: Vec<usize>,
 }
 
 /// `N` multirotors carrying a payload on `N` cables; see the module docs.
@@ -368,11 +208,6 @@ pub struct Cooperative {
     vehicles: Vec<Multirotor>,
     params: CooperativeParams,
     inertia_inv: Matrix3<f64>,
-}
-
-/// A discrete change [`Cooperative::handle_events`] made.
-fn event(kind: &'static str, detail: String, cable: usize, name: &'static str, value: f64) -> PlantEvent {
-    PlantEvent::new(kind, detail).with("cable", cable as f64).with(name, value)
 }
 
 impl Cooperative {
@@ -635,195 +470,14 @@ impl Cooperative {
         (xi, d, xi.dot(&(a_dot - v)))
     }
 
-    /// The perfectly inelastic impulse that makes every cable in `set` stop stretching, applied
-    /// to `x` (module docs), with the impulses `λ_i` (N·s) in the order of `set`. The vehicles of
-    /// `set` must be slack or taut consistently with `x`; the result holds their velocities in
-    /// `v` (and the payload's in `v_l`, `w_l`).
-    fn impulse(&self, x: &mut CooperativeState, set: &[usize]) -> Vec<f64> {
-        let n = self.vehicles.len();
-        let (ml, point) = (self.params.payload.mass, self.params.payload.is_point_mass());
-        let rot = x.q_l.to_rotation_matrix().into_inner();
-        // ν = [v_L, Ω, v_1 … v_N]; M⁻¹ block diagonal.
-        let dim = 6 + 3 * n;
-        let mut nu = DVector::zeros(dim);
-        nu.fixed_rows_mut::<3>(0).copy_from(&x.v_l);
-        nu.fixed_rows_mut::<3>(3).copy_from(&x.w_l);
-        for i in 0..n {
-            nu.fixed_rows_mut::<3>(6 + 3 * i).copy_from(&self.vehicle_pv(x, i).1);
-        }
-        let mut rows = DMatrix::zeros(set.len(), dim);
-        for (r, &i) in set.iter().enumerate() {
-            let (xi, _, _) = self.separation(x, i);
-            let rho = self.params.cables[i].attach;
-            // ξᵀ(v_L − R [ρ]× Ω − v_i) = ξᵀ v_L + (ρ × Rᵀξ)ᵀ Ω − ξᵀ v_i.
-            let rot_part = rho.cross(&(rot.transpose() * xi));
-            for k in 0..3 {
-                rows[(r, k)] = xi[k];
-                rows[(r, 3 + k)] = if point { 0.0 } else { rot_part[k] };
-                rows[(r, 6 + 3 * i + k)] = -xi[k];
-            }
-        }
-        let mut minv_full = DMatrix::zeros(dim, dim);
-        for k in 0..3 {
-            minv_full[(k, k)] = 1.0 / ml;
-        }
-        minv_full.view_mut((3, 3), (3, 3)).copy_from(&self.inertia_inv);
-        for i in 0..n {
-            let mi = 1.0 / self.vehicles[i].params().mass;
-            for k in 0..3 {
-                minv_full[(6 + 3 * i + k, 6 + 3 * i + k)] = mi;
-            }
-        }
-        let delassus = &rows * &minv_full * rows.transpose();
-        let lambda =
-            delassus.cholesky().map(|c| c.solve(&(&rows * &nu))).unwrap_or_else(|| DVector::zeros(set.len()));
-        let nu = &nu - &minv_full * rows.transpose() * &lambda;
-        x.v_l = nu.fixed_rows::<3>(0).into_owned();
-        if !point {
-            x.w_l = nu.fixed_rows::<3>(3).into_owned();
-        }
-        for i in 0..n {
-            x.vehicles[i].v = nu.fixed_rows::<3>(6 + 3 * i).into_owned();
-        }
-        lambda.iter().copied().collect()
-    }
-
-    /// After a physics step: slacken the cables that would push, make taut those that reached
-    /// their length (module docs), one event per change (`cable_slack` with `tension_N`,
-    /// `cable_taut` with `impulse_Ns`, each with its `cable` index).
-    pub fn handle_events(
-        &self,
-        t: f64,
-        x: &mut CooperativeState,
-        u: &[Actuation],
-        env: &Environment,
-        events: &mut Vec<PlantEvent>,
-    ) {
-        let n = self.vehicles.len();
-        // Taut to slack, the most negative tension first.
-        loop {
-            let d = self.dynamics(x, u, env);
-            let worst = (0..n)
-                .filter(|&i| x.vehicles[i].taut && d.tensions[i] < 0.0)
-                .min_by(|&a, &b| d.tensions[a].total_cmp(&d.tensions[b]));
-            let Some(i) = worst else { break };
-            let (p, v) = self.vehicle_pv(x, i);
-            let s = &mut x.vehicles[i];
-            s.x = p;
-            s.v = v;
-            s.w = Vector3::zeros();
-            s.taut = false;
-            events.push(event(
-                "cable_slack",
-                format!("cable {i} went slack at t = {t:.3} s (its tension would be {:.3} N)", d.tensions[i]),
-                i,
-                "tension_N",
-                d.tensions[i],
-            ));
-        }
-        // Slack to taut: at its length and stretching (one that just went slack sits at its
-        // length, moving in).
-        let reached: Vec<usize> = (0..n)
-            .filter(|&i| {
-                let (_, d, rate) = self.separation(x, i);
-                !x.vehicles[i].taut && d >= self.params.cables[i].length && rate > 0.0
-            })
-            .collect();
-        if reached.is_empty() {
-            return;
-        }
-        let out = self.tighten(x, &reached);
-        for (i, lambda) in out.slackened {
-            events.push(event(
-                "cable_slack",
-                format!("cable {i} went slack at t = {t:.3} s (in another cable's impulse)"),
-                i,
-                "impulse_Ns",
-                lambda,
-            ));
-        }
-        for (i, lambda) in out.tightened {
-            events.push(event(
-                "cable_taut",
-                format!("cable {i} became taut at t = {t:.3} s: impulse {lambda:.4} N s"),
-                i,
-                "impulse_Ns",
-                lambda,
-            ));
-        }
-    }
-
-    /// Make the slack cables `reached` taut (each at its length, or just past it): the
-    /// perfectly inelastic impulse over every cable taut after it (module docs), the vehicles of
-    /// `reached` moved back onto their spheres, the state back in reduced coordinates. A cable
-    /// of `reached` whose impulse would pull it in is left slack (it is closing); a taut cable
-    /// whose impulse would have to push goes slack.
-    pub fn tighten(&self, x: &mut CooperativeState, reached: &[usize]) -> Tightening {
-        let n = self.vehicles.len();
-        let mut reached: Vec<usize> =
-            reached.iter().copied().filter(|&i| i < n && !x.vehicles[i].taut).collect();
-        let mut out = Tightening::default();
-        // Every vehicle in maximal coordinates.
-        for i in 0..n {
-            let (p, v) = self.vehicle_pv(x, i);
-            x.vehicles[i].x = p;
-            x.vehicles[i].v = v;
-        }
-        loop {
-            let mut set: Vec<usize> = (0..n).filter(|&i| x.vehicles[i].taut).collect();
-            set.extend(&reached);
-            let mut trial = x.clone();
-            let lambda = self.impulse(&mut trial, &set);
-            match (0..set.len())
-                .filter(|&k| lambda[k] < -1e-12)
-                .min_by(|&a, &b| lambda[a].total_cmp(&lambda[b]))
-            {
-                None => {
-                    *x = trial;
-                    out.tightened = set
-                        .iter()
-                        .zip(&lambda)
-                        .filter(|(i, _)| reached.contains(i))
-                        .map(|(i, l)| (*i, *l))
-                        .collect();
-                    out.carried = set
-                        .iter()
-                        .zip(&lambda)
-                        .filter(|(i, _)| !reached.contains(i))
-                        .map(|(i, l)| (*i, *l))
-                        .collect();
-                    break;
-                }
-                Some(k) => {
-                    let i = set[k];
-                    if let Some(pos) = reached.iter().position(|&r| r == i) {
-                        reached.remove(pos);
-                        out.left_slack.push(i);
-                    } else {
-                        x.vehicles[i].taut = false;
-                        x.vehicles[i].w = Vector3::zeros();
-                        out.slackened.push((i, lambda[k]));
-                    }
-                }
-            }
-        }
-        // Back to the reduced coordinates: taut cables by their direction and rate, the reached
-        // vehicles moved back onto their spheres.
-        for i in 0..n {
-            if !(x.vehicles[i].taut || reached.contains(&i)) {
-                continue;
-            }
-            let l = self.params.cables[i].length;
-            let (a, a_dot) = self.attachment(x, i);
-            let r = a - x.vehicles[i].x;
-            let xi = r.try_normalize(1e-12).unwrap_or(x.vehicles[i].xi.vec());
-            let s = &mut x.vehicles[i];
-            s.xi = S2::new(xi).unwrap_or(s.xi);
-            s.w = xi.cross(&(a_dot - s.v)) / l;
-            s.taut = true;
-            s.x = a - xi * l;
-        }
-        out
+    /// Cable `i`'s direction `ξ_i` (vehicle to attachment point) and its angular velocity
+    /// `ω_i = ξ_i × (ȧ_i − ẋ_i)/l_i` (rad/s, world): the state's own while taut, what the
+    /// geometry gives while slack (what a controller reads of the cable).
+    pub fn cable_rate(&self, x: &CooperativeState, i: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let (xi, _, _) = self.separation(x, i);
+        let (_, a_dot) = self.attachment(x, i);
+        let (_, v) = self.vehicle_pv(x, i);
+        (xi, xi.cross(&(a_dot - v)) / self.params.cables[i].length)
     }
 
     /// Check a state before a run: finite, slack vehicles within their cables' reach, taut
@@ -894,6 +548,12 @@ impl Cooperative {
         e
     }
 }
+
+mod events;
+mod state;
+pub use events::Tightening;
+pub use state::{CableVehicle, CooperativeState, CooperativeTangent, VEHICLE_TANGENT};
+use state::{I_ROT, I_TH, I_V, I_W, I_WB, I_X, I_XI};
 
 #[cfg(test)]
 mod tests;

@@ -6,7 +6,7 @@ use crate::params;
 use approx::assert_relative_eq;
 use hitch_core::command::ThrustTorqueCmd;
 use hitch_core::integrate::rk4_step;
-use hitch_core::{GRAVITY, Wrench};
+use hitch_core::{GRAVITY, Wrench, so3};
 
 /// A deterministic stream in [−1, 1) (a 64-bit LCG).
 fn stream(seed: u64) -> impl FnMut() -> f64 {
@@ -53,6 +53,21 @@ fn random_state(plant: &Cooperative, taut: &[bool], seed: u64) -> CooperativeSta
         }
     }
     x
+}
+
+/// Each vehicle's thrust: its weight and its cable's tension `t[i]`, level, no torque.
+fn hover_thrusts(plant: &Cooperative, t: &[f64]) -> Vec<Actuation> {
+    plant
+        .vehicle_models()
+        .iter()
+        .zip(t)
+        .map(|(v, ti)| {
+            Actuation::ThrustTorque(ThrustTorqueCmd {
+                thrust: v.params().mass * GRAVITY + ti,
+                torque_b: Vector3::zeros(),
+            })
+        })
+        .collect()
 }
 
 fn thrusts(plant: &Cooperative, seed: u64) -> Vec<Actuation> {
@@ -241,17 +256,7 @@ fn the_triangle_hangs_in_hover_with_the_static_tensions_of_the_closed_form() {
     // The hanging state is an equilibrium: the tensions of the dynamics are the static ones, and
     // nothing moves over 2 s with each vehicle's thrust its weight plus its cable's tension.
     let mut x = plant.hanging_state(Vector3::new(0.0, 0.0, 1.0)).unwrap();
-    let u: Vec<Actuation> = plant
-        .vehicle_models()
-        .iter()
-        .zip(&t)
-        .map(|(v, ti)| {
-            Actuation::ThrustTorque(ThrustTorqueCmd {
-                thrust: v.params().mass * GRAVITY + ti,
-                torque_b: Vector3::zeros(),
-            })
-        })
-        .collect();
+    let u = hover_thrusts(&plant, &t);
     let env = Environment::default();
     let d = plant.dynamics(&x, &u, &env);
     for i in 0..3 {
@@ -326,17 +331,7 @@ fn a_cable_that_would_push_goes_slack_and_the_others_hold_the_payload() {
     // the payload pivots about the other two attachments and its tip falls faster than g, like
     // the free end of a pivoted rod.)
     let t = plant.static_tensions(GRAVITY).unwrap();
-    let mut u: Vec<Actuation> = plant
-        .vehicle_models()
-        .iter()
-        .zip(&t)
-        .map(|(v, ti)| {
-            Actuation::ThrustTorque(ThrustTorqueCmd {
-                thrust: v.params().mass * GRAVITY + ti,
-                torque_b: Vector3::zeros(),
-            })
-        })
-        .collect();
+    let mut u = hover_thrusts(&plant, &t);
     x.vehicles[1].q_wb = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
     u[1] = Actuation::ThrustTorque(ThrustTorqueCmd { thrust: 3.0, torque_b: Vector3::zeros() });
     let env = Environment::default();

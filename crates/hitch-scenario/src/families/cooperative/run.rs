@@ -69,17 +69,15 @@ fn thrust_of(u: &Actuation) -> f64 {
     }
 }
 
-/// Each cable as a controller reads it: direction from the vehicle to its attachment point and
-/// rate `ω = ξ × (ȧ − ẋ)/l` (taut or slack alike).
+/// Each cable as a controller reads it ([`Cooperative::cable_rate`]).
+///
+/// [`Cooperative::cable_rate`]: hitch_dynamics::cooperative::Cooperative::cable_rate
 fn observe(setup: &CooperativeSetup, x: &CooperativeState) -> Vec<CableObservation> {
     let plant = &setup.plant;
     (0..x.vehicles.len())
         .map(|i| {
-            let (xi, _, _) = plant.separation(x, i);
-            let (_, a_dot) = plant.attachment(x, i);
-            let (_, v) = plant.vehicle_pv(x, i);
-            let l = plant.params().cables[i].length;
-            CableObservation { vehicle: plant.vehicle(x, i), xi, w: xi.cross(&(a_dot - v)) / l }
+            let (xi, w) = plant.cable_rate(x, i);
+            CableObservation { vehicle: plant.vehicle(x, i), xi, w }
         })
         .collect()
 }
