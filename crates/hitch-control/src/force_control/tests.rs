@@ -1,5 +1,7 @@
 use super::*;
+use crate::model::VehicleModel;
 use approx::assert_relative_eq;
+use cascade::euler;
 use nalgebra::UnitQuaternion;
 
 fn model() -> VehicleModel {
