@@ -4,8 +4,8 @@
 //! each step), the controller at 100 Hz as in RotorTM.
 
 use hitch_control::cooperative::{
-    CableGains, CableObservation, CooperativeController, CooperativeModel, Distribution, PayloadGains,
-    TensionBounds,
+    CableFeedforward, CableGains, CableObservation, CooperativeController, CooperativeModel, Distribution,
+    PayloadGains, TensionBounds,
 };
 use hitch_core::integrate::rk4_step;
 use hitch_core::{Actuation, Environment, FlatReference, PlantEvent};
@@ -146,4 +146,101 @@ fn the_triangle_follows_a_circle_within_two_centimetres_with_either_split() {
     // Measured: 1.2 cm with either split (the circle's 0.18 m/s² leaves the bounds slack).
     assert!(f.max < 0.02 && g.max < 0.02, "{} {}", f.max, g.max);
     assert!(g.t_min >= b.t_min && g.t_max <= b.t_max);
+}
+
+/// A smooth payload path with every derivative to snap exact: a Lissajous in the plane and a
+/// bob in height (amplitudes small enough for every cable to stay taut).
+fn lissajous(t: f64) -> FlatReference {
+    let (w1, w2, w3) = (1.1, 0.7, 1.9);
+    let (a, b, h) = (0.6, 0.4, 0.15);
+    let d = |k: i32| {
+        // dᵏ/dtᵏ of (a sin w1 t, b sin w2 t, h cos w3 t).
+        let s = |amp: f64, w: f64, cos: bool| {
+            let ph = t * w
+                + f64::from(k) * std::f64::consts::FRAC_PI_2
+                + if cos { std::f64::consts::FRAC_PI_2 } else { 0.0 };
+            amp * w.powi(k) * ph.sin()
+        };
+        Vector3::new(s(a, w1, false), s(b, w2, false), s(h, w3, true))
+    };
+    FlatReference {
+        p: d(0) + Vector3::z(),
+        v: d(1),
+        a: d(2),
+        j: d(3),
+        s: d(4),
+        yaw: 0.3,
+        ..FlatReference::default()
+    }
+}
+
+#[test]
+fn the_flatness_maps_states_and_forces_put_into_the_plant_give_the_maps_accelerations() {
+    // Two derivations of the same motion: the map (from the payload's reference down, the
+    // controller crate) and the plant's reduced Newton–Euler equations (from the forces up).
+    let plant = plant();
+    let c = controller(Distribution::PseudoInverse);
+    let env = Environment { gravity: 9.81, ..Environment::default() };
+    for t in [0.0, 0.8, 2.3, 4.1, 6.6] {
+        let r = lissajous(t);
+        let flat = c.flat_cables(&r).unwrap();
+        let q_l = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), r.yaw);
+        let mut x = plant.hanging_state(r.p).unwrap();
+        x.v_l = r.v;
+        x.q_l = q_l;
+        let mut u = Vec::new();
+        for (s, f) in x.vehicles.iter_mut().zip(&flat) {
+            s.xi = hitch_core::S2::new(f.xi).unwrap();
+            s.w = f.w;
+            // Body z along the rotors' force, which the ideal actuation makes exactly.
+            let z = f.force.normalize();
+            s.q_wb = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &z).unwrap();
+            s.w_b = Vector3::zeros();
+            u.push(Actuation::ThrustTorque(hitch_core::ThrustTorqueCmd {
+                thrust: f.force.norm(),
+                torque_b: Vector3::zeros(),
+            }));
+        }
+        for (i, f) in flat.iter().enumerate() {
+            let (p, v) = plant.vehicle_pv(&x, i);
+            assert!((p - f.position).norm() < 1e-12 && (v - f.velocity).norm() < 1e-12);
+        }
+        let d = plant.dynamics(&x, &u, &env);
+        assert!((d.a_l - r.a).norm() < 1e-9, "t = {t}: payload {:?} against {:?}", d.a_l, r.a);
+        assert!(d.w_l_dot.norm() < 1e-9, "t = {t}: the payload turns: {:?}", d.w_l_dot);
+        for (i, f) in flat.iter().enumerate() {
+            assert!(
+                (d.tensions[i] - f.tension).abs() < 1e-9,
+                "t = {t}, cable {i}: {} against {}",
+                d.tensions[i],
+                f.tension
+            );
+            assert!(
+                (d.w_dot[i] - f.w_dot).norm() < 1e-9,
+                "t = {t}, cable {i}: ω̇ {:?} against {:?}",
+                d.w_dot[i],
+                f.w_dot
+            );
+            assert!((d.a[i] - f.acceleration).norm() < 1e-9, "t = {t}, vehicle {i}");
+        }
+    }
+}
+
+#[test]
+fn the_flatness_feedforward_tracks_a_fast_lissajous_closer_than_rotortms_law() {
+    let start = plant().hanging_state(lissajous(0.0).p).unwrap();
+    let none = fly(controller(Distribution::PseudoInverse), start.clone(), 20.0, 5.0, lissajous);
+    let flat = fly(
+        controller(Distribution::PseudoInverse).with_feedforward(CableFeedforward::Flatness),
+        start,
+        20.0,
+        5.0,
+        lissajous,
+    );
+    eprintln!(
+        "RotorTM's law: rms {:.4} max {:.4}; with the flatness feedforward: rms {:.4} max {:.4}",
+        none.rms, none.max, flat.rms, flat.max
+    );
+    assert!(none.events.is_empty() && flat.events.is_empty());
+    assert!(flat.rms < 0.3 * none.rms, "{} against {}", flat.rms, none.rms);
 }

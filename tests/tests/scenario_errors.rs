@@ -730,6 +730,16 @@ mod cooperative {
     }
 
     #[test]
+    fn an_unknown_feedforward_or_one_without_the_cooperative_controller_names_it() {
+        let m = err(&circle().replace("[cooperative]\n", "[cooperative]\nfeedforward = \"full\"\n"));
+        assert_mentions(&m, &["cooperative.feedforward", "full", "flatness"]);
+        let se3 = circle()
+            .replace("[cooperative]\n", "[cooperative]\nfeedforward = \"flatness\"\n")
+            .replace("type = \"cooperative\"", "type = \"se3\"");
+        assert_mentions(&err(&se3), &["cooperative.feedforward", "se3", "cooperative controller"]);
+    }
+
+    #[test]
     fn an_estimator_other_than_the_truth_is_refused() {
         let m =
             err(&circle().replace("[controller]\n", "[estimator]\ntype = \"mocap_imu\"\n\n[controller]\n"));

@@ -39,7 +39,11 @@
 //!    (`e_ξ = ξ_d × ξ`, `e_ω = ω` with `ξ̇_d = 0` as RotorTM sets it, `ä_i = a_d + g e₃ + R Ω̂² ρ_i`
 //!    the attachment point's desired acceleration plus gravity), thrust `f = u·R e₃`, and a
 //!    geometric attitude controller toward the body `z` along `u` and yaw zero:
-//!    `τ = ω × Jω − K_R e_R − K_Ω e_Ω`.
+//!    `τ = ω × Jω − K_R e_R − K_Ω e_Ω`. With [`CableFeedforward::Flatness`] (hitch's) the cable
+//!    law also follows the cable's rate and acceleration along the reference, `ω_d`, `ω̇_d` from
+//!    the payload–cable flatness map ([`CooperativeController::flat_cables`], module `flat`):
+//!    `e_ω = ω − (I − ξξᵀ) ω_d` and `u_⊥` gains `m l ξ × (ω̇_d − (ξ·ω_d) ξ̇)`; the reference's
+//!    jerk and snap then reach the cables, which RotorTM's law leaves to its feedback.
 //!
 //! (RotorTM's `cooperative_attitude_controller` projects `μ_i` on the cable as here.)
 //! `hitch-tests`' `rotortm_crosscheck` calls RotorTM's own controller on the same states and
@@ -193,6 +197,19 @@ pub enum Distribution {
     Bounded(TensionBounds),
 }
 
+/// What each vehicle's cable law feeds forward of the cable's own motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CableFeedforward {
+    /// Nothing: `ω_d = 0`, `ω̇_d = 0`, as RotorTM (the default).
+    #[default]
+    None,
+    /// The reference's cable rate and acceleration by the payload–cable flatness map
+    /// ([`CooperativeController::flat_cables`]): `e_ω = ω − (I − ξξᵀ) ω_d` and the term
+    /// `m l ξ × (ω̇_d − (ξ·ω_d) ξ̇)` of the cable-direction law of Lee, Sreenath, Kumar (*Geometric control of
+    /// cooperating multiple quadrotor UAVs with a suspended payload*, CDC 2013).
+    Flatness,
+}
+
 /// Bounds on each cable's force for [`Distribution::Bounded`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TensionBounds {
@@ -262,6 +279,7 @@ pub struct CooperativeController {
     payload_gains: PayloadGains,
     cable_gains: CableGains,
     distribution: Distribution,
+    feedforward: CableFeedforward,
     /// The grasp map `P` and its pseudo-inverse (fixed by the model).
     grasp: DMatrix<f64>,
     p_pinv: DMatrix<f64>,
@@ -306,10 +324,17 @@ impl CooperativeController {
             payload_gains,
             cable_gains,
             distribution,
+            feedforward: CableFeedforward::None,
             grasp,
             p_pinv,
             last: CooperativeDiagnostics::default(),
         })
+    }
+
+    /// Feed forward the cables' motion (default [`CableFeedforward::None`], RotorTM's law).
+    pub fn with_feedforward(mut self, feedforward: CableFeedforward) -> Self {
+        self.feedforward = feedforward;
+        self
     }
 
     /// The grasp map `P = [I … I; ρ̂₁ … ρ̂_N]` (6 × 3N).
@@ -405,13 +430,18 @@ impl CooperativeController {
         let w = payload.w_b;
         let g = &self.cable_gains;
         let e3 = Vector3::z();
+        let flat = match self.feedforward {
+            CableFeedforward::None => None,
+            CableFeedforward::Flatness => self.flat_cables(r),
+        };
         let out = self
             .model
             .cables
             .iter()
             .zip(cables)
             .zip(&mu)
-            .map(|((c, obs), mu_i)| {
+            .enumerate()
+            .map(|(i, ((c, obs), mu_i))| {
                 let (m, l) = (c.vehicle_mass, c.length);
                 let xi = obs.xi;
                 let xixt = xi * xi.transpose();
@@ -419,9 +449,14 @@ impl CooperativeController {
                 let xi_d = if n > 1e-9 { -mu_i / n } else { -e3 };
                 let att_acc = a_d + e3 * self.model.gravity + rot * w.cross(&w.cross(&c.attach));
                 let e_xi = xi_d.cross(&xi);
-                let e_w = obs.w;
+                let (w_d, w_dot_d) =
+                    flat.as_ref().map_or((Vector3::zeros(), Vector3::zeros()), |f| (f[i].w, f[i].w_dot));
+                let e_w = obs.w - (w_d - xi * xi.dot(&w_d));
+                let xi_dot = obs.w.cross(&xi);
                 let u_par = xixt * mu_i + xi * (m * l * obs.w.norm_squared()) + xixt * att_acc * m;
-                let u_perp = -xi.cross(&(diag(&g.kxi) * e_xi + diag(&g.kw) * e_w)) * (m * l)
+                let u_perp = xi
+                    .cross(&(w_dot_d - xi_dot * xi.dot(&w_d) - diag(&g.kxi) * e_xi - diag(&g.kw) * e_w))
+                    * (m * l)
                     - xi.cross(&xi.cross(&att_acc)) * m;
                 let u = u_par + u_perp;
                 let r_v = obs.vehicle.q_wb.to_rotation_matrix().into_inner();
@@ -583,6 +618,9 @@ fn bounded(
 ) -> Result<Vec<Vector3<f64>>, DistributionError> {
     Err(DistributionError::Solver("hitch-control was built without its `cooperative` feature".into()))
 }
+
+mod flat;
+pub use flat::FlatCable;
 
 #[cfg(test)]
 mod tests;

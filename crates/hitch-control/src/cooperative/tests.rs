@@ -147,3 +147,88 @@ fn a_bad_model_or_bound_names_the_field() {
     .unwrap_err();
     assert_eq!(e.field, "distribution.t_max");
 }
+
+/// A reference from one polynomial per axis, every derivative exact (degree 6: its snap moves).
+fn poly_reference(t: f64) -> FlatReference {
+    let c = [
+        [0.1, 0.4, -0.3, 0.2, -0.05, 0.01, -0.001],
+        [-0.2, 0.1, 0.25, -0.1, 0.03, -0.004, 0.0005],
+        [1.0, 0.05, 0.1, -0.04, 0.01, -0.002, 0.0002],
+    ];
+    let d = |k: usize| {
+        Vector3::from_fn(|axis, _| {
+            (k..7)
+                .map(|n| {
+                    let f: f64 = ((n - k + 1)..=n).map(|m| m as f64).product();
+                    c[axis][n] * f * t.powi((n - k) as i32)
+                })
+                .sum()
+        })
+    };
+    FlatReference { p: d(0), v: d(1), a: d(2), j: d(3), s: d(4), yaw: 0.4, ..FlatReference::default() }
+}
+
+#[test]
+fn the_flatness_map_hangs_the_static_tensions_at_a_hover() {
+    let c = controller(Distribution::PseudoInverse);
+    let r = FlatReference::hover(Vector3::new(0.3, -0.1, 1.0), 0.0);
+    let flat = c.flat_cables(&r).unwrap();
+    let w = 0.278 * 9.81;
+    let t1 = w * 0.1540 / (0.3083 + 0.1540);
+    for (k, f) in flat.iter().enumerate() {
+        let cable = &c.model().cables[k];
+        assert_relative_eq!(f.tension, if k == 1 { t1 } else { (w - t1) / 2.0 }, epsilon = 1e-12);
+        assert_relative_eq!(f.xi, -Vector3::z(), epsilon = 1e-12);
+        assert_relative_eq!(f.w.norm() + f.w_dot.norm() + f.velocity.norm(), 0.0, epsilon = 1e-12);
+        assert_relative_eq!(f.position, r.p + cable.attach + Vector3::z() * cable.length, epsilon = 1e-12);
+        // The rotors carry the vehicle and its cable's pull.
+        assert_relative_eq!(f.force, Vector3::z() * (0.25 * 9.81 + f.tension), epsilon = 1e-12);
+    }
+}
+
+#[test]
+fn the_flatness_maps_derivatives_agree_with_finite_differences() {
+    let c = controller(Distribution::PseudoInverse);
+    let h = 1e-5;
+    for t in [0.3, 1.7, 3.1] {
+        let at = |t: f64| c.flat_cables(&poly_reference(t)).unwrap();
+        let (m, f0, p) = (at(t - h), at(t), at(t + h));
+        for k in 0..3 {
+            let fd = |g: fn(&FlatCable) -> Vector3<f64>| (g(&p[k]) - g(&m[k])) / (2.0 * h);
+            assert_relative_eq!(fd(|f| f.xi), f0[k].xi_dot, epsilon = 1e-8);
+            assert_relative_eq!(fd(|f| f.w), f0[k].w_dot, epsilon = 1e-8);
+            assert_relative_eq!(fd(|f| f.position), f0[k].velocity, epsilon = 1e-8);
+            assert_relative_eq!(fd(|f| f.velocity), f0[k].acceleration, epsilon = 1e-8);
+            assert_relative_eq!(f0[k].xi.dot(&f0[k].w), 0.0, epsilon = 1e-14);
+        }
+        // The cables' forces make the payload's wrench: m_L (a + g e₃) and no moment.
+        let r = poly_reference(t);
+        let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), r.yaw).into_inner();
+        let mu: Vec<Vector3<f64>> = f0.iter().map(|f| f.mu).collect();
+        let (f, mm) = wrench(&c, &rot, &mu);
+        assert_relative_eq!(f, (r.a + Vector3::z() * 9.81) * 0.278, epsilon = 1e-12);
+        assert_relative_eq!(mm, Vector3::zeros(), epsilon = 1e-12);
+    }
+}
+
+#[test]
+fn the_flatness_feedforward_vanishes_at_a_hover_and_rotortms_law_is_the_default() {
+    let r = FlatReference::hover(Vector3::new(0.0, 0.0, 1.0), 0.0);
+    let payload = RigidBodyState::at_rest(Vector3::new(0.05, -0.02, 0.97));
+    let cables: Vec<CableObservation> = CooperativeModel::rotortm_triangle()
+        .cables
+        .iter()
+        .map(|k| CableObservation {
+            vehicle: RigidBodyState::at_rest(payload.p_w + k.attach + Vector3::new(0.1, 0.0, 1.0)),
+            xi: Vector3::new(-0.1, 0.0, -1.0).normalize(),
+            w: Vector3::new(0.0, 0.2, 0.0),
+        })
+        .collect();
+    let mut a = controller(Distribution::PseudoInverse);
+    let mut b = controller(Distribution::PseudoInverse).with_feedforward(CableFeedforward::Flatness);
+    // Still reference: ω_d = 0 and ω̇_d = 0, the two laws the same.
+    assert_eq!(a.update(0.0, &payload, &cables, &r), b.update(0.0, &payload, &cables, &r));
+    // A moving one: they part.
+    let r = poly_reference(1.0);
+    assert_ne!(a.update(0.0, &payload, &cables, &r), b.update(0.0, &payload, &cables, &r));
+}

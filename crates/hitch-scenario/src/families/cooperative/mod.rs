@@ -25,6 +25,8 @@
 //! payload_extent = [0.31, 0.27, 0.02]                     # half extents: attachments lie within
 //! # model_payload_mass = 0.36                             # the controller's (a model error)
 //! # payload_start = [0.0, 0.0, 0.2]                       # below the hanging position: slack cables
+//! feedforward = "flatness"       # the cable law's: "none" (RotorTM's, the default) or the
+//!                                # payload–cable flatness map's cable rate and acceleration
 //! [[cooperative.cables]]
 //! attach = [-0.1540, -0.267, 0.01125]                     # payload frame (m)
 //! length = 1.0
@@ -112,6 +114,7 @@ impl Family for CooperativeFamily {
             ("cooperative_figure_eight", include_str!("scenarios/cooperative_figure_eight.toml")),
             ("cooperative_mass_error", include_str!("scenarios/cooperative_mass_error.toml")),
             ("cooperative_snap", include_str!("scenarios/cooperative_snap.toml")),
+            ("cooperative_minsnap", include_str!("scenarios/cooperative_minsnap.toml")),
         ]
     }
     fn cases(&self) -> Vec<CaseSpec> {
@@ -164,6 +167,16 @@ impl Family for CooperativeFamily {
                 scenario: "cooperative_figure_eight",
                 criteria: vec![
                     c("rms_payload_err_m", Bound::AtMost(0.06), "hitch requirement: the payload within 6 cm RMS once on the eight (4.71 cm measured, 0.83 m/s at most; RotorTM's controller feeds forward the reference's acceleration only)"),
+                    c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.minsnap".into(),
+                title: "the triangular payload through five waypoints on a minimum-snap path, the cable law fed forward by the payload–cable flatness map".into(),
+                scenario: "cooperative_minsnap",
+                criteria: vec![
+                    c("rms_payload_err_m", Bound::AtMost(0.02), "hitch requirement: within 2 cm RMS with the flatness feedforward (1.06 cm measured; the same run with RotorTM's cable law, cooperative.feedforward = \"none\", has 7.23 cm)"),
+                    c("max_payload_err_m", Bound::AtMost(0.04), "hitch requirement: within 4 cm at worst (2.15 cm measured; 15.1 cm with RotorTM's cable law)"),
                     c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
                 ],
             },
@@ -234,6 +247,14 @@ impl Family for CooperativeFamily {
             setup.initial_state(&p0)?;
         }
         setup.own = cx.own_controller;
+        if !setup.own && setup.feedforward != hitch_control::cooperative::CableFeedforward::None {
+            return Err(ParamError::new(
+                "cooperative.feedforward",
+                format!("{:?} with controller.type = {:?}", spec.feedforward, cx.file.controller.kind),
+                "\"none\" unless the cooperative controller flies (the feedforward is its cable law's)",
+            )
+            .into());
+        }
         Ok(Box::new(setup))
     }
 }

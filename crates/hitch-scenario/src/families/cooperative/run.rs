@@ -119,7 +119,8 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
             setup.cable_gains,
             setup.distribution,
         )
-        .map_err(crate::fields::at("cooperative"))?;
+        .map_err(crate::fields::at("cooperative"))?
+        .with_feedforward(setup.feedforward);
         let act =
             plant.vehicle_models().iter().map(|v| sc.actuate(v.layout())).collect::<Result<Vec<_>, _>>()?;
         Pilots::Cooperative(Box::new(c), act)

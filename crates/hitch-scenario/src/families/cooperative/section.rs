@@ -2,7 +2,7 @@
 
 use crate::fields::{at, v3};
 use hitch_control::cooperative::{
-    CableGains, CableModel, CooperativeModel, Distribution, PayloadGains, TensionBounds,
+    CableFeedforward, CableGains, CableModel, CooperativeModel, Distribution, PayloadGains, TensionBounds,
 };
 use hitch_core::ParamError;
 use hitch_core::error::{check_non_negative, check_positive, check_vec3};
@@ -41,6 +41,11 @@ pub struct CooperativeSpec {
     /// How the cooperative controller splits the payload's wrench.
     #[serde(default)]
     pub distribution: DistributionSpec,
+    /// What the cooperative controller's cable law feeds forward: `"none"` (RotorTM's law, the
+    /// default) or `"flatness"` (the cables' rate and acceleration along the reference by the
+    /// payload–cable flatness map, hitch's).
+    #[serde(default = "no_feedforward")]
+    pub feedforward: String,
     /// The cooperative controller's gains.
     #[serde(default)]
     pub gains: GainsSpec,
@@ -77,6 +82,9 @@ pub struct DistributionSpec {
     pub max_angle_deg: f64,
 }
 
+fn no_feedforward() -> String {
+    "none".into()
+}
 fn pseudo_inverse() -> String {
     "pseudo_inverse".into()
 }
@@ -163,6 +171,8 @@ pub struct CooperativeSetup {
     pub cable_gains: CableGains,
     /// The split.
     pub distribution: Distribution,
+    /// The cable law's feedforward.
+    pub feedforward: CableFeedforward,
     /// The payload's half extents (m).
     pub extent: Vector3<f64>,
     /// The section as loaded.
@@ -356,6 +366,18 @@ impl CooperativeSpec {
                 .into());
             }
         };
+        let feedforward = match self.feedforward.as_str() {
+            "none" => CableFeedforward::None,
+            "flatness" => CableFeedforward::Flatness,
+            other => {
+                return Err(ParamError::new(
+                    "cooperative.feedforward",
+                    format!("{other:?}"),
+                    "\"none\" (RotorTM's cable law) or \"flatness\" (the payload–cable flatness map's)",
+                )
+                .into());
+            }
+        };
         check_non_negative("cooperative.score.from", self.score.from)?;
         Ok(CooperativeSetup {
             plant,
@@ -363,6 +385,7 @@ impl CooperativeSpec {
             payload_gains,
             cable_gains,
             distribution,
+            feedforward,
             extent,
             spec: self.clone(),
             own: true,
