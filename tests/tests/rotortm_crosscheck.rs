@@ -63,6 +63,7 @@ fn state(plant: &Cooperative, s: &[f64], slack: &[bool]) -> CooperativeState {
         q_l: quat(s, 6),
         w_l: v3(s, 10),
         vehicles: Vec::new(),
+        grounded: false,
     };
     for (i, &sl) in slack.iter().enumerate() {
         let b = 13 * (i + 1);

@@ -740,6 +740,17 @@ mod cooperative {
     }
 
     #[test]
+    fn a_ground_under_a_rigid_payload_or_a_start_below_it_names_the_field() {
+        let m = err(&circle().replace("[cooperative]\n", "[cooperative]\nground = 0.0\n"));
+        assert_mentions(&m, &["cooperative.ground", "point-mass"]);
+        let lift = hitch_scenario::Registry::standard().scenario("cooperative_lift").unwrap().to_string();
+        let m = err(&lift.replace("payload_start = [0.0, 0.0, 0.0]", "payload_start = [0.0, 0.0, -0.1]"));
+        assert_mentions(&m, &["cooperative.payload_start", "-0.1", "cooperative.ground (0 m)"]);
+        let m = err(&lift.replace("payload_start = [0.0, 0.0, 0.0]   #", "#"));
+        assert_mentions(&m, &["reference", "-0.3", "cooperative.ground"]);
+    }
+
+    #[test]
     fn an_estimator_other_than_the_truth_is_refused() {
         let m =
             err(&circle().replace("[controller]\n", "[estimator]\ntype = \"mocap_imu\"\n\n[controller]\n"));

@@ -68,11 +68,25 @@
 //!   (its simulation loop then solves again with them); the two agree when no other cable is
 //!   taut. `hitch-tests`' `rotortm_crosscheck` holds the plant to RotorTM's own equations of
 //!   motion (2e-14) and impulse (1e-12), and shows where RotorTM departs from its model.
+//!
+//! ## The ground ([`Cooperative::with_ground`], a point-mass payload)
+//!
+//! A payload at rest on a level ground (`grounded`) stays there: its acceleration is zero, each
+//! taut cable's vehicle swings about the fixed attachment (the tension of the equations above
+//! with `ä_i = 0`), and the ground pushes back with `G = m_L g e₃ − F_L + Σ T_j ξ_j`, without
+//! sliding (friction enough to hold it: the model has no friction limit). The payload leaves
+//! the ground when `G_z` would be negative (the cables pull it up harder than it weighs). A
+//! slack cable tightening on a grounded payload, and an airborne payload reaching the ground,
+//! are one plastic impulse with three more rows holding the payload still (the ground's normal
+//! impulse `≥ 0`, its sticking impulses either sign); where the normal impulse comes out
+//! negative the payload leaves the ground in the impulse (a cable jerked taut lifts it), and
+//! where a taut cable's comes out negative it goes slack (a vehicle descending with the payload
+//! keeps falling when the payload lands). Momentum then changes by the ground's impulse only,
+//! and kinetic energy still cannot grow (tests).
 
 use crate::multirotor::{Multirotor, MultirotorState};
 use hitch_core::command::MAX_ROTORS;
 use hitch_core::error::{check_positive, check_vec3};
-use hitch_core::manifold::Manifold;
 use hitch_core::{Actuation, Environment, ParamError, RigidBodyState, S2};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
@@ -200,6 +214,9 @@ pub struct CooperativeDynamics {
     pub rotor_rates: Vec<[f64; MAX_ROTORS]>,
     /// Per vehicle: its rigid-body state.
     pub bodies: Vec<RigidBodyState>,
+    /// The ground's force on a grounded payload (N, world: its `z` the normal force, negative
+    /// where the cables would lift the payload off); zero while airborne.
+    pub ground_force: Vector3<f64>,
 }
 
 /// `N` multirotors carrying a payload on `N` cables; see the module docs.
@@ -208,6 +225,7 @@ pub struct Cooperative {
     vehicles: Vec<Multirotor>,
     params: CooperativeParams,
     inertia_inv: Matrix3<f64>,
+    ground: Option<f64>,
 }
 
 impl Cooperative {
@@ -226,7 +244,31 @@ impl Cooperative {
         } else {
             params.payload.inertia.try_inverse().unwrap_or_else(Matrix3::zeros)
         };
-        Ok(Self { vehicles, params, inertia_inv })
+        Ok(Self { vehicles, params, inertia_inv, ground: None })
+    }
+
+    /// A level ground under the payload at height `z` (m): the payload cannot go below it; it
+    /// lands plastically and rests there, held without sliding, until its cables lift it (module
+    /// docs, "The ground"). A point-mass payload only: a rigid one would tip about its edges
+    /// before it lifts, which this model does not hold.
+    pub fn with_ground(mut self, z: f64) -> Result<Self, ParamError> {
+        if !z.is_finite() {
+            return Err(ParamError::new("ground", z, "a finite height (m)"));
+        }
+        if !self.params.payload.is_point_mass() {
+            return Err(ParamError::new(
+                "ground",
+                z,
+                "absent for a rigid payload (a point-mass payload only: a rigid one tips about its edges)",
+            ));
+        }
+        self.ground = Some(z);
+        Ok(self)
+    }
+
+    /// The ground's height under the payload (m), if there is one.
+    pub fn ground(&self) -> Option<f64> {
+        self.ground
     }
 
     /// The vehicles' models.
@@ -330,7 +372,9 @@ impl Cooperative {
             cs.push(c);
             taus.push(tau);
         }
-        let z = if point {
+        let z = if x.grounded {
+            Vector6::zeros()
+        } else if point {
             let a3 = a.fixed_view::<3, 3>(0, 0).into_owned();
             let z3 = a3.cholesky().map(|c| c.solve(&b.fixed_rows::<3>(0).into_owned())).unwrap_or_default();
             Vector6::new(z3.x, z3.y, z3.z, 0.0, 0.0, 0.0)
@@ -360,7 +404,23 @@ impl Cooperative {
             acc.push(ai);
             w_dot.push(xi.cross(&(a_att - ai)) / l);
         }
-        CooperativeDynamics { a_l, w_l_dot, tensions, a: acc, w_dot, torque_b, rotor_rates, bodies }
+        // Resting: 0 = F_L − m_L g e₃ − Σ T_j ξ_j + G.
+        let ground_force = if x.grounded {
+            x.vehicles.iter().zip(&tensions).fold(g * ml - env.ext.force, |acc, (s, t)| acc + s.xi.vec() * *t)
+        } else {
+            Vector3::zeros()
+        };
+        CooperativeDynamics {
+            a_l,
+            w_l_dot,
+            tensions,
+            a: acc,
+            w_dot,
+            torque_b,
+            rotor_rates,
+            bodies,
+            ground_force,
+        }
     }
 
     /// Time derivative of the state (a tangent at `x`).
@@ -450,6 +510,7 @@ impl Cooperative {
             q_l: UnitQuaternion::identity(),
             w_l: Vector3::zeros(),
             vehicles,
+            grounded: false,
         };
         for i in 0..x.vehicles.len() {
             let (p, v) = self.vehicle_pv(&x, i);
@@ -478,74 +539,6 @@ impl Cooperative {
         let (_, a_dot) = self.attachment(x, i);
         let (_, v) = self.vehicle_pv(x, i);
         (xi, xi.cross(&(a_dot - v)) / self.params.cables[i].length)
-    }
-
-    /// Check a state before a run: finite, slack vehicles within their cables' reach, taut
-    /// cables' rates orthogonal to their directions, one vehicle per cable.
-    pub fn check_state(&self, x: &CooperativeState) -> Result<(), ParamError> {
-        if x.vehicles.len() != self.vehicles.len() {
-            return Err(ParamError::new(
-                "initial state vehicles",
-                x.vehicles.len(),
-                format!("one per cable: {}", self.vehicles.len()),
-            ));
-        }
-        if !x.is_finite() {
-            return Err(ParamError::new("initial state", "not finite", "finite components"));
-        }
-        for (i, s) in x.vehicles.iter().enumerate() {
-            let l = self.params.cables[i].length;
-            if s.taut && s.xi.vec().dot(&s.w).abs() > 1e-9 * (1.0 + s.w.norm()) {
-                return Err(ParamError::new(
-                    format!("initial vehicles[{i}].w"),
-                    format!("{:?}", s.w.as_slice()),
-                    "orthogonal to the cable (xi . w = 0)",
-                ));
-            }
-            if !s.taut {
-                let d = (self.attachment(x, i).0 - s.x).norm();
-                if d > l * (1.0 + 1e-9) {
-                    return Err(ParamError::new(
-                        format!("initial vehicles[{i}] distance to its attachment"),
-                        d,
-                        format!("at most the cable length, {l} m"),
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Total linear momentum (kg·m/s, world).
-    pub fn linear_momentum(&self, x: &CooperativeState) -> Vector3<f64> {
-        let mut p = x.v_l * self.params.payload.mass;
-        for i in 0..self.vehicles.len() {
-            p += self.vehicle_pv(x, i).1 * self.vehicles[i].params().mass;
-        }
-        p
-    }
-
-    /// Total angular momentum of the translational motion and the payload's spin about the
-    /// world origin (kg·m²/s, world; the vehicles' own spins, which no cable touches, left out).
-    pub fn angular_momentum(&self, x: &CooperativeState) -> Vector3<f64> {
-        let ml = self.params.payload.mass;
-        let mut h = x.x_l.cross(&(x.v_l * ml)) + x.q_l * (self.params.payload.inertia * x.w_l);
-        for i in 0..self.vehicles.len() {
-            let (p, v) = self.vehicle_pv(x, i);
-            h += p.cross(&(v * self.vehicles[i].params().mass));
-        }
-        h
-    }
-
-    /// Kinetic energy of the translational motion and the payload's spin (J; the vehicles' own
-    /// spins left out).
-    pub fn kinetic_energy(&self, x: &CooperativeState) -> f64 {
-        let ml = self.params.payload.mass;
-        let mut e = 0.5 * ml * x.v_l.norm_squared() + 0.5 * x.w_l.dot(&(self.params.payload.inertia * x.w_l));
-        for i in 0..self.vehicles.len() {
-            e += 0.5 * self.vehicles[i].params().mass * self.vehicle_pv(x, i).1.norm_squared();
-        }
-        e
     }
 }
 

@@ -1,6 +1,8 @@
 //! The state of a [`Cooperative`](super::Cooperative) system and its tangent: the payload on
 //! SO(3), each taut cable on S², each slack vehicle free; moved only by `retract`.
 
+use super::Cooperative;
+use hitch_core::ParamError;
 use hitch_core::command::MAX_ROTORS;
 use hitch_core::manifold::{Manifold, TangentVector};
 use hitch_core::{S2, so3};
@@ -40,6 +42,9 @@ pub struct CooperativeState {
     pub w_l: Vector3<f64>,
     /// The vehicles, one per cable.
     pub vehicles: Vec<CableVehicle>,
+    /// Whether the payload rests on the ground (held there, at rest, until the cables lift it:
+    /// [`Cooperative::with_ground`](super::Cooperative::with_ground)).
+    pub grounded: bool,
 }
 
 /// Size of one vehicle's tangent: cable (6), free vehicle (6), attitude and rate (6), rotors.
@@ -124,6 +129,7 @@ impl Manifold for CooperativeState {
             q_l: so3::compose(&self.q_l, &v3(p, 6)),
             w_l: self.w_l + v3(p, 9),
             vehicles,
+            grounded: self.grounded,
         }
     }
 
@@ -150,5 +156,100 @@ impl Manifold for CooperativeState {
                     && s.q_wb.coords.iter().all(|c| c.is_finite())
                     && s.rotor_speeds.iter().all(|c| c.is_finite())
             })
+    }
+}
+
+/// A state's checks and the system's invariants.
+impl Cooperative {
+    /// Check a state before a run: finite, slack vehicles within their cables' reach, taut
+    /// cables' rates orthogonal to their directions, one vehicle per cable.
+    pub fn check_state(&self, x: &CooperativeState) -> Result<(), ParamError> {
+        if x.vehicles.len() != self.vehicles.len() {
+            return Err(ParamError::new(
+                "initial state vehicles",
+                x.vehicles.len(),
+                format!("one per cable: {}", self.vehicles.len()),
+            ));
+        }
+        if !x.is_finite() {
+            return Err(ParamError::new("initial state", "not finite", "finite components"));
+        }
+        match self.ground {
+            Some(h) if x.x_l.z < h - 1e-9 => {
+                return Err(ParamError::new(
+                    "initial payload height",
+                    x.x_l.z,
+                    format!("at least the ground's, {h} m"),
+                ));
+            }
+            Some(h) if x.grounded && ((x.x_l.z - h).abs() > 1e-9 || x.v_l != Vector3::zeros()) => {
+                return Err(ParamError::new(
+                    "initial payload",
+                    format!("grounded at {} m moving {:?}", x.x_l.z, x.v_l.as_slice()),
+                    format!("at rest on the ground ({h} m) when grounded"),
+                ));
+            }
+            None if x.grounded => {
+                return Err(ParamError::new(
+                    "initial payload",
+                    "grounded",
+                    "airborne: the plant has no ground",
+                ));
+            }
+            _ => {}
+        }
+        for (i, s) in x.vehicles.iter().enumerate() {
+            let l = self.params.cables[i].length;
+            if s.taut && s.xi.vec().dot(&s.w).abs() > 1e-9 * (1.0 + s.w.norm()) {
+                return Err(ParamError::new(
+                    format!("initial vehicles[{i}].w"),
+                    format!("{:?}", s.w.as_slice()),
+                    "orthogonal to the cable (xi . w = 0)",
+                ));
+            }
+            if !s.taut {
+                let d = (self.attachment(x, i).0 - s.x).norm();
+                if d > l * (1.0 + 1e-9) {
+                    return Err(ParamError::new(
+                        format!("initial vehicles[{i}] distance to its attachment"),
+                        d,
+                        format!("at most the cable length, {l} m"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Total linear momentum (kg·m/s, world).
+    pub fn linear_momentum(&self, x: &CooperativeState) -> Vector3<f64> {
+        let mut p = x.v_l * self.params.payload.mass;
+        for i in 0..self.vehicles.len() {
+            p += self.vehicle_pv(x, i).1 * self.vehicles[i].params().mass;
+        }
+        p
+    }
+
+    /// Total angular momentum of the translational motion and the payload's spin about the
+    /// world origin (kg·m²/s, world; the vehicles' own spins, which no cable touches, left out).
+    pub fn angular_momentum(&self, x: &CooperativeState) -> Vector3<f64> {
+        let ml = self.params.payload.mass;
+        let mut h = x.x_l.cross(&(x.v_l * ml)) + x.q_l * (self.params.payload.inertia * x.w_l);
+        for i in 0..self.vehicles.len() {
+            let (p, v) = self.vehicle_pv(x, i);
+            h += p.cross(&(v * self.vehicles[i].params().mass));
+        }
+        h
+    }
+
+    /// Kinetic energy of the translational motion and the payload's spin (J; the vehicles' own
+    /// spins left out).
+    pub fn kinetic_energy(&self, x: &CooperativeState) -> f64 {
+        let ml = self.params.payload.mass;
+        let mut e = 0.5 * ml * x.v_l.norm_squared() + 0.5 * x.w_l.dot(&(self.params.payload.inertia * x.w_l));
+        for i in 0..self.vehicles.len() {
+            e += 0.5 * self.vehicles[i].params().mass * self.vehicle_pv(x, i).1.norm_squared();
+        }
+        e
     }
 }

@@ -400,3 +400,135 @@ fn bad_parameters_and_states_name_the_field() {
     x.vehicles[1].x = Vector3::new(0.0, 0.0, 5.0);
     assert!(plant.check_state(&x).unwrap_err().field.contains("vehicles[1]"));
 }
+
+/// One snapdragonfly over a 0.1 kg point mass on a 1 m cable, a ground at `z = 0`.
+fn lifter() -> Cooperative {
+    let v = Multirotor::new(params::snapdragonfly()).unwrap();
+    let params = CooperativeParams {
+        payload: Payload::point_mass(0.1),
+        cables: vec![Cable { attach: Vector3::zeros(), length: 1.0 }],
+    };
+    Cooperative::new(vec![v], params).unwrap().with_ground(0.0).unwrap()
+}
+
+/// The point mass resting on the ground, the vehicle `h` over it (taut when `h = 1`), moving
+/// at `v`.
+fn on_ground(plant: &Cooperative, h: f64, v: Vector3<f64>) -> CooperativeState {
+    let mut x = plant.hanging_state(Vector3::zeros()).unwrap();
+    x.grounded = true;
+    let s = &mut x.vehicles[0];
+    s.x = Vector3::new(0.0, 0.0, h);
+    s.v = v;
+    s.taut = false;
+    if h >= 1.0 {
+        let mut t = x.clone();
+        plant.tighten(&mut t, &[0]);
+        return t;
+    }
+    x
+}
+
+fn thrust(f: f64) -> Vec<Actuation> {
+    vec![Actuation::ThrustTorque(ThrustTorqueCmd { thrust: f, torque_b: Vector3::zeros() })]
+}
+
+#[test]
+fn a_grounded_payload_rests_until_the_cable_pulls_more_than_it_weighs() {
+    let plant = lifter();
+    let env = Environment::default();
+    let x = on_ground(&plant, 1.0, Vector3::zeros());
+    assert!(x.grounded && x.vehicles[0].taut);
+    plant.check_state(&x).unwrap();
+    // Closed form, still and vertical: T = f − m_Q g, G = m_L g − T = (m_L + m_Q) g − f.
+    let (mq, ml) = (0.25, 0.1);
+    for f in [0.5 * mq * GRAVITY, 1.2 * mq * GRAVITY, (mq + ml) * GRAVITY * 1.01] {
+        let d = plant.dynamics(&x, &thrust(f), &env);
+        assert_relative_eq!(d.tensions[0], f - mq * GRAVITY, epsilon = 1e-12);
+        assert_relative_eq!(d.ground_force.z, (ml + mq) * GRAVITY - f, epsilon = 1e-12);
+        assert_relative_eq!(d.a_l, Vector3::zeros());
+        let mut y = x.clone();
+        let mut events = Vec::new();
+        plant.handle_events(0.0, &mut y, &thrust(f), &env, &mut events);
+        let kinds: Vec<&str> = events.iter().map(|e| e.kind).collect();
+        let expect: &[&str] = if f < mq * GRAVITY {
+            &["cable_slack"]
+        } else if f > (mq + ml) * GRAVITY {
+            &["payload_liftoff"]
+        } else {
+            &[]
+        };
+        assert_eq!(kinds, expect, "thrust {f}");
+        assert_eq!(y.grounded, f <= (mq + ml) * GRAVITY);
+    }
+    // Lifted, the pair accelerates together: (f − (m_Q + m_L) g)/(m_Q + m_L).
+    let f = (mq + ml) * GRAVITY * 1.2;
+    let mut y = x.clone();
+    y.grounded = false;
+    let d = plant.dynamics(&y, &thrust(f), &env);
+    assert_relative_eq!(d.a_l.z, f / (mq + ml) - GRAVITY, epsilon = 1e-12);
+    // Nothing moves a resting payload with no cable pulling: its derivative is zero.
+    let x = on_ground(&plant, 0.5, Vector3::zeros());
+    let dx = plant.derivative(0.0, &x, &thrust(mq * GRAVITY), &env);
+    assert_eq!(dx.payload, nalgebra::SVector::<f64, 12>::zeros());
+}
+
+#[test]
+fn a_cable_jerked_taut_lifts_the_payload_off_the_ground_with_the_plastic_impulse() {
+    let plant = lifter();
+    let (mq, ml) = (0.25, 0.1);
+    // The vehicle climbing at 0.8 m/s (and drifting 0.1 m/s) reaches the cable's length.
+    let v = Vector3::new(0.1, 0.0, 0.8);
+    let mut x = on_ground(&plant, 0.5, v);
+    x.vehicles[0].x.z = 1.0;
+    let (p0, e0) = (plant.linear_momentum(&x), plant.kinetic_energy(&x));
+    let mut events = Vec::new();
+    plant.handle_events(0.0, &mut x, &thrust(mq * GRAVITY), &Environment::default(), &mut events);
+    let kinds: Vec<&str> = events.iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, ["cable_taut", "payload_liftoff"]);
+    assert!(!x.grounded && x.vehicles[0].taut);
+    // Along the cable (vertical) the two share the vehicle's momentum, μ v_z the impulse.
+    let lambda = events[0].value("impulse_Ns").unwrap();
+    assert_relative_eq!(lambda, mq * ml / (mq + ml) * v.z, epsilon = 1e-12);
+    assert_relative_eq!(x.v_l, Vector3::new(0.0, 0.0, mq * v.z / (mq + ml)), epsilon = 1e-12);
+    // The ground took nothing: momentum kept, energy lost (never gained).
+    assert_relative_eq!(plant.linear_momentum(&x), p0, epsilon = 1e-12);
+    assert!(plant.kinetic_energy(&x) < e0);
+    assert!(plant.separation(&x, 0).2.abs() < 1e-12);
+}
+
+#[test]
+fn a_payload_landing_stops_and_its_descending_vehicle_slackens_the_cable() {
+    let plant = lifter();
+    let (mq, ml) = (0.25, 0.1);
+    // Hanging taut, both descending at 0.6 m/s, the payload just below the ground.
+    let mut x = on_ground(&plant, 1.0, Vector3::zeros());
+    x.grounded = false;
+    x.x_l.z = -1e-4;
+    x.v_l = Vector3::new(0.2, 0.0, -0.6);
+    let (p0, e0) = (plant.linear_momentum(&x), plant.kinetic_energy(&x));
+    let (_, v_vehicle) = plant.vehicle_pv(&x, 0);
+    let mut events = Vec::new();
+    plant.handle_events(0.0, &mut x, &thrust(mq * GRAVITY), &Environment::default(), &mut events);
+    let kinds: Vec<&str> = events.iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, ["payload_touchdown", "cable_slack"]);
+    assert!(x.grounded && !x.vehicles[0].taut);
+    assert_eq!((x.x_l.z, x.v_l), (0.0, Vector3::zeros()));
+    // The vehicle keeps its velocity (a cable cannot push); the ground took the payload's
+    // momentum, and its energy.
+    assert_relative_eq!(x.vehicles[0].v, v_vehicle, epsilon = 1e-12);
+    assert_relative_eq!(plant.linear_momentum(&x), p0 - Vector3::new(0.2, 0.0, -0.6) * ml, epsilon = 1e-12);
+    assert_relative_eq!(plant.kinetic_energy(&x), e0 - 0.5 * ml * 0.4, epsilon = 1e-12);
+    plant.check_state(&x).unwrap();
+}
+
+#[test]
+fn a_ground_is_for_a_point_mass_and_a_state_below_it_is_refused() {
+    let v = Multirotor::new(params::snapdragonfly()).unwrap();
+    let rigid = Cooperative::new(vec![v; 3], CooperativeParams::rotortm_triangle()).unwrap();
+    assert!(rigid.with_ground(0.0).unwrap_err().to_string().contains("point-mass"));
+    let plant = lifter();
+    let mut x = on_ground(&plant, 0.5, Vector3::zeros());
+    x.grounded = false;
+    x.x_l.z = -0.2;
+    assert!(plant.check_state(&x).unwrap_err().to_string().contains("ground"));
+}

@@ -27,6 +27,7 @@
 //! # payload_start = [0.0, 0.0, 0.2]                       # below the hanging position: slack cables
 //! feedforward = "flatness"       # the cable law's: "none" (RotorTM's, the default) or the
 //!                                # payload–cable flatness map's cable rate and acceleration
+//! # ground = 0.0                 # a point-mass payload's ground (m): it rests there until lifted
 //! [[cooperative.cables]]
 //! attach = [-0.1540, -0.267, 0.01125]                     # payload frame (m)
 //! length = 1.0
@@ -69,7 +70,9 @@
 //! `slack_events`, `taut_events`, `max_taut_impulse_ns`; under the cooperative controller
 //! `max_wrench_residual` (the split's wrench against the one asked) and, with the bounded split,
 //! `samples_outside_tension_bounds` and `split_failures` (control steps at which the cone
-//! program gave no solution and the unbounded least-norm split was flown instead).
+//! program gave no solution and the unbounded least-norm split was flown instead); with a
+//! `ground`, `liftoff_events`, `touchdown_events` and `liftoff_time_s` (the first; NaN if
+//! never).
 
 mod run;
 mod section;
@@ -114,6 +117,7 @@ impl Family for CooperativeFamily {
             ("cooperative_figure_eight", include_str!("scenarios/cooperative_figure_eight.toml")),
             ("cooperative_mass_error", include_str!("scenarios/cooperative_mass_error.toml")),
             ("cooperative_snap", include_str!("scenarios/cooperative_snap.toml")),
+            ("cooperative_lift", include_str!("scenarios/cooperative_lift.toml")),
             ("cooperative_minsnap", include_str!("scenarios/cooperative_minsnap.toml")),
         ]
     }
@@ -130,6 +134,20 @@ impl Family for CooperativeFamily {
         let sag = (0.3614 - 0.278) * 9.81 / ((0.278 + 3.0 * 0.25) * 6.25);
         // The snap: 0.3 m of free fall, then the plastic impulse μ v with μ = m_Q m_L/(m_Q + m_L).
         let j = 0.25 * 0.1 / 0.35 * (2.0 * 9.81 * 0.3f64).sqrt();
+        // The lift: the vehicle climbs 0.7 → 2 m on the rest-to-rest minimum-snap segment
+        // z = 0.7 + 1.3 s(τ), s = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷, τ = (t − 1)/4; the cable tightens
+        // where s = 0.3/1.3, at the speed 1.3/4 s'(τ), and the impulse is μ times it.
+        let s = |t: f64| t.powi(4) * (35.0 + t * (-84.0 + t * (70.0 - 20.0 * t)));
+        let (mut lo, mut hi) = (0.0f64, 0.5f64);
+        for _ in 0..60 {
+            let m = 0.5 * (lo + hi);
+            if s(m) < 0.3 / 1.3 { lo = m } else { hi = m }
+        }
+        let t_lift = 1.0 + 4.0 * lo;
+        let v_lift = 1.3 / 4.0 * 140.0 * lo.powi(3) * (1.0 - lo).powi(3);
+        let j_lift = 0.25 * 0.1 / 0.35 * v_lift;
+        // Lifted and hanging still under SE(3) (no model of the load): k_p,z m_Q e = m_L g.
+        let sag_lift = 0.1 * 9.81 / (0.25 * 8.0);
         vec![
             CaseSpec {
                 id: "cooperative.hover".into(),
@@ -198,6 +216,22 @@ impl Family for CooperativeFamily {
                     c("taut_events", Bound::AtLeast(1.0), "the cable tightens once the payload has fallen its slack"),
                     c("max_taut_impulse_ns", Bound::AtLeast(j), "closed form: μ √(2 g h), μ = m_Q m_L/(m_Q + m_L), h = 0.3 m (0.1733 N s), the vehicle held still by SE(3)"),
                     c("max_taut_impulse_ns", Bound::AtMost(j * 1.005), "closed form, plus at most one physics step's fall past the cable's length (0.4 %)"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.lift".into(),
+                title: "a vehicle climbing on a minimum-snap path lifts a point mass off the ground: the cable jerks taut when and as hard as the closed form says, and the load hangs at SE(3)'s sag".into(),
+                scenario: "cooperative_lift",
+                criteria: vec![
+                    c("liftoff_events", Bound::AtLeast(1.0), "hitch requirement: the payload leaves the ground once"),
+                    c("liftoff_events", Bound::AtMost(1.0), "hitch requirement: once (no hop back onto the ground)"),
+                    c("touchdown_events", Bound::AtMost(0.0), "hitch requirement: never dropped"),
+                    c("liftoff_time_s", Bound::AtLeast(t_lift - 0.002), "closed form: the minimum-snap climb reaches the cable's length at 2.4725 s (s(τ) = 0.3/1.3), within two physics steps"),
+                    c("liftoff_time_s", Bound::AtMost(t_lift + 0.002), "closed form, as above"),
+                    c("max_taut_impulse_ns", Bound::AtLeast(j_lift * 0.995), "closed form: μ v, μ = m_Q m_L/(m_Q + m_L), v = 0.5727 m/s the climb's speed there (0.04090 N s), within 0.5 % (SE(3)'s tracking and one physics step)"),
+                    c("max_taut_impulse_ns", Bound::AtMost(j_lift * 1.005), "closed form, as above"),
+                    c("rms_payload_err_m", Bound::AtLeast(sag_lift * 0.99), "closed form: SE(3) without the load in its model hangs it m_L g/(m_Q k_p,z) = 0.4905 m low (medium_quad k_p,z = 8), within 1 %"),
+                    c("rms_payload_err_m", Bound::AtMost(sag_lift * 1.01), "closed form, as above"),
                 ],
             },
         ]

@@ -89,6 +89,16 @@ fn scene(setup: &CooperativeSetup, x: &CooperativeState, t: f64) -> Vec<Entity> 
     let e = setup.extent.map(|v| v.max(0.01));
     let mut out =
         vec![Entity::new("payload", t).cube(&x.x_l, &x.q_l, &(e * 2.0), Color(0.85, 0.6, 0.2, 0.8))];
+    if let Some(h) = plant.ground() {
+        // The ground: a thin slab 4 m square under the payload's start, its top at h.
+        let c = Vector3::new(0.0, 0.0, h - 0.005);
+        out.push(Entity::new("ground", t).cube(
+            &c,
+            &nalgebra::UnitQuaternion::identity(),
+            &Vector3::new(4.0, 4.0, 0.01),
+            Color(0.45, 0.55, 0.4, 0.5),
+        ));
+    }
     for i in 0..x.vehicles.len() {
         let (a, _) = plant.attachment(x, i);
         let (p, _) = plant.vehicle_pv(x, i);
@@ -322,6 +332,12 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
         .filter_map(|(_, e)| e.value("impulse_Ns"))
         .fold(0.0f64, f64::max);
     metrics.insert("max_taut_impulse_ns", impulse);
+    if plant.ground().is_some() {
+        metrics.insert("liftoff_events", count("payload_liftoff"));
+        metrics.insert("touchdown_events", count("payload_touchdown"));
+        let first = events.iter().find(|(_, e)| e.kind == "payload_liftoff").map_or(f64::NAN, |(t, _)| *t);
+        metrics.insert("liftoff_time_s", first);
+    }
     if let Pilots::Cooperative(..) = pilots {
         metrics.insert("max_wrench_residual", residual);
     }

@@ -38,6 +38,11 @@ pub struct CooperativeSpec {
     /// hanging position the cables start slack (the vehicles hover above the reference's start).
     #[serde(default)]
     pub payload_start: Option<[f64; 3]>,
+    /// A level ground under a point-mass payload at this height (m): the payload lands on it
+    /// and rests there until its cables lift it (`payload_start` on it: it starts resting);
+    /// absent: no ground.
+    #[serde(default)]
+    pub ground: Option<f64>,
     /// How the cooperative controller splits the payload's wrench.
     #[serde(default)]
     pub distribution: DistributionSpec,
@@ -303,8 +308,11 @@ impl CooperativeSpec {
                     .map_err(|e| SimError::Param(e.within(&format!("cooperative.vehicles[{i}]"))))
             })
             .collect::<Result<_, _>>()?;
-        let plant = Cooperative::new(vehicles, CooperativeParams { payload, cables: cables.clone() })
+        let mut plant = Cooperative::new(vehicles, CooperativeParams { payload, cables: cables.clone() })
             .map_err(at("cooperative"))?;
+        if let Some(h) = self.ground {
+            plant = plant.with_ground(h).map_err(at("cooperative"))?;
+        }
         let model_mass = self.model_payload_mass.unwrap_or(self.payload_mass);
         check_positive("cooperative.model_payload_mass", model_mass)?;
         let model = CooperativeModel {
@@ -405,9 +413,32 @@ impl CooperativeSetup {
                 "attachments around the payload's centre of mass",
             )
         })?;
-        let Some(start) = self.spec.payload_start else { return Ok(x) };
+        let ground = self.plant.ground();
+        let Some(start) = self.spec.payload_start else {
+            if let Some(h) = ground
+                && p0.z < h
+            {
+                return Err(ParamError::new(
+                    "reference",
+                    format!("starting at height {} m", p0.z),
+                    format!("at or above cooperative.ground ({h} m), or a cooperative.payload_start on it"),
+                )
+                .into());
+            }
+            return Ok(x);
+        };
         let start = v3(start);
         check_vec3("cooperative.payload_start", &start, false)?;
+        if let Some(h) = ground
+            && start.z < h - 1e-9
+        {
+            return Err(ParamError::new(
+                "cooperative.payload_start",
+                format!("{:?}", start.as_slice()),
+                format!("at or above cooperative.ground ({h} m)"),
+            )
+            .into());
+        }
         let g = hitch_core::GRAVITY;
         for i in 0..x.vehicles.len() {
             let (p, _) = self.plant.vehicle_pv(&x, i);
@@ -415,6 +446,12 @@ impl CooperativeSetup {
             x.vehicles[i].v = Vector3::zeros();
         }
         x.x_l = start;
+        if let Some(h) = ground
+            && start.z <= h + 1e-9
+        {
+            x.x_l.z = h;
+            x.grounded = true;
+        }
         for i in 0..x.vehicles.len() {
             let l = self.plant.params().cables[i].length;
             let (a, _) = self.plant.attachment(&x, i);
