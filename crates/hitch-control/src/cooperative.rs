@@ -37,7 +37,9 @@
 //!    ```
 //!
 //!    (`e_ξ = ξ_d × ξ`, `e_ω = ω` with `ξ̇_d = 0` as RotorTM sets it, `ä_i = a_d + g e₃ + R Ω̂² ρ_i`
-//!    the attachment point's desired acceleration plus gravity), thrust `f = u·R e₃`, and a
+//!    the attachment point's desired acceleration plus gravity; with the bounded split `a_d` is
+//!    the acceleration its forces make, `Σμ_j/m_L − g e₃`, which is less where the bounds bind:
+//!    fed the one asked for, every vehicle would pull harder than its cable's bound), thrust `f = u·R e₃`, and a
 //!    geometric attitude controller toward the body `z` along `u` and yaw zero:
 //!    `τ = ω × Jω − K_R e_R − K_Ω e_Ω`. With [`CableFeedforward::Flatness`] (hitch's) the cable
 //!    law also follows the cable's rate and acceleration along the reference, `ω_d`, `ω̇_d` from
@@ -430,6 +432,16 @@ impl CooperativeController {
         let w = payload.w_b;
         let g = &self.cable_gains;
         let e3 = Vector3::z();
+        // The payload's acceleration the cable law feeds forward: the one asked for, or with
+        // the bounded split the one its forces make (where the bounds bind they make less: the
+        // vehicles must not pull harder than the split allows, module docs).
+        let a_att = match self.distribution {
+            Distribution::PseudoInverse => a_d,
+            Distribution::Bounded(_) => {
+                mu.iter().fold(Vector3::zeros(), |acc, m| acc + m) / self.model.payload_mass
+                    - e3 * self.model.gravity
+            }
+        };
         let flat = match self.feedforward {
             CableFeedforward::None => None,
             CableFeedforward::Flatness => self.flat_cables(r),
@@ -447,7 +459,7 @@ impl CooperativeController {
                 let xixt = xi * xi.transpose();
                 let n = mu_i.norm();
                 let xi_d = if n > 1e-9 { -mu_i / n } else { -e3 };
-                let att_acc = a_d + e3 * self.model.gravity + rot * w.cross(&w.cross(&c.attach));
+                let att_acc = a_att + e3 * self.model.gravity + rot * w.cross(&w.cross(&c.attach));
                 let e_xi = xi_d.cross(&xi);
                 let (w_d, w_dot_d) =
                     flat.as_ref().map_or((Vector3::zeros(), Vector3::zeros()), |f| (f[i].w, f[i].w_dot));

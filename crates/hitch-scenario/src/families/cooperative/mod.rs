@@ -118,6 +118,8 @@ impl Family for CooperativeFamily {
             ("cooperative_mass_error", include_str!("scenarios/cooperative_mass_error.toml")),
             ("cooperative_snap", include_str!("scenarios/cooperative_snap.toml")),
             ("cooperative_lift", include_str!("scenarios/cooperative_lift.toml")),
+            ("cooperative_climb", include_str!("scenarios/cooperative_climb.toml")),
+            ("cooperative_climb_bounded", include_str!("scenarios/cooperative_climb_bounded.toml")),
             ("cooperative_minsnap", include_str!("scenarios/cooperative_minsnap.toml")),
         ]
     }
@@ -196,6 +198,27 @@ impl Family for CooperativeFamily {
                     c("rms_payload_err_m", Bound::AtMost(0.02), "hitch requirement: within 2 cm RMS with the flatness feedforward (1.06 cm measured; the same run with RotorTM's cable law, cooperative.feedforward = \"none\", has 7.23 cm)"),
                     c("max_payload_err_m", Bound::AtMost(0.04), "hitch requirement: within 4 cm at worst (2.15 cm measured; 15.1 cm with RotorTM's cable law)"),
                     c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.climb".into(),
+                title: "the triangular payload lifted 1.5 m in 2 s with RotorTM's split: the cables pull past the bound hitch's split keeps in cooperative.climb_bounded".into(),
+                scenario: "cooperative_climb",
+                criteria: vec![
+                    c("max_tension_n", Bound::AtLeast(1.05), "RotorTM's split bounds no tension: on this climb it asks up to 1.173 N, over cooperative.climb_bounded's t_max = 1.05 N (the hanging tensions 0.908 N plus the climb's 2.9 m/s²)"),
+                    c("rms_payload_err_m", Bound::AtMost(0.003), "hitch requirement: RotorTM's controller tracks the climb within 3 mm RMS (1.2 mm measured)"),
+                    c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
+                ],
+            },
+            CaseSpec {
+                id: "cooperative.climb_bounded".into(),
+                title: "the same climb with hitch's tension-bounded split: every cable within [0.3, 1.05] N, the climb slowed where the bound binds".into(),
+                scenario: "cooperative_climb_bounded",
+                criteria: vec![
+                    c("max_tension_n", Bound::AtMost(1.05 * 1.005), "hitch requirement: the plant's tensions within t_max = 1.05 N to 0.5 % (the split commands within it; the tension departs from the command over the 10 ms hold: 0.03 % measured, against 1.173 N under RotorTM's split)"),
+                    c("min_tension_n", Bound::AtLeast(0.3), "hitch requirement: within t_min = 0.3 N"),
+                    c("slack_events", Bound::AtMost(0.0), "hitch requirement: every cable stays taut"),
+                    c("rms_payload_err_m", Bound::AtMost(0.09), "hitch requirement: the bounded climb lags, within 9 cm RMS (7.4 cm measured: the cables' 3.15 N cannot give the payload the climb's 3.5 N)"),
                 ],
             },
             CaseSpec {
