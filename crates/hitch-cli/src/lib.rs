@@ -70,6 +70,17 @@ enum Cmd {
         /// Write the true state at every control update as CSV (`t,x,y,z,vx,vy,vz,qx,qy,qz,qw`).
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// Serve the run live to Foxglove or Lichtblick (Foxglove WebSocket) at ADDR:PORT,
+        /// paced to the wall clock; default 127.0.0.1:8765 (loopback only); port 0: any free
+        /// port (printed). The log is written as without it.
+        #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "ADDR:PORT")]
+        live: Option<String>,
+        /// A live run's pace: a factor of real time (0.5: half speed) or `max`.
+        #[arg(long, default_value = "1", requires = "live")]
+        speed: String,
+        /// Hold a live run at its start until a viewer subscribes.
+        #[arg(long, requires = "live")]
+        live_wait: bool,
     },
     /// List shipped scenarios, campaigns and validation cases.
     List,
@@ -186,10 +197,68 @@ struct RunArgs {
     json: bool,
     dt: Option<f64>,
     trace: Option<PathBuf>,
+    live: Option<LiveArgs>,
+}
+
+/// `--live`, `--speed`, `--live-wait`.
+struct LiveArgs {
+    addr: String,
+    speed: String,
+    wait: bool,
+}
+
+/// `hitch run --live`: the server, behind the `live` feature.
+mod live {
+    #[cfg(feature = "live")]
+    pub(super) type Server = hitch_live::LiveServer;
+    /// No server without the feature ([`start`] refuses).
+    #[cfg(not(feature = "live"))]
+    pub(super) struct Server;
+
+    #[cfg(feature = "live")]
+    pub(super) fn start(l: &super::LiveArgs, sc: &hitch_scenario::Scenario) -> Result<Server, String> {
+        use hitch_live::{LiveOptions, LiveServer, Speed};
+        let addr = l.addr.parse().map_err(|_| {
+            format!("--live {:?}: an address and port such as 127.0.0.1:8765 (0.0.0.0:8765 to serve other machines)", l.addr)
+        })?;
+        let opts = LiveOptions {
+            addr,
+            speed: Speed::parse(&l.speed)?,
+            wait_for_viewer: l.wait,
+            name: sc.file.name.clone(),
+            duration: sc.config.duration,
+        };
+        let server = LiveServer::start(&opts).map_err(|e| e.to_string())?;
+        eprintln!(
+            "live: ws://{} (Foxglove or Lichtblick: open a connection, Foxglove WebSocket){}",
+            server.addr(),
+            if l.wait { "; waiting for a viewer" } else { "" }
+        );
+        Ok(server)
+    }
+
+    #[cfg(not(feature = "live"))]
+    pub(super) fn start(l: &super::LiveArgs, _: &hitch_scenario::Scenario) -> Result<Server, String> {
+        let _ = (&l.speed, l.wait);
+        Err(format!(
+            "--live {}: this hitch was built without its `live` feature (cargo install hitch-cli --features live)",
+            l.addr
+        ))
+    }
+
+    #[cfg(feature = "live")]
+    pub(super) fn sink(s: &Server) -> Box<dyn hitch_sim::log::live::LiveSink> {
+        s.sink()
+    }
+
+    #[cfg(not(feature = "live"))]
+    pub(super) fn sink(_: &Server) -> Box<dyn hitch_sim::log::live::LiveSink> {
+        unreachable!("no server is started without the `live` feature")
+    }
 }
 
 fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, String> {
-    let RunArgs { out, seed, no_log, json, dt, trace } = args;
+    let RunArgs { out, seed, no_log, json, dt, trace, live } = args;
     let mut sc = match registry.scenario(scenario).or_else(|| shipped(scenario)) {
         Some(text) if !std::path::Path::new(scenario).exists() => registry.load(text),
         _ => hitch_scenario::Scenario::load_in(registry, std::path::Path::new(scenario)),
@@ -211,6 +280,14 @@ fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, St
         // A second Ctrl-C while stopping is ignored; the loop stops at the next step.
         let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
     }
+    // The live server lives until the run has ended (its sink is in the run's log).
+    let server = match &live {
+        Some(_) if out.is_none() => {
+            return Err("--live serves the run's log as it is written: drop --no-log".into());
+        }
+        Some(l) => Some(live::start(l, &sc)?),
+        None => None,
+    };
     let pb = progress_bar(100, &format!("{} (%)", sc.file.name));
     let pb2 = pb.clone();
     let res = sc
@@ -220,6 +297,7 @@ fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, St
             interrupt: Some(stop),
             progress: Some(Box::new(move |f| pb2.set_position((f * 100.0) as u64))),
             trace_period: trace.as_ref().map(|_| sc.config.control_period),
+            live: server.as_ref().map(live::sink),
         })
         .map_err(|e| e.to_string())?;
     if let Some(p) = &trace {
@@ -604,8 +682,9 @@ fn campaign_merge(dir: &std::path::Path, out: Option<PathBuf>, partial: bool) ->
 pub fn main_with(registry: Registry) -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Run { scenario, out, seed, no_log, json, dt, trace } => {
-            run(&registry, &scenario, RunArgs { out, seed, no_log, json, dt, trace })
+        Cmd::Run { scenario, out, seed, no_log, json, dt, trace, live, speed, live_wait } => {
+            let live = live.map(|addr| LiveArgs { addr, speed, wait: live_wait });
+            run(&registry, &scenario, RunArgs { out, seed, no_log, json, dt, trace, live })
         }
         Cmd::List => {
             list(&registry);

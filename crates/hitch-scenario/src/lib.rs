@@ -239,6 +239,9 @@ pub struct RunOptions {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Progress callback (fraction done).
     pub progress: Option<Box<dyn FnMut(f64)>>,
+    /// Mirror the log to a live viewer as the run writes it (with `out` only: the file is the
+    /// same; `hitch-live`'s server, `hitch run --live`).
+    pub live: Option<Box<dyn hitch_sim::log::live::LiveSink>>,
 }
 
 impl Scenario {
@@ -513,6 +516,9 @@ impl Scenario {
     ) -> hitch_sim::harness::SimulationBuilder<P, C, T, F, A, I, Q> {
         if let Some(out) = opts.out {
             b = b.log_to(out, self.params.arm_length);
+            if let Some(sink) = opts.live {
+                b = b.live(sink);
+            }
         }
         if let Some(f) = opts.interrupt {
             b = b.interrupt(f);

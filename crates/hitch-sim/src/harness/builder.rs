@@ -47,6 +47,7 @@ impl<P, C, T> SimulationBuilder<P, C, T> {
                 vehicle_size: 0.2,
                 interrupt: None,
                 progress: None,
+                live: None,
             },
             _i: PhantomData,
         }
@@ -116,6 +117,12 @@ impl<P, C, T, F, A, I, Q> SimulationBuilder<P, C, T, F, A, I, Q> {
     pub fn log_to(mut self, path: impl Into<PathBuf>, vehicle_size: f64) -> Self {
         self.common.log_path = Some(path.into());
         self.common.vehicle_size = vehicle_size;
+        self
+    }
+    /// Mirror the log to `sink` as the run writes it (a live viewer: [`crate::log::live`]);
+    /// only with [`Self::log_to`], whose file stays the same.
+    pub fn live(mut self, sink: Box<dyn crate::log::live::LiveSink>) -> Self {
+        self.common.live = Some(sink);
         self
     }
     /// Stop cleanly when `flag` becomes true (e.g. set by a Ctrl-C handler).

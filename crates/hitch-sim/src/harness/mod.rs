@@ -160,6 +160,8 @@ pub(crate) struct Common {
     pub(crate) vehicle_size: f64,
     pub(crate) interrupt: Option<Arc<AtomicBool>>,
     pub(crate) progress: Option<Box<dyn FnMut(f64)>>,
+    /// The log's live mirror, handed to the log when the run opens it.
+    pub(crate) live: Option<Box<dyn crate::log::live::LiveSink>>,
 }
 
 /// A configured simulation: plant, controller stack, reference source, feedback, aux sensors,

@@ -102,6 +102,9 @@ where
             Some(p) => Some(McapLog::create(p, sim.common.vehicle_size, sim.feedback.is_estimate())?),
             None => None,
         };
+        if let (Some(l), Some(sink)) = (log.as_mut(), sim.common.live.take()) {
+            l.attach_live(sink);
+        }
         sim.controller.reset();
         sim.reference.reset();
         if let Some(l) = log.as_mut() {

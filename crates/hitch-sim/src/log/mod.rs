@@ -37,6 +37,7 @@
 //! returns an error or unwinds from a panic still leaves a valid file; Ctrl-C is turned into a
 //! clean stop by the harness's interrupt flag.
 
+pub mod live;
 mod messages;
 pub mod scene;
 pub mod schema;
@@ -120,6 +121,10 @@ pub struct McapLog {
     attachment: Option<u16>,
     /// Whether `/scene` draws the vehicle at `base_link` ([`McapLog::without_vehicle`]).
     draw_vehicle: bool,
+    /// Every channel registered, for a live sink attached later.
+    channels: Vec<live::LiveChannel>,
+    /// The live mirror, if one is attached ([`McapLog::attach_live`]).
+    live: Option<Box<dyn live::LiveSink>>,
 }
 
 impl std::fmt::Debug for McapLog {
@@ -151,13 +156,14 @@ impl McapLog {
                 ("roll_pitch_yaw_deg", ARR3),
             ],
         );
+        let mut channels = Vec::new();
         let ch = Channels {
-            tf: proto_channel::<fg::FrameTransform>(&mut w, "/tf")?,
-            ref_pose: proto_channel::<fg::PoseInFrame>(&mut w, "/reference/pose")?,
-            scene: proto_channel::<fg::SceneUpdate>(&mut w, "/scene")?,
-            state: json_channel(&mut w, "hitch.RigidBodyState", &state_schema, "/state")?,
+            tf: proto_channel::<fg::FrameTransform>(&mut w, &mut channels, "/tf")?,
+            ref_pose: proto_channel::<fg::PoseInFrame>(&mut w, &mut channels, "/reference/pose")?,
+            scene: proto_channel::<fg::SceneUpdate>(&mut w, &mut channels, "/scene")?,
+            state: json_channel(&mut w, &mut channels, "hitch.RigidBodyState", &state_schema, "/state")?,
             estimate: if estimate {
-                Some(json_channel(&mut w, "hitch.RigidBodyState", &state_schema, "/estimate")?)
+                Some(json_channel(&mut w, &mut channels, "hitch.RigidBodyState", &state_schema, "/estimate")?)
             } else {
                 None
             },
@@ -173,12 +179,13 @@ impl McapLog {
                         ("values", NUM_MAP),
                     ],
                 );
-                Some(json_channel(&mut w, "hitch.EstimatorStatus", &schema, "/estimator")?)
+                Some(json_channel(&mut w, &mut channels, "hitch.EstimatorStatus", &schema, "/estimator")?)
             } else {
                 None
             },
             reference: json_channel(
                 &mut w,
+                &mut channels,
                 "hitch.FlatReference",
                 &schema_object(
                     "hitch.FlatReference",
@@ -198,12 +205,14 @@ impl McapLog {
             )?,
             command: json_channel(
                 &mut w,
+                &mut channels,
                 "hitch.VehicleCommand",
                 &schema_object("hitch.VehicleCommand", &[("t", NUM), ("level", STR)]),
                 "/command",
             )?,
             environment: json_channel(
                 &mut w,
+                &mut channels,
                 "hitch.Environment",
                 &schema_object(
                     "hitch.Environment",
@@ -219,12 +228,14 @@ impl McapLog {
             )?,
             metrics: json_channel(
                 &mut w,
+                &mut channels,
                 "hitch.Metrics",
                 r#"{"title":"hitch.Metrics","type":"object","additionalProperties":{"type":"number"}}"#,
                 "/metrics",
             )?,
             events: json_channel(
                 &mut w,
+                &mut channels,
                 "hitch.Event",
                 &schema_object(
                     "hitch.Event",
@@ -234,6 +245,7 @@ impl McapLog {
             )?,
             controller: json_channel(
                 &mut w,
+                &mut channels,
                 "hitch.ControllerDiagnostics",
                 &schema_object(
                     "hitch.ControllerDiagnostics",
@@ -264,7 +276,18 @@ impl McapLog {
             next_scene: 0.0,
             attachment: None,
             draw_vehicle: true,
+            channels,
+            live: None,
         })
+    }
+
+    /// Mirror the log to `sink` from now on: every channel registered so far at once, then every
+    /// channel and message as the log writes them ([`live`]).
+    pub fn attach_live(&mut self, mut sink: Box<dyn live::LiveSink>) {
+        for c in &self.channels {
+            sink.channel(c);
+        }
+        self.live = Some(sink);
     }
 
     fn write_buf(&mut self, channel: u16, t: f64) -> Result<(), SimError> {
@@ -272,7 +295,11 @@ impl McapLog {
         self.seq += 1;
         let header =
             MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
-        self.w.write_to_known_channel(&header, &self.buf).map_err(mcap_err)
+        self.w.write_to_known_channel(&header, &self.buf).map_err(mcap_err)?;
+        if let Some(l) = self.live.as_mut() {
+            l.message(channel, ns, &self.buf);
+        }
+        Ok(())
     }
 
     fn write_proto<M: Encode>(&mut self, channel: u16, t: f64, msg: &M) -> Result<(), SimError> {
@@ -323,8 +350,11 @@ impl McapLog {
         properties: &[(&str, &str)],
     ) -> Result<u16, SimError> {
         let schema = schema_object(title, properties);
-        let sid = self.w.add_schema(title, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
-        self.w.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)
+        let id = json_channel(&mut self.w, &mut self.channels, title, &schema, topic)?;
+        if let (Some(l), Some(c)) = (self.live.as_mut(), self.channels.last()) {
+            l.channel(c);
+        }
+        Ok(id)
     }
 
     /// Write `msg` as JSON on a channel registered with [`McapLog::add_json_channel`].
@@ -369,7 +399,16 @@ impl McapLog {
                     "hitch.AttachmentWrench",
                     &[("t", NUM), ("force_w", ARR3), ("torque_b", ARR3)],
                 );
-                let ch = json_channel(&mut self.w, "hitch.AttachmentWrench", &schema, "/attachment")?;
+                let ch = json_channel(
+                    &mut self.w,
+                    &mut self.channels,
+                    "hitch.AttachmentWrench",
+                    &schema,
+                    "/attachment",
+                )?;
+                if let (Some(l), Some(c)) = (self.live.as_mut(), self.channels.last()) {
+                    l.channel(c);
+                }
                 *self.attachment.insert(ch)
             }
         };
@@ -550,6 +589,9 @@ impl McapLog {
     /// Write the summary and footer and close the file.
     pub fn finish(mut self) -> Result<(), SimError> {
         self.w.finish().map_err(mcap_err)?;
+        if let Some(l) = self.live.as_mut() {
+            l.finish();
+        }
         Ok(())
     }
 }
@@ -557,20 +599,44 @@ impl McapLog {
 /// Register a JSON channel with its JSON schema.
 fn json_channel(
     w: &mut mcap::Writer<BufWriter<File>>,
+    channels: &mut Vec<live::LiveChannel>,
     schema_name: &str,
     schema: &str,
     topic: &str,
 ) -> Result<u16, SimError> {
     let sid = w.add_schema(schema_name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
-    w.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)
+    let id = w.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
+    channels.push(live::LiveChannel {
+        id,
+        topic: topic.into(),
+        message_encoding: "json".into(),
+        schema_name: schema_name.into(),
+        schema_encoding: "jsonschema".into(),
+        schema: schema.as_bytes().to_vec(),
+    });
+    Ok(id)
 }
 
 /// Register a channel of a Foxglove SDK message type with its protobuf schema.
-fn proto_channel<M: Encode>(w: &mut mcap::Writer<BufWriter<File>>, topic: &str) -> Result<u16, SimError> {
+fn proto_channel<M: Encode>(
+    w: &mut mcap::Writer<BufWriter<File>>,
+    channels: &mut Vec<live::LiveChannel>,
+    topic: &str,
+) -> Result<u16, SimError> {
     let schema =
         M::get_schema().ok_or_else(|| SimError::Log(format!("{topic}: message type without a schema")))?;
     let sid = w.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err)?;
-    w.add_channel(sid, topic, &M::get_message_encoding(), &BTreeMap::new()).map_err(mcap_err)
+    let encoding = M::get_message_encoding();
+    let id = w.add_channel(sid, topic, &encoding, &BTreeMap::new()).map_err(mcap_err)?;
+    channels.push(live::LiveChannel {
+        id,
+        topic: topic.into(),
+        message_encoding: encoding,
+        schema_name: schema.name.clone(),
+        schema_encoding: schema.encoding.clone(),
+        schema: schema.data.to_vec(),
+    });
+    Ok(id)
 }
 
 fn mcap_err(e: mcap::McapError) -> SimError {

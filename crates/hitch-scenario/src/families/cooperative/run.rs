@@ -116,7 +116,11 @@ fn scene(setup: &CooperativeSetup, x: &CooperativeState, t: f64) -> Vec<Entity> 
 }
 
 /// Fly `setup` as `sc` says.
-pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> Result<RunResult, SimError> {
+pub(super) fn run(
+    setup: &CooperativeSetup,
+    sc: &Scenario,
+    mut opts: RunOptions,
+) -> Result<RunResult, SimError> {
     let cfg = sc.run_config(&opts);
     let plant = &setup.plant;
     let n = plant.vehicle_models().len();
@@ -151,6 +155,9 @@ pub(super) fn run(setup: &CooperativeSetup, sc: &Scenario, opts: RunOptions) -> 
         Some(path) => {
             let arm = plant.vehicle_models()[0].params().arm_length;
             let mut l = McapLog::create(path, arm, false)?.without_vehicle();
+            if let Some(sink) = opts.live.take() {
+                l.attach_live(sink);
+            }
             let pts: Vec<Vector3<f64>> =
                 (0..=200).map(|k| reference.eval(cfg.duration * k as f64 / 200.0).p).collect();
             l.log_path(0.0, &pts)?;

@@ -1,0 +1,255 @@
+//! `hitch run --live` against a real Foxglove WebSocket client (the protocol spoken byte for
+//! byte over tungstenite): subscribe and receive the log's messages at the run's rates and pace,
+//! both names of the protocol, playback control, a client that leaves, the log unchanged, and the
+//! command line's refusals.
+#![cfg(feature = "live")]
+
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("hitch_live_{}_{name}", std::process::id()))
+}
+
+/// Start `hitch run` with `args`; returns the child and the address it serves.
+fn serve(args: &[&str]) -> (Child, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("hitch runs");
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let line = lines.next().expect("a line").expect("text");
+    let addr = line.strip_prefix("live: ws://").and_then(|r| r.split(' ').next()).expect(&line).to_string();
+    // Keep reading the rest so the child never blocks on a full pipe.
+    std::thread::spawn(move || for _ in lines {});
+    (child, addr)
+}
+
+/// `hover` served at 5× real time, held until a viewer subscribes, logged to `out`.
+fn serve_hover(out: &std::path::Path) -> (Child, String) {
+    serve(&[
+        "run",
+        "hover",
+        "--live",
+        "127.0.0.1:0",
+        "--live-wait",
+        "--speed",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+fn connect(addr: &str, protocol: &str) -> Ws {
+    let mut req = format!("ws://{addr}").into_client_request().unwrap();
+    req.headers_mut().insert("Sec-WebSocket-Protocol", protocol.parse().unwrap());
+    let (mut ws, resp) = tungstenite::connect(req).expect("the handshake");
+    let chosen = resp.headers().get("Sec-WebSocket-Protocol").map(|v| v.to_str().unwrap().to_string());
+    assert_eq!(chosen.as_deref(), Some(protocol), "the server answers with the protocol offered");
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    }
+    ws
+}
+
+/// Read text messages until `/scene`, `/state` and `/events` are advertised (channels come one
+/// advertisement at a time as the run registers them); topic → channel id.
+fn channels(ws: &mut Ws) -> std::collections::HashMap<String, u64> {
+    let mut out = std::collections::HashMap::new();
+    while !["/scene", "/state", "/events"].iter().all(|t| out.contains_key(*t)) {
+        if let Message::Text(t) = ws.read().expect("a message") {
+            let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+            if v["op"] == "advertise" {
+                for c in v["channels"].as_array().unwrap() {
+                    out.insert(c["topic"].as_str().unwrap().to_string(), c["id"].as_u64().unwrap());
+                }
+            }
+        }
+    }
+    out
+}
+
+fn subscribe(ws: &mut Ws, subs: &[(u32, u64)]) {
+    let s: Vec<serde_json::Value> =
+        subs.iter().map(|(id, ch)| serde_json::json!({"id": id, "channelId": ch})).collect();
+    ws.send(Message::Text(serde_json::json!({"op": "subscribe", "subscriptions": s}).to_string().into()))
+        .unwrap();
+}
+
+/// A message-data frame: (subscription, log time ns, payload length).
+fn data(m: &Message) -> Option<(u32, u64, usize)> {
+    let Message::Binary(b) = m else { return None };
+    (b.first() == Some(&1) && b.len() >= 13).then(|| {
+        let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+        let t = u64::from_le_bytes(b[5..13].try_into().unwrap());
+        (sub, t, b.len() - 13)
+    })
+}
+
+fn playback(ws: &mut Ws, play: bool, speed: f32, id: &str) {
+    let mut b = vec![3u8, if play { 0 } else { 1 }];
+    b.extend_from_slice(&speed.to_le_bytes());
+    b.push(0);
+    b.extend_from_slice(&0u64.to_le_bytes());
+    b.extend_from_slice(&(id.len() as u32).to_le_bytes());
+    b.extend_from_slice(id.as_bytes());
+    ws.send(Message::Binary(b.into())).unwrap();
+}
+
+fn plain_log(name: &str) -> Vec<u8> {
+    let out = tmp(name);
+    let st = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["run", "hover", "--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let bytes = std::fs::read(&out).unwrap();
+    let _ = std::fs::remove_file(out);
+    bytes
+}
+
+const EPOCH: u64 = 946_684_800_000_000_000;
+
+#[test]
+fn a_viewer_gets_every_scene_and_state_at_the_runs_rate_and_pace_and_the_log_is_unchanged() {
+    let out = tmp("a.mcap");
+    let (mut child, addr) = serve_hover(&out);
+    let mut ws = connect(&addr, "foxglove.sdk.v1");
+    let ch = channels(&mut ws);
+    for topic in ["/tf", "/scene", "/state", "/reference", "/command", "/events"] {
+        assert!(ch.contains_key(topic), "{topic} advertised: {ch:?}");
+    }
+    subscribe(&mut ws, &[(1, ch["/scene"]), (2, ch["/state"])]);
+    let (mut scene, mut state) = (Vec::new(), Vec::new());
+    let mut arrivals = Vec::new();
+    // Until the run ends and the server closes.
+    while let Ok(m) = ws.read() {
+        if let Some((sub, t, len)) = data(&m) {
+            assert!(len > 0);
+            if sub == 1 {
+                scene.push(t);
+            } else {
+                state.push(t);
+                arrivals.push((Instant::now(), t));
+            }
+        }
+    }
+    assert!(child.wait().unwrap().success());
+    // hover: 10 s, the log at 50 Hz, the scene every 0.1 s, from t = 0 (the run waited).
+    assert_eq!(scene.first(), Some(&EPOCH));
+    assert_eq!(state.first(), Some(&EPOCH));
+    assert!(scene.windows(2).all(|w| w[1] - w[0] == 100_000_000), "scene every 0.1 s");
+    assert!(state.windows(2).all(|w| w[1] - w[0] == 20_000_000), "state every 0.02 s");
+    assert!(scene.len() >= 100 && state.len() >= 500, "{} scenes, {} states", scene.len(), state.len());
+    // Paced at 5× real time: 10 s of log take 2 s of wall clock (unpaced, the run takes a
+    // tenth of that), less at most the start's delivery delay.
+    let ((w0, t0), (w1, t1)) = (arrivals[0], arrivals[arrivals.len() - 1]);
+    let due = Duration::from_nanos((t1 - t0) / 5);
+    let took = w1.duration_since(w0);
+    assert!(took + Duration::from_millis(100) >= due, "10 s of log in {took:?}, due in {due:?}");
+    // The file: byte for byte what a run without a viewer writes.
+    assert_eq!(std::fs::read(&out).unwrap(), plain_log("a_plain.mcap"));
+    let _ = std::fs::remove_file(out);
+}
+
+#[test]
+fn an_older_client_is_served_paused_and_resumed_and_its_leaving_mid_run_changes_nothing() {
+    let out = tmp("b.mcap");
+    let (mut child, addr) = serve_hover(&out);
+    // Lichtblick 1.28 and ws-protocol clients offer only the older name.
+    let mut ws = connect(&addr, "foxglove.websocket.v1");
+    let ch = channels(&mut ws);
+    subscribe(&mut ws, &[(7, ch["/state"])]);
+    let mut last = 0;
+    while last < EPOCH + 1_000_000_000 {
+        if let Some((7, t, _)) = data(&ws.read().unwrap()) {
+            last = t;
+        }
+    }
+    // Pause: the server confirms, and the run holds.
+    playback(&mut ws, false, 5.0, "p1");
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let paused_at = loop {
+        let m = ws.read().unwrap();
+        if let Message::Binary(b) = &m
+            && b.first() == Some(&5)
+        {
+            assert_eq!(b[1], 1, "status paused");
+            break u64::from_le_bytes(b[2..10].try_into().unwrap());
+        }
+        assert!(Instant::now() < deadline, "no playback state");
+    };
+    // Whatever was sent before the pause took hold drains; then nothing comes for 0.5 s.
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
+    }
+    let quiet = Instant::now() + Duration::from_millis(600);
+    let mut late = Vec::new();
+    while Instant::now() < quiet {
+        if let Ok(m) = ws.read()
+            && let Some((7, t, _)) = data(&m)
+        {
+            late.push(t);
+        }
+    }
+    assert!(
+        late.iter().all(|&t| t <= paused_at + 20_000_000),
+        "sent while paused: {late:?} after {paused_at}"
+    );
+    // Resume at full pace, read a little, then leave mid-run.
+    playback(&mut ws, true, 100.0, "p2");
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    }
+    let mut more = 0;
+    while more < 10 {
+        if data(&ws.read().unwrap()).is_some() {
+            more += 1;
+        }
+    }
+    drop(ws);
+    assert!(child.wait().unwrap().success(), "the run goes on without its viewer");
+    assert_eq!(std::fs::read(&out).unwrap(), plain_log("b_plain.mcap"));
+    let _ = std::fs::remove_file(out);
+}
+
+#[test]
+fn a_port_in_use_and_live_without_a_log_exit_2_with_the_reason() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let addr = format!("127.0.0.1:{port}");
+    let o = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["run", "hover", "--live", &addr, "--no-log"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--no-log"));
+    let out = tmp("c.mcap");
+    let o = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["run", "hover", "--live", &addr, "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&addr) && err.contains("cannot listen"), "{err}");
+    for (speed, why) in [("0", "(0, 1000]"), ("fast", "max")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_hitch"))
+            .args(["run", "hover", "--live", "127.0.0.1:0", "--speed", speed, "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(why));
+    }
+    let _ = std::fs::remove_file(out);
+}
