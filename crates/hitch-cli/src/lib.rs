@@ -81,6 +81,10 @@ enum Cmd {
         /// Hold a live run at its start until a viewer subscribes.
         #[arg(long, requires = "live")]
         live_wait: bool,
+        /// Fly again the operator's commands of an earlier run's log (its `operator_input`
+        /// events): a live session replayed writes the same log.
+        #[arg(long, value_name = "LOG.mcap", conflicts_with = "live")]
+        replay: Option<PathBuf>,
     },
     /// List shipped scenarios, campaigns and validation cases.
     List,
@@ -198,6 +202,7 @@ struct RunArgs {
     dt: Option<f64>,
     trace: Option<PathBuf>,
     live: Option<LiveArgs>,
+    replay: Option<PathBuf>,
 }
 
 /// `--live`, `--speed`, `--live-wait`.
@@ -255,10 +260,20 @@ mod live {
     pub(super) fn sink(_: &Server) -> Box<dyn hitch_sim::log::live::LiveSink> {
         unreachable!("no server is started without the `live` feature")
     }
+
+    #[cfg(feature = "live")]
+    pub(super) fn operator(s: &Server) -> Box<dyn hitch_sim::operator::OperatorSource> {
+        s.operator()
+    }
+
+    #[cfg(not(feature = "live"))]
+    pub(super) fn operator(_: &Server) -> Box<dyn hitch_sim::operator::OperatorSource> {
+        unreachable!("no server is started without the `live` feature")
+    }
 }
 
 fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, String> {
-    let RunArgs { out, seed, no_log, json, dt, trace, live } = args;
+    let RunArgs { out, seed, no_log, json, dt, trace, live, replay } = args;
     let mut sc = match registry.scenario(scenario).or_else(|| shipped(scenario)) {
         Some(text) if !std::path::Path::new(scenario).exists() => registry.load(text),
         _ => hitch_scenario::Scenario::load_in(registry, std::path::Path::new(scenario)),
@@ -298,6 +313,14 @@ fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, St
             progress: Some(Box::new(move |f| pb2.set_position((f * 100.0) as u64))),
             trace_period: trace.as_ref().map(|_| sc.config.control_period),
             live: server.as_ref().map(live::sink),
+            operator: match (&server, &replay) {
+                (Some(s), _) => Some(live::operator(s)),
+                (None, Some(p)) => {
+                    let inputs = hitch_sim::operator::read_inputs(p).map_err(|e| format!("--replay: {e}"))?;
+                    Some(Box::new(hitch_sim::operator::Replay::new(inputs)))
+                }
+                (None, None) => None,
+            },
         })
         .map_err(|e| e.to_string())?;
     if let Some(p) = &trace {
@@ -682,9 +705,9 @@ fn campaign_merge(dir: &std::path::Path, out: Option<PathBuf>, partial: bool) ->
 pub fn main_with(registry: Registry) -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Run { scenario, out, seed, no_log, json, dt, trace, live, speed, live_wait } => {
+        Cmd::Run { scenario, out, seed, no_log, json, dt, trace, live, speed, live_wait, replay } => {
             let live = live.map(|addr| LiveArgs { addr, speed, wait: live_wait });
-            run(&registry, &scenario, RunArgs { out, seed, no_log, json, dt, trace, live })
+            run(&registry, &scenario, RunArgs { out, seed, no_log, json, dt, trace, live, replay })
         }
         Cmd::List => {
             list(&registry);

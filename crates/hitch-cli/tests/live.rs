@@ -253,3 +253,99 @@ fn a_port_in_use_and_live_without_a_log_exit_2_with_the_reason() {
     }
     let _ = std::fs::remove_file(out);
 }
+
+/// A message-data frame's payload as JSON.
+fn json_of(m: &Message) -> Option<serde_json::Value> {
+    let Message::Binary(b) = m else { return None };
+    (b.first() == Some(&1) && b.len() > 13).then(|| serde_json::from_slice(&b[13..]).unwrap())
+}
+
+fn publish(ws: &mut Ws, channel: u32, payload: &[u8]) {
+    let mut b = vec![1u8];
+    b.extend_from_slice(&channel.to_le_bytes());
+    b.extend_from_slice(payload);
+    ws.send(Message::Binary(b.into())).unwrap();
+}
+
+#[test]
+fn a_teleop_twist_moves_the_setpoint_bad_commands_are_refused_a_stale_one_holds_and_the_replay_is_the_same_log()
+ {
+    let out = tmp("d.mcap");
+    let (mut child, addr) = serve_hover(&out);
+    let mut ws = connect(&addr, "foxglove.sdk.v1");
+    let ch = channels(&mut ws);
+    subscribe(&mut ws, &[(3, ch["/reference"]), (4, ch["/events"])]);
+    // The Teleop panel's channel: geometry_msgs/Twist in JSON.
+    let adv = serde_json::json!({"op": "advertise", "channels": [
+        {"id": 9, "topic": "/cmd_vel", "encoding": "json", "schemaName": "geometry_msgs/Twist"}]});
+    ws.send(Message::Text(adv.to_string().into())).unwrap();
+    let (mut refs, mut inputs, mut holds, mut warnings) = (Vec::new(), Vec::new(), Vec::new(), 0);
+    let mut sent = 0;
+    let mut read = |m: &Message, refs: &mut Vec<(f64, f64)>, inputs: &mut Vec<f64>, holds: &mut Vec<f64>| {
+        if let Message::Text(t) = m
+            && t.contains("\"status\"")
+            && t.contains("refused")
+        {
+            warnings += 1;
+        }
+        if let (Some((sub, _, _)), Some(v)) = (data(m), json_of(m)) {
+            match sub {
+                3 => refs.push((v["t"].as_f64().unwrap(), v["v"][0].as_f64().unwrap())),
+                _ if v["kind"] == "operator_input" => inputs.push(v["t"].as_f64().unwrap()),
+                _ if v["kind"] == "operator_hold" => holds.push(v["t"].as_f64().unwrap()),
+                _ => {}
+            }
+        }
+    };
+    while let Ok(m) = ws.read() {
+        read(&m, &mut refs, &mut inputs, &mut holds);
+        let t = refs.last().map_or(0.0, |r| r.0);
+        // From 1 s of the run, a command at every reference message the viewer sees, for 1 s
+        // of the run; a malformed, a not-a-number and an oversized one in the middle.
+        if (1.0..2.0).contains(&t) && sent < 200 {
+            publish(
+                &mut ws,
+                9,
+                br#"{"linear": {"x": 0.4, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": 0.0}}"#,
+            );
+            sent += 1;
+            if sent == 10 {
+                publish(&mut ws, 9, b"{\"linear\": ");
+                publish(&mut ws, 9, br#"{"linear": {"x": NaN}}"#);
+                publish(&mut ws, 9, &vec![b' '; 5000]);
+            }
+        }
+    }
+    assert!(child.wait().unwrap().success(), "the run went on through the bad commands");
+    assert_eq!(warnings, 3, "each bad command refused with a warning");
+    assert!(!inputs.is_empty());
+    let (first, last) = (inputs[0], inputs[inputs.len() - 1]);
+    // The setpoint moves at the commanded 0.4 m/s from the control update that took the first
+    // command (the next /reference logged at 50 Hz shows it) ...
+    let moving: Vec<_> = refs.iter().filter(|(t, _)| *t > first + 0.02 && *t <= last).collect();
+    assert!(!moving.is_empty() && moving.iter().all(|(_, v)| *v == 0.4), "{moving:?}");
+    assert!(refs.iter().filter(|(t, _)| *t < first).all(|(_, v)| *v == 0.0));
+    // ... and holds once no command came for the 0.5 s timeout.
+    assert_eq!(holds.len(), 1);
+    assert!(
+        (holds[0] - (last + 0.5)).abs() <= 0.01 + 1e-9,
+        "hold at {} after the last command at {last}",
+        holds[0]
+    );
+    assert!(refs.iter().filter(|(t, _)| *t > holds[0]).all(|(_, v)| *v == 0.0));
+    // The session replayed from its log: the same bytes.
+    let again = tmp("d_replay.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["run", "hover", "--replay", out.to_str().unwrap(), "--out", again.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&again).unwrap(),
+        "the replay writes the same log"
+    );
+    let _ = std::fs::remove_file(out);
+    let _ = std::fs::remove_file(again);
+}

@@ -17,6 +17,12 @@
 //! - **Start.** With [`LiveOptions::wait_for_viewer`] the run holds at its first message until a
 //!   viewer subscribes to a channel (and [`START_GRACE`] more, for the rest of its
 //!   subscriptions), so it sees the run from `t = 0`.
+//! - **Operator.** A viewer's Teleop panel (or any client publishing `geometry_msgs/Twist` or
+//!   `hitch.OperatorCommand` in JSON, module [`operator`]) steers the setpoint of a run flown by
+//!   a generic stack, within the scenario's `[operator]` bounds, delay and dead-man timeout
+//!   (`hitch_sim::operator`); each command is an event of the log, so `hitch run --replay LOG`
+//!   flies the session again to the same bytes. A refused command (not JSON, not finite, too
+//!   long) gets a warning status and changes nothing.
 //! - **Clients.** Any number connect and leave during the run; a client that disconnects
 //!   changes nothing in the run or the file. The listening socket takes both names of the
 //!   protocol, `foxglove.sdk.v1` (the SDK's) and `foxglove.websocket.v1` (older clients,
@@ -43,16 +49,18 @@
 //! ```
 
 mod front;
+pub mod operator;
 
 use foxglove::websocket::{
-    Capability, ChannelView, Client, PlaybackCommand, PlaybackControlRequest, PlaybackState, PlaybackStatus,
-    ServerListener,
+    Capability, ChannelView, Client, ClientChannel, PlaybackCommand, PlaybackControlRequest, PlaybackState,
+    PlaybackStatus, ServerListener,
 };
 use foxglove::{
     ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
 };
 use hitch_sim::log::LOG_EPOCH_NS;
 use hitch_sim::log::live::{LiveChannel, LiveSink};
+use hitch_sim::operator::OperatorSource;
 use std::collections::HashMap;
 use std::net::{SocketAddr, TcpListener};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -166,13 +174,27 @@ impl Shared {
     }
 }
 
-/// The server's callbacks: playback control and the first subscription.
+/// The server's handle, shared by the server, its callbacks and the run's sink.
+type HandleCell = Arc<Mutex<Option<WebSocketServerHandle>>>;
+
+/// The server's callbacks: playback control, the first subscription, operator commands.
 struct Listener {
     shared: Arc<Shared>,
     wait_for_viewer: bool,
+    mailbox: Arc<Mutex<operator::Mailbox>>,
+    handle: HandleCell,
 }
 
 impl ServerListener for Listener {
+    fn on_message_data(&self, _client: Client, _channel: &ClientChannel, payload: &[u8]) {
+        if let Some(status) = operator::receive(&self.mailbox, payload)
+            && let Ok(h) = self.handle.lock()
+            && let Some(h) = h.as_ref()
+        {
+            h.publish_status(status);
+        }
+    }
+
     fn on_subscribe(&self, _client: Client, _channel: ChannelView) {
         if self.wait_for_viewer {
             let mut p = self.shared.lock();
@@ -199,8 +221,9 @@ impl ServerListener for Listener {
 /// A live server; see the crate docs. Dropping it stops it.
 pub struct LiveServer {
     ctx: Arc<Context>,
-    handle: Arc<Mutex<Option<WebSocketServerHandle>>>,
+    handle: HandleCell,
     shared: Arc<Shared>,
+    mailbox: Arc<Mutex<operator::Mailbox>>,
     front: front::Front,
 }
 
@@ -228,18 +251,29 @@ impl LiveServer {
         });
         let ctx = Context::new();
         let end = LOG_EPOCH_NS + (opts.duration.max(0.0) * 1e9) as u64;
+        let mailbox = Arc::new(Mutex::new(operator::Mailbox::default()));
+        let cell: HandleCell = Arc::new(Mutex::new(None));
         let handle = WebSocketServer::new()
             .name(opts.name.clone())
             .bind("127.0.0.1", 0)
             .context(&ctx)
-            .capabilities([Capability::Time, Capability::PlaybackControl])
+            .capabilities([Capability::Time, Capability::PlaybackControl, Capability::ClientPublish])
+            .supported_encodings(["json"])
             .playback_time_range(LOG_EPOCH_NS, end)
-            .listener(Arc::new(Listener { shared: shared.clone(), wait_for_viewer: opts.wait_for_viewer }))
+            .listener(Arc::new(Listener {
+                shared: shared.clone(),
+                wait_for_viewer: opts.wait_for_viewer,
+                mailbox: mailbox.clone(),
+                handle: cell.clone(),
+            }))
             .start_blocking()
             .map_err(|e| LiveError::Server(e.to_string()))?;
         let backend = SocketAddr::from(([127, 0, 0, 1], handle.port()));
         let front = front::Front::start(listener, backend).map_err(|e| LiveError::Server(e.to_string()))?;
-        Ok(Self { ctx, handle: Arc::new(Mutex::new(Some(handle))), shared, front })
+        if let Ok(mut c) = cell.lock() {
+            *c = Some(handle);
+        }
+        Ok(Self { ctx, handle: cell, shared, mailbox, front })
     }
 
     /// Where viewers connect (the port the system gave for port 0).
@@ -250,6 +284,17 @@ impl LiveServer {
     /// Viewers connected now.
     pub fn clients(&self) -> usize {
         self.handle.lock().ok().and_then(|h| h.as_ref().map(|h| h.client_count())).unwrap_or(0)
+    }
+
+    /// The viewers' commands for one run (`RunOptions::operator`; module [`operator`]).
+    pub fn operator(&self) -> Box<dyn OperatorSource> {
+        let seen = self.mailbox.lock().map(|m| m.seq).unwrap_or(0);
+        Box::new(operator::LiveOperator { mailbox: self.mailbox.clone(), seen })
+    }
+
+    /// Commands refused so far (malformed, not finite, too long).
+    pub fn refused(&self) -> u64 {
+        self.mailbox.lock().map(|m| m.refused).unwrap_or(0)
     }
 
     /// A sink for one run's log (`RunOptions::live`, `McapLog::attach_live`).
@@ -277,7 +322,7 @@ impl Drop for LiveServer {
 struct Sink {
     ctx: Arc<Context>,
     shared: Arc<Shared>,
-    handle: Arc<Mutex<Option<WebSocketServerHandle>>>,
+    handle: HandleCell,
     channels: HashMap<u16, Arc<RawChannel>>,
     last_time: Option<u64>,
 }

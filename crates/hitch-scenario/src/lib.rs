@@ -147,6 +147,60 @@ pub struct ScenarioFile {
     /// Divergence limits.
     #[serde(default)]
     pub limits: DivergenceLimits,
+    /// The operator channel (live or replayed commands steering the setpoint of a run flown
+    /// by a generic stack).
+    #[serde(default)]
+    pub operator: OperatorSpec,
+}
+
+/// `[operator]`: the bounds, timeout and delay of an operator's commands
+/// ([`hitch_sim::operator`]); they act when a run is steered (`hitch run --live`, `--replay`).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OperatorSpec {
+    /// Each command is multiplied by this (a panel's unit to m/s and rad/s).
+    pub scale: f64,
+    /// Largest setpoint speed (m/s).
+    pub max_speed: f64,
+    /// Largest yaw rate (deg/s).
+    pub max_yaw_rate_deg: f64,
+    /// A command holds this long (s of simulated time); then the setpoint holds still.
+    pub timeout: f64,
+    /// Delay from a command's arrival to its effect (s): the master–slave channel's.
+    pub delay: f64,
+}
+
+impl Default for OperatorSpec {
+    fn default() -> Self {
+        let c = hitch_sim::operator::OperatorConfig::default();
+        Self {
+            scale: c.scale,
+            max_speed: c.max_speed,
+            max_yaw_rate_deg: c.max_yaw_rate.to_degrees(),
+            timeout: c.timeout,
+            delay: c.delay,
+        }
+    }
+}
+
+impl OperatorSpec {
+    /// The harness's configuration, checked (the field names are the file's).
+    pub fn config(&self) -> Result<hitch_sim::operator::OperatorConfig, SimError> {
+        let c = hitch_sim::operator::OperatorConfig {
+            scale: self.scale,
+            max_speed: self.max_speed,
+            max_yaw_rate: self.max_yaw_rate_deg.to_radians(),
+            timeout: self.timeout,
+            delay: self.delay,
+        };
+        if !(self.max_yaw_rate_deg > 0.0 && self.max_yaw_rate_deg.is_finite()) {
+            return Err(
+                ParamError::new("operator.max_yaw_rate_deg", self.max_yaw_rate_deg, "> 0 deg/s").into()
+            );
+        }
+        c.validate()?;
+        Ok(c)
+    }
 }
 
 /// `[rates]`.
@@ -242,6 +296,9 @@ pub struct RunOptions {
     /// Mirror the log to a live viewer as the run writes it (with `out` only: the file is the
     /// same; `hitch-live`'s server, `hitch run --live`).
     pub live: Option<Box<dyn hitch_sim::log::live::LiveSink>>,
+    /// Commands steering the setpoint, within `[operator]`'s bounds (a live viewer's, or a
+    /// log's replayed); runs flown by a generic stack take them.
+    pub operator: Option<Box<dyn hitch_sim::operator::OperatorSource>>,
 }
 
 impl Scenario {
@@ -398,6 +455,7 @@ impl Scenario {
         }
         let r = &file.rates;
         file.limits.validate().map_err(at("limits"))?;
+        file.operator.config()?;
         let mut disturbances = disturbances::build(&file)?;
         disturbances.gravity = file.gravity;
         let config = SimConfig {

@@ -34,6 +34,7 @@ use hitch_estimation::mocap_imu::{MocapImuFilter, MocapImuParams};
 use hitch_sim::SimError;
 use hitch_sim::feedback::{Aided, Estimated, Feedback, Scheduled, Truth};
 use hitch_sim::harness::{Integrator, Rk4, Simulation};
+use hitch_sim::operator::Operated;
 use hitch_sim::probe::Probe;
 use hitch_sim::reference::ReferenceSource;
 use hitch_sim::sensors::{Imu, Mocap};
@@ -262,8 +263,13 @@ impl Scenario {
         I: Integrator<P::State> + 'static,
         F: Feedback<P> + 'static,
     {
-        let Run { plant, x0, reference, probe, opts, .. } = run;
+        let Run { plant, x0, reference, probe, mut opts, .. } = run;
         let cfg = self.run_config(&opts);
+        // Steered by an operator, or as it is (one type either way: one simulation compiled).
+        let reference = match opts.operator.take() {
+            Some(source) => Operated::with_operator(reference, source, self.file.operator.config()?),
+            None => Operated::new(reference),
+        };
         let b = Simulation::builder(plant, ctrl, reference)
             .feedback(fb)
             .integrator::<I>()

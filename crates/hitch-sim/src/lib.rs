@@ -53,6 +53,7 @@ pub mod feedback;
 pub mod harness;
 pub mod log;
 pub mod metrics;
+pub mod operator;
 pub mod probe;
 pub mod reference;
 pub mod rng;

@@ -43,6 +43,12 @@ pub trait ReferenceSource<P: Plant> {
     }
     /// Clear internal state before a new run.
     fn reset(&mut self) {}
+    /// Move the events of the last [`Self::reference`] call into `out` (an operator's
+    /// commands: [`crate::operator::Operated`]); the harness logs them at that call's time.
+    /// None by default.
+    fn take_events(&mut self, out: &mut Vec<hitch_core::PlantEvent>) {
+        let _ = out;
+    }
     /// Whether `other` follows the same schedule as `self`: at the same time both give the same
     /// reference, bit for bit, whatever the state, the estimate and the random stream, up to
     /// what [`Self::reference_from`] adds of each source's own (two equal fixed trajectories;

@@ -57,6 +57,8 @@ struct Stepper<'s, P: Plant, C: Controller, T, F, A, I, Q, X> {
     events: Vec<(f64, hitch_core::PlantEvent)>,
     faults: Vec<(f64, hitch_core::Fault)>,
     step_events: Vec<hitch_core::PlantEvent>,
+    // The reference's events of this step's update (an operator's commands).
+    ref_events: Vec<hitch_core::PlantEvent>,
     termination: Termination,
     stopped: bool,
     // Steps moved by a batched integrator step (`run_lanes`).
@@ -142,6 +144,7 @@ where
             events: Vec::new(),
             faults: Vec::new(),
             step_events: Vec::new(),
+            ref_events: Vec::new(),
             termination: Termination::Completed,
             stopped: false,
             lane_steps: 0,
@@ -218,6 +221,7 @@ where
                 Some(r) => sim.reference.reference_from(&rc, r),
                 None => sim.reference.reference(&rc, &mut self.rng_ref),
             };
+            sim.reference.take_events(&mut self.ref_events);
             self.p_ref = rr.position();
             if self.log.is_some() {
                 self.lr = rr.logged();
@@ -361,6 +365,14 @@ where
         let sim = &mut *self.sim;
         let t1 = k as f64 * sim.common.config.dt;
         let plant = &sim.plant;
+        // The reference's events, at the update that made them (this step's start).
+        let t0 = (k - 1) as f64 * sim.common.config.dt;
+        for ev in self.ref_events.drain(..) {
+            if let Some(l) = self.log.as_mut() {
+                l.event_with(t0, ev.kind, &ev.detail, &ev.payload)?;
+            }
+            self.events.push((t0, ev));
+        }
         plant.handle_events(t1, &mut self.x, &self.u, &self.env, &mut self.step_events);
         for ev in self.step_events.drain(..) {
             if let Some(l) = self.log.as_mut() {
