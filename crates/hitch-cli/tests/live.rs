@@ -264,7 +264,8 @@ fn publish(ws: &mut Ws, channel: u32, payload: &[u8]) {
     let mut b = vec![1u8];
     b.extend_from_slice(&channel.to_le_bytes());
     b.extend_from_slice(payload);
-    ws.send(Message::Binary(b.into())).unwrap();
+    // The run may have ended (the server gone) while this was on its way.
+    let _ = ws.send(Message::Binary(b.into()));
 }
 
 #[test]
@@ -348,4 +349,62 @@ fn a_teleop_twist_moves_the_setpoint_bad_commands_are_refused_a_stale_one_holds_
     );
     let _ = std::fs::remove_file(out);
     let _ = std::fs::remove_file(again);
+}
+
+#[test]
+fn a_person_at_the_haptic_masters_handle_flies_the_contact_tool_onto_the_plate() {
+    // contact_stationary, 6 s of it: the plate's face 0.5 m ahead of the tip. The script stays
+    // off while a person holds the handle; the Teleop twist asks 0.3 m/s toward the plate.
+    let text = hitch_validation::scenarios::shipped("contact_stationary").unwrap().to_string();
+    let file = tmp("contact.toml");
+    let short = text
+        .lines()
+        .map(|l| if l.starts_with("duration") { "duration = 6.0" } else { l })
+        .collect::<Vec<_>>();
+    std::fs::write(&file, short.join("\n")).unwrap();
+    let fly = |push: bool| -> serde_json::Value {
+        let out = tmp(if push { "contact_push.mcap" } else { "contact_still.mcap" });
+        let (mut child, addr) = serve(&[
+            "run",
+            file.to_str().unwrap(),
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait",
+            "--speed",
+            "4",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let mut ws = connect(&addr, "foxglove.websocket.v1");
+        let ch = channels(&mut ws);
+        subscribe(&mut ws, &[(1, ch["/state"]), (2, ch["/metrics"])]);
+        let adv = serde_json::json!({"op": "advertise", "channels": [
+            {"id": 5, "topic": "/cmd_vel", "encoding": "json", "schemaName": "geometry_msgs/Twist"}]});
+        ws.send(Message::Text(adv.to_string().into())).unwrap();
+        let mut metrics = serde_json::Value::Null;
+        while let Ok(m) = ws.read() {
+            match (data(&m), json_of(&m)) {
+                (Some((1, t, _)), _) if push && t >= EPOCH + 200_000_000 => publish(
+                    &mut ws,
+                    5,
+                    br#"{"linear": {"x": 0.3, "y": 0.0, "z": 0.0}, "angular": {"z": 0.0}}"#,
+                ),
+                (Some((2, _, _)), Some(v)) => metrics = v,
+                _ => {}
+            }
+        }
+        assert!(child.wait().unwrap().success());
+        let _ = std::fs::remove_file(out);
+        metrics
+    };
+    let pushed = fly(true);
+    // The tool reaches the plate (0.5 m at 0.3 m/s: from about 2 s) and stays on it a while
+    // (a hand that keeps asking 0.3 m/s into the plate bounces on it: the controller reads the
+    // held handle as a press of K_f^f v / K_p^f = 4 N).
+    assert!(pushed["touchdowns"].as_f64().unwrap() >= 1.0, "{pushed}");
+    assert!(pushed["contact_time_s"].as_f64().unwrap() > 0.3, "{pushed}");
+    // Nobody at the handle: the tool hovers where it started.
+    let still = fly(false);
+    assert_eq!(still["touchdowns"], 0.0, "{still}");
+    let _ = std::fs::remove_file(file);
 }

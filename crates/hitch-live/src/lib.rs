@@ -309,8 +309,15 @@ impl LiveServer {
     }
 }
 
+/// How long a server with viewers lingers after its run before it stops: their last messages
+/// (the final metrics and events) are on their way.
+pub const LINGER: Duration = Duration::from_millis(300);
+
 impl Drop for LiveServer {
     fn drop(&mut self) {
+        if self.clients() > 0 {
+            std::thread::sleep(LINGER);
+        }
         let h = self.handle.lock().ok().and_then(|mut h| h.take());
         if let Some(h) = h {
             h.stop().wait_blocking();

@@ -107,8 +107,10 @@ impl OperatorSource for Replay {
     }
 }
 
-/// The operator's part of an [`Operated`] reference.
-struct Channel {
+/// An operator's channel: the source, its bounds, the delay queue, the command in force and
+/// the dead-man timeout, and the events it made (module docs). [`Operated`] moves a setpoint
+/// with it; a reference source of its own (a haptic master's hand) may use it directly.
+pub struct OperatorChannel {
     source: Box<dyn OperatorSource>,
     cfg: OperatorConfig,
     /// Commands taken, waiting for their delay: `(time of effect, command)`.
@@ -122,9 +124,49 @@ struct Channel {
     events: Vec<PlantEvent>,
 }
 
-impl Channel {
-    /// Take the newest command at `t`; the command in force at `t`.
-    fn step(&mut self, t: f64) -> OperatorInput {
+impl std::fmt::Debug for OperatorChannel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OperatorChannel")
+            .field("cfg", &self.cfg)
+            .field("current", &self.current)
+            .finish_non_exhaustive()
+    }
+}
+
+impl OperatorChannel {
+    /// A channel from `source` within `cfg`.
+    pub fn new(source: Box<dyn OperatorSource>, cfg: OperatorConfig) -> Self {
+        Self {
+            source,
+            cfg,
+            pending: VecDeque::new(),
+            current: None,
+            offset: Vector3::zeros(),
+            yaw: 0.0,
+            last: None,
+            holding: false,
+            events: Vec::new(),
+        }
+    }
+
+    /// Move the events made so far into `out`.
+    pub fn take_events(&mut self, out: &mut Vec<PlantEvent>) {
+        out.append(&mut self.events);
+    }
+
+    /// Forget every command (a new run).
+    pub fn reset(&mut self) {
+        self.pending.clear();
+        self.current = None;
+        self.offset = Vector3::zeros();
+        self.yaw = 0.0;
+        self.last = None;
+        self.holding = false;
+    }
+
+    /// Take the newest command at the control update at `t`; the command in force at `t`
+    /// (zero before the first and after the timeout).
+    pub fn step(&mut self, t: f64) -> OperatorInput {
         if let Some(u) = self.source.poll(t) {
             let u = self.cfg.bound(&u);
             let finite = u.velocity.iter().all(|v| v.is_finite()) && u.yaw_rate.is_finite();
@@ -164,7 +206,7 @@ impl Channel {
 /// A reference source an operator may steer; see the module docs.
 pub struct Operated<R> {
     inner: R,
-    channel: Option<Channel>,
+    channel: Option<OperatorChannel>,
 }
 
 impl<R: std::fmt::Debug> std::fmt::Debug for Operated<R> {
@@ -184,18 +226,7 @@ impl<R> Operated<R> {
 
     /// `inner` steered by `source` within `cfg`.
     pub fn with_operator(inner: R, source: Box<dyn OperatorSource>, cfg: OperatorConfig) -> Self {
-        let channel = Channel {
-            source,
-            cfg,
-            pending: VecDeque::new(),
-            current: None,
-            offset: Vector3::zeros(),
-            yaw: 0.0,
-            last: None,
-            holding: false,
-            events: Vec::new(),
-        };
-        Self { inner, channel: Some(channel) }
+        Self { inner, channel: Some(OperatorChannel::new(source, cfg)) }
     }
 }
 
@@ -235,12 +266,7 @@ impl<P: Plant, R: ReferenceSource<P, Output = FlatReference>> ReferenceSource<P>
     fn reset(&mut self) {
         self.inner.reset();
         if let Some(ch) = self.channel.as_mut() {
-            ch.pending.clear();
-            ch.current = None;
-            ch.offset = Vector3::zeros();
-            ch.yaw = 0.0;
-            ch.last = None;
-            ch.holding = false;
+            ch.reset();
         }
     }
     fn same_schedule(&self, other: &Self) -> bool {
@@ -251,7 +277,7 @@ impl<P: Plant, R: ReferenceSource<P, Output = FlatReference>> ReferenceSource<P>
     }
     fn take_events(&mut self, out: &mut Vec<PlantEvent>) {
         if let Some(ch) = self.channel.as_mut() {
-            out.append(&mut ch.events);
+            ch.take_events(out);
         }
     }
 }

@@ -24,6 +24,7 @@
 //! [contact.sensor]                # hitch_scenario::families::contact::ForceTorqueSensor
 //! force_std = 0.02
 //! [contact.device]                # hitch_scenario::families::contact::MasterDevice
+//! delay = 0.0                     # s: the master–slave channel's delay, each way
 //! [contact.operator]              # hitch_scenario::families::contact::Operator: goal, home, speed, press, ...
 //! goal = [1.0, 0.0, 0.85]
 //! home = [0.5, 0.0, 0.85]
@@ -33,6 +34,13 @@
 //! 0.15, 0.15, 0.3 m/(N·s) on `o, t, n`, 20 N·s of integral, `ε` 0.2 N over a 0.06 N floor, `K_p^f` 3 1/s, `K_f^f` 40 N/m,
 //! at most 6 N); the cascade's gains are [`CascadeGains::for_inertia`] of the vehicle. Every run
 //! adds the contact probe's metrics ([`crate::families::contact::ContactProbe`]).
+//!
+//! With `hitch run --live` a person takes the handle from the script: a viewer's Teleop twist
+//! (or `hitch.OperatorCommand`) is the tip velocity they ask, held on the handle as `v / K_p^f`
+//! (in contact the controller reads that displacement as a force, as it reads a hand), within
+//! `[operator]`'s bounds and dead-man timeout ([`Teleoperator::with_operator`]); `--replay LOG`
+//! flies the session again. `device.delay` delays the commands to the controller and the
+//! force and velocity fed back to the hand alike, scripted or live.
 
 mod probe;
 mod sensor;
@@ -353,7 +361,7 @@ impl ContactSpec {
 
 impl ContactSetup {
     /// The contact tool under the parallel position/force controller, teleoperated.
-    fn run_contact(&self, sc: &Scenario, opts: crate::RunOptions) -> Result<RunResult, SimError> {
+    fn run_contact(&self, sc: &Scenario, mut opts: crate::RunOptions) -> Result<RunResult, SimError> {
         let (setup, spec) = (self, &self.spec);
         let p = &sc.params;
         let quad = setup.plant.vehicle_model();
@@ -377,6 +385,11 @@ impl ContactSetup {
             f.max_force,
         )
         .map_err(at("contact"))?;
+        // A person at the handle (a live viewer's commands, a log's replayed), or the script.
+        let teleop = match opts.operator.take() {
+            Some(source) => teleop.with_operator(source, sc.file.operator.config()?),
+            None => teleop,
+        };
         let cfg = sc.run_config(&opts);
         let b = Simulation::builder(setup.plant.clone(), pfc.then(actuate), teleop)
             .aux(spec.sensor)

@@ -5,10 +5,12 @@ use hitch_core::contact::{ContactMeasurement, MasterCommand};
 use hitch_core::error::{check_non_negative, check_positive, check_vec3};
 use hitch_core::{ParamError, Plant, Provides};
 use hitch_dynamics::contact_tool::ContactTool;
+use hitch_sim::operator::{OperatorChannel, OperatorConfig, OperatorSource};
 use hitch_sim::reference::{ReferenceContext, ReferenceSource};
 use hitch_sim::rng::SimRng;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 
 /// The haptic master device (eq. 4) and its haptic feedback (eq. 15), each axis alike.
 /// Defaults: an Omega.3-class device (our choice: the paper gives no numbers): 0.3 kg moving,
@@ -33,6 +35,10 @@ pub struct MasterDevice {
     pub k_velocity_fb: f64,
     /// Workspace radius (m): the handle stops there.
     pub workspace: f64,
+    /// The master–slave channel's delay, each way (s): the command reaches the controller, and
+    /// the force and velocity fed back reach the hand, this late (Lee and Spong's constant
+    /// delay; 0, the default, as in the paper's experiments, which leave delay to future work).
+    pub delay: f64,
 }
 
 impl Default for MasterDevice {
@@ -46,6 +52,7 @@ impl Default for MasterDevice {
             k_force_fb: 0.5,
             k_velocity_fb: 4.0,
             workspace: 0.08,
+            delay: 0.0,
         }
     }
 }
@@ -65,6 +72,7 @@ impl MasterDevice {
             check_non_negative(n, v)?;
         }
         check_positive("workspace", self.workspace)?;
+        check_non_negative("delay", self.delay)?;
         Ok(())
     }
 }
@@ -252,8 +260,27 @@ pub enum Phase {
     Return,
 }
 
-/// The master device and its operator as a reference source; see the module docs.
-#[derive(Debug, Clone)]
+/// What the hand feels of the slave side at one time: the contact, the vehicle's velocity, the
+/// tool's tip.
+#[derive(Debug, Clone, Copy)]
+struct Felt {
+    y: ContactMeasurement,
+    v_w: Vector3<f64>,
+    tip: Vector3<f64>,
+}
+
+/// The newest entry of `q` at most `at` old (the oldest before any is), dropping older ones.
+fn delayed<T: Copy>(q: &mut VecDeque<(f64, T)>, at: f64) -> T {
+    while q.len() >= 2 && q[1].0 <= at + 1e-9 {
+        q.pop_front();
+    }
+    q[0].1
+}
+
+/// The master device and its operator as a reference source; see the module docs. The
+/// operator is the script ([`Operator`]) or a person ([`Teleoperator::with_operator`]: a live
+/// viewer's commands, or a log's replayed).
+#[derive(Debug)]
 pub struct Teleoperator {
     /// The device.
     pub device: MasterDevice,
@@ -275,6 +302,9 @@ pub struct Teleoperator {
     touched_at: Vector3<f64>,
     eased: bool,
     last_t: Option<f64>,
+    felt: VecDeque<(f64, Felt)>,
+    sent: VecDeque<(f64, MasterCommand)>,
+    person: Option<OperatorChannel>,
 }
 
 impl Teleoperator {
@@ -306,7 +336,19 @@ impl Teleoperator {
             touched_at: Vector3::zeros(),
             eased: false,
             last_t: None,
+            felt: VecDeque::new(),
+            sent: VecDeque::new(),
+            person: None,
         })
+    }
+
+    /// A person at the handle instead of the script: each command's velocity (m/s, world,
+    /// bounded by `cfg`) is the tip velocity they ask, the handle displacement `v / K_p^f` they
+    /// hold (in contact the controller reads it as a force, as it reads a hand), until the
+    /// command's timeout lets the handle go back to its centre.
+    pub fn with_operator(mut self, source: Box<dyn OperatorSource>, cfg: OperatorConfig) -> Self {
+        self.person = Some(OperatorChannel::new(source, cfg));
+        self
     }
 
     /// What the operator is doing now.
@@ -382,16 +424,22 @@ impl ReferenceSource<ContactTool> for Teleoperator {
     fn reference(&mut self, c: &ReferenceContext<'_, ContactTool>, _rng: &mut SimRng) -> MasterCommand {
         let dt = self.last_t.map_or(0.0, |t0| (c.t - t0).max(0.0));
         self.last_t = Some(c.t);
-        let y = c.plant.signal(c.t, c.x);
         let body = c.plant.vehicle(c.x);
         let (tip, _) = c.plant.tool_point(&body);
-        let want = self.wanted(c.t, &tip, &y);
         let d = self.device;
+        // What the hand feels is the slave side `delay` ago.
+        self.felt.push_back((c.t, Felt { y: c.plant.signal(c.t, c.x), v_w: body.v_w, tip }));
+        let felt = delayed(&mut self.felt, c.t - d.delay);
+        let y = felt.y;
+        let want = match self.person.as_mut() {
+            Some(ch) => ch.step(c.t).velocity.component_div(&self.k_position),
+            None => self.wanted(c.t, &felt.tip, &y),
+        };
         let op = &self.operator;
         // The haptic feedback (eq. 15): the reaction of the force on the object in contact,
         // the vehicle's velocity in free flight (the operator's u is the contact they feel).
         let f_w = y.frame * y.force_c;
-        let fb_flight = if y.in_contact { Vector3::zeros() } else { body.v_w * d.k_velocity_fb };
+        let fb_flight = if y.in_contact { Vector3::zeros() } else { felt.v_w * d.k_velocity_fb };
         // The device (eq. 4) under the hand, in sub-steps of at most 1 ms.
         let n = (dt / 1e-3).ceil().max(1.0) as usize;
         let h = dt / n as f64;
@@ -416,7 +464,16 @@ impl ReferenceSource<ContactTool> for Teleoperator {
         };
         // The vehicle's place when the tip is at the goal (what the log shows as the reference).
         let arm = body.q_wb * c.plant.params().tool.d;
-        MasterCommand { x_m: self.x_m, yaw: op.yaw, goal_w: Some(Vector3::from(goal) - arm) }
+        let cmd = MasterCommand { x_m: self.x_m, yaw: op.yaw, goal_w: Some(Vector3::from(goal) - arm) };
+        // The command reaches the controller `delay` later.
+        self.sent.push_back((c.t, cmd));
+        delayed(&mut self.sent, c.t - d.delay)
+    }
+
+    fn take_events(&mut self, out: &mut Vec<hitch_core::PlantEvent>) {
+        if let Some(ch) = self.person.as_mut() {
+            ch.take_events(out);
+        }
     }
 
     fn reset(&mut self) {
@@ -431,5 +488,66 @@ impl ReferenceSource<ContactTool> for Teleoperator {
         self.touched_at = Vector3::zeros();
         self.eased = false;
         self.last_t = None;
+        self.felt.clear();
+        self.sent.clear();
+        if let Some(ch) = self.person.as_mut() {
+            ch.reset();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hitch_dynamics::contact_tool::{ContactToolParams, ToolParams};
+    use hitch_dynamics::{Multirotor, params};
+    use hitch_sim::rng::Stream;
+
+    fn teleop(delay: f64) -> Teleoperator {
+        let device = MasterDevice { delay, ..MasterDevice::default() };
+        Teleoperator::new(device, Operator::default(), Vector3::repeat(3.0), Vector3::repeat(40.0), 6.0)
+            .unwrap()
+    }
+
+    /// Step `t` at 100 Hz over 3 s against the vehicle hovering at rest until 1 s, then moving
+    /// at 0.3 m/s east (`moving_from`); the commands and the handle's positions.
+    fn fly(mut t: Teleoperator, moving_from: f64) -> (Vec<MasterCommand>, Vec<Vector3<f64>>) {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let tool = ToolParams::mohammadi2021();
+        let plant = ContactTool::new(quad, ContactToolParams { tool, surfaces: vec![], cart: None }).unwrap();
+        let rest = plant.hover_state(Vector3::new(0.0, 0.0, 1.0), 0.0);
+        let mut moving = rest;
+        moving.vehicle.body.v_w = Vector3::new(0.3, 0.0, 0.0);
+        let body = plant.vehicle(&rest);
+        let mut rng = Stream::Reference.rng(1);
+        let (mut cmds, mut handle) = (Vec::new(), Vec::new());
+        for k in 0..300 {
+            let time = f64::from(k) * 0.01;
+            let x = if time >= moving_from - 1e-9 { &moving } else { &rest };
+            let c = ReferenceContext { t: time, plant: &plant, x, estimate: &body };
+            cmds.push(t.reference(&c, &mut rng));
+            handle.push(t.handle());
+        }
+        (cmds, handle)
+    }
+
+    #[test]
+    fn the_channel_delay_shifts_the_command_and_the_feedback_by_its_length() {
+        // Delayed 0.2 s each way, with the vehicle starting to move at 1 s: the hand feels it
+        // at 1.2 s, so its handle moves as an undelayed one's does with the vehicle moving
+        // from 1.2 s, and the controller gets each command 0.2 s (20 updates) late.
+        let (plain, plain_handle) = fly(teleop(0.0), 1.2);
+        let (late, late_handle) = fly(teleop(0.2), 1.0);
+        assert!(plain_handle == late_handle, "the hand feels the same, 0.2 s late");
+        for k in 0..300 {
+            let expect = if k >= 20 { plain[k - 20] } else { plain[0] };
+            assert_eq!(late[k].x_m, expect.x_m, "update {k}");
+        }
+        // The vehicle's 0.3 m/s is felt (the velocity feedback moves the handle against the
+        // hand) from the moment it reaches the hand, not before.
+        let (_, still) = fly(teleop(0.0), 10.0);
+        assert!(still[..120] == plain_handle[..120], "felt before it happened");
+        let felt = (120..300).map(|k| (still[k] - plain_handle[k]).norm()).fold(0.0, f64::max);
+        assert!(felt > 1e-4, "{felt}");
     }
 }
