@@ -412,14 +412,9 @@ impl LiveSink for Sink {
     }
 
     fn finish(&mut self) {
-        let state = {
-            let mut p = self.shared.lock();
-            p.ended = true;
-            self.shared.state(&p, None)
-        };
-        self.with_handle(|h| h.broadcast_playback_state(state));
-        for c in self.channels.values() {
-            c.close();
-        }
+        // Ended, for the next playback request's answer. Not broadcast: a client of the
+        // protocol before playback control (Lichtblick 1.28) takes the unknown binary opcode
+        // for an error.
+        self.shared.lock().ended = true;
     }
 }
