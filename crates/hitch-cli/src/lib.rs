@@ -270,6 +270,16 @@ mod live {
     pub(super) fn operator(_: &Server) -> Box<dyn hitch_sim::operator::OperatorSource> {
         unreachable!("no server is started without the `live` feature")
     }
+
+    #[cfg(feature = "live")]
+    pub(super) fn parameters(s: &Server) -> Box<dyn hitch_sim::operator::ParameterLink> {
+        s.parameters()
+    }
+
+    #[cfg(not(feature = "live"))]
+    pub(super) fn parameters(_: &Server) -> Box<dyn hitch_sim::operator::ParameterLink> {
+        unreachable!("no server is started without the `live` feature")
+    }
 }
 
 fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, String> {
@@ -318,6 +328,15 @@ fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, St
                 (None, Some(p)) => {
                     let inputs = hitch_sim::operator::read_inputs(p).map_err(|e| format!("--replay: {e}"))?;
                     Some(Box::new(hitch_sim::operator::Replay::new(inputs)))
+                }
+                (None, None) => None,
+            },
+            parameters: match (&server, &replay) {
+                (Some(s), _) => Some(live::parameters(s)),
+                (None, Some(p)) => {
+                    let sets =
+                        hitch_sim::operator::read_parameter_sets(p).map_err(|e| format!("--replay: {e}"))?;
+                    Some(Box::new(hitch_sim::operator::ReplayParameters::new(sets)))
                 }
                 (None, None) => None,
             },

@@ -408,3 +408,84 @@ fn a_person_at_the_haptic_masters_handle_flies_the_contact_tool_onto_the_plate()
     assert_eq!(still["touchdowns"], 0.0, "{still}");
     let _ = std::fs::remove_file(file);
 }
+
+#[test]
+fn a_gain_set_from_the_viewer_is_applied_an_out_of_range_one_refused_by_name_and_the_replay_is_the_same_log()
+{
+    let out = tmp("e.mcap");
+    let (mut child, addr) = serve_hover(&out);
+    let mut ws = connect(&addr, "foxglove.sdk.v1");
+    let ch = channels(&mut ws);
+    subscribe(&mut ws, &[(4, ch["/events"]), (5, ch["/state"])]);
+    let send = |ws: &mut Ws, v: serde_json::Value| ws.send(Message::Text(v.to_string().into())).unwrap();
+    let (mut got, mut set_answers, mut warnings, mut events) = (None, Vec::new(), Vec::new(), Vec::new());
+    let mut stage = 0;
+    while let Ok(m) = ws.read() {
+        if let Message::Text(t) = &m {
+            let v: serde_json::Value = serde_json::from_str(t).unwrap();
+            match v["op"].as_str() {
+                Some("parameterValues") if v["id"] == "g1" => got = Some(v["parameters"].clone()),
+                Some("parameterValues") if v["id"] == "s1" || v["id"] == "s2" => set_answers.push(v.clone()),
+                Some("status") => warnings.push(v["message"].as_str().unwrap_or("").to_string()),
+                _ => {}
+            }
+        }
+        if let (Some((4, _, _)), Some(v)) = (data(&m), json_of(&m))
+            && v["kind"].as_str().is_some_and(|k| k.starts_with("parameter"))
+        {
+            events.push(v);
+        }
+        let t = data(&m).filter(|d| d.0 == 5).map(|d| d.1 - EPOCH);
+        if stage == 0 && t.is_some_and(|t| t >= 500_000_000) {
+            send(&mut ws, serde_json::json!({"op": "getParameters", "parameterNames": [], "id": "g1"}));
+            send(
+                &mut ws,
+                serde_json::json!({"op": "setParameters", "id": "s1",
+                "parameters": [{"name": "controller.kp[2]", "value": -1.0}]}),
+            );
+            send(
+                &mut ws,
+                serde_json::json!({"op": "setParameters", "id": "s2",
+                "parameters": [{"name": "controller.kp[2]", "value": 9.5}]}),
+            );
+            stage = 1;
+        }
+    }
+    assert!(child.wait().unwrap().success());
+    // The controller's gains, as the file names them (SE(3)'s medium_quad: k_p,z = 8).
+    let got = got.expect("the parameters");
+    let kpz =
+        got.as_array().unwrap().iter().find(|p| p["name"] == "controller.kp[2]").expect("controller.kp[2]");
+    assert_eq!(kpz["value"], 8.0);
+    assert_eq!(got.as_array().unwrap().len(), 12, "kp, kv, kr, kw per axis: {got}");
+    // The out-of-range gain refused by name, the valid one applied, both answered.
+    assert!(
+        warnings.iter().any(|w| w.contains("controller.kp[2]") && w.contains("-1") && w.contains(">= 0")),
+        "{warnings:?}"
+    );
+    assert_eq!(set_answers.len(), 2, "{set_answers:?}");
+    let applied: Vec<_> =
+        set_answers.iter().flat_map(|a| a["parameters"].as_array().unwrap().clone()).collect();
+    assert_eq!(applied.len(), 1);
+    assert_eq!(
+        (applied[0]["name"].as_str(), applied[0]["value"].as_f64()),
+        (Some("controller.kp[2]"), Some(9.5))
+    );
+    let kinds: Vec<&str> = events.iter().map(|e| e["kind"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["parameter_refused", "parameter_set"]);
+    // The session replayed from its log: the same bytes.
+    let again = tmp("e_replay.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["run", "hover", "--replay", out.to_str().unwrap(), "--out", again.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&again).unwrap(),
+        "the replay writes the same log"
+    );
+    let _ = std::fs::remove_file(out);
+    let _ = std::fs::remove_file(again);
+}

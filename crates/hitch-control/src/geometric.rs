@@ -125,6 +125,33 @@ impl Controller for Se3Controller {
     type Aux = ();
     type Output = ThrustTorqueCmd;
 
+    /// `controller.kp[i]`, `kv[i]`, `kr[i]`, `kw[i]` (the file's `[controller] kp = [..]`, …).
+    fn parameters(&self, out: &mut Vec<(String, f64)>) {
+        let g = &self.gains;
+        for (name, k) in [("kp", g.kp), ("kv", g.kv), ("kr", g.kr), ("kw", g.kw)] {
+            for (i, v) in k.iter().enumerate() {
+                out.push((format!("controller.{name}[{i}]"), *v));
+            }
+        }
+    }
+
+    /// Finite and non-negative, as in the file.
+    fn set_parameter(&mut self, name: &str, value: f64) -> Result<bool, hitch_core::ParamError> {
+        let g = &mut self.gains;
+        for (key, k) in [("kp", &mut g.kp), ("kv", &mut g.kv), ("kr", &mut g.kr), ("kw", &mut g.kw)] {
+            for i in 0..3 {
+                if name == format!("controller.{key}[{i}]") {
+                    if !value.is_finite() || value < 0.0 {
+                        return Err(hitch_core::ParamError::new(name, value, "a finite gain >= 0"));
+                    }
+                    k[i] = value;
+                    return Ok(true);
+                }
+            }
+        }
+        Ok(false)
+    }
+
     fn update(&mut self, _t: f64, x: &RigidBodyState, _aux: &(), r: &FlatReference) -> ThrustTorqueCmd {
         let m = &self.model;
         let g = &self.gains;
@@ -171,6 +198,22 @@ mod tests {
         let u = c.update(0.0, &x, &(), &FlatReference::hover(x.p_w, 0.0));
         assert_relative_eq!(u.thrust, hitch_core::GRAVITY, epsilon = 1e-12);
         assert_relative_eq!(u.torque_b.norm(), 0.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn gains_are_parameters_named_as_in_the_file_and_checked_as_there() {
+        let mut c = Se3Controller::new(model(), Se3Gains::medium_quad());
+        let mut p = Vec::new();
+        c.parameters(&mut p);
+        assert_eq!(p.len(), 12);
+        assert_eq!(p[2], ("controller.kp[2]".to_string(), 8.0));
+        assert_eq!(c.set_parameter("controller.kv[1]", 3.5), Ok(true));
+        assert_eq!(c.gains.kv.y, 3.5);
+        let e = c.set_parameter("controller.kr[0]", -2.0).unwrap_err().to_string();
+        assert!(e.contains("controller.kr[0]") && e.contains("-2") && e.contains(">= 0"), "{e}");
+        assert!(c.set_parameter("controller.kr[0]", f64::NAN).is_err());
+        assert_eq!(c.gains.kr.x, Se3Gains::medium_quad().kr.x, "a refused value changes nothing");
+        assert_eq!(c.set_parameter("controller.kp[3]", 1.0), Ok(false));
     }
 
     #[test]

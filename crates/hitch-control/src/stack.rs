@@ -59,6 +59,15 @@ where
         self.mid = None;
     }
 
+    fn parameters(&self, out: &mut Vec<(String, f64)>) {
+        self.outer.parameters(out);
+        self.inner.parameters(out);
+    }
+
+    fn set_parameter(&mut self, name: &str, value: f64) -> Result<bool, hitch_core::ParamError> {
+        Ok(self.outer.set_parameter(name, value)? || self.inner.set_parameter(name, value)?)
+    }
+
     fn diagnostics(&self, d: &mut Diagnostics) {
         self.outer.diagnostics(d);
         if let Some(m) = self.mid {
@@ -126,6 +135,14 @@ impl<R> Controller for Boxed<R> {
         self.inner.reset();
     }
 
+    fn parameters(&self, out: &mut Vec<(String, f64)>) {
+        self.inner.parameters(out);
+    }
+
+    fn set_parameter(&mut self, name: &str, value: f64) -> Result<bool, hitch_core::ParamError> {
+        self.inner.set_parameter(name, value)
+    }
+
     fn diagnostics(&self, d: &mut Diagnostics) {
         self.inner.diagnostics(d);
     }
@@ -150,6 +167,14 @@ where
 
     fn reset(&mut self) {
         self.0.reset();
+    }
+
+    fn parameters(&self, out: &mut Vec<(String, f64)>) {
+        self.0.parameters(out);
+    }
+
+    fn set_parameter(&mut self, name: &str, value: f64) -> Result<bool, hitch_core::ParamError> {
+        self.0.set_parameter(name, value)
     }
 
     fn diagnostics(&self, d: &mut Diagnostics) {

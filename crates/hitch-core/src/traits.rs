@@ -257,6 +257,21 @@ pub trait Controller {
     /// Clear internal state (integrators, filters) before a new run.
     fn reset(&mut self) {}
 
+    /// The parameters a person may change while it flies (gains), with their values, named as
+    /// the scenario file names them (`controller.kp[0]`). The default has none.
+    fn parameters(&self, out: &mut Vec<(String, f64)>) {
+        let _ = out;
+    }
+
+    /// Set the parameter `name` (one of [`Self::parameters`]) to `value`: `Ok(true)` when set,
+    /// `Ok(false)` when this controller has no such parameter, an error naming the field, the
+    /// value and the valid range when refused (the scenario file's checks). The default has
+    /// none.
+    fn set_parameter(&mut self, name: &str, value: f64) -> Result<bool, crate::ParamError> {
+        let _ = (name, value);
+        Ok(false)
+    }
+
     /// Report internal signals and faults after an update. The default reports nothing.
     fn diagnostics(&self, d: &mut Diagnostics) {
         let _ = d;

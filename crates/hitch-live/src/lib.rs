@@ -23,6 +23,11 @@
 //!   (`hitch_sim::operator`); each command is an event of the log, so `hitch run --replay LOG`
 //!   flies the session again to the same bytes. A refused command (not JSON, not finite, too
 //!   long) gets a warning status and changes nothing.
+//! - **Parameters.** The controller's gains are protocol parameters (`controller.kp[0]`, …):
+//!   a viewer reads and sets them while it flies; each change is applied at the next control
+//!   update through the scenario file's checks, refused with the field, the value and the
+//!   range otherwise (a warning status), logged as a `parameter_set` event and replayed by
+//!   `--replay`.
 //! - **Clients.** Any number connect and leave during the run; a client that disconnects
 //!   changes nothing in the run or the file. The listening socket takes both names of the
 //!   protocol, `foxglove.sdk.v1` (the SDK's) and `foxglove.websocket.v1` (older clients,
@@ -50,6 +55,7 @@
 
 mod front;
 pub mod operator;
+mod parameters;
 
 use foxglove::websocket::{
     Capability, ChannelView, Client, ClientChannel, PlaybackCommand, PlaybackControlRequest, PlaybackState,
@@ -60,7 +66,7 @@ use foxglove::{
 };
 use hitch_sim::log::LOG_EPOCH_NS;
 use hitch_sim::log::live::{LiveChannel, LiveSink};
-use hitch_sim::operator::OperatorSource;
+use hitch_sim::operator::{OperatorSource, ParameterLink};
 use std::collections::HashMap;
 use std::net::{SocketAddr, TcpListener};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -224,6 +230,7 @@ pub struct LiveServer {
     handle: HandleCell,
     shared: Arc<Shared>,
     mailbox: Arc<Mutex<operator::Mailbox>>,
+    board: Arc<Mutex<parameters::Board>>,
     front: front::Front,
 }
 
@@ -253,12 +260,14 @@ impl LiveServer {
         let end = LOG_EPOCH_NS + (opts.duration.max(0.0) * 1e9) as u64;
         let mailbox = Arc::new(Mutex::new(operator::Mailbox::default()));
         let cell: HandleCell = Arc::new(Mutex::new(None));
+        let board = Arc::new(Mutex::new(parameters::Board::default()));
         let handle = WebSocketServer::new()
             .name(opts.name.clone())
             .bind("127.0.0.1", 0)
             .context(&ctx)
             .capabilities([Capability::Time, Capability::PlaybackControl, Capability::ClientPublish])
             .supported_encodings(["json"])
+            .parameter_handler(Arc::new(parameters::Handler { board: board.clone(), handle: cell.clone() }))
             .playback_time_range(LOG_EPOCH_NS, end)
             .listener(Arc::new(Listener {
                 shared: shared.clone(),
@@ -273,7 +282,7 @@ impl LiveServer {
         if let Ok(mut c) = cell.lock() {
             *c = Some(handle);
         }
-        Ok(Self { ctx, handle: cell, shared, mailbox, front })
+        Ok(Self { ctx, handle: cell, shared, mailbox, board, front })
     }
 
     /// Where viewers connect (the port the system gave for port 0).
@@ -290,6 +299,12 @@ impl LiveServer {
     pub fn operator(&self) -> Box<dyn OperatorSource> {
         let seen = self.mailbox.lock().map(|m| m.seq).unwrap_or(0);
         Box::new(operator::LiveOperator { mailbox: self.mailbox.clone(), seen })
+    }
+
+    /// The controller's parameters for one run (`RunOptions::parameters`; module
+    /// `parameters`): viewers get, subscribe to and set its gains.
+    pub fn parameters(&self) -> Box<dyn ParameterLink> {
+        Box::new(parameters::Link { board: self.board.clone(), handle: self.handle.clone() })
     }
 
     /// Commands refused so far (malformed, not finite, too long).

@@ -299,6 +299,9 @@ pub struct RunOptions {
     /// Commands steering the setpoint, within `[operator]`'s bounds (a live viewer's, or a
     /// log's replayed); runs flown by a generic stack take them.
     pub operator: Option<Box<dyn hitch_sim::operator::OperatorSource>>,
+    /// Changes of the controller's parameters while the run flies (a live viewer's, or a log's
+    /// replayed); runs in the harness take them.
+    pub parameters: Option<Box<dyn hitch_sim::operator::ParameterLink>>,
 }
 
 impl Scenario {
@@ -580,6 +583,9 @@ impl Scenario {
         }
         if let Some(f) = opts.interrupt {
             b = b.interrupt(f);
+        }
+        if let Some(link) = opts.parameters {
+            b = b.parameters(link);
         }
         if let Some(p) = opts.progress {
             b = b.progress(p);

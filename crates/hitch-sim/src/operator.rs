@@ -380,3 +380,123 @@ mod tests {
         assert_eq!(inputs_of_events(t_events)[0].1.velocity, Vector3::new(0.5, 0.0, 0.0));
     }
 }
+
+/// A change of a controller's parameter asked while the run flies (a viewer's `setParameters`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterRequest {
+    /// The asker's id for the answer.
+    pub id: u64,
+    /// The parameter, as the controller names it (`controller.kp[0]`).
+    pub name: String,
+    /// The value asked.
+    pub value: f64,
+}
+
+/// Where parameter changes come from and their answers go: a live viewer (`hitch-live`), a
+/// replayed log ([`ReplayParameters`]). The harness applies the requests at the control update
+/// that takes them, through [`hitch_core::Controller::set_parameter`] (the file's checks), logs
+/// each accepted change as a `parameter_set` event (the name as its detail, `value` in its
+/// payload) and each refusal as `parameter_refused`, and answers.
+pub trait ParameterLink: Send {
+    /// The controller's parameters and their values: at the start and after every change.
+    fn publish(&mut self, values: &[(String, f64)]);
+    /// The changes asked since the last call, at the control update at `t`.
+    fn requests(&mut self, t: f64) -> Vec<ParameterRequest>;
+    /// The answer to request `id`: the value set, or why it was refused.
+    fn answer(&mut self, id: u64, result: Result<f64, String>);
+}
+
+/// The `parameter_set` events of a log, asked again at their times.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayParameters {
+    sets: VecDeque<(f64, String, f64)>,
+}
+
+impl ReplayParameters {
+    /// From `(t, name, value)` in time order.
+    pub fn new(sets: impl IntoIterator<Item = (f64, String, f64)>) -> Self {
+        Self { sets: sets.into_iter().collect() }
+    }
+}
+
+impl ParameterLink for ReplayParameters {
+    fn publish(&mut self, _values: &[(String, f64)]) {}
+    fn requests(&mut self, t: f64) -> Vec<ParameterRequest> {
+        let mut out = Vec::new();
+        while self.sets.front().is_some_and(|(ti, _, _)| *ti <= t) {
+            if let Some((_, name, value)) = self.sets.pop_front() {
+                out.push(ParameterRequest { id: 0, name, value });
+            }
+        }
+        out
+    }
+    fn answer(&mut self, _id: u64, _result: Result<f64, String>) {}
+}
+
+/// The changes asked in an earlier run's log (its `parameter_set` and `parameter_refused`
+/// events: a refused one is asked again and refused again), for a [`ReplayParameters`].
+pub fn read_parameter_sets(path: &std::path::Path) -> Result<Vec<(f64, String, f64)>, SimError> {
+    let io = |e: &dyn std::fmt::Display| SimError::Io(format!("{}: {e}", path.display()));
+    let bytes = std::fs::read(path).map_err(|e| io(&e))?;
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).map_err(|e| io(&e))? {
+        let m = m.map_err(|e| io(&e))?;
+        if m.channel.topic != "/events" {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&m.data).map_err(|e| io(&e))?;
+        let refused = v["kind"] == "parameter_refused";
+        if v["kind"] != "parameter_set" && !refused {
+            continue;
+        }
+        let (Some(t), Some(detail), Some(value)) =
+            (v["t"].as_f64(), v["detail"].as_str(), v["payload"]["value"].as_f64())
+        else {
+            return Err(io(&"a parameter event without its time, name or value"));
+        };
+        let name = if refused { detail.split(REFUSED).next().unwrap_or(detail) } else { detail };
+        out.push((t, name.to_string(), value));
+    }
+    Ok(out)
+}
+
+/// What separates the parameter's name from the reason in a `parameter_refused` event's detail.
+const REFUSED: &str = " refused: ";
+
+/// Apply `link`'s requests to `controller` (see [`ParameterLink`]), the events into `events`.
+pub fn apply_parameters<C: hitch_core::Controller + ?Sized>(
+    t: f64,
+    controller: &mut C,
+    link: &mut dyn ParameterLink,
+    events: &mut Vec<PlantEvent>,
+) {
+    let mut changed = false;
+    for req in link.requests(t) {
+        let result = match controller.set_parameter(&req.name, req.value) {
+            Ok(true) => {
+                changed = true;
+                events.push(PlantEvent::new("parameter_set", req.name.clone()).with("value", req.value));
+                Ok(req.value)
+            }
+            Ok(false) => {
+                let mut known = Vec::new();
+                controller.parameters(&mut known);
+                let names: Vec<&str> = known.iter().map(|(n, _)| n.as_str()).collect();
+                Err(format!("{}: no such parameter (this controller's: {})", req.name, names.join(", ")))
+            }
+            Err(e) => Err(e.to_string()),
+        };
+        if let Err(why) = &result {
+            events.push(
+                PlantEvent::new("parameter_refused", format!("{}{REFUSED}{why}", req.name))
+                    .with("value", req.value),
+            );
+        }
+        link.answer(req.id, result);
+    }
+    if changed {
+        let mut values = Vec::new();
+        controller.parameters(&mut values);
+        link.publish(&values);
+    }
+}

@@ -48,6 +48,7 @@ impl<P, C, T> SimulationBuilder<P, C, T> {
                 interrupt: None,
                 progress: None,
                 live: None,
+                parameters: None,
             },
             _i: PhantomData,
         }
@@ -123,6 +124,12 @@ impl<P, C, T, F, A, I, Q> SimulationBuilder<P, C, T, F, A, I, Q> {
     /// only with [`Self::log_to`], whose file stays the same.
     pub fn live(mut self, sink: Box<dyn crate::log::live::LiveSink>) -> Self {
         self.common.live = Some(sink);
+        self
+    }
+    /// Take changes of the controller's parameters from `link` while the run flies (a live
+    /// viewer's, a replayed log's: [`crate::operator::ParameterLink`]).
+    pub fn parameters(mut self, link: Box<dyn crate::operator::ParameterLink>) -> Self {
+        self.common.parameters = Some(link);
         self
     }
     /// Stop cleanly when `flag` becomes true (e.g. set by a Ctrl-C handler).

@@ -162,6 +162,8 @@ pub(crate) struct Common {
     pub(crate) progress: Option<Box<dyn FnMut(f64)>>,
     /// The log's live mirror, handed to the log when the run opens it.
     pub(crate) live: Option<Box<dyn crate::log::live::LiveSink>>,
+    /// Parameter changes asked while the run flies.
+    pub(crate) parameters: Option<Box<dyn crate::operator::ParameterLink>>,
 }
 
 /// A configured simulation: plant, controller stack, reference source, feedback, aux sensors,

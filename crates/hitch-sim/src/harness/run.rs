@@ -107,6 +107,11 @@ where
         if let (Some(l), Some(sink)) = (log.as_mut(), sim.common.live.take()) {
             l.attach_live(sink);
         }
+        if let Some(link) = sim.common.parameters.as_mut() {
+            let mut values = Vec::new();
+            sim.controller.parameters(&mut values);
+            link.publish(&values);
+        }
         sim.controller.reset();
         sim.reference.reset();
         if let Some(l) = log.as_mut() {
@@ -222,6 +227,14 @@ where
                 None => sim.reference.reference(&rc, &mut self.rng_ref),
             };
             sim.reference.take_events(&mut self.ref_events);
+            if let Some(link) = sim.common.parameters.as_mut() {
+                crate::operator::apply_parameters(
+                    t,
+                    &mut sim.controller,
+                    link.as_mut(),
+                    &mut self.ref_events,
+                );
+            }
             self.p_ref = rr.position();
             if self.log.is_some() {
                 self.lr = rr.logged();
