@@ -259,3 +259,45 @@ fn the_vehicle_error_from_link_coordinates_is_the_recorders_position_error() {
     assert!((probe - recorder).abs() < 1e-9 * recorder, "{probe} vs {recorder}");
     assert!(m.get("rms_vehicle_err_m").unwrap() < probe);
 }
+
+#[test]
+fn the_log_holds_the_moving_platform_its_frame_and_its_twist() {
+    // The ship deck heaves and rolls: its frame in /tf and its pose and twist in /platform,
+    // so a replay of the log sees it move. The logged velocity is the logged position's rate.
+    let text = hitch_validation::scenarios::shipped("tether_ship_deck")
+        .unwrap()
+        .replace("duration = 40.0", "duration = 4.0");
+    let s = hitch_scenario::Scenario::from_toml(&text).unwrap();
+    let path = std::env::temp_dir().join(format!("hitch_platform_{}.mcap", std::process::id()));
+    s.run(hitch_scenario::RunOptions { out: Some(path.clone()), ..Default::default() }).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let (mut frames, mut poses) = (0, Vec::new());
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        match m.channel.topic.as_str() {
+            "/tf" => {
+                use foxglove::Decode;
+                let tf = foxglove::messages::FrameTransform::decode(&m.data[..]).unwrap();
+                if tf.child_frame_id == "platform" {
+                    frames += 1;
+                }
+            }
+            "/platform" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                let a = |k: &str| {
+                    Vector3::from_iterator(v[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+                };
+                poses.push((v["t"].as_f64().unwrap(), a("p_w"), a("v_w")));
+            }
+            _ => {}
+        }
+    }
+    let _ = std::fs::remove_file(path);
+    assert!(poses.len() >= 100 && frames == poses.len(), "{frames} frames, {} poses", poses.len());
+    let moved = poses.iter().map(|(_, p, _)| (p - poses[0].1).norm()).fold(0.0, f64::max);
+    assert!(moved > 1e-3, "the deck moves: {moved}");
+    for w in poses.windows(3) {
+        let rate = (w[2].1 - w[0].1) / (w[2].0 - w[0].0);
+        assert!((rate - w[1].2).norm() < 1e-3 * (1.0 + w[1].2.norm()), "{rate:?} against {:?}", w[1].2);
+    }
+}

@@ -84,6 +84,18 @@ impl<'a> ProbeLog<'a> {
         self.log.write_json_on(ch.0, t, msg)
     }
 
+    /// Write a `world` → `child` transform on `/tf` at time `t` (a body beside the vehicle: a
+    /// moving platform, a load).
+    pub fn transform(
+        &mut self,
+        t: f64,
+        child: &str,
+        p: &nalgebra::Vector3<f64>,
+        q: &nalgebra::UnitQuaternion<f64>,
+    ) -> Result<(), SimError> {
+        self.log.transform(t, child, p, q)
+    }
+
     /// Add entities (built with [`crate::log::scene::Entity`]) to the 3-D scene at time `t`.
     pub fn scene(&mut self, t: f64, entities: Vec<crate::log::scene::Entity>) -> Result<(), SimError> {
         self.log.scene_entities(t, entities)

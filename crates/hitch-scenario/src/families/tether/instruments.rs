@@ -24,7 +24,7 @@ use hitch_core::{ParamError, Plant, Provides, Sensor, SensorContext, SensorOf, s
 use hitch_dynamics::tether::TetheredVehicle;
 use hitch_sim::SimError;
 use hitch_sim::log::scene::{Color, Entity};
-use hitch_sim::log::schema::NUM;
+use hitch_sim::log::schema::{ARR3, ARR4, NUM};
 use hitch_sim::metrics::{ErrorSeries, Metrics, RunningError};
 use hitch_sim::probe::{ChannelId, Probe, ProbeContext, ProbeLog};
 use hitch_sim::sensors::normal3;
@@ -165,6 +165,7 @@ pub struct TetherProbe {
     at_rest: Vec<f64>,
     slack_steps: u64,
     ch: Option<ChannelId>,
+    platform_ch: Option<ChannelId>,
     last_scene: f64,
 }
 
@@ -186,6 +187,7 @@ impl TetherProbe {
             at_rest: Vec::new(),
             slack_steps: 0,
             ch: None,
+            platform_ch: None,
             last_scene: f64::NEG_INFINITY,
         }
     }
@@ -210,6 +212,11 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
         .map(|n| (*n, NUM))
         .collect();
         self.ch = Some(log.channel("/tether", "hitch.Tether", &props)?);
+        self.platform_ch = Some(log.channel(
+            "/platform",
+            "hitch.Platform",
+            &[("t", NUM), ("p_w", ARR3), ("v_w", ARR3), ("a_w", ARR3), ("q_wc_xyzw", ARR4), ("w_c", ARR3)],
+        )?);
         Ok(())
     }
 
@@ -275,6 +282,21 @@ impl<D> Probe<TetheredVehicle, TetherReference, D> for TetherProbe {
                         "t": c.t, "l": x.q.x, "phi": x.q.y, "delta": x.q.z, "yaw": body.yaw(),
                         "l_ref": r.q[0].x, "phi_ref": r.q[0].y, "delta_ref": r.q[0].z, "yaw_ref": r.yaw[0],
                         "link_force": f, "l_ddot": l_dd,
+                    }),
+                )?;
+            }
+            // The platform: its frame in /tf and its pose and twist, so a replay sees it move.
+            let pf = c.plant.platform_state(x.t);
+            l.transform(c.t, "platform", &pf.p_w[0], &pf.q_wc)?;
+            if let Some(ch) = self.platform_ch {
+                let a = |v: &Vector3<f64>| [v.x, v.y, v.z];
+                let q = pf.q_wc.quaternion();
+                l.write(
+                    ch,
+                    c.t,
+                    &serde_json::json!({
+                        "t": c.t, "p_w": a(&pf.p_w[0]), "v_w": a(&pf.p_w[1]), "a_w": a(&pf.p_w[2]),
+                        "q_wc_xyzw": [q.i, q.j, q.k, q.w], "w_c": a(&pf.w_c[0]),
                     }),
                 )?;
             }
