@@ -221,7 +221,11 @@ mod live {
     pub(super) struct Server;
 
     #[cfg(feature = "live")]
-    pub(super) fn start(l: &super::LiveArgs, sc: &hitch_scenario::Scenario) -> Result<Server, String> {
+    pub(super) fn start(
+        l: &super::LiveArgs,
+        sc: &hitch_scenario::Scenario,
+        interrupt: &std::sync::Arc<std::sync::atomic::AtomicBool>,
+    ) -> Result<Server, String> {
         use hitch_live::{LiveOptions, LiveServer, Speed};
         let addr = l.addr.parse().map_err(|_| {
             format!("--live {:?}: an address and port such as 127.0.0.1:8765 (0.0.0.0:8765 to serve other machines)", l.addr)
@@ -232,6 +236,7 @@ mod live {
             wait_for_viewer: l.wait,
             name: sc.file.name.clone(),
             duration: sc.config.duration,
+            interrupt: Some(interrupt.clone()),
         };
         let server = LiveServer::start(&opts).map_err(|e| e.to_string())?;
         eprintln!(
@@ -243,7 +248,11 @@ mod live {
     }
 
     #[cfg(not(feature = "live"))]
-    pub(super) fn start(l: &super::LiveArgs, _: &hitch_scenario::Scenario) -> Result<Server, String> {
+    pub(super) fn start(
+        l: &super::LiveArgs,
+        _: &hitch_scenario::Scenario,
+        _: &std::sync::Arc<std::sync::atomic::AtomicBool>,
+    ) -> Result<Server, String> {
         let _ = (&l.speed, l.wait);
         Err(format!(
             "--live {}: this hitch was built without its `live` feature (cargo install hitch-cli --features live)",
@@ -310,7 +319,7 @@ fn run(registry: &Registry, scenario: &str, args: RunArgs) -> Result<Outcome, St
         Some(_) if out.is_none() => {
             return Err("--live serves the run's log as it is written: drop --no-log".into());
         }
-        Some(l) => Some(live::start(l, &sc)?),
+        Some(l) => Some(live::start(l, &sc, &stop)?),
         None => None,
     };
     let pb = progress_bar(100, &format!("{} (%)", sc.file.name));

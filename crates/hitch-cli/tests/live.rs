@@ -489,3 +489,28 @@ fn a_gain_set_from_the_viewer_is_applied_an_out_of_range_one_refused_by_name_and
     let _ = std::fs::remove_file(out);
     let _ = std::fs::remove_file(again);
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_a_run_held_for_its_viewer_with_a_valid_log() {
+    let out = tmp("f.mcap");
+    // Held at its start: no viewer comes.
+    let (mut child, _addr) = serve_hover(&out);
+    std::thread::sleep(Duration::from_millis(300));
+    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(st.success());
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let code = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s.code();
+        }
+        assert!(Instant::now() < deadline, "the held run did not stop on Ctrl-C");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(code, Some(130));
+    // A whole MCAP file: the magic at both ends.
+    let bytes = std::fs::read(&out).unwrap();
+    let magic = b"\x89MCAP0\r\n";
+    assert!(bytes.starts_with(magic) && bytes.ends_with(magic), "{} bytes", bytes.len());
+    let _ = std::fs::remove_file(out);
+}

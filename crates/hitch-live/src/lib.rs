@@ -46,6 +46,7 @@
 //!     wait_for_viewer: false,
 //!     name: "hover".into(),
 //!     duration: 10.0,
+//!     interrupt: None,
 //! })
 //! .unwrap();
 //! println!("open ws://{} in Foxglove or Lichtblick", server.addr());
@@ -69,6 +70,7 @@ use hitch_sim::log::live::{LiveChannel, LiveSink};
 use hitch_sim::operator::{OperatorSource, ParameterLink};
 use std::collections::HashMap;
 use std::net::{SocketAddr, TcpListener};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -107,7 +109,7 @@ impl Speed {
 }
 
 /// How to serve a live run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct LiveOptions {
     /// Where viewers connect (`127.0.0.1:8765`; port 0: any free port, see [`LiveServer::addr`]).
     pub addr: SocketAddr,
@@ -119,6 +121,9 @@ pub struct LiveOptions {
     pub name: String,
     /// The run's length (s): the time range the server announces.
     pub duration: f64,
+    /// The run's interrupt flag (Ctrl-C): once set, nothing waits (not a pause, not the pace),
+    /// so the run sees it at its next step.
+    pub interrupt: Option<Arc<AtomicBool>>,
 }
 
 /// Why a server did not start.
@@ -231,6 +236,7 @@ pub struct LiveServer {
     shared: Arc<Shared>,
     mailbox: Arc<Mutex<operator::Mailbox>>,
     board: Arc<Mutex<parameters::Board>>,
+    interrupt: Option<Arc<AtomicBool>>,
     front: front::Front,
 }
 
@@ -282,7 +288,7 @@ impl LiveServer {
         if let Ok(mut c) = cell.lock() {
             *c = Some(handle);
         }
-        Ok(Self { ctx, handle: cell, shared, mailbox, board, front })
+        Ok(Self { ctx, handle: cell, shared, mailbox, board, interrupt: opts.interrupt.clone(), front })
     }
 
     /// Where viewers connect (the port the system gave for port 0).
@@ -318,6 +324,7 @@ impl LiveServer {
             ctx: self.ctx.clone(),
             shared: self.shared.clone(),
             handle: self.handle.clone(),
+            interrupt: self.interrupt.clone(),
             channels: HashMap::new(),
             last_time: None,
         })
@@ -345,6 +352,7 @@ struct Sink {
     ctx: Arc<Context>,
     shared: Arc<Shared>,
     handle: HandleCell,
+    interrupt: Option<Arc<AtomicBool>>,
     channels: HashMap<u16, Arc<RawChannel>>,
     last_time: Option<u64>,
 }
@@ -363,6 +371,10 @@ impl Sink {
     fn pace(&self, ns: u64) {
         let mut p = self.shared.lock();
         loop {
+            // Interrupted (Ctrl-C): no more waiting; the run stops at its next step.
+            if self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+                break;
+            }
             if !p.playing {
                 match p.start_at {
                     Some(at) if Instant::now() >= at => {
@@ -379,7 +391,15 @@ impl Sink {
                             .map(|(g, _)| g)
                             .unwrap_or_else(|e| e.into_inner().0);
                     }
-                    None => p = self.shared.changed.wait(p).unwrap_or_else(|e| e.into_inner()),
+                    // Paused or waiting for a viewer: look at the interrupt flag now and then.
+                    None => {
+                        p = self
+                            .shared
+                            .changed
+                            .wait_timeout(p, Duration::from_millis(100))
+                            .map(|(g, _)| g)
+                            .unwrap_or_else(|e| e.into_inner().0)
+                    }
                 }
                 continue;
             }
@@ -392,6 +412,7 @@ impl Sink {
             if now >= due {
                 break;
             }
+            let due = due.min(now + Duration::from_millis(100));
             p = self
                 .shared
                 .changed

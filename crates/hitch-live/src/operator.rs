@@ -52,6 +52,12 @@ pub(crate) fn parse(payload: &[u8]) -> Result<OperatorInput, String> {
         }
     };
     let input = if let Some(lin) = v.get("linear") {
+        if !lin.is_object() || v.get("angular").is_some_and(|a| !a.is_object()) {
+            return Err(
+                "operator command refused: a Twist's linear and angular are objects {\"x\", \"y\", \"z\"}"
+                    .into(),
+            );
+        }
         let ang = v.get("angular").cloned().unwrap_or(serde_json::Value::Null);
         OperatorInput {
             velocity: Vector3::new(
@@ -133,6 +139,7 @@ mod tests {
             (br#"{"linear":{"x":1e400}}"#, "not JSON"),
             (br#"{"velocity":[1.0,2.0],"yaw_rate":0}"#, "3"),
             (br#"{"speed":1}"#, "neither"),
+            (br#"{"linear":5}"#, "objects"),
         ] {
             let e = parse(bad).unwrap_err();
             assert!(e.contains(why), "{e}");
