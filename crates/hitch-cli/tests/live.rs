@@ -121,6 +121,19 @@ fn plain_log(name: &str) -> Vec<u8> {
 
 const EPOCH: u64 = 946_684_800_000_000_000;
 
+/// `hitch run hover --replay LOG` writes `LOG` again, byte for byte.
+fn assert_replay_is_the_same(log: &std::path::Path, name: &str) {
+    let again = tmp(name);
+    let st = Command::new(env!("CARGO_BIN_EXE_hitch"))
+        .args(["run", "hover", "--replay", log.to_str().unwrap(), "--out", again.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert!(std::fs::read(log).unwrap() == std::fs::read(&again).unwrap(), "the replay writes the same log");
+    let _ = std::fs::remove_file(again);
+}
+
 #[test]
 fn a_viewer_gets_every_scene_and_state_at_the_runs_rate_and_pace_and_the_log_is_unchanged() {
     let out = tmp("a.mcap");
@@ -335,20 +348,8 @@ fn a_teleop_twist_moves_the_setpoint_bad_commands_are_refused_a_stale_one_holds_
     );
     assert!(refs.iter().filter(|(t, _)| *t > holds[0]).all(|(_, v)| *v == 0.0));
     // The session replayed from its log: the same bytes.
-    let again = tmp("d_replay.mcap");
-    let st = Command::new(env!("CARGO_BIN_EXE_hitch"))
-        .args(["run", "hover", "--replay", out.to_str().unwrap(), "--out", again.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(st.success());
-    assert_eq!(
-        std::fs::read(&out).unwrap(),
-        std::fs::read(&again).unwrap(),
-        "the replay writes the same log"
-    );
+    assert_replay_is_the_same(&out, "d_replay.mcap");
     let _ = std::fs::remove_file(out);
-    let _ = std::fs::remove_file(again);
 }
 
 #[test]
@@ -474,20 +475,8 @@ fn a_gain_set_from_the_viewer_is_applied_an_out_of_range_one_refused_by_name_and
     let kinds: Vec<&str> = events.iter().map(|e| e["kind"].as_str().unwrap()).collect();
     assert_eq!(kinds, ["parameter_refused", "parameter_set"]);
     // The session replayed from its log: the same bytes.
-    let again = tmp("e_replay.mcap");
-    let st = Command::new(env!("CARGO_BIN_EXE_hitch"))
-        .args(["run", "hover", "--replay", out.to_str().unwrap(), "--out", again.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(st.success());
-    assert_eq!(
-        std::fs::read(&out).unwrap(),
-        std::fs::read(&again).unwrap(),
-        "the replay writes the same log"
-    );
+    assert_replay_is_the_same(&out, "e_replay.mcap");
     let _ = std::fs::remove_file(out);
-    let _ = std::fs::remove_file(again);
 }
 
 #[cfg(unix)]

@@ -39,9 +39,10 @@ pub enum FlatnessError {
     HeadingSingular(f64),
 }
 
-/// A unit vector and its first two time derivatives from `u, u̇, ü` (`n = u/|u|`).
+/// A unit vector and its first two time derivatives from `u, u̇, ü` (`n = u/|u|`): `ṅ = (u̇ −
+/// n ṙ)/r`, `n̈ = (ü − 2 ṅ ṙ − n r̈)/r` with `r = |u|`, `ṙ = n·u̇`, `r̈ = ṅ·u̇ + n·ü`.
 #[inline]
-fn normalize_d2(
+pub fn normalize_d2(
     u: &Vector3<f64>,
     du: &Vector3<f64>,
     ddu: &Vector3<f64>,

@@ -23,7 +23,8 @@
 //!   (`hitch_sim::operator`); each command is an event of the log, so `hitch run --replay LOG`
 //!   flies the session again to the same bytes. A refused command (not JSON, not finite, too
 //!   long) gets a warning status and changes nothing.
-//! - **Parameters.** The controller's gains are protocol parameters (`controller.kp[0]`, …):
+//! - **Parameters.** The controller's gains are protocol parameters (`controller.kp[0]`, …; those
+//!   a controller exposes through `Controller::parameters`: SE(3)'s so far):
 //!   a viewer reads and sets them while it flies; each change is applied at the next control
 //!   update through the scenario file's checks, refused with the field, the value and the
 //!   range otherwise (a warning status), logged as a `parameter_set` event and replayed by

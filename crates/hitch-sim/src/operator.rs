@@ -282,28 +282,9 @@ impl<P: Plant, R: ReferenceSource<P, Output = FlatReference>> ReferenceSource<P>
     }
 }
 
-/// The `operator_input` events of a run's events, as a [`Replay`] takes them.
-pub fn inputs_of_events<'a>(
-    events: impl IntoIterator<Item = (f64, &'a PlantEvent)>,
-) -> Vec<(f64, OperatorInput)> {
-    events
-        .into_iter()
-        .filter(|(_, e)| e.kind == "operator_input")
-        .filter_map(|(t, e)| {
-            Some((
-                t,
-                OperatorInput {
-                    velocity: Vector3::new(e.value("vx")?, e.value("vy")?, e.value("vz")?),
-                    yaw_rate: e.value("yaw_rate")?,
-                },
-            ))
-        })
-        .collect()
-}
-
-/// The commands an earlier run's log holds (its `/events` of kind `operator_input`), for a
-/// [`Replay`] of it.
-pub fn read_inputs(path: &std::path::Path) -> Result<Vec<(f64, OperatorInput)>, SimError> {
+/// The `/events` messages of an earlier run's log whose kind is one of `kinds`, each with its
+/// time, as JSON.
+fn log_events(path: &std::path::Path, kinds: &[&str]) -> Result<Vec<(f64, serde_json::Value)>, SimError> {
     let io = |e: &dyn std::fmt::Display| SimError::Io(format!("{}: {e}", path.display()));
     let bytes = std::fs::read(path).map_err(|e| io(&e))?;
     let mut out = Vec::new();
@@ -313,72 +294,39 @@ pub fn read_inputs(path: &std::path::Path) -> Result<Vec<(f64, OperatorInput)>, 
             continue;
         }
         let v: serde_json::Value = serde_json::from_slice(&m.data).map_err(|e| io(&e))?;
-        if v["kind"] != "operator_input" {
+        if !kinds.iter().any(|k| v["kind"] == *k) {
             continue;
         }
-        let f = |k: &str| {
-            v["payload"][k].as_f64().ok_or_else(|| io(&format!("an operator_input event without {k}")))
-        };
         let t = v["t"].as_f64().ok_or_else(|| io(&"an event without its time"))?;
-        out.push((
-            t,
-            OperatorInput { velocity: Vector3::new(f("vx")?, f("vy")?, f("vz")?), yaw_rate: f("yaw_rate")? },
-        ));
+        out.push((t, v));
     }
     Ok(out)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::rng::Stream;
-    use hitch_dynamics::{Multirotor, params};
-    use hitch_trajectory::primitives::Hover;
+fn missing(path: &std::path::Path, what: &str) -> SimError {
+    SimError::Io(format!("{}: {what}", path.display()))
+}
 
-    #[test]
-    fn a_delayed_command_moves_the_setpoint_at_its_speed_until_its_timeout_then_holds() {
-        let quad = Multirotor::new(params::generic_1kg()).unwrap();
-        let x = quad.hover_state(Vector3::zeros());
-        let body = quad.vehicle(&x);
-        let hover = Hover { p: Vector3::new(0.0, 0.0, 1.0), yaw: 0.0 };
-        let cfg = OperatorConfig { delay: 0.2, timeout: 0.5, max_speed: 0.5, ..OperatorConfig::default() };
-        // 0.8 m/s east at t = 1 s, shortened to 0.5 m/s; a yaw rate past the bound clipped.
-        let replay =
-            Replay::new([(1.0, OperatorInput { velocity: Vector3::new(0.8, 0.0, 0.0), yaw_rate: 2.0 })]);
-        let mut r = Operated::with_operator(hover, Box::new(replay), cfg);
-        let mut rng = Stream::Reference.rng(1);
-        let mut events = Vec::new();
-        let dt = 0.01;
-        let mut at = |k: u32, events: &mut Vec<PlantEvent>| {
-            let c = ReferenceContext { t: f64::from(k) * dt, plant: &quad, x: &x, estimate: &body };
-            let out = <Operated<Hover> as ReferenceSource<Multirotor>>::reference(&mut r, &c, &mut rng);
-            <Operated<Hover> as ReferenceSource<Multirotor>>::take_events(&mut r, events);
-            out
-        };
-        let mut out = Vec::new();
-        for k in 0..300 {
-            out.push(at(k, &mut events));
-        }
-        // Nothing before the command's effect at 1.2 s.
-        assert!(out[..120].iter().all(|f| f.p == Vector3::new(0.0, 0.0, 1.0) && f.v == Vector3::zeros()));
-        // From 1.2 s the setpoint moves at 0.5 m/s and 45 deg/s ...
-        for (k, f) in out.iter().enumerate().take(170).skip(120) {
-            let s = (k - 120) as f64 * dt;
-            assert!((f.p.x - 0.5 * s).abs() < 1e-12 && f.v.x == 0.5, "{k}: {:?}", f.p);
-            assert!((f.yaw - 45f64.to_radians() * s).abs() < 1e-12);
-        }
-        // ... for the 0.5 s timeout, then holds where it got: 0.25 m east.
-        for f in &out[171..] {
-            assert!((f.p.x - 0.25).abs() < 1e-12 && f.v.x == 0.0, "{:?}", f.p);
-        }
-        let kinds: Vec<&str> = events.iter().map(|e| e.kind).collect();
-        assert_eq!(kinds, ["operator_input", "operator_hold"]);
-        assert_eq!(events[0].value("vx"), Some(0.5));
-        assert_eq!(events[0].value("yaw_rate"), Some(45f64.to_radians()));
-        // The events read back as the same commands, at the same times.
-        let t_events: Vec<(f64, &PlantEvent)> = vec![(1.0, &events[0])];
-        assert_eq!(inputs_of_events(t_events)[0].1.velocity, Vector3::new(0.5, 0.0, 0.0));
-    }
+/// The commands an earlier run's log holds (its `/events` of kind `operator_input`), for a
+/// [`Replay`] of it.
+pub fn read_inputs(path: &std::path::Path) -> Result<Vec<(f64, OperatorInput)>, SimError> {
+    log_events(path, &["operator_input"])?
+        .into_iter()
+        .map(|(t, v)| {
+            let f = |k: &str| {
+                v["payload"][k]
+                    .as_f64()
+                    .ok_or_else(|| missing(path, &format!("an operator_input event without {k}")))
+            };
+            Ok((
+                t,
+                OperatorInput {
+                    velocity: Vector3::new(f("vx")?, f("vy")?, f("vz")?),
+                    yaw_rate: f("yaw_rate")?,
+                },
+            ))
+        })
+        .collect()
 }
 
 /// A change of a controller's parameter asked while the run flies (a viewer's `setParameters`).
@@ -436,28 +384,20 @@ impl ParameterLink for ReplayParameters {
 /// The changes asked in an earlier run's log (its `parameter_set` and `parameter_refused`
 /// events: a refused one is asked again and refused again), for a [`ReplayParameters`].
 pub fn read_parameter_sets(path: &std::path::Path) -> Result<Vec<(f64, String, f64)>, SimError> {
-    let io = |e: &dyn std::fmt::Display| SimError::Io(format!("{}: {e}", path.display()));
-    let bytes = std::fs::read(path).map_err(|e| io(&e))?;
-    let mut out = Vec::new();
-    for m in mcap::MessageStream::new(&bytes).map_err(|e| io(&e))? {
-        let m = m.map_err(|e| io(&e))?;
-        if m.channel.topic != "/events" {
-            continue;
-        }
-        let v: serde_json::Value = serde_json::from_slice(&m.data).map_err(|e| io(&e))?;
-        let refused = v["kind"] == "parameter_refused";
-        if v["kind"] != "parameter_set" && !refused {
-            continue;
-        }
-        let (Some(t), Some(detail), Some(value)) =
-            (v["t"].as_f64(), v["detail"].as_str(), v["payload"]["value"].as_f64())
-        else {
-            return Err(io(&"a parameter event without its time, name or value"));
-        };
-        let name = if refused { detail.split(REFUSED).next().unwrap_or(detail) } else { detail };
-        out.push((t, name.to_string(), value));
-    }
-    Ok(out)
+    log_events(path, &["parameter_set", "parameter_refused"])?
+        .into_iter()
+        .map(|(t, v)| {
+            let (Some(detail), Some(value)) = (v["detail"].as_str(), v["payload"]["value"].as_f64()) else {
+                return Err(missing(path, "a parameter event without its name or value"));
+            };
+            let name = if v["kind"] == "parameter_refused" {
+                detail.split(REFUSED).next().unwrap_or(detail)
+            } else {
+                detail
+            };
+            Ok((t, name.to_string(), value))
+        })
+        .collect()
 }
 
 /// What separates the parameter's name from the reason in a `parameter_refused` event's detail.
@@ -498,5 +438,55 @@ pub fn apply_parameters<C: hitch_core::Controller + ?Sized>(
         let mut values = Vec::new();
         controller.parameters(&mut values);
         link.publish(&values);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Stream;
+    use hitch_dynamics::{Multirotor, params};
+    use hitch_trajectory::primitives::Hover;
+
+    #[test]
+    fn a_delayed_command_moves_the_setpoint_at_its_speed_until_its_timeout_then_holds() {
+        let quad = Multirotor::new(params::generic_1kg()).unwrap();
+        let x = quad.hover_state(Vector3::zeros());
+        let body = quad.vehicle(&x);
+        let hover = Hover { p: Vector3::new(0.0, 0.0, 1.0), yaw: 0.0 };
+        let cfg = OperatorConfig { delay: 0.2, timeout: 0.5, max_speed: 0.5, ..OperatorConfig::default() };
+        // 0.8 m/s east at t = 1 s, shortened to 0.5 m/s; a yaw rate past the bound clipped.
+        let replay =
+            Replay::new([(1.0, OperatorInput { velocity: Vector3::new(0.8, 0.0, 0.0), yaw_rate: 2.0 })]);
+        let mut r = Operated::with_operator(hover, Box::new(replay), cfg);
+        let mut rng = Stream::Reference.rng(1);
+        let mut events = Vec::new();
+        let dt = 0.01;
+        let mut at = |k: u32, events: &mut Vec<PlantEvent>| {
+            let c = ReferenceContext { t: f64::from(k) * dt, plant: &quad, x: &x, estimate: &body };
+            let out = <Operated<Hover> as ReferenceSource<Multirotor>>::reference(&mut r, &c, &mut rng);
+            <Operated<Hover> as ReferenceSource<Multirotor>>::take_events(&mut r, events);
+            out
+        };
+        let mut out = Vec::new();
+        for k in 0..300 {
+            out.push(at(k, &mut events));
+        }
+        // Nothing before the command's effect at 1.2 s.
+        assert!(out[..120].iter().all(|f| f.p == Vector3::new(0.0, 0.0, 1.0) && f.v == Vector3::zeros()));
+        // From 1.2 s the setpoint moves at 0.5 m/s and 45 deg/s ...
+        for (k, f) in out.iter().enumerate().take(170).skip(120) {
+            let s = (k - 120) as f64 * dt;
+            assert!((f.p.x - 0.5 * s).abs() < 1e-12 && f.v.x == 0.5, "{k}: {:?}", f.p);
+            assert!((f.yaw - 45f64.to_radians() * s).abs() < 1e-12);
+        }
+        // ... for the 0.5 s timeout, then holds where it got: 0.25 m east.
+        for f in &out[171..] {
+            assert!((f.p.x - 0.25).abs() < 1e-12 && f.v.x == 0.0, "{:?}", f.p);
+        }
+        let kinds: Vec<&str> = events.iter().map(|e| e.kind).collect();
+        assert_eq!(kinds, ["operator_input", "operator_hold"]);
+        assert_eq!(events[0].value("vx"), Some(0.5));
+        assert_eq!(events[0].value("yaw_rate"), Some(45f64.to_radians()));
     }
 }

@@ -19,8 +19,7 @@
 //! F_i = m_i (ẍ_i + g e₃) − T_i ξ_i        the force its rotors must make (Newton, eq. above)
 //! ```
 //!
-//! with the unit vector's derivatives `u̇ = (μ̇ − u(u·μ̇))/|μ|`,
-//! `ü = (μ̈ − n̈ u − 2 ṅ u̇)/|μ|`, `ṅ = u·μ̇`, `n̈ = u̇·μ̇ + u·μ̈` (`u = μ/|μ|`). A yaw that turns
+//! with the unit vector's derivatives from `hitch_core::flatness::normalize_d2` (`u = μ/|μ|`). A yaw that turns
 //! moves the grasp map in the world and asks a moment `J Ω̇` the controller's model does not know
 //! (it has no payload inertia): the map holds the reference's yaw and leaves its rate out.
 //! `hitch-tests`' `cooperative` puts the map's states and forces into the plant and finds the
@@ -28,6 +27,7 @@
 
 use super::CooperativeController;
 use hitch_core::FlatReference;
+use hitch_core::flatness::normalize_d2;
 use nalgebra::{DVector, Rotation3, Vector3};
 
 /// One cable and its vehicle along a payload reference, by the flatness map (module docs).
@@ -53,21 +53,6 @@ pub struct FlatCable {
     pub acceleration: Vector3<f64>,
     /// The non-gravitational force on the vehicle, its rotors' thrust (N, world).
     pub force: Vector3<f64>,
-}
-
-/// `u = μ/|μ|` and its first two derivatives from `μ`'s.
-fn unit_derivatives(
-    mu: &Vector3<f64>,
-    mu_d: &Vector3<f64>,
-    mu_dd: &Vector3<f64>,
-) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let n = mu.norm();
-    let u = mu / n;
-    let n_d = u.dot(mu_d);
-    let u_d = (mu_d - u * n_d) / n;
-    let n_dd = u_d.dot(mu_d) + u.dot(mu_dd);
-    let u_dd = (mu_dd - u * n_dd - u_d * (2.0 * n_d)) / n;
-    (u, u_d, u_dd)
 }
 
 impl CooperativeController {
@@ -96,7 +81,7 @@ impl CooperativeController {
                 if tension.is_nan() || tension <= 1e-9 {
                     return None;
                 }
-                let (u, u_d, u_dd) = unit_derivatives(&mu, &mu_d, &mu_dd);
+                let (u, u_d, u_dd) = normalize_d2(&mu, &mu_d, &mu_dd);
                 let (xi, xi_dot, xi_ddot) = (-u, -u_d, -u_dd);
                 let l = c.length;
                 let acceleration = r.a - xi_ddot * l;
